@@ -1,0 +1,30 @@
+"""segswarm: segregated navigation of heterogeneous robot swarms, as a benchmark.
+
+>>> import segswarm
+>>> env = segswarm.parallel_env(n_groups=2, robots_per_group=5)
+>>> obs, infos = env.reset(seed=0)
+>>> env.agents
+['learner_0']
+>>> obs["learner_0"].shape
+(16,)
+"""
+
+from segswarm.config import SegregationConfig
+from segswarm.env import OUTCOMES, SegregationEnv, env, parallel_env
+from segswarm.gym_env import SegregationGymEnv
+from segswarm.registration import ENV_ID, register_envs
+
+__version__ = "0.1.0"
+
+register_envs()
+
+__all__ = [
+    "ENV_ID",
+    "OUTCOMES",
+    "SegregationConfig",
+    "SegregationEnv",
+    "SegregationGymEnv",
+    "__version__",
+    "env",
+    "parallel_env",
+]

@@ -1,0 +1,268 @@
+"""Frozen, validated configuration of the segregated-navigation task.
+
+Every constant of the task specification is a field of :class:`SegregationConfig`
+with its default. The config is validated once, in ``__post_init__``: a bad value
+raises :class:`ValueError` (or :class:`TypeError` for a wrong type) whose message
+names the field and its valid range. Unknown keys passed to :meth:`from_kwargs`
+are an error that names the nearest valid key.
+
+Example:
+    >>> from segswarm.config import SegregationConfig
+    >>> cfg = SegregationConfig(n_groups=8, robots_per_group=10)
+    >>> cfg.n_robots
+    80
+    >>> SegregationConfig(r1=2.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: r1 must be in (0, r2=1.5): got 2.0
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any, Literal
+
+LAYOUTS = ("circle", "line")
+SENSING = ("local", "global")
+OBSERVATIONS = ("paper", "paper+goal")
+LEARNER_PLACEMENTS = ("random", "one-per-group", "one-group")
+
+
+def _check_type(name: str, value: Any, kinds: tuple[type, ...], label: str) -> None:
+    # bool is an int subclass: `n_groups=True` is a mistake, not 1.
+    if isinstance(value, bool) and bool not in kinds:
+        raise TypeError(f"{name} must be {label}: got bool {value!r}")
+    if not isinstance(value, kinds):
+        raise TypeError(f"{name} must be {label}: got {type(value).__name__} {value!r}")
+
+
+def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
+    """Validate an integer field in [low, high] and return it."""
+    _check_type(name, value, (int,), "an int")
+    if value < low or (high is not None and value > high):
+        rng = f"[{low}, {high}]" if high is not None else f">= {low}"
+        raise ValueError(f"{name} must be {rng}: got {value}")
+    return int(value)
+
+
+def check_float(
+    name: str,
+    value: Any,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_open: bool = True,
+    high_open: bool = False,
+) -> float:
+    """Validate a finite real field in the given interval and return it as float."""
+    _check_type(name, value, (int, float), "a real number")
+    v = float(value)
+    lo_bad = low is not None and (v <= low if low_open else v < low)
+    hi_bad = high is not None and (v >= high if high_open else v > high)
+    if not math.isfinite(v) or lo_bad or hi_bad:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        lb = "(" if low_open or low is None else "["
+        hb = ")" if high_open or high is None else "]"
+        raise ValueError(f"{name} must be in {lb}{lo}, {hi}{hb}: got {value!r}")
+    return v
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    """Validate a string field against its allowed values."""
+    _check_type(name, value, (str,), "a str")
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {choices}: got {value!r}")
+    return str(value)
+
+
+def reject_unknown(cls: type, kwargs: Mapping[str, Any]) -> None:
+    """Raise a TypeError naming the nearest valid key for any unknown key."""
+    names = [f.name for f in fields(cls) if f.init]
+    for key in kwargs:
+        if key not in names:
+            near = difflib.get_close_matches(key, names, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise TypeError(
+                f"unknown {cls.__name__} field {key!r}{hint} (valid: {', '.join(names)})"
+            )
+
+
+@dataclass(frozen=True)
+class SegregationConfig:
+    """Every constant of the segregated-navigation task, with its default.
+
+    Attributes:
+        n_groups: Number of groups m (>= 1).
+        robots_per_group: Robots in each group, the paper's "r" (>= 2).
+        n_learners: Learning robots (PettingZoo agents): 0 runs a purely scripted
+            swarm, ``"all"`` makes every robot a learner.
+        learner_groups: Optional groups the learners are pinned to, one per learner
+            (else a random group per learner, as in the paper).
+        learner_placement: How learners pick groups when ``learner_groups`` is
+            unset: ``"random"`` (the paper), ``"one-per-group"`` (learner i in group
+            i mod m), ``"one-group"`` (all learners in one random group).
+        robot_radius: Robot disc radius, m.
+        r1: Radius of the inner sensing disc sigma_1, m.
+        r2: Outer radius of the sensing ring sigma_2, m (also the "lost" radius).
+        n_sectors: Angular sectors q of each sensing region (global frame).
+        speed: Constant speed w of every robot, m/s.
+        dt: Control period, s.
+        substeps: Physics (pymunk) steps per control step.
+        layout: Spawn layout, ``"circle"`` or ``"line"``.
+        spawn_radius: Radius of the circle of group centres, m; ``None`` derives it
+            from the group sizes (at least 4 m).
+        spawn_spacing: Minimum centre-to-centre distance of robots at spawn, m.
+        max_steps: Truncation horizon, also omega of the shaping reward.
+        reward_scale: r, the terminal reward magnitude.
+        sensing: ``"local"`` (sigma_1/sigma_2 discs) or ``"global"`` (every robot).
+        observation: ``"paper"`` (2q sector counts) or ``"paper+goal"`` (plus the
+            unit vector to the goal and the distance to it).
+        scripted_policy: Name of the policy the non-learning robots run.
+        max_neighbors: Neighbours (nearest first, within r2) the scripted policy
+            and ORCA consider.
+        collision_slop: pymunk's allowed overlap, m (pymunk's default 0.1 equals a
+            robot radius, far too loose to count contacts).
+    """
+
+    n_groups: int = 2
+    robots_per_group: int = 5
+    n_learners: int | Literal["all"] = 1
+    learner_groups: tuple[int, ...] | None = None
+    learner_placement: str = "random"
+    robot_radius: float = 0.1
+    r1: float = 0.5
+    r2: float = 1.5
+    n_sectors: int = 8
+    speed: float = 1.0
+    dt: float = 0.1
+    substeps: int = 2
+    layout: str = "circle"
+    spawn_radius: float | None = None
+    spawn_spacing: float = 0.3
+    max_steps: int = 1000
+    reward_scale: float = 1.0
+    sensing: str = "local"
+    observation: str = "paper"
+    scripted_policy: str = "fl-orca"
+    max_neighbors: int = 10
+    collision_slop: float = 1e-3
+    policy_params: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        """Validate every field; raise naming the field and its valid range."""
+        check_int("n_groups", self.n_groups, 1, 64)
+        check_int("robots_per_group", self.robots_per_group, 2, 100_000)
+        n = self.n_groups * self.robots_per_group
+        if self.n_learners != "all":
+            if isinstance(self.n_learners, str):
+                raise ValueError(
+                    f"n_learners must be an int in [0, {n}] or 'all': "
+                    f"got {self.n_learners!r}"
+                )
+            check_int("n_learners", self.n_learners, 0, n)
+        k = self.num_learners
+        if self.learner_groups is not None:
+            lg = self.learner_groups
+            if isinstance(lg, list):
+                lg = tuple(lg)
+                object.__setattr__(self, "learner_groups", lg)
+            _check_type("learner_groups", lg, (tuple,), "a tuple of ints or None")
+            if len(lg) != k:
+                raise ValueError(
+                    f"learner_groups must have one entry per learner ({k}): "
+                    f"got {len(lg)}"
+                )
+            for g in lg:
+                check_int("learner_groups[i]", g, 0, self.n_groups - 1)
+            for g in set(lg):
+                if lg.count(g) > self.robots_per_group:
+                    raise ValueError(
+                        f"learner_groups pins {lg.count(g)} learners to group {g}, "
+                        f"which has only robots_per_group={self.robots_per_group}"
+                    )
+        check_choice("learner_placement", self.learner_placement, LEARNER_PLACEMENTS)
+        if self.learner_placement == "one-per-group" and k > n:
+            raise ValueError("learner_placement 'one-per-group' needs n_learners <= n")
+        if self.learner_placement == "one-group" and k > self.robots_per_group:
+            raise ValueError(
+                f"learner_placement 'one-group' needs n_learners <= robots_per_group"
+                f"={self.robots_per_group}: got {k}"
+            )
+        check_float("robot_radius", self.robot_radius, 0.0, 10.0)
+        check_float("r2", self.r2, 0.0, 1e4)
+        check_float("r1", self.r1, 0.0, None)
+        if self.r1 >= self.r2:
+            raise ValueError(f"r1 must be in (0, r2={self.r2}): got {self.r1}")
+        if self.r1 <= 2 * self.robot_radius:
+            raise ValueError(
+                f"r1 must be > 2*robot_radius={2 * self.robot_radius:g} (a touching "
+                f"neighbour must be sensed in sigma_1): got {self.r1}"
+            )
+        check_int("n_sectors", self.n_sectors, 1, 360)
+        check_float("speed", self.speed, 0.0, 1e3)
+        check_float("dt", self.dt, 0.0, 10.0)
+        check_int("substeps", self.substeps, 1, 1000)
+        if self.speed * self.dt / self.substeps > 0.5 * self.robot_radius + 1e-12:
+            raise ValueError(
+                "substeps must make speed*dt/substeps <= robot_radius/2 (no tunnelling):"
+                f" speed*dt/substeps = {self.speed * self.dt / self.substeps:g} > "
+                f"{0.5 * self.robot_radius:g}; raise substeps to at least "
+                f"{math.ceil(self.speed * self.dt / (0.5 * self.robot_radius))}"
+            )
+        check_choice("layout", self.layout, LAYOUTS)
+        if self.spawn_radius is not None:
+            check_float("spawn_radius", self.spawn_radius, 0.0, 1e5)
+        check_float("spawn_spacing", self.spawn_spacing, 2 * self.robot_radius, 1e3,
+                    low_open=False)
+        check_int("max_steps", self.max_steps, 1, 10_000_000)
+        check_float("reward_scale", self.reward_scale, 0.0, 1e9)
+        check_choice("sensing", self.sensing, SENSING)
+        check_choice("observation", self.observation, OBSERVATIONS)
+        from segswarm.policies import POLICIES  # late: policies import this module
+
+        check_choice("scripted_policy", self.scripted_policy, tuple(sorted(POLICIES)))
+        check_int("max_neighbors", self.max_neighbors, 1, 1000)
+        check_float("collision_slop", self.collision_slop, 0.0, self.robot_radius,
+                    low_open=False)
+        _check_type("policy_params", self.policy_params, (Mapping,), "a mapping")
+        # Build the policy config now so a bad policy parameter fails here.
+        self.policy_config()
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> SegregationConfig:
+        """Build a config, rejecting unknown keys with the nearest valid one."""
+        reject_unknown(cls, kwargs)
+        return cls(**kwargs)
+
+    def replace(self, **changes: Any) -> SegregationConfig:
+        """Return a validated copy with ``changes`` applied."""
+        reject_unknown(type(self), changes)
+        return dataclasses.replace(self, **changes)
+
+    def policy_config(self) -> Any:
+        """The scripted policy's own config, built from ``policy_params``."""
+        from segswarm.policies import POLICIES
+
+        return POLICIES[self.scripted_policy].config_cls.from_kwargs(
+            **dict(self.policy_params)
+        )
+
+    @property
+    def n_robots(self) -> int:
+        """Total robots n = n_groups * robots_per_group."""
+        return self.n_groups * self.robots_per_group
+
+    @property
+    def num_learners(self) -> int:
+        """Number of learning robots (``"all"`` resolved to n)."""
+        return self.n_robots if self.n_learners == "all" else int(self.n_learners)
+
+    @property
+    def obs_size(self) -> int:
+        """Length of one learner's observation vector."""
+        return 2 * self.n_sectors + (3 if self.observation == "paper+goal" else 0)

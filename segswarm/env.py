@@ -1,0 +1,580 @@
+# ruff: noqa: E501 — the env card's tables are wider than code lines.
+"""Segregation: navigate to your group's goal across a shared arena, without mixing.
+
+| | |
+| --- | --- |
+| Import | `import segswarm; env = segswarm.parallel_env()` |
+| Registered id | `segswarm/Segregation-v0` (PettingZoo parallel registry and Gymnasium) |
+| Actions | Discrete |
+| Parallel API | Yes (native ParallelEnv; AEC via `segswarm.env()` = `parallel_to_aec`) |
+| Agents | `agents = ['learner_0', ..., 'learner_{k-1}']`, k = `n_learners` (default 1) |
+| Action shape | `()` |
+| Action values | `Discrete(q + 1)`: 0..q-1 sector directions, q = straight to the goal |
+| Observation shape | `(2q,)` (`"paper"`), `(2q + 3,)` (`"paper+goal"`); q = `n_sectors` = 8 |
+| Observation values | sector counts in [-(n-1), n-1]; goal unit vector in [-1, 1]; distance >= 0 |
+| State shape | `(n, 4 + n_groups)`: x, y, vx, vy, one-hot group, per robot |
+
+`n_groups` groups of `robots_per_group` disc robots start segregated on a circle
+and must each reach the antipodal goal, so they all cross the centre. The
+non-learning robots run a scripted group policy (FL-ORCA by default: flocking kept
+collision-free by ORCA). Each *learner* is dropped into a random group and must
+learn to keep cohesion with it (ad-hoc teamwork) from local sector counts alone.
+This is the task of Kumar et al.'s segregated navigation as studied in "Stand by
+me: Learning to keep cohesion in the navigation of heterogeneous swarms".
+
+### Observations
+
+A disc σ1 of radius `r1` (0.5 m) and a ring σ2 between `r1` and `r2` (1.5 m) around
+the learner, each cut into q equal sectors in the global frame; sector j covers
+angles [-π + j·2π/q, -π + (j+1)·2π/q). The observation is
+`(s¹_1..s¹_q, s²_1..s²_q)` where `sⁱ_j` = (own-group robots in sector j of region
+i) − (other-group robots there), float32. A robot exactly on a sector boundary
+belongs to the upper sector; at distance exactly `r1` it is in σ2, at `r2` it is
+not sensed. With `sensing="global"` every robot in the world is counted: region 1
+is `dist < r1` and region 2 everything else. `observation="paper+goal"` appends
+the unit vector to the goal and the distance to it.
+
+### Actions
+
+Action `a < q` sets the learner's velocity to `w·(cos α_a, sin α_a)` with
+α_a = π/q + a·2π/q − π (the centre of sector a, paper eq. 3); action `q` moves
+straight to the goal at speed w. Velocities are commanded; pymunk resolves contacts.
+
+### Rewards
+
+`+r` on success; `−r` on collision or lost (captured included); otherwise `+r/ω`
+if the learner's distance to its goal decreased this step, `−r/ω` if it increased
+and 0 if unchanged (r = `reward_scale`, ω = `max_steps`).
+
+### Termination and truncation
+
+A learner terminates on *success* (its group's mean distance to the goal, the
+learner included, is < r2), *collision* (its disc touched another robot: a pymunk
+contact in any substep or centre distance < 2·radius), or *lost* (no robot of its
+group within r2; *captured* when, at that step, other-group robots lie within r2 in
+at least half of its q angular sectors). Priority: collision > lost > success.
+All learners are truncated at `max_steps`. A finished learner leaves `env.agents`
+and its robot is handed to the scripted policy. `infos[agent]["outcome"]`:
+0 running, 1 success, 2 collision, 3 lost, 4 captured, 5 timeout.
+
+Infos (the same numeric keys at reset and every step): `outcome`,
+`distance_to_goal`, `group_distance_to_goal`, `swarm_segregated` (0/1),
+`collisions_so_far` (contact onsets among all robots this episode),
+`robot_index`.
+
+### Arguments
+
+`segswarm.parallel_env(config=None, *, render_mode=None, **fields)`: any field of
+:class:`segswarm.SegregationConfig` (`n_groups=2`, `robots_per_group=5`,
+`n_learners=1`, `r1=0.5`, `r2=1.5`, `n_sectors=8`, `speed=1.0`, `dt=0.1`,
+`substeps=2`, `layout="circle"`, `max_steps=1000`, `reward_scale=1.0`,
+`sensing="local"`, `observation="paper"`, `scripted_policy="fl-orca"`, ...).
+`reset(seed=None, options=None)` options: `positions` (n×2), `groups` (n),
+`goals` (n_groups×2), `learner_robots` (k robot indices, in agent order).
+
+### Version History
+
+* v0: initial release.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from segswarm.config import SegregationConfig
+from segswarm.policies import make_policy
+from segswarm.policies.base import SwarmView
+from segswarm.sim.metrics import (
+    group_goal_distance,
+    has_mate,
+    is_segregated,
+)
+from segswarm.sim.neighbors import Neighbors, find_neighbors
+from segswarm.sim.sensing import sector_centres, sector_of, sense
+from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
+from segswarm.sim.world import World
+
+RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = range(6)
+OUTCOMES = ("running", "success", "collision", "lost", "captured", "timeout")
+INFO_KEYS = (
+    "outcome",
+    "distance_to_goal",
+    "group_distance_to_goal",
+    "swarm_segregated",
+    "collisions_so_far",
+    "robot_index",
+)
+
+
+def _make_config(config: SegregationConfig | None, overrides: dict[str, Any]) -> SegregationConfig:
+    if config is not None and not isinstance(config, SegregationConfig):
+        raise TypeError(f"config must be a SegregationConfig or None: got {type(config).__name__}")
+    if config is None:
+        return SegregationConfig.from_kwargs(**overrides)
+    return config.replace(**overrides) if overrides else config
+
+
+class SegregationEnv(ParallelEnv):
+    """The segregated-navigation task as a PettingZoo ParallelEnv (see module card)."""
+
+    metadata = {  # noqa: RUF012 - PettingZoo's API declares it a class attribute
+        "name": "segregation_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        config: SegregationConfig | None = None,
+        *,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        self.config = _make_config(config, overrides)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}: "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        cfg = self.config
+        n, q = cfg.n_robots, cfg.n_sectors
+        self.possible_agents = [f"learner_{i}" for i in range(cfg.num_learners)]
+        self.agents: list[str] = []
+        self._agent_index = {a: i for i, a in enumerate(self.possible_agents)}
+        low = np.full(cfg.obs_size, -(n - 1), dtype=np.float32)
+        high = np.full(cfg.obs_size, n - 1, dtype=np.float32)
+        if cfg.observation == "paper+goal":
+            low[2 * q : 2 * q + 2], high[2 * q : 2 * q + 2] = -1.0, 1.0
+            low[-1], high[-1] = 0.0, np.inf
+        obs_space = gymnasium.spaces.Box(low, high, dtype=np.float32)
+        act_space = gymnasium.spaces.Discrete(q + 1)
+        self.observation_spaces = dict.fromkeys(self.possible_agents, obs_space)
+        self.action_spaces = dict.fromkeys(self.possible_agents, act_space)
+        s_low = np.full((n, 4 + cfg.n_groups), -np.inf, dtype=np.float32)
+        s_high = np.full((n, 4 + cfg.n_groups), np.inf, dtype=np.float32)
+        s_low[:, 4:], s_high[:, 4:] = 0.0, 1.0
+        self.state_space = gymnasium.spaces.Box(s_low, s_high, dtype=np.float32)
+        alpha = sector_centres(q)
+        self._directions = np.stack([np.cos(alpha), np.sin(alpha)], axis=1)
+        self._policy = make_policy(cfg.scripted_policy, cfg.policy_config())
+        self._np_random: np.random.Generator | None = None
+        self._np_random_seed: int | None = None
+        self._world: World | None = None
+        self._renderer: Any = None
+        self.step_count = 0
+
+    # -- PettingZoo API -------------------------------------------------------
+
+    def observation_space(self, agent: str) -> gymnasium.spaces.Space:
+        """The observation space of ``agent`` (the same for every learner)."""
+        return self.observation_spaces[self._check_agent(agent)]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Space:
+        """The action space of ``agent``: Discrete(q + 1)."""
+        return self.action_spaces[self._check_agent(agent)]
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The env's only source of randomness, seeded by ``reset(seed=...)``."""
+        if self._np_random is None:
+            self._np_random, self._np_random_seed = seeding.np_random()
+        return self._np_random
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        """Start an episode: spawn (or take ``options``' scene), place learners.
+
+        Args:
+            seed: Seeds the env's generator (``None`` continues the current one).
+            options: ``positions``, ``groups``, ``goals``, ``learner_robots``.
+
+        Returns:
+            Observations and infos of every learner.
+        """
+        cfg = self.config
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ValueError(f"seed must be a non-negative int or None: got {seed!r}")
+            rng, used = seeding.np_random(int(seed))
+        else:
+            rng, used = self.np_random, self._np_random_seed
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"options must be a dict or None: got {type(options).__name__}")
+        # Everything is validated into locals first: a bad option leaves the env as it was.
+        state = rng.bit_generator.state
+        try:
+            if options:
+                scene, learners = scene_from_options(cfg, options, rng)
+            else:
+                scene, learners = spawn(cfg, rng), None
+            if learners is None:
+                learners = place_learners(cfg, scene.groups, rng)
+        except (TypeError, ValueError):
+            rng.bit_generator.state = state
+            raise
+        self._np_random, self._np_random_seed = rng, used
+        self._start(scene, learners)
+        obs = self._observe(self.agents)
+        infos = self._infos(self.agents, np.zeros(len(self.possible_agents), dtype=np.int64))
+        if self.render_mode == "human":
+            self.render()
+        return obs, infos
+
+    def step(
+        self, actions: dict[str, Any]
+    ) -> tuple[
+        dict[str, np.ndarray],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Advance one control step under the live learners' actions.
+
+        Actions for agents that are not live are ignored. A live agent without an
+        action, an unknown agent id, or an invalid action raises before anything
+        moves, so the env stays usable.
+        """
+        if self._world is None:
+            raise RuntimeError("call reset() before step()")
+        if self._episode_over:
+            raise RuntimeError("the episode is over: call reset() before step()")
+        cfg = self.config
+        live = list(self.agents)
+        act = self._parse_actions(actions, live)
+        view = self._view()
+        vel = self._policy.act(view) if self._controlled.any() else np.zeros((cfg.n_robots, 2))
+        vel = np.array(vel, dtype=np.float64)
+        vel[~self._controlled] = 0.0
+        if live:
+            rob = self._robots[[self._agent_index[a] for a in live]]
+            vel[rob] = self._learner_velocity(rob, act)
+        if not np.all(np.isfinite(vel)):
+            raise FloatingPointError("non-finite velocity from the scripted policy")
+        contacts = self._world.step(vel, cfg.dt, cfg.substeps)
+        self.step_count += 1
+        self._neighbors = find_neighbors(self._world.positions, cfg.r2, cfg.max_neighbors)
+        touch = self._neighbors.dist < 2 * cfg.robot_radius
+        close = np.stack([self._neighbors.i[touch], self._neighbors.j[touch]], axis=1)
+        close = close[close[:, 0] < close[:, 1]]
+        pairs = np.unique(np.concatenate([contacts, close]), axis=0) if (
+            contacts.size or close.size
+        ) else np.zeros((0, 2), dtype=np.intp)
+        codes = pairs[:, 0].astype(np.int64) * cfg.n_robots + pairs[:, 1]
+        self.collisions_so_far += int(np.count_nonzero(~np.isin(codes, self._contact_codes)))
+        self._contact_codes = codes
+        self._last_contacts = pairs
+        outcome = self._outcomes(live, pairs)
+        rewards: dict[str, float] = {}
+        terms: dict[str, bool] = {}
+        truncs: dict[str, bool] = {}
+        dist_now = np.linalg.norm(self._world.positions[self._robots] - self._goals[self._groups[self._robots]], axis=1)
+        r, omega = cfg.reward_scale, cfg.max_steps
+        for a in live:
+            k = self._agent_index[a]
+            code = int(outcome[k])
+            if code == SUCCESS:
+                rew = r
+            elif code in (COLLISION, LOST, CAPTURED):
+                rew = -r
+            else:
+                delta = dist_now[k] - self._dist_prev[k]
+                rew = r / omega if delta < 0 else (-r / omega if delta > 0 else 0.0)
+            rewards[a] = float(rew)
+            terms[a] = code in (SUCCESS, COLLISION, LOST, CAPTURED)
+            truncs[a] = False
+        if self.step_count >= cfg.max_steps:
+            for a in live:
+                if not terms[a]:
+                    truncs[a] = True
+                    outcome[self._agent_index[a]] = TIMEOUT
+            self._episode_over = True
+        self._dist_prev = dist_now
+        obs = self._observe(live)
+        infos = self._infos(live, outcome)
+        for a in live:
+            if terms[a] or truncs[a]:
+                self._controlled[self._robots[self._agent_index[a]]] = True
+        self.agents = [a for a in live if not (terms[a] or truncs[a])]
+        if live and not self.agents:
+            self._episode_over = True
+        if self.render_mode == "human":
+            self.render()
+        return obs, rewards, terms, truncs, infos
+
+    def state(self) -> np.ndarray:
+        """(n, 4 + n_groups) float32: x, y, vx, vy, one-hot group, robot order."""
+        if self._world is None:
+            raise RuntimeError("call reset() before state()")
+        cfg = self.config
+        out = np.zeros((cfg.n_robots, 4 + cfg.n_groups), dtype=np.float32)
+        out[:, 0:2] = self._world.positions
+        out[:, 2:4] = self._world.velocities
+        out[np.arange(cfg.n_robots), 4 + self._groups] = 1.0
+        return out
+
+    def render(self) -> np.ndarray | None:
+        """Draw the arena (Figure 2 of the paper); ``rgb_array`` returns pixels."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; set render_mode='rgb_array' or 'human'")
+            return None
+        if self._world is None:
+            raise RuntimeError("call reset() before render()")
+        from segswarm.render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.config, self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self.snapshot())
+
+    def close(self) -> None:
+        """Close the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- read-only views for policies, metrics and rendering --------------------
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(n, 2) robot positions (a copy)."""
+        return self._require_world().positions.copy()
+
+    @property
+    def groups(self) -> np.ndarray:
+        """(n,) group of each robot (a copy)."""
+        return self._groups.copy()
+
+    @property
+    def goals(self) -> np.ndarray:
+        """(n_groups, 2) goals (a copy)."""
+        return self._goals.copy()
+
+    @property
+    def learner_robots(self) -> np.ndarray:
+        """(k,) robot index of each learner, in agent order (a copy)."""
+        return self._robots.copy()
+
+    @property
+    def neighbors(self) -> Neighbors:
+        """This step's neighbour search (pairs within r2)."""
+        self._require_world()
+        return self._neighbors
+
+    @property
+    def last_contacts(self) -> np.ndarray:
+        """(c, 2) robot pairs (i < j) in contact during the last step."""
+        return self._last_contacts.copy()
+
+    def snapshot(self) -> dict[str, Any]:
+        """Everything a renderer or logger needs about the current step."""
+        w = self._require_world()
+        live = np.array([self._robots[self._agent_index[a]] for a in self.agents], dtype=np.intp)
+        return {
+            "positions": w.positions.copy(),
+            "groups": self._groups.copy(),
+            "goals": self._goals.copy(),
+            "learners": live,
+            "step": self.step_count,
+        }
+
+    # -- internals ------------------------------------------------------------
+
+    def _require_world(self) -> World:
+        if self._world is None:
+            raise RuntimeError("call reset() first")
+        return self._world
+
+    def _check_agent(self, agent: Any) -> str:
+        if agent not in self._agent_index:
+            raise ValueError(f"unknown agent {agent!r}: agents are {self.possible_agents}")
+        return str(agent)
+
+    def _start(self, scene: Scene, learners: np.ndarray) -> None:
+        cfg = self.config
+        self._world = World(scene.positions, cfg.robot_radius, cfg.collision_slop)
+        self._groups = scene.groups.astype(np.int64).copy()
+        self._goals = scene.goals.astype(np.float64).copy()
+        self._robots = np.asarray(learners, dtype=np.intp).copy()
+        self._controlled = np.ones(cfg.n_robots, dtype=bool)
+        self._controlled[self._robots] = False
+        self._policy.reset(cfg.n_robots)
+        self.agents = list(self.possible_agents)
+        self.step_count = 0
+        self.collisions_so_far = 0
+        self._contact_codes = np.zeros(0, dtype=np.int64)
+        self._last_contacts = np.zeros((0, 2), dtype=np.intp)
+        self._episode_over = False
+        self._neighbors = find_neighbors(self._world.positions, cfg.r2, cfg.max_neighbors)
+        self._dist_prev = np.linalg.norm(
+            self._world.positions[self._robots] - self._goals[self._groups[self._robots]], axis=1
+        )
+
+    def _view(self) -> SwarmView:
+        cfg = self.config
+        w = self._require_world()
+        return SwarmView(
+            positions=w.positions,
+            velocities=w.velocities,
+            groups=self._groups,
+            goals=self._goals,
+            neighbors=self._neighbors,
+            controlled=self._controlled,
+            speed=cfg.speed,
+            robot_radius=cfg.robot_radius,
+            r1=cfg.r1,
+            r2=cfg.r2,
+            dt=cfg.dt,
+            rng=self.np_random,
+        )
+
+    def _parse_actions(self, actions: Any, live: list[str]) -> np.ndarray:
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions must be a dict agent -> int: got {type(actions).__name__}")
+        for a in actions:
+            if a not in self._agent_index:
+                raise ValueError(f"unknown agent {a!r} in actions: agents are {self.possible_agents}")
+        n_act = self.config.n_sectors + 1
+        out = np.zeros(len(live), dtype=np.intp)
+        for idx, a in enumerate(live):
+            if a not in actions:
+                raise ValueError(f"missing action for live agent {a!r} (live: {live})")
+            out[idx] = _parse_action(a, actions[a], n_act)
+        return out
+
+    def _learner_velocity(self, robots: np.ndarray, act: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        vel = np.empty((robots.shape[0], 2))
+        to_goal = self._goals[self._groups[robots]] - self._world.positions[robots]  # type: ignore[union-attr]
+        dist = np.linalg.norm(to_goal, axis=1)
+        goal_dir = to_goal / np.maximum(dist, 1e-12)[:, None]
+        is_goal = act == cfg.n_sectors
+        vel[~is_goal] = self._directions[act[~is_goal]]
+        vel[is_goal] = goal_dir[is_goal]
+        return cfg.speed * vel
+
+    def _outcomes(self, live: list[str], pairs: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        w = self._require_world()
+        k = len(self.possible_agents)
+        outcome = np.zeros(k, dtype=np.int64)
+        if not live:
+            return outcome
+        idx = np.array([self._agent_index[a] for a in live], dtype=np.intp)
+        rob = self._robots[idx]
+        in_contact = np.zeros(cfg.n_robots, dtype=bool)
+        in_contact[pairs.ravel()] = True
+        mate = has_mate(self._neighbors, self._groups)
+        gdist = group_goal_distance(w.positions, self._groups, self._goals)
+        captured = self._captured(rob)
+        for a_i, r_i, cap in zip(idx, rob, captured, strict=True):
+            if in_contact[r_i]:
+                outcome[a_i] = COLLISION
+            elif not mate[r_i]:
+                outcome[a_i] = CAPTURED if cap else LOST
+            elif gdist[self._groups[r_i]] < cfg.r2:
+                outcome[a_i] = SUCCESS
+        return outcome
+
+    def _captured(self, robots: np.ndarray) -> np.ndarray:
+        """Per robot: other-group robots within r2 in >= q/2 angular sectors."""
+        cfg = self.config
+        nb = self._neighbors
+        q = cfg.n_sectors
+        row_of = np.full(cfg.n_robots, -1, dtype=np.intp)
+        row_of[robots] = np.arange(robots.shape[0])
+        rows = row_of[nb.i]
+        keep = (rows >= 0) & (self._groups[nb.i] != self._groups[nb.j])
+        sec = sector_of(nb.offset[keep, 0], nb.offset[keep, 1], q)
+        occupied = np.zeros((robots.shape[0], q), dtype=bool)
+        occupied[rows[keep], sec] = True
+        return occupied.sum(axis=1) >= math.ceil(q / 2)
+
+    def _observe(self, agents: list[str]) -> dict[str, np.ndarray]:
+        cfg = self.config
+        if not agents:
+            return {}
+        w = self._require_world()
+        idx = np.array([self._agent_index[a] for a in agents], dtype=np.intp)
+        rob = self._robots[idx]
+        counts = sense(
+            rob, w.positions, self._groups, self._neighbors, cfg.r1, cfg.n_sectors,
+            global_sensing=cfg.sensing == "global",
+        )
+        if cfg.observation == "paper+goal":
+            to_goal = self._goals[self._groups[rob]] - w.positions[rob]
+            dist = np.linalg.norm(to_goal, axis=1)
+            unit = to_goal / np.maximum(dist, 1e-12)[:, None]
+            counts = np.concatenate([counts, unit, dist[:, None]], axis=1)
+        obs = counts.astype(np.float32)
+        return {a: obs[i] for i, a in enumerate(agents)}
+
+    def _infos(self, agents: list[str], outcome: np.ndarray) -> dict[str, dict[str, Any]]:
+        if not agents:
+            return {}
+        w = self._require_world()
+        seg = int(is_segregated(w.positions, self._groups, self.config.n_groups))
+        gdist = group_goal_distance(w.positions, self._groups, self._goals)
+        out = {}
+        for a in agents:
+            k = self._agent_index[a]
+            r = int(self._robots[k])
+            out[a] = {
+                "outcome": int(outcome[k]),
+                "distance_to_goal": float(np.linalg.norm(w.positions[r] - self._goals[self._groups[r]])),
+                "group_distance_to_goal": float(gdist[self._groups[r]]),
+                "swarm_segregated": seg,
+                "collisions_so_far": int(self.collisions_so_far),
+                "robot_index": r,
+            }
+        return out
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle everything but the render window."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+def _parse_action(agent: str, value: Any, n_act: int) -> int:
+    arr = np.asarray(value)
+    if arr.size != 1 or arr.dtype == object:
+        raise ValueError(f"action for {agent!r} must be one int in [0, {n_act}): got {value!r}")
+    if arr.dtype == bool:
+        raise TypeError(f"action for {agent!r} must be an int in [0, {n_act}), not a bool")
+    item = arr.reshape(()).item()
+    if isinstance(item, float):
+        if not math.isfinite(item) or item != int(item):
+            raise ValueError(f"action for {agent!r} must be an int in [0, {n_act}): got {value!r}")
+        item = int(item)
+    if not isinstance(item, int):
+        raise TypeError(f"action for {agent!r} must be an int in [0, {n_act}): got {type(value).__name__}")
+    if not 0 <= item < n_act:
+        raise ValueError(f"action for {agent!r} must be in [0, {n_act}): got {item}")
+    return item
+
+
+def parallel_env(
+    config: SegregationConfig | None = None, *, render_mode: str | None = None, **fields: Any
+) -> SegregationEnv:
+    """The native ParallelEnv (``**fields``: any :class:`SegregationConfig` field)."""
+    return SegregationEnv(config, render_mode=render_mode, **fields)
+
+
+def env(
+    config: SegregationConfig | None = None, *, render_mode: str | None = None, **fields: Any
+) -> Any:
+    """The AEC form, ``parallel_to_aec(parallel_env(...))``."""
+    return parallel_to_aec(parallel_env(config, render_mode=render_mode, **fields))
+
+
+__all__ = ["INFO_KEYS", "OUTCOMES", "SegregationEnv", "env", "parallel_env"]

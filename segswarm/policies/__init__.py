@@ -1,0 +1,40 @@
+"""Scripted group policies: the robots a learner joins.
+
+``POLICIES`` maps a ``scripted_policy`` name to its class; every class has a
+``config_cls`` (a frozen dataclass of its parameters), ``reset(n)`` and
+``act(view) -> velocities``. See :mod:`segswarm.policies.base`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from segswarm.policies.base import PolicyConfig, ScriptedPolicy, SwarmView
+from segswarm.policies.florca import FLOrcaConfig, FLOrcaPolicy
+from segswarm.policies.goal import GoalOrcaConfig, GoalOrcaPolicy
+
+POLICIES: dict[str, Any] = {
+    FLOrcaPolicy.name: FLOrcaPolicy,
+    GoalOrcaPolicy.name: GoalOrcaPolicy,
+}
+
+
+def make_policy(name: str, config: PolicyConfig | None = None) -> ScriptedPolicy:
+    """Instantiate the scripted policy registered under ``name``."""
+    if name not in POLICIES:
+        raise ValueError(f"scripted_policy must be one of {sorted(POLICIES)}: got {name!r}")
+    policy: ScriptedPolicy = POLICIES[name](config)
+    return policy
+
+
+__all__ = [
+    "POLICIES",
+    "FLOrcaConfig",
+    "FLOrcaPolicy",
+    "GoalOrcaConfig",
+    "GoalOrcaPolicy",
+    "PolicyConfig",
+    "ScriptedPolicy",
+    "SwarmView",
+    "make_policy",
+]

@@ -1,0 +1,535 @@
+"""Vectorised ORCA (Optimal Reciprocal Collision Avoidance) in numpy.
+
+ORCA (van den Berg, Guy, Lin and Manocha, "Reciprocal n-body collision
+avoidance", ISRR 2011) lets every robot pick, independently and without
+communication, a velocity that is collision-free for at least ``time_horizon``
+seconds, provided every other robot does the same.  For each neighbour ``j``
+robot ``i`` builds the *velocity obstacle* (the set of relative velocities that
+lead to a collision within the time horizon), finds the smallest change ``u``
+of the current relative velocity that leaves it, and takes its share
+(``responsibility``, 1/2 for reciprocal avoidance) of that change.  This gives a
+half-plane of permitted velocities per neighbour.  The new velocity is the one
+closest to the preferred velocity inside the intersection of all half-planes
+and the speed disc; if that intersection is empty, the velocity that minimises
+the largest violation of any half-plane is used instead.
+
+Everything here is vectorised over robots: the only Python loops run over the
+constraint index (at most ``max_neighbors`` iterations), each iteration being an
+array operation over all robots.
+
+API:
+    * :func:`orca_half_planes` -- the ORCA half-planes ``(point, direction,
+      valid)`` of shape ``(n, k, 2)``, ``(n, k, 2)``, ``(n, k)``.
+    * :func:`solve_lp` -- the per-robot 2-D linear program (incremental,
+      exact, with the 3-D minimax fallback for infeasible constraint sets).
+    * :func:`orca_velocities` -- both of the above: new velocities ``(n, 2)``.
+
+Conventions:
+    * A half-plane is a directed line through ``point`` with unit
+      ``direction`` ``d``.  The permitted side is the LEFT of the line (the
+      RVO2 convention): ``v`` is permitted iff ``det(d, point - v) <= 0``, with
+      ``det(a, b) = a[0] * b[1] - a[1] * b[0]``.  ``det(d, point - v)`` is the
+      signed *violation* (penetration depth) of ``v``.
+    * ``responsibility[i, k]`` is the share of the avoidance manoeuvre robot
+      ``i`` takes for neighbour ``neighbors[i, k]``: 0.5 when both robots run
+      ORCA, 1.0 when the neighbour does not react (static obstacle, a learner,
+      a human ...).  The half-plane point is ``v_i + responsibility * u``.
+    * ``neighbors`` holds indices into ``positions``; ``-1`` is padding and a
+      robot listed as its own neighbour is ignored.
+    * Robots that already overlap (centre distance below the combined radius)
+      get a constraint that separates them within one control period ``dt``
+      (projection on the cut-off circle of radius ``combined_radius / dt``).
+    * Coincident robots are given a deterministic separation direction: the
+      robot with the smaller index moves towards ``-x``, the other towards
+      ``+x`` (as if the neighbour with the larger index were a hair to the
+      right).  No random numbers are used anywhere; no output is ever NaN.
+
+Example:
+    Two robots head-on; each deflects to its right and keeps its speed limit.
+
+    >>> import numpy as np
+    >>> from segswarm.policies.orca import orca_velocities
+    >>> pos = np.array([[-2.0, 0.0], [2.0, 0.001]])
+    >>> vel = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    >>> nbrs = np.array([[1], [0]])
+    >>> v = orca_velocities(pos, vel, vel, nbrs, radius=0.15, max_speed=1.0,
+    ...                     time_horizon=3.0, dt=0.1)
+    >>> v.shape
+    (2, 2)
+    >>> bool(v[0, 1] < 0.0 < v[1, 1])  # robot 0 dodges down, robot 1 up
+    True
+    >>> bool(np.all(np.linalg.norm(v, axis=1) <= 1.0 + 1e-12))
+    True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["orca_half_planes", "orca_velocities", "solve_lp"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
+
+#: |det(d_i, d_j)| at or below this treats two unit directions as parallel.
+_PARALLEL_EPS = 1e-10
+#: Squared centre distance below which two robots count as coincident.
+_COINCIDENT_SQ = 1e-20
+#: Substitute centre offset for coincident robots (along +-x).
+_COINCIDENT_SEP = 1e-9
+#: Norms below this are treated as zero.
+_TINY = 1e-12
+
+_TRIL_CACHE: dict[int, BoolArray] = {}
+
+
+def _strict_lower(m: int) -> BoolArray:
+    """Return the cached ``(m, m)`` mask ``[i, j] = j < i``."""
+    mask = _TRIL_CACHE.get(m)
+    if mask is None:
+        mask = np.tri(m, m, -1, dtype=bool)
+        _TRIL_CACHE[m] = mask
+    return mask
+
+
+def _per_robot(value: float | npt.ArrayLike, n: int, name: str) -> FloatArray:
+    """Broadcast a scalar or ``(n,)`` parameter to a float64 ``(n,)`` array."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must be a scalar or have shape ({n},)")
+    return arr
+
+
+# --------------------------------------------------------------------------
+# Half-planes
+# --------------------------------------------------------------------------
+
+
+def _half_planes_xy(
+    positions: FloatArray,
+    velocities: FloatArray,
+    neighbors: IntArray,
+    radius: float | FloatArray,
+    time_horizon: float,
+    dt: float,
+    responsibility: FloatArray | float,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]:
+    """Component-wise ORCA half-planes: ``(px, py, dx, dy, valid)``, each (n, k)."""
+    n = positions.shape[0]
+    k = neighbors.shape[1]
+    if time_horizon <= 0.0 or dt <= 0.0:
+        raise ValueError("time_horizon and dt must be positive")
+    if k == 0 or n == 0:
+        z = np.zeros((n, k))
+        return z, z.copy(), np.ones((n, k)), z.copy(), np.zeros((n, k), dtype=bool)
+    if neighbors.max() >= n:
+        raise ValueError("neighbour index out of range")
+
+    self_idx = np.arange(n)[:, None]
+    valid = (neighbors >= 0) & (neighbors != self_idx)
+    nb = np.where(neighbors >= 0, neighbors, 0)
+
+    pn = positions[nb]
+    vn = velocities[nb]
+    rpx = pn[..., 0] - positions[:, 0:1]
+    rpy = pn[..., 1] - positions[:, 1:2]
+    rvx = velocities[:, 0:1] - vn[..., 0]
+    rvy = velocities[:, 1:2] - vn[..., 1]
+    dist_sq = rpx * rpx + rpy * rpy
+
+    coincident = dist_sq < _COINCIDENT_SQ
+    if coincident.any():
+        # Deterministic tie-break: the neighbour with the larger index is taken
+        # to lie a hair towards +x, so robot i separates towards -x (and the
+        # neighbour, whose own constraint sees the mirror image, towards +x).
+        sep = np.where(nb > self_idx, _COINCIDENT_SEP, -_COINCIDENT_SEP)
+        rpx = np.where(coincident, sep, rpx)
+        rpy = np.where(coincident, 0.0, rpy)
+        dist_sq = rpx * rpx + rpy * rpy
+
+    comb: FloatArray | np.float64
+    if np.ndim(radius) == 0:
+        comb = np.float64(2.0 * float(radius))  # type: ignore[arg-type]
+    else:
+        rad = np.asarray(radius, dtype=np.float64)
+        comb = rad[:, None] + rad[nb]
+    comb_sq = comb * comb
+
+    inv_tau = 1.0 / time_horizon
+    inv_dt = 1.0 / dt
+    overlap = dist_sq <= comb_sq
+    # w = relVel - relPos / tau (relPos / dt when already overlapping).
+    inv: FloatArray | np.float64
+    if overlap.any():
+        inv = np.where(overlap, inv_dt, inv_tau)
+    else:
+        inv = np.float64(inv_tau)
+    wx = rvx - inv * rpx
+    wy = rvy - inv * rpy
+    w_sq = wx * wx + wy * wy
+    dot1 = wx * rpx + wy * rpy
+    # Projection on the cut-off circle (also used when overlapping).
+    circle = ((dot1 < 0.0) & (dot1 * dot1 > comb_sq * w_sq)) | overlap
+
+    w_len = np.sqrt(w_sq)
+    degenerate = circle & (w_len < _TINY)
+    if degenerate.any():
+        # w == 0 (only possible when overlapping): push straight apart.
+        d_len = np.sqrt(dist_sq)
+        wx = np.where(degenerate, -rpx / d_len * _TINY, wx)
+        wy = np.where(degenerate, -rpy / d_len * _TINY, wy)
+        w_len = np.where(degenerate, _TINY, w_len)
+    inv_w = 1.0 / np.maximum(w_len, _TINY)
+    ux_c = wx * inv_w  # unit w
+    uy_c = wy * inv_w
+    scale_c = comb * inv - w_len
+
+    # Projection on the legs of the truncated cone.
+    leg = np.sqrt(np.maximum(dist_sq - comb_sq, 0.0))
+    signed_leg = np.where(rpx * wy - rpy * wx > 0.0, leg, -leg)  # left / right
+    inv_d = 1.0 / dist_sq
+    ldx = (rpx * signed_leg - rpy * comb) * inv_d
+    ldy = (rpx * comb + rpy * signed_leg) * inv_d
+    dot2 = rvx * ldx + rvy * ldy
+
+    dx = np.where(circle, uy_c, ldx)
+    dy = np.where(circle, -ux_c, ldy)
+    ux = np.where(circle, scale_c * ux_c, dot2 * ldx - rvx)
+    uy = np.where(circle, scale_c * uy_c, dot2 * ldy - rvy)
+
+    px = velocities[:, 0:1] + responsibility * ux
+    py = velocities[:, 1:2] + responsibility * uy
+    return px, py, dx, dy, valid
+
+
+def orca_half_planes(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    neighbors: np.ndarray,
+    radius: float | np.ndarray,
+    time_horizon: float,
+    dt: float,
+    responsibility: np.ndarray | float = 0.5,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Compute the ORCA half-planes of every robot against its neighbours.
+
+    Args:
+        positions: ``(n, 2)`` robot centres.
+        velocities: ``(n, 2)`` current velocities.
+        neighbors: ``(n, k)`` integer indices into ``positions``; ``-1`` is
+            padding, and a robot listed as its own neighbour is ignored.
+        radius: robot radius, scalar or ``(n,)``; the combined radius of a
+            pair is ``radius[i] + radius[j]``.
+        time_horizon: ``tau`` in seconds; velocities are collision-free for
+            this long.
+        dt: control period in seconds; overlapping robots get a constraint
+            that separates them within one period.
+        responsibility: scalar or ``(n, k)`` share of the avoidance robot
+            ``i`` takes for each neighbour (0.5 reciprocal, 1.0 when the
+            neighbour does not react).
+
+    Returns:
+        ``(point, direction, valid)`` of shapes ``(n, k, 2)``, ``(n, k, 2)``
+        and ``(n, k)``.  ``direction`` is a unit vector; the permitted side of
+        each line is its left, i.e. ``v`` is permitted iff
+        ``det(direction, point - v) <= 0``.  Invalid (padding) entries have
+        ``point = 0`` and ``direction = (1, 0)``.
+
+    Raises:
+        ValueError: on non-positive ``time_horizon``/``dt``, an out-of-range
+            neighbour index or a mis-shaped ``radius``.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    vel = np.asarray(velocities, dtype=np.float64)
+    nbr = np.asarray(neighbors, dtype=np.int64)
+    rad: float | FloatArray
+    n = pos.shape[0]
+    rad = float(radius) if np.ndim(radius) == 0 else _per_robot(radius, n, "radius")
+    resp = np.asarray(responsibility, dtype=np.float64)
+    px, py, dx, dy, valid = _half_planes_xy(pos, vel, nbr, rad, time_horizon, dt, resp)
+    point = np.stack([np.where(valid, px, 0.0), np.where(valid, py, 0.0)], axis=-1)
+    direction = np.stack([np.where(valid, dx, 1.0), np.where(valid, dy, 0.0)], axis=-1)
+    return point, direction, valid
+
+
+# --------------------------------------------------------------------------
+# Linear programs
+# --------------------------------------------------------------------------
+
+
+def _lp2(
+    px: FloatArray,
+    py: FloatArray,
+    dx: FloatArray,
+    dy: FloatArray,
+    valid: BoolArray,
+    optx: FloatArray,
+    opty: FloatArray,
+    r: FloatArray,
+    direction_opt: bool,
+) -> tuple[FloatArray, FloatArray, IntArray]:
+    """Incremental 2-D LP (linearProgram1/2 of the paper), batched over rows.
+
+    Lines (``(N, m)`` components) are processed in order; whenever the current
+    result violates line ``i``, it is replaced by the optimum of the 1-D LP on
+    line ``i`` subject to lines ``0..i-1`` and the disc ``|v| <= r``.  That 1-D
+    LP does not depend on the current result, so it is solved for every line
+    at once as one ``(N, m, m)`` array operation (the ``j < i`` inner loop of
+    the paper); the sequential pass over ``i`` then only selects.
+
+    With ``direction_opt`` the objective is to go as far as possible along the
+    unit vector ``opt``; otherwise to be as close as possible to ``opt``.
+
+    Returns:
+        ``(rx, ry, fail_at)``: the result and, per row, the index of the line at
+        which the LP became infeasible (``m`` if it never did).  A failed row
+        keeps the result it had before the failing line.
+    """
+    n_rows, m = px.shape
+    # Disc: the 1-D interval [t_left, t_right] along each line.
+    dot = px * dx + py * dy
+    disc = dot * dot + (r * r)[:, None] - (px * px + py * py)
+    fail = disc < 0.0
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    t_left = -dot - sq
+    t_right = -dot + sq
+    if m > 1:
+        # den[., i, j] = det(d_i, d_j); num[., i, j] = det(d_j, p_i - p_j).
+        den = dx[:, :, None] * dy[:, None, :] - dy[:, :, None] * dx[:, None, :]
+        num = dx[:, None, :] * (py[:, :, None] - py[:, None, :]) - dy[:, None, :] * (
+            px[:, :, None] - px[:, None, :]
+        )
+        pair = _strict_lower(m)[None, :, :] & valid[:, None, :]
+        parallel = np.abs(den) <= _PARALLEL_EPS
+        # Parallel line j: line i is either entirely permitted or excluded.
+        fail |= np.any(pair & parallel & (num < 0.0), axis=2)
+        t = num / np.where(parallel, 1.0, den)
+        bound = pair & ~parallel
+        right = np.where(bound & (den > 0.0), t, np.inf).min(axis=2)
+        left = np.where(bound & (den < 0.0), t, -np.inf).max(axis=2)
+        t_right = np.minimum(t_right, right)
+        t_left = np.maximum(t_left, left)
+    fail |= t_left > t_right
+    fail &= valid
+
+    if direction_opt:
+        tt = np.where(optx[:, None] * dx + opty[:, None] * dy > 0.0, t_right, t_left)
+        rx = optx * r
+        ry = opty * r
+    else:
+        tt = dx * (optx[:, None] - px) + dy * (opty[:, None] - py)
+        tt = np.minimum(np.maximum(tt, t_left), t_right)
+        norm_sq = optx * optx + opty * opty
+        shrink = np.where(norm_sq > r * r, r / np.sqrt(np.maximum(norm_sq, _TINY)), 1.0)
+        rx = optx * shrink
+        ry = opty * shrink
+    cx = px + tt * dx
+    cy = py + tt * dy
+
+    # Invalid lines are never violated.
+    threshold = np.where(valid, 0.0, np.inf)
+    fail_cols: list[bool] = np.asarray(fail.any(axis=0)).tolist()
+    fail_at = np.full(n_rows, m, dtype=np.int64)
+    alive: BoolArray | None = None
+    for i in range(m):
+        viol = dx[:, i] * (py[:, i] - ry) - dy[:, i] * (px[:, i] - rx)
+        upd = viol > threshold[:, i]
+        if alive is not None:
+            upd &= alive
+        if fail_cols[i]:
+            new_fail = upd & fail[:, i]
+            if new_fail.any():
+                fail_at[new_fail] = i
+                alive = ~new_fail if alive is None else alive & ~new_fail
+                upd &= ~new_fail
+        rx = np.where(upd, cx[:, i], rx)
+        ry = np.where(upd, cy[:, i], ry)
+    return rx, ry, fail_at
+
+
+def _lp3(
+    px: FloatArray,
+    py: FloatArray,
+    dx: FloatArray,
+    dy: FloatArray,
+    valid: BoolArray,
+    begin: IntArray,
+    rx: FloatArray,
+    ry: FloatArray,
+    r: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Minimax fallback (linearProgram3 of the paper), batched over rows.
+
+    Minimises the largest violation ``det(d_l, p_l - v)`` over all lines within
+    the disc ``|v| <= r``, as an incremental 3-D LP: lines ``begin..m-1`` are
+    visited in order and, when line ``i`` is violated by more than the current
+    minimax value, ``v`` is re-optimised on the plane "violation = violation of
+    line i" by a directional 2-D LP over the lines ``j < i`` projected onto it
+    (the bisectors of lines ``i`` and ``j``), maximising progress along the
+    inward normal of line ``i``.  The projected LPs of all ``i`` are
+    independent of the current point and are solved in one batch.
+    """
+    n_rows, m = px.shape
+    # Projected lines for every (i, j), j < i.
+    dxi, dyi = dx[:, :, None], dy[:, :, None]
+    dxj, dyj = dx[:, None, :], dy[:, None, :]
+    pxi, pyi = px[:, :, None], py[:, :, None]
+    pxj, pyj = px[:, None, :], py[:, None, :]
+    den = dxi * dyj - dyi * dxj
+    parallel = np.abs(den) <= _PARALLEL_EPS
+    same_dir = (dxi * dxj + dyi * dyj) > 0.0
+    keep = _strict_lower(m)[None, :, :] & valid[:, None, :] & ~(parallel & same_dir)
+    num = dxj * (pyi - pyj) - dyj * (pxi - pxj)
+    t = num / np.where(parallel, 1.0, den)
+    qx = np.where(parallel, 0.5 * (pxi + pxj), pxi + t * dxi)
+    qy = np.where(parallel, 0.5 * (pyi + pyj), pyi + t * dyi)
+    ex = dxj - dxi
+    ey = dyj - dyi
+    e_len = np.sqrt(ex * ex + ey * ey)
+    inv_e = 1.0 / np.where(e_len > _TINY, e_len, 1.0)
+    ex = ex * inv_e
+    ey = ey * inv_e
+
+    sub_x, sub_y, sub_fail = _lp2(
+        qx.reshape(n_rows * m, m),
+        qy.reshape(n_rows * m, m),
+        ex.reshape(n_rows * m, m),
+        ey.reshape(n_rows * m, m),
+        keep.reshape(n_rows * m, m),
+        -dy.reshape(-1),
+        dx.reshape(-1),
+        np.repeat(r, m),
+        True,
+    )
+    sub_x = sub_x.reshape(n_rows, m)
+    sub_y = sub_y.reshape(n_rows, m)
+    sub_ok = sub_fail.reshape(n_rows, m) >= m
+
+    distance = np.zeros(n_rows)
+    for i in range(int(begin.min()), m):
+        viol = dx[:, i] * (py[:, i] - ry) - dy[:, i] * (px[:, i] - rx)
+        trig = (viol > distance) & valid[:, i] & (begin <= i)
+        if not trig.any():
+            continue
+        # A (numerically) failed projected LP keeps the previous point.
+        upd = trig & sub_ok[:, i]
+        rx = np.where(upd, sub_x[:, i], rx)
+        ry = np.where(upd, sub_y[:, i], ry)
+        new_dist = dx[:, i] * (py[:, i] - ry) - dy[:, i] * (px[:, i] - rx)
+        distance = np.where(trig, new_dist, distance)
+    return rx, ry
+
+
+def _solve_lp_xy(
+    px: FloatArray,
+    py: FloatArray,
+    dx: FloatArray,
+    dy: FloatArray,
+    valid: BoolArray,
+    pref: FloatArray,
+    r: FloatArray,
+) -> FloatArray:
+    """Component-wise :func:`solve_lp`; returns ``(n, 2)``."""
+    rx, ry, fail_at = _lp2(px, py, dx, dy, valid, pref[:, 0], pref[:, 1], r, False)
+    m = px.shape[1]
+    failed = fail_at < m
+    if failed.any():
+        idx = np.flatnonzero(failed)
+        fx, fy = _lp3(
+            px[idx], py[idx], dx[idx], dy[idx], valid[idx], fail_at[idx],
+            rx[idx], ry[idx], r[idx],
+        )  # fmt: skip
+        rx = rx.copy()
+        ry = ry.copy()
+        rx[idx] = fx
+        ry[idx] = fy
+    out = np.empty((px.shape[0], 2))
+    out[:, 0] = rx
+    out[:, 1] = ry
+    return out
+
+
+def solve_lp(
+    point: np.ndarray,
+    direction: np.ndarray,
+    valid: np.ndarray,
+    pref_velocity: np.ndarray,
+    max_speed: float | np.ndarray,
+) -> np.ndarray:
+    """Solve every robot's ORCA linear program.
+
+    For each robot, returns the velocity closest to ``pref_velocity`` inside
+    the disc ``|v| <= max_speed`` that satisfies all valid half-planes
+    (``det(direction, point - v) <= 0``).  The half-planes are processed in
+    order by the exact incremental algorithm of the paper.  When they are
+    infeasible together with the disc, returns the velocity within the disc
+    that minimises the maximum violation ``max_l det(direction_l, point_l -
+    v)`` (the paper's 3-D LP fallback); only robots whose LP failed pay for
+    it.
+
+    Args:
+        point: ``(n, m, 2)`` a point on each line.
+        direction: ``(n, m, 2)`` unit direction of each line.
+        valid: ``(n, m)`` bool; invalid lines are ignored.
+        pref_velocity: ``(n, 2)`` preferred velocities.
+        max_speed: scalar or ``(n,)`` positive speed limits.
+
+    Returns:
+        ``(n, 2)`` velocities, each of norm at most ``max_speed`` (up to
+        rounding).
+    """
+    pt = np.asarray(point, dtype=np.float64)
+    di = np.asarray(direction, dtype=np.float64)
+    ok = np.asarray(valid, dtype=bool)
+    pref = np.asarray(pref_velocity, dtype=np.float64)
+    r = _per_robot(max_speed, pref.shape[0], "max_speed")
+    return _solve_lp_xy(pt[..., 0], pt[..., 1], di[..., 0], di[..., 1], ok, pref, r)
+
+
+def orca_velocities(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    pref_velocities: np.ndarray,
+    neighbors: np.ndarray,
+    radius: float | np.ndarray,
+    max_speed: float | np.ndarray,
+    time_horizon: float,
+    dt: float,
+    responsibility: np.ndarray | float = 0.5,
+) -> np.ndarray:
+    """Compute collision-free velocities: :func:`orca_half_planes` + :func:`solve_lp`.
+
+    Args:
+        positions: ``(n, 2)`` robot centres.
+        velocities: ``(n, 2)`` current velocities.
+        pref_velocities: ``(n, 2)`` preferred velocities.
+        neighbors: ``(n, k)`` neighbour indices, ``-1`` padding.
+        radius: robot radius, scalar or ``(n,)``.
+        max_speed: speed limit, scalar or ``(n,)``.
+        time_horizon: ``tau`` in seconds.
+        dt: control period in seconds.
+        responsibility: scalar or ``(n, k)`` share of avoidance (0.5
+            reciprocal, 1.0 against non-reacting neighbours).
+
+    Returns:
+        ``(n, 2)`` new velocities.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    vel = np.asarray(velocities, dtype=np.float64)
+    nbr = np.asarray(neighbors, dtype=np.int64)
+    pref = np.asarray(pref_velocities, dtype=np.float64)
+    n = pos.shape[0]
+    rad: float | FloatArray
+    rad = float(radius) if np.ndim(radius) == 0 else _per_robot(radius, n, "radius")
+    r = _per_robot(max_speed, n, "max_speed")
+    resp = (
+        float(responsibility)
+        if np.ndim(responsibility) == 0
+        else np.asarray(responsibility, dtype=np.float64)
+    )
+    px, py, dx, dy, valid = _half_planes_xy(pos, vel, nbr, rad, time_horizon, dt, resp)
+    return _solve_lp_xy(px, py, dx, dy, valid, pref, r)
