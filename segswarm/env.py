@@ -345,6 +345,11 @@ class SegregationEnv(ParallelEnv):
     # -- read-only views for policies, metrics and rendering --------------------
 
     @property
+    def episode_over(self) -> bool:
+        """True once every learner finished, or at ``max_steps``: call reset()."""
+        return bool(self._world is None or self._episode_over)
+
+    @property
     def positions(self) -> np.ndarray:
         """(n, 2) robot positions (a copy)."""
         return self._require_world().positions.copy()

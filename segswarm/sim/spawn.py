@@ -14,6 +14,7 @@ the centre, with jitter, so that no two robots are closer than ``spawn_spacing``
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -129,6 +130,10 @@ def _as_array(name: str, value: Any, shape: tuple[int, ...], kind: str) -> np.nd
 RESET_OPTIONS = ("positions", "groups", "goals", "learner_robots")
 
 
+class UnknownOptionWarning(UserWarning):
+    """A ``reset`` option key segswarm does not know (a typo?)."""
+
+
 def scene_from_options(
     cfg: SegregationConfig, options: dict[str, Any], rng: np.random.Generator
 ) -> tuple[Scene, np.ndarray | None]:
@@ -142,8 +147,14 @@ def scene_from_options(
     """
     for key in options:
         if key not in RESET_OPTIONS:
-            raise ValueError(
-                f"unknown reset option {key!r} (valid: {', '.join(RESET_OPTIONS)})"
+            # A warning, not an error: PettingZoo's own API checker passes junk
+            # options and expects reset to accept them. Make it strict with
+            # warnings.simplefilter("error", UnknownOptionWarning).
+            warnings.warn(
+                f"unknown reset option {key!r} ignored (valid: "
+                f"{', '.join(RESET_OPTIONS)})",
+                UnknownOptionWarning,
+                stacklevel=3,
             )
     n, m = cfg.n_robots, cfg.n_groups
     base = spawn(cfg, rng)

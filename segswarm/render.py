@@ -1,0 +1,146 @@
+"""Rendering in the look of the paper's Figure 2 (pygame, optional, read-only).
+
+Groups are drawn in distinct colours, learners in black, each group's goal as a
+square in its colour, the learners' sensing regions (σ1 disc, σ2 ring, sector
+lines) shaded, and the step counter in a corner. ``rgb_array`` works headless;
+``human`` opens a window. pygame is imported lazily: install ``segswarm[render]``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from segswarm.config import SegregationConfig
+from segswarm.sim.spawn import group_disc_radius, layout_centres
+
+PALETTE = (
+    (46, 160, 67),  # green
+    (214, 39, 40),  # red
+    (31, 119, 180),  # blue
+    (255, 187, 0),  # yellow
+    (148, 103, 189),  # purple
+    (255, 127, 14),  # orange
+    (23, 190, 207),  # cyan
+    (227, 119, 194),  # pink
+    (140, 86, 75),  # brown
+    (127, 127, 127),  # grey
+)
+
+
+def group_colour(g: int) -> tuple[int, int, int]:
+    """Colour of group g (cycled, shaded darker every full cycle)."""
+    base = PALETTE[g % len(PALETTE)]
+    shade = 0.75 ** (g // len(PALETTE))
+    return (int(base[0] * shade), int(base[1] * shade), int(base[2] * shade))
+
+
+def _import_pygame() -> Any:
+    try:
+        import pygame
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError(
+            "rendering needs pygame: install it with pip install 'segswarm[render]'"
+        ) from exc
+    return pygame
+
+
+class Renderer:
+    """Draws snapshots of a :class:`segswarm.env.SegregationEnv`.
+
+    Args:
+        config: The env's config (fixes the arena extent and sensor geometry).
+        mode: ``"rgb_array"`` or ``"human"``.
+        fps: Frame rate of the human window.
+        size: Frame width and height in pixels.
+    """
+
+    def __init__(
+        self, config: SegregationConfig, mode: str, fps: int = 10, size: int = 640
+    ) -> None:
+        self.pygame = _import_pygame()
+        self.config = config
+        self.mode = mode
+        self.fps = fps
+        self.size = size
+        centres, goals = layout_centres(config)
+        rho = group_disc_radius(config.robots_per_group, config.spawn_spacing)
+        self.extent = float(np.abs(np.concatenate([centres, goals])).max() + rho + 1.0)
+        self.window: Any = None
+        self.clock: Any = None
+        if mode == "rgb_array":
+            # A headless machine has no display; pygame draws onto plain surfaces.
+            os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+        self.pygame.font.init()
+        self.font = self.pygame.font.Font(None, 22)
+
+    def _px(self, xy: np.ndarray) -> np.ndarray:
+        scale = self.size / (2 * self.extent)
+        out = np.empty_like(xy, dtype=np.float64)
+        out[..., 0] = (xy[..., 0] + self.extent) * scale
+        out[..., 1] = (self.extent - xy[..., 1]) * scale
+        return out
+
+    def draw(self, snap: dict[str, Any]) -> np.ndarray | None:
+        """Draw one snapshot; return an (H, W, 3) uint8 array in ``rgb_array``."""
+        pg = self.pygame
+        cfg = self.config
+        scale = self.size / (2 * self.extent)
+        surf = pg.Surface((self.size, self.size))
+        surf.fill((255, 255, 255))
+        shade = pg.Surface((self.size, self.size), pg.SRCALPHA)
+        for r in snap["learners"]:
+            c = self._px(snap["positions"][r])
+            pg.draw.circle(shade, (0, 0, 0, 28), c, cfg.r2 * scale)
+            pg.draw.circle(shade, (0, 0, 0, 40), c, cfg.r1 * scale)
+            for j in range(cfg.n_sectors):
+                ang = -math.pi + j * 2 * math.pi / cfg.n_sectors
+                end = snap["positions"][r] + cfg.r2 * np.array([math.cos(ang), math.sin(ang)])
+                pg.draw.line(shade, (0, 0, 0, 70), c, self._px(end), 1)
+        surf.blit(shade, (0, 0))
+        half = max(4.0, 0.25 * scale)
+        for g, goal in enumerate(snap["goals"]):
+            x, y = self._px(goal)
+            pg.draw.rect(surf, group_colour(g), pg.Rect(x - half, y - half, 2 * half, 2 * half))
+        rad = max(2.0, cfg.robot_radius * scale)
+        learners = set(np.asarray(snap["learners"]).tolist())
+        for i, (p, g) in enumerate(zip(self._px(snap["positions"]), snap["groups"], strict=True)):
+            colour = (0, 0, 0) if i in learners else group_colour(int(g))
+            pg.draw.circle(surf, colour, p, rad)
+        label = self.font.render(f"step {snap['step']}", True, (0, 0, 0))
+        surf.blit(label, (8, 8))
+        if self.mode == "human":
+            if self.window is None:
+                pg.display.init()
+                self.window = pg.display.set_mode((self.size, self.size))
+                pg.display.set_caption("segswarm")
+                self.clock = pg.time.Clock()
+            self.window.blit(surf, (0, 0))
+            pg.event.pump()
+            pg.display.flip()
+            self.clock.tick(self.fps)
+            return None
+        return np.transpose(pg.surfarray.array3d(surf), (1, 0, 2)).copy()
+
+    def close(self) -> None:
+        """Close the window of ``human`` mode."""
+        if self.window is not None:
+            self.pygame.display.quit()
+            self.window = None
+
+
+def write_gif(frames: Sequence[np.ndarray], path: str, fps: int = 10) -> None:
+    """Write frames to an animated GIF atomically (imageio, ``segswarm[render]``)."""
+    try:
+        import imageio.v3 as iio
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError(
+            "writing GIFs needs imageio: install it with pip install 'segswarm[render]'"
+        ) from exc
+    tmp = f"{path}.tmp.gif"
+    iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000 / fps, loop=0)
+    os.replace(tmp, path)

@@ -1,0 +1,104 @@
+"""PettingZoo's and Gymnasium's own checkers, registration, spaces."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pettingzoo
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import api_test, parallel_api_test, render_test, seed_test, state_test
+from pettingzoo.utils.conversions import parallel_to_aec
+
+import segswarm
+
+SETUPS = [
+    dict(n_groups=2, robots_per_group=5),
+    dict(n_groups=3, robots_per_group=4, n_learners=3, observation="paper+goal"),
+    dict(n_groups=1, robots_per_group=3, sensing="global", layout="line"),
+]
+
+
+@pytest.mark.parametrize("kw", SETUPS, ids=lambda kw: "-".join(f"{v}" for v in kw.values()))
+def test_parallel_api(kw):
+    parallel_api_test(segswarm.parallel_env(max_steps=150, **kw), num_cycles=300)
+
+
+@pytest.mark.parametrize("kw", SETUPS[:2], ids=["2x5", "3x4-3l"])
+def test_aec_api(kw):
+    api_test(segswarm.env(max_steps=150, **kw), num_cycles=300)
+
+
+def test_seed_test_aec():
+    seed_test(lambda: segswarm.env(n_groups=2, robots_per_group=5, max_steps=100), num_cycles=200)
+
+
+def test_render_test():
+    render_test(lambda render_mode=None: segswarm.env(render_mode=render_mode, max_steps=20))
+
+
+def test_state_test():
+    state_test(segswarm.env(n_learners=2), segswarm.parallel_env(n_learners=2), num_cycles=20)
+
+
+def test_gymnasium_check_env():
+    env = gymnasium.make("segswarm/Segregation-v0", max_steps=100)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_registry_make_parallel_and_gymnasium():
+    par = pettingzoo.make("parallel", "segswarm/Segregation-v0", n_groups=3, robots_per_group=4)
+    assert isinstance(par, segswarm.SegregationEnv)
+    assert par.config.n_robots == 12
+    gym_env = gymnasium.make("segswarm/Segregation-v0", n_groups=3, robots_per_group=4)
+    obs, info = gym_env.reset(seed=3)
+    assert obs.shape == (16,)
+    assert set(info) == set(segswarm.env.__globals__["INFO_KEYS"])
+    obs2, rew, term, trunc, info = gym_env.step(8)
+    assert gym_env.observation_space.contains(obs2)
+    assert isinstance(rew, float)
+
+
+def test_gym_view_rejects_many_learners():
+    with pytest.raises(ValueError, match="n_learners"):
+        segswarm.SegregationGymEnv(n_learners=2)
+
+
+def test_spaces_and_state_shape():
+    env = segswarm.parallel_env(n_groups=3, robots_per_group=4, n_learners=2)
+    obs, infos = env.reset(seed=0)
+    assert env.agents == ["learner_0", "learner_1"]
+    assert env.action_space("learner_0") == gymnasium.spaces.Discrete(9)
+    space = env.observation_space("learner_1")
+    assert space.shape == (16,) and space.high[0] == 11
+    for a in env.agents:
+        assert space.contains(obs[a])
+    st = env.state()
+    assert st.shape == (12, 7) == env.state_space.shape
+    assert st.dtype == np.float32
+    assert np.array_equal(st[:, 4:].sum(1), np.ones(12))
+    assert np.array_equal(st[:, 4:].argmax(1), env.groups)
+    assert np.allclose(st[:, :2], env.positions)
+
+
+def test_aec_conversion_keeps_agents():
+    aec = parallel_to_aec(segswarm.parallel_env(n_learners=2))
+    aec.reset(seed=1)
+    assert aec.agents == ["learner_0", "learner_1"]
+
+
+def test_zero_learners_runs_scripted_swarm():
+    env = segswarm.parallel_env(n_learners=0, max_steps=30)
+    obs, infos = env.reset(seed=0)
+    assert obs == {} and infos == {} and env.agents == []
+    p0 = env.positions
+    for _ in range(30):
+        out = env.step({})
+        assert out == ({}, {}, {}, {}, {})
+    assert np.linalg.norm(env.positions - p0, axis=1).mean() > 1.0
+    assert env.episode_over
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step({})
+    env.reset(seed=1)
+    env.step({})
+    assert env.step_count == 1
