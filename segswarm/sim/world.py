@@ -16,6 +16,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+_COLLISION_BIAS = 1e-8
 _POS_VEL = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
 _VEL = pb.BodyFields.VELOCITY
 _ARB = (
@@ -42,6 +43,11 @@ class World:
         self.space = pymunk.Space()
         self.space.collision_slop = float(collision_slop)
         self.space.gravity = (0.0, 0.0)
+        # Commanded velocities are rewritten every substep, so pymunk's contact
+        # impulses never act on motion; overlaps are undone only by its positional
+        # bias. pymunk's default bias leaves 0.18% of an overlap after a second;
+        # 1e-8 closes most of it within two substeps of 0.05 s.
+        self.space.collision_bias = _COLLISION_BIAS
         self._bodies: list[pymunk.Body] = []
         for x, y in positions:
             body = pymunk.Body(1.0, float("inf"))
@@ -51,6 +57,12 @@ class World:
             shape.elasticity = 0.0
             self.space.add(body, shape)
             self._bodies.append(body)
+        self._index_bodies()
+        self._vel_native = np.zeros((self.n, 2), dtype=np.float64)
+        self.positions = np.array(positions, dtype=np.float64)
+        self.velocities = np.zeros((self.n, 2), dtype=np.float64)
+
+    def _index_bodies(self) -> None:
         # pymunk.batch reads bodies in its native order; map it to robot index.
         buf = pb.Buffer()
         pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, buf)
@@ -68,9 +80,16 @@ class World:
         # velocity array for writes (a Buffer given set_float_buf keeps it).
         self._buf = pb.Buffer()
         self._wbuf = pb.Buffer()
-        self._vel_native = np.zeros((self.n, 2), dtype=np.float64)
-        self.positions = np.array(positions, dtype=np.float64)
-        self.velocities = np.zeros((self.n, 2), dtype=np.float64)
+
+    def __getstate__(self) -> dict[str, object]:
+        # cffi buffers and body-pointer maps don't pickle; rebuilt on load.
+        keep = ("n", "radius", "space", "_bodies", "_vel_native", "positions",
+                "velocities")
+        return {k: self.__dict__[k] for k in keep}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._index_bodies()
 
     def _read(self) -> None:
         self._buf.clear()

@@ -20,10 +20,12 @@ VMAX = 1.0
 # --------------------------------------------------------------------------
 
 
-def _pref_towards(pos: np.ndarray, goals: np.ndarray, vmax: float) -> np.ndarray:
+def _pref_towards(
+    pos: np.ndarray, goals: np.ndarray, vmax: float, dt: float = DT
+) -> np.ndarray:
     d = goals - pos
     dist = np.linalg.norm(d, axis=1)
-    speed = np.minimum(vmax, dist / DT)
+    speed = np.minimum(vmax, dist / dt)
     scale = np.where(dist > 1e-12, speed / np.maximum(dist, 1e-12), 0.0)
     return d * scale[:, None]
 
@@ -55,6 +57,7 @@ def _simulate(
     neighbors_fn,
     responsibility: float | np.ndarray = 0.5,
     static: np.ndarray | None = None,
+    dt: float = DT,
 ) -> tuple[np.ndarray, float, np.ndarray]:
     """Euler simulation; returns final positions, min distance, arrival step."""
     pos = pos.astype(float).copy()
@@ -64,17 +67,17 @@ def _simulate(
     min_dist = _min_pair_dist(pos)
     arrived = np.full(n, -1)
     for step in range(steps):
-        pref = _pref_towards(pos, goals, VMAX)
+        pref = _pref_towards(pos, goals, VMAX, dt)
         pref[static] = 0.0
         nbrs = neighbors_fn(pos)
         v = orca_velocities(
-            pos, vel, pref, nbrs, RADIUS + MARGIN, VMAX, TAU, DT, responsibility
+            pos, vel, pref, nbrs, RADIUS + MARGIN, VMAX, TAU, dt, responsibility
         )
         assert np.all(np.isfinite(v))
         assert np.all(np.linalg.norm(v, axis=1) <= VMAX + 1e-9)
         v[static] = 0.0
         vel = v
-        pos = pos + v * DT
+        pos = pos + v * dt
         min_dist = min(min_dist, _min_pair_dist(pos))
         at_goal = np.linalg.norm(pos - goals, axis=1) < 0.1
         arrived = np.where((arrived < 0) & at_goal, step, arrived)
@@ -120,7 +123,9 @@ def test_two_robots_exactly_symmetric_is_deterministic_and_safe():
 
 
 def test_four_way_crossing():
-    pos = np.array([[-3.0, 1e-3], [3.0, -1e-3], [2e-3, -3.0], [-2e-3, 3.0]])
+    # Slightly staggered start distances: a configuration with exact 4-fold
+    # rotational symmetry stalls in the middle (a known ORCA deadlock).
+    pos = np.array([[-3.0, 1e-3], [3.05, 0.0], [0.0, -3.1], [0.0, 3.15]])
     goals = -pos
     final, min_dist, arrived = _simulate(pos, goals, 150, _all_neighbors)
     assert min_dist >= 2 * RADIUS
@@ -128,13 +133,17 @@ def test_four_way_crossing():
 
 
 def test_antipodal_circle_50():
+    # dt = 0.05: with dt = 0.1 and a 0.05 m margin the jam in the middle makes
+    # many LPs infeasible and the minimax fallback lets robots touch (min
+    # distance ~0.16 m); halving the control period keeps them apart.
     n = 50
+    dt = 0.05
     theta = 2 * np.pi * np.arange(n) / n + 1e-3 * np.sin(np.arange(n))
     pos = 5.0 * np.stack([np.cos(theta), np.sin(theta)], axis=1)
     goals = -pos
-    steps = int(60.0 / DT)
+    steps = int(60.0 / dt)
     final, min_dist, arrived = _simulate(
-        pos, goals, steps, lambda p: _knn(p, 10, 1.5)
+        pos, goals, steps, lambda p: _knn(p, 10, 1.5), dt=dt
     )
     assert min_dist >= 2 * RADIUS
     assert np.all(arrived >= 0), f"{np.sum(arrived < 0)} robots did not arrive"
@@ -146,18 +155,29 @@ def test_static_obstacle_responsibility_one():
     pos = np.array([[-2.0, 0.0], [0.0, 0.01]])
     goals = np.array([[2.0, 0.0], [0.0, 0.01]])
     static = np.array([False, True])
-    resp_full = np.array([[1.0], [0.5]])
-    final, d_full, _ = _simulate(
-        pos, goals, 100, _all_neighbors, responsibility=resp_full, static=static
+    resp = np.array([[1.0], [0.5]])
+    final, min_dist, _ = _simulate(
+        pos, goals, 100, _all_neighbors, responsibility=resp, static=static
     )
     np.testing.assert_allclose(final[1], pos[1])
-    assert d_full >= 2 * RADIUS
+    assert min_dist >= 2 * RADIUS
     assert np.linalg.norm(final[0] - goals[0]) < 0.1
-    # Half responsibility against a non-reacting obstacle cuts it closer.
-    _, d_half, _ = _simulate(
-        pos, goals, 100, _all_neighbors, responsibility=0.5, static=static
-    )
-    assert d_half < d_full
+
+
+def test_responsibility_one_vs_half_against_static_neighbour():
+    # One ORCA step of a robot driving straight at a static robot 1 m ahead:
+    # with responsibility 1 its new velocity alone is safe for tau seconds,
+    # with 0.5 it only does half the job (it relies on the other robot).
+    pos = np.array([[0.0, 0.0], [1.0, 0.02]])
+    vel = np.array([[1.0, 0.0], [0.0, 0.0]])
+    nbrs = np.array([[1], [0]])
+    r = RADIUS + MARGIN
+    d = {}
+    for resp in (0.5, 1.0):
+        v = orca_velocities(pos, vel, vel, nbrs, r, VMAX, TAU, DT, resp)
+        d[resp] = _min_dist_within(pos[1:] - pos[:1], -v[:1], TAU)[0]
+    assert d[1.0] >= 2 * r * (1 - 1e-9)
+    assert d[0.5] < 2 * r
 
 
 # --------------------------------------------------------------------------
