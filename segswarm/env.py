@@ -552,7 +552,12 @@ class SegregationEnv(ParallelEnv):
 
 def _parse_action(agent: str, value: Any, n_act: int) -> int:
     arr = np.asarray(value)
-    if arr.size != 1 or arr.dtype == object:
+    if arr.dtype == object or arr.dtype.kind in "USV":
+        raise TypeError(
+            f"action for {agent!r} must be an int in [0, {n_act}): "
+            f"got {type(value).__name__} {value!r}"
+        )
+    if arr.size != 1:
         raise ValueError(f"action for {agent!r} must be one int in [0, {n_act}): got {value!r}")
     if arr.dtype == bool:
         raise TypeError(f"action for {agent!r} must be an int in [0, {n_act}), not a bool")

@@ -85,11 +85,11 @@ _TINY = 1e-12
 _TRIL_CACHE: dict[int, BoolArray] = {}
 
 
-def _strict_lower(m: int) -> BoolArray:
-    """Return the cached ``(m, m)`` mask ``[i, j] = j < i``."""
+def _strict_upper(m: int) -> BoolArray:
+    """Return the cached ``(m, m)`` mask ``[j, i] = j < i``."""
     mask = _TRIL_CACHE.get(m)
     if mask is None:
-        mask = np.tri(m, m, -1, dtype=bool)
+        mask = np.tri(m, m, -1, dtype=bool).T.copy()
         _TRIL_CACHE[m] = mask
     return mask
 
@@ -112,33 +112,37 @@ def _per_robot(value: float | npt.ArrayLike, n: int, name: str) -> FloatArray:
 def _half_planes_xy(
     positions: FloatArray,
     velocities: FloatArray,
-    neighbors: IntArray,
+    neighbors_t: IntArray,
     radius: float | FloatArray,
     time_horizon: float,
     dt: float,
-    responsibility: FloatArray | float,
+    responsibility_t: FloatArray | float,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]:
-    """Component-wise ORCA half-planes: ``(px, py, dx, dy, valid)``, each (n, k)."""
-    n = positions.shape[0]
-    k = neighbors.shape[1]
+    """Component-wise ORCA half-planes in line-major layout.
+
+    ``neighbors_t`` and ``responsibility_t`` (if an array) are ``(k, n)``, the
+    transposes of the public ``(n, k)`` arrays; the returned ``(px, py, dx,
+    dy, valid)`` are ``(k, n)`` too, so that per-line slices are contiguous.
+    """
+    k, n = neighbors_t.shape
     if time_horizon <= 0.0 or dt <= 0.0:
         raise ValueError("time_horizon and dt must be positive")
     if k == 0 or n == 0:
-        z = np.zeros((n, k))
-        return z, z.copy(), np.ones((n, k)), z.copy(), np.zeros((n, k), dtype=bool)
-    if neighbors.max() >= n:
+        z = np.zeros((k, n))
+        return z, z.copy(), np.ones((k, n)), z.copy(), np.zeros((k, n), dtype=bool)
+    if neighbors_t.max() >= n:
         raise ValueError("neighbour index out of range")
 
-    self_idx = np.arange(n)[:, None]
-    valid = (neighbors >= 0) & (neighbors != self_idx)
-    nb = np.where(neighbors >= 0, neighbors, 0)
+    self_idx = np.arange(n)
+    valid = (neighbors_t >= 0) & (neighbors_t != self_idx)
+    nb = np.where(neighbors_t >= 0, neighbors_t, 0)
 
-    pn = positions[nb]
-    vn = velocities[nb]
-    rpx = pn[..., 0] - positions[:, 0:1]
-    rpy = pn[..., 1] - positions[:, 1:2]
-    rvx = velocities[:, 0:1] - vn[..., 0]
-    rvy = velocities[:, 1:2] - vn[..., 1]
+    x, y = positions[:, 0], positions[:, 1]
+    vx, vy = velocities[:, 0], velocities[:, 1]
+    rpx = x[nb] - x
+    rpy = y[nb] - y
+    rvx = vx - vx[nb]
+    rvy = vy - vy[nb]
     dist_sq = rpx * rpx + rpy * rpy
 
     coincident = dist_sq < _COINCIDENT_SQ
@@ -156,16 +160,15 @@ def _half_planes_xy(
         comb = np.float64(2.0 * float(radius))  # type: ignore[arg-type]
     else:
         rad = np.asarray(radius, dtype=np.float64)
-        comb = rad[:, None] + rad[nb]
+        comb = rad + rad[nb]
     comb_sq = comb * comb
 
     inv_tau = 1.0 / time_horizon
-    inv_dt = 1.0 / dt
     overlap = dist_sq <= comb_sq
     # w = relVel - relPos / tau (relPos / dt when already overlapping).
     inv: FloatArray | np.float64
     if overlap.any():
-        inv = np.where(overlap, inv_dt, inv_tau)
+        inv = np.where(overlap, 1.0 / dt, inv_tau)
     else:
         inv = np.float64(inv_tau)
     wx = rvx - inv * rpx
@@ -173,7 +176,8 @@ def _half_planes_xy(
     w_sq = wx * wx + wy * wy
     dot1 = wx * rpx + wy * rpy
     # Projection on the cut-off circle (also used when overlapping).
-    circle = ((dot1 < 0.0) & (dot1 * dot1 > comb_sq * w_sq)) | overlap
+    circle = (dot1 < 0.0) & (dot1 * dot1 > comb_sq * w_sq)
+    circle |= overlap
 
     w_len = np.sqrt(w_sq)
     degenerate = circle & (w_len < _TINY)
@@ -201,8 +205,8 @@ def _half_planes_xy(
     ux = np.where(circle, scale_c * ux_c, dot2 * ldx - rvx)
     uy = np.where(circle, scale_c * uy_c, dot2 * ldy - rvy)
 
-    px = velocities[:, 0:1] + responsibility * ux
-    py = velocities[:, 1:2] + responsibility * uy
+    px = vx + responsibility_t * ux
+    py = vy + responsibility_t * uy
     return px, py, dx, dy, valid
 
 
@@ -249,11 +253,21 @@ def orca_half_planes(
     rad: float | FloatArray
     n = pos.shape[0]
     rad = float(radius) if np.ndim(radius) == 0 else _per_robot(radius, n, "radius")
-    resp = np.asarray(responsibility, dtype=np.float64)
-    px, py, dx, dy, valid = _half_planes_xy(pos, vel, nbr, rad, time_horizon, dt, resp)
-    point = np.stack([np.where(valid, px, 0.0), np.where(valid, py, 0.0)], axis=-1)
-    direction = np.stack([np.where(valid, dx, 1.0), np.where(valid, dy, 0.0)], axis=-1)
-    return point, direction, valid
+    px, py, dx, dy, valid = _half_planes_xy(
+        pos, vel, nbr.T, rad, time_horizon, dt, _responsibility_t(responsibility)
+    )
+    point = np.stack([np.where(valid, px, 0.0).T, np.where(valid, py, 0.0).T], axis=-1)
+    direction = np.stack(
+        [np.where(valid, dx, 1.0).T, np.where(valid, dy, 0.0).T], axis=-1
+    )
+    return point, direction, valid.T.copy()
+
+
+def _responsibility_t(responsibility: np.ndarray | float) -> FloatArray | float:
+    """Scalar responsibility as float, an ``(n, k)`` array as its ``(k, n)`` view."""
+    if np.ndim(responsibility) == 0:
+        return float(responsibility)  # type: ignore[arg-type]
+    return np.asarray(responsibility, dtype=np.float64).T
 
 
 # --------------------------------------------------------------------------
@@ -274,12 +288,13 @@ def _lp2(
 ) -> tuple[FloatArray, FloatArray, IntArray]:
     """Incremental 2-D LP (linearProgram1/2 of the paper), batched over rows.
 
-    Lines (``(N, m)`` components) are processed in order; whenever the current
-    result violates line ``i``, it is replaced by the optimum of the 1-D LP on
-    line ``i`` subject to lines ``0..i-1`` and the disc ``|v| <= r``.  That 1-D
-    LP does not depend on the current result, so it is solved for every line
-    at once as one ``(N, m, m)`` array operation (the ``j < i`` inner loop of
-    the paper); the sequential pass over ``i`` then only selects.
+    Line arrays are line-major, ``(m, N)`` (line index first, rows last).
+    Lines are processed in order; whenever the current result violates line
+    ``i``, it is replaced by the optimum of the 1-D LP on line ``i`` subject to
+    lines ``0..i-1`` and the disc ``|v| <= r``.  That 1-D LP does not depend on
+    the current result, so it is solved for every line at once as one
+    ``(m, m, N)`` array operation (the paper's inner loop over ``j < i``); the
+    sequential pass over ``i`` then only tests and selects.
 
     With ``direction_opt`` the objective is to go as far as possible along the
     unit vector ``opt``; otherwise to be as close as possible to ``opt``.
@@ -289,39 +304,39 @@ def _lp2(
         which the LP became infeasible (``m`` if it never did).  A failed row
         keeps the result it had before the failing line.
     """
-    n_rows, m = px.shape
+    m, n_rows = px.shape
     # Disc: the 1-D interval [t_left, t_right] along each line.
     dot = px * dx + py * dy
-    disc = dot * dot + (r * r)[:, None] - (px * px + py * py)
+    disc = dot * dot + r * r - (px * px + py * py)
     fail = disc < 0.0
     sq = np.sqrt(np.maximum(disc, 0.0))
     t_left = -dot - sq
     t_right = -dot + sq
     if m > 1:
-        # den[., i, j] = det(d_i, d_j); num[., i, j] = det(d_j, p_i - p_j).
-        den = dx[:, :, None] * dy[:, None, :] - dy[:, :, None] * dx[:, None, :]
-        num = dx[:, None, :] * (py[:, :, None] - py[:, None, :]) - dy[:, None, :] * (
-            px[:, :, None] - px[:, None, :]
-        )
-        pair = _strict_lower(m)[None, :, :] & valid[:, None, :]
+        # Axis 0 is j (the constraining line), axis 1 is i (the line solved on).
+        # den = det(d_i, d_j); num = det(d_j, p_i - p_j).
+        dxj, dyj = dx[:, None, :], dy[:, None, :]
+        den = dx * dyj - dy * dxj
+        num = dxj * (py - py[:, None, :]) - dyj * (px - px[:, None, :])
+        pair = _strict_upper(m)[:, :, None] & valid[:, None, :]
         parallel = np.abs(den) <= _PARALLEL_EPS
         # Parallel line j: line i is either entirely permitted or excluded.
-        fail |= np.any(pair & parallel & (num < 0.0), axis=2)
+        fail |= np.logical_or.reduce(pair & parallel & (num < 0.0), axis=0)
         t = num / np.where(parallel, 1.0, den)
         bound = pair & ~parallel
-        right = np.where(bound & (den > 0.0), t, np.inf).min(axis=2)
-        left = np.where(bound & (den < 0.0), t, -np.inf).max(axis=2)
+        right = np.minimum.reduce(np.where(bound & (den > 0.0), t, np.inf), axis=0)
+        left = np.maximum.reduce(np.where(bound & (den < 0.0), t, -np.inf), axis=0)
         t_right = np.minimum(t_right, right)
         t_left = np.maximum(t_left, left)
     fail |= t_left > t_right
     fail &= valid
 
     if direction_opt:
-        tt = np.where(optx[:, None] * dx + opty[:, None] * dy > 0.0, t_right, t_left)
+        tt = np.where(optx * dx + opty * dy > 0.0, t_right, t_left)
         rx = optx * r
         ry = opty * r
     else:
-        tt = dx * (optx[:, None] - px) + dy * (opty[:, None] - py)
+        tt = dx * (optx - px) + dy * (opty - py)
         tt = np.minimum(np.maximum(tt, t_left), t_right)
         norm_sq = optx * optx + opty * opty
         shrink = np.where(norm_sq > r * r, r / np.sqrt(np.maximum(norm_sq, _TINY)), 1.0)
@@ -332,22 +347,22 @@ def _lp2(
 
     # Invalid lines are never violated.
     threshold = np.where(valid, 0.0, np.inf)
-    fail_cols: list[bool] = np.asarray(fail.any(axis=0)).tolist()
+    fail_rows: list[bool] = np.asarray(fail.any(axis=1)).tolist()
     fail_at = np.full(n_rows, m, dtype=np.int64)
     alive: BoolArray | None = None
     for i in range(m):
-        viol = dx[:, i] * (py[:, i] - ry) - dy[:, i] * (px[:, i] - rx)
-        upd = viol > threshold[:, i]
+        viol = dx[i] * (py[i] - ry) - dy[i] * (px[i] - rx)
+        upd = viol > threshold[i]
         if alive is not None:
             upd &= alive
-        if fail_cols[i]:
-            new_fail = upd & fail[:, i]
+        if fail_rows[i]:
+            new_fail = upd & fail[i]
             if new_fail.any():
                 fail_at[new_fail] = i
                 alive = ~new_fail if alive is None else alive & ~new_fail
                 upd &= ~new_fail
-        rx = np.where(upd, cx[:, i], rx)
-        ry = np.where(upd, cy[:, i], ry)
+        rx = np.where(upd, cx[i], rx)
+        ry = np.where(upd, cy[i], ry)
     return rx, ry, fail_at
 
 
@@ -371,55 +386,55 @@ def _lp3(
     line i" by a directional 2-D LP over the lines ``j < i`` projected onto it
     (the bisectors of lines ``i`` and ``j``), maximising progress along the
     inward normal of line ``i``.  The projected LPs of all ``i`` are
-    independent of the current point and are solved in one batch.
+    independent of the current point and are solved in one batch.  Line arrays
+    are line-major ``(m, F)``.
     """
-    n_rows, m = px.shape
-    # Projected lines for every (i, j), j < i.
-    dxi, dyi = dx[:, :, None], dy[:, :, None]
+    m, n_rows = px.shape
+    # Projected lines, layout (j, i, F): line j projected on the plane of i.
     dxj, dyj = dx[:, None, :], dy[:, None, :]
-    pxi, pyi = px[:, :, None], py[:, :, None]
     pxj, pyj = px[:, None, :], py[:, None, :]
-    den = dxi * dyj - dyi * dxj
+    den = dx * dyj - dy * dxj
     parallel = np.abs(den) <= _PARALLEL_EPS
-    same_dir = (dxi * dxj + dyi * dyj) > 0.0
-    keep = _strict_lower(m)[None, :, :] & valid[:, None, :] & ~(parallel & same_dir)
-    num = dxj * (pyi - pyj) - dyj * (pxi - pxj)
+    same_dir = (dx * dxj + dy * dyj) > 0.0
+    keep = _strict_upper(m)[:, :, None] & valid[:, None, :] & ~(parallel & same_dir)
+    num = dxj * (py - pyj) - dyj * (px - pxj)
     t = num / np.where(parallel, 1.0, den)
-    qx = np.where(parallel, 0.5 * (pxi + pxj), pxi + t * dxi)
-    qy = np.where(parallel, 0.5 * (pyi + pyj), pyi + t * dyi)
-    ex = dxj - dxi
-    ey = dyj - dyi
+    qx = np.where(parallel, 0.5 * (px + pxj), px + t * dx)
+    qy = np.where(parallel, 0.5 * (py + pyj), py + t * dy)
+    ex = dxj - dx
+    ey = dyj - dy
     e_len = np.sqrt(ex * ex + ey * ey)
     inv_e = 1.0 / np.where(e_len > _TINY, e_len, 1.0)
-    ex = ex * inv_e
-    ey = ey * inv_e
+    ex *= inv_e
+    ey *= inv_e
 
+    size = m * n_rows
     sub_x, sub_y, sub_fail = _lp2(
-        qx.reshape(n_rows * m, m),
-        qy.reshape(n_rows * m, m),
-        ex.reshape(n_rows * m, m),
-        ey.reshape(n_rows * m, m),
-        keep.reshape(n_rows * m, m),
-        -dy.reshape(-1),
-        dx.reshape(-1),
-        np.repeat(r, m),
+        qx.reshape(m, size),
+        qy.reshape(m, size),
+        ex.reshape(m, size),
+        ey.reshape(m, size),
+        keep.reshape(m, size),
+        -dy.reshape(size),
+        dx.reshape(size),
+        np.tile(r, m),
         True,
     )
-    sub_x = sub_x.reshape(n_rows, m)
-    sub_y = sub_y.reshape(n_rows, m)
-    sub_ok = sub_fail.reshape(n_rows, m) >= m
+    sub_x = sub_x.reshape(m, n_rows)
+    sub_y = sub_y.reshape(m, n_rows)
+    sub_ok = sub_fail.reshape(m, n_rows) >= m
 
     distance = np.zeros(n_rows)
     for i in range(int(begin.min()), m):
-        viol = dx[:, i] * (py[:, i] - ry) - dy[:, i] * (px[:, i] - rx)
-        trig = (viol > distance) & valid[:, i] & (begin <= i)
+        viol = dx[i] * (py[i] - ry) - dy[i] * (px[i] - rx)
+        trig = (viol > distance) & valid[i] & (begin <= i)
         if not trig.any():
             continue
         # A (numerically) failed projected LP keeps the previous point.
-        upd = trig & sub_ok[:, i]
-        rx = np.where(upd, sub_x[:, i], rx)
-        ry = np.where(upd, sub_y[:, i], ry)
-        new_dist = dx[:, i] * (py[:, i] - ry) - dy[:, i] * (px[:, i] - rx)
+        upd = trig & sub_ok[i]
+        rx = np.where(upd, sub_x[i], rx)
+        ry = np.where(upd, sub_y[i], ry)
+        new_dist = dx[i] * (py[i] - ry) - dy[i] * (px[i] - rx)
         distance = np.where(trig, new_dist, distance)
     return rx, ry
 
@@ -433,21 +448,21 @@ def _solve_lp_xy(
     pref: FloatArray,
     r: FloatArray,
 ) -> FloatArray:
-    """Component-wise :func:`solve_lp`; returns ``(n, 2)``."""
+    """Line-major (``(m, n)`` components) :func:`solve_lp`; returns ``(n, 2)``."""
     rx, ry, fail_at = _lp2(px, py, dx, dy, valid, pref[:, 0], pref[:, 1], r, False)
-    m = px.shape[1]
+    m = px.shape[0]
     failed = fail_at < m
     if failed.any():
         idx = np.flatnonzero(failed)
         fx, fy = _lp3(
-            px[idx], py[idx], dx[idx], dy[idx], valid[idx], fail_at[idx],
-            rx[idx], ry[idx], r[idx],
+            px[:, idx], py[:, idx], dx[:, idx], dy[:, idx], valid[:, idx],
+            fail_at[idx], rx[idx], ry[idx], r[idx],
         )  # fmt: skip
         rx = rx.copy()
         ry = ry.copy()
         rx[idx] = fx
         ry[idx] = fy
-    out = np.empty((px.shape[0], 2))
+    out = np.empty((px.shape[1], 2))
     out[:, 0] = rx
     out[:, 1] = ry
     return out
@@ -487,7 +502,11 @@ def solve_lp(
     ok = np.asarray(valid, dtype=bool)
     pref = np.asarray(pref_velocity, dtype=np.float64)
     r = _per_robot(max_speed, pref.shape[0], "max_speed")
-    return _solve_lp_xy(pt[..., 0], pt[..., 1], di[..., 0], di[..., 1], ok, pref, r)
+    px = np.ascontiguousarray(pt[..., 0].T)
+    py = np.ascontiguousarray(pt[..., 1].T)
+    dx = np.ascontiguousarray(di[..., 0].T)
+    dy = np.ascontiguousarray(di[..., 1].T)
+    return _solve_lp_xy(px, py, dx, dy, np.ascontiguousarray(ok.T), pref, r)
 
 
 def orca_velocities(
@@ -526,10 +545,7 @@ def orca_velocities(
     rad: float | FloatArray
     rad = float(radius) if np.ndim(radius) == 0 else _per_robot(radius, n, "radius")
     r = _per_robot(max_speed, n, "max_speed")
-    resp = (
-        float(responsibility)
-        if np.ndim(responsibility) == 0
-        else np.asarray(responsibility, dtype=np.float64)
+    px, py, dx, dy, valid = _half_planes_xy(
+        pos, vel, nbr.T, rad, time_horizon, dt, _responsibility_t(responsibility)
     )
-    px, py, dx, dy, valid = _half_planes_xy(pos, vel, nbr, rad, time_horizon, dt, resp)
     return _solve_lp_xy(px, py, dx, dy, valid, pref, r)

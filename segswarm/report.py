@@ -1,0 +1,148 @@
+"""Scripted-swarm quality report: arrival, segregation, mixing, integrity, contacts.
+
+Runs the purely scripted swarm (``n_learners=0``) over a grid of setups and
+summarises, per setup and policy, the swarm-quality metrics of SPEC §5. An episode
+ends when every group has arrived (group mean distance to its goal < r2) or at
+``max_steps``; the per-step metrics are averaged over those steps.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from segswarm.env import SegregationEnv
+from segswarm.sim.metrics import (
+    group_goal_distance,
+    integrity,
+    mean_group_distances,
+    mixing,
+    pairwise_segregation,
+    segregated_pairs,
+)
+
+
+def run_episode(env: SegregationEnv, seed: int) -> dict[str, Any]:
+    """One scripted episode; returns its quality metrics."""
+    cfg = env.config
+    env.reset(seed=seed)
+    m = cfg.n_groups
+    arrived_at = np.full(m, -1, dtype=np.int64)
+    allpairs, pairwise, mix, integ = [], [], [], []
+    t0 = time.perf_counter()
+    while not env.episode_over:
+        env.step({})
+        pos, groups, nb = env.positions, env.groups, env.neighbors
+        seg = segregated_pairs(mean_group_distances(pos, groups, m))
+        allpairs.append(float(seg.all()))
+        pairwise.append(pairwise_segregation(seg))
+        mix.append(mixing(nb, groups, cfg.r1))
+        integ.append(integrity(nb, groups))
+        gd = group_goal_distance(pos, groups, env.goals)
+        arrived_at[(arrived_at < 0) & (gd < cfg.r2)] = env.step_count
+        if (arrived_at >= 0).all():
+            break
+    seconds = time.perf_counter() - t0
+    steps = env.step_count
+    return {
+        "steps": steps,
+        "arrived_fraction": float((arrived_at >= 0).mean()),
+        "all_arrived": bool((arrived_at >= 0).all()),
+        "arrival_steps": [int(x) for x in arrived_at if x >= 0],
+        "all_pairs_segregated": float(np.mean(allpairs)),
+        "pairwise_segregation": float(np.mean(pairwise)),
+        "mixing": float(np.mean(mix)),
+        "integrity": float(np.mean(integ)),
+        "contacts": int(env.collisions_so_far),
+        "robot_steps": steps * cfg.n_robots,
+        "seconds": seconds,
+    }
+
+
+def swarm_report(
+    robots: Sequence[int],
+    groups: Sequence[int],
+    policies: Sequence[str],
+    seeds: int,
+    max_steps: int = 1000,
+    policy_params: dict[str, dict[str, Any]] | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """One summary row per (policy, groups, robots per group) over ``seeds`` episodes."""
+    rows = []
+    total = len(robots) * len(groups) * len(policies) * seeds
+    done = 0
+    for policy in policies:
+        for m in groups:
+            for r in robots:
+                env = SegregationEnv(
+                    n_groups=m,
+                    robots_per_group=r,
+                    n_learners=0,
+                    max_steps=max_steps,
+                    scripted_policy=policy,
+                    policy_params=(policy_params or {}).get(policy, {}),
+                )
+                eps = []
+                for s in range(seeds):
+                    eps.append(run_episode(env, s))
+                    done += 1
+                    if progress is not None:
+                        progress(done, total, "swarm-report")
+                rows.append(summarise(policy, m, r, eps))
+    return rows
+
+
+def summarise(policy: str, m: int, r: int, eps: list[dict[str, Any]]) -> dict[str, Any]:
+    """Aggregate episode metrics into one table row."""
+    arrival = [s for e in eps for s in e["arrival_steps"]]
+    robot_steps = sum(e["robot_steps"] for e in eps)
+    contacts = sum(e["contacts"] for e in eps)
+    steps = sum(e["steps"] for e in eps)
+    secs = sum(e["seconds"] for e in eps)
+    return {
+        "policy": policy,
+        "groups": m,
+        "robots_per_group": r,
+        "episodes": len(eps),
+        "all_groups_arrived": float(np.mean([e["all_arrived"] for e in eps])),
+        "groups_arrived": float(np.mean([e["arrived_fraction"] for e in eps])),
+        "median_arrival_steps": float(np.median(arrival)) if arrival else float("nan"),
+        "all_pairs_segregated": float(np.mean([e["all_pairs_segregated"] for e in eps])),
+        "pairwise_segregation": float(np.mean([e["pairwise_segregation"] for e in eps])),
+        "mixing": float(np.mean([e["mixing"] for e in eps])),
+        "integrity": float(np.mean([e["integrity"] for e in eps])),
+        "contacts": contacts,
+        "contacts_per_10k_robot_steps": 1e4 * contacts / max(robot_steps, 1),
+        "steps_per_s": steps / max(secs, 1e-9),
+    }
+
+
+COLUMNS = (
+    ("policy", "policy", "{}"),
+    ("groups", "m", "{}"),
+    ("robots_per_group", "r", "{}"),
+    ("all_groups_arrived", "all arrived", "{:.2f}"),
+    ("median_arrival_steps", "median steps", "{:.0f}"),
+    ("all_pairs_segregated", "all-pairs seg", "{:.2f}"),
+    ("pairwise_segregation", "pairwise seg", "{:.3f}"),
+    ("mixing", "mixing", "{:.3f}"),
+    ("integrity", "integrity", "{:.3f}"),
+    ("contacts", "contacts", "{}"),
+    ("contacts_per_10k_robot_steps", "per 10k r-steps", "{:.2f}"),
+    ("steps_per_s", "steps/s", "{:.0f}"),
+)
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """Markdown table of report rows."""
+    head = "| " + " | ".join(h for _, h, _ in COLUMNS) + " |"
+    sep = "| " + " | ".join("---" for _ in COLUMNS) + " |"
+    body = [
+        "| " + " | ".join(fmt.format(row[k]) for k, _, fmt in COLUMNS) + " |"
+        for row in rows
+    ]
+    return "\n".join([head, sep, *body])
