@@ -62,6 +62,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         _progress(t + 1, args.steps, "demo")
         if env.episode_over:
             break
+    _ensure_dir(args.out)
     write_gif([f for f in frames if f is not None], args.out, fps=args.fps)
     print(f"wrote {args.out}: {len(frames)} frames, {env.step_count} steps, "
           f"{env.collisions_so_far} contacts")
@@ -153,7 +154,12 @@ def cmd_bench_inline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ensure_dir(path: str) -> None:
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+
+
 def _write_json(path: str, obj: Any) -> None:
+    _ensure_dir(path)
     tmp = f"{path}.tmp"
     with open(tmp, "w") as fh:
         json.dump(obj, fh, indent=2)
@@ -174,6 +180,7 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
     if args.json:
         _write_json(args.json, rows)
     if args.markdown:
+        _ensure_dir(args.markdown)
         tmp = f"{args.markdown}.tmp"
         with open(tmp, "w") as fh:
             fh.write(table + "\n")

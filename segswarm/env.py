@@ -80,6 +80,7 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import gymnasium
@@ -103,6 +104,7 @@ from segswarm.sim.world import World
 
 RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = range(6)
 OUTCOMES = ("running", "success", "collision", "lost", "captured", "timeout")
+STAGES = ("policy", "orca", "physics", "neighbors", "observations")
 INFO_KEYS = (
     "outcome",
     "distance_to_goal",
@@ -171,6 +173,8 @@ class SegregationEnv(ParallelEnv):
         self._world: World | None = None
         self._renderer: Any = None
         self.step_count = 0
+        # Cumulative wall time per stage of step(), for benchmarks (segswarm bench).
+        self.stage_seconds = dict.fromkeys(STAGES, 0.0)
 
     # -- PettingZoo API -------------------------------------------------------
 
@@ -252,9 +256,17 @@ class SegregationEnv(ParallelEnv):
         cfg = self.config
         live = list(self.agents)
         act = self._parse_actions(actions, live)
-        view = self._view()
-        vel = self._policy.act(view) if self._controlled.any() else np.zeros((cfg.n_robots, 2))
-        vel = np.array(vel, dtype=np.float64)
+        clock = self.stage_seconds
+        t0 = time.perf_counter()
+        if self._controlled.any():
+            view = self._view()
+            pref = self._policy.preferred(view)
+            t1 = time.perf_counter()
+            vel = np.array(self._policy.avoid(view, pref), dtype=np.float64)
+        else:
+            t1 = time.perf_counter()
+            vel = np.zeros((cfg.n_robots, 2))
+        t2 = time.perf_counter()
         vel[~self._controlled] = 0.0
         if live:
             rob = self._robots[[self._agent_index[a] for a in live]]
@@ -262,8 +274,10 @@ class SegregationEnv(ParallelEnv):
         if not np.all(np.isfinite(vel)):
             raise FloatingPointError("non-finite velocity from the scripted policy")
         contacts = self._world.step(vel, cfg.dt, cfg.substeps)
+        t3 = time.perf_counter()
         self.step_count += 1
         self._neighbors = find_neighbors(self._world.positions, cfg.r2, cfg.max_neighbors)
+        t4 = time.perf_counter()
         touch = self._neighbors.dist < 2 * cfg.robot_radius
         close = np.stack([self._neighbors.i[touch], self._neighbors.j[touch]], axis=1)
         close = close[close[:, 0] < close[:, 1]]
@@ -308,6 +322,12 @@ class SegregationEnv(ParallelEnv):
         self.agents = [a for a in live if not (terms[a] or truncs[a])]
         if live and not self.agents:
             self._episode_over = True
+        t5 = time.perf_counter()
+        clock["policy"] += t1 - t0
+        clock["orca"] += t2 - t1
+        clock["physics"] += t3 - t2
+        clock["neighbors"] += t4 - t3
+        clock["observations"] += t5 - t4
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos

@@ -68,13 +68,25 @@ class PolicyConfig:
 
 
 class ScriptedPolicy(Protocol):
-    """What the env needs of a scripted group policy."""
+    """What the env needs of a scripted group policy.
+
+    ``act(view)`` must equal ``avoid(view, preferred(view))``; the env calls the two
+    stages separately so that benchmarks can time them.
+    """
 
     name: ClassVar[str]
     config_cls: ClassVar[type[PolicyConfig]]
 
     def reset(self, n_robots: int) -> None:
         """Forget any state of the previous episode."""
+
+    def preferred(self, view: SwarmView) -> np.ndarray:
+        """(n, 2) preferred velocities (what the robot would do alone)."""
+        ...
+
+    def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
+        """(n, 2) velocities made collision-free (ORCA), or ``pref`` unchanged."""
+        ...
 
     def act(self, view: SwarmView) -> np.ndarray:
         """(n, 2) velocities for every robot; only ``view.controlled`` rows are used."""

@@ -221,7 +221,10 @@ class FLOrcaPolicy:
         arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
         return arrival_velocity(direction, ghat, gdist, view.speed, arrive)
 
+    def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
+        """ORCA on the preferred velocities."""
+        return orca_step(view, pref, self.config.orca_tau, self.config.orca_margin)
+
     def act(self, view: SwarmView) -> np.ndarray:
         """(n, 2) collision-free velocities: FL-ORCA preferences through ORCA."""
-        pref = self.preferred(view)
-        return orca_step(view, pref, self.config.orca_tau, self.config.orca_margin)
+        return self.avoid(view, self.preferred(view))

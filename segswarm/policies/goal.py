@@ -94,6 +94,14 @@ class GoalOrcaPolicy:
 
     def act(self, view: SwarmView) -> np.ndarray:
         """(n, 2) collision-free velocities."""
+        return self.avoid(view, self.preferred(view))
+
+    def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
+        """ORCA on the preferred velocities."""
+        return orca_step(view, pref, self.config.orca_tau, self.config.orca_margin)
+
+    def preferred(self, view: SwarmView) -> np.ndarray:
+        """Goal direction (+ cohesion), with arrival."""
         cfg = self.config
         unit, dist = goal_directions(view)
         direction = unit
@@ -101,5 +109,4 @@ class GoalOrcaPolicy:
             c, _ = own_group_cohesion(view)
             direction = unit + cfg.cohesion * clip_norm(c)
         arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
-        pref = arrival_velocity(direction, unit, dist, view.speed, arrive)
-        return orca_step(view, pref, cfg.orca_tau, cfg.orca_margin)
+        return arrival_velocity(direction, unit, dist, view.speed, arrive)

@@ -85,6 +85,25 @@ _TINY = 1e-12
 _TRIL_CACHE: dict[int, BoolArray] = {}
 
 
+_PAIRS_CACHE: dict[int, tuple[IntArray, IntArray, IntArray]] = {}
+
+
+def _pairs(m: int) -> tuple[IntArray, IntArray, IntArray]:
+    """Return cached ``(i, j, starts)`` of all pairs ``j < i`` sorted by ``i``.
+
+    ``starts[i - 1]`` is the offset of the pairs of line ``i`` (``i >= 1``).
+    """
+    cached = _PAIRS_CACHE.get(m)
+    if cached is None:
+        jj, ii = np.nonzero(_strict_upper(m))
+        order = np.lexsort((jj, ii))
+        ii, jj = ii[order], jj[order]
+        starts = np.array([i * (i - 1) // 2 for i in range(1, m)], dtype=np.int64)
+        cached = (ii.astype(np.int64), jj.astype(np.int64), starts)
+        _PAIRS_CACHE[m] = cached
+    return cached
+
+
 def _strict_upper(m: int) -> BoolArray:
     """Return the cached ``(m, m)`` mask ``[j, i] = j < i``."""
     mask = _TRIL_CACHE.get(m)
@@ -313,21 +332,27 @@ def _lp2(
     t_left = -dot - sq
     t_right = -dot + sq
     if m > 1:
-        # Axis 0 is j (the constraining line), axis 1 is i (the line solved on).
-        # den = det(d_i, d_j); num = det(d_j, p_i - p_j).
-        dxj, dyj = dx[:, None, :], dy[:, None, :]
-        den = dx * dyj - dy * dxj
-        num = dxj * (py - py[:, None, :]) - dyj * (px - px[:, None, :])
-        pair = _strict_upper(m)[:, :, None] & valid[:, None, :]
+        # All pairs j < i, grouped by i (segments start at i * (i - 1) / 2):
+        # den = det(d_i, d_j), num = det(d_j, p_i - p_j).
+        ii, jj, starts = _pairs(m)
+        lines = np.stack([px, py, dx, dy])
+        li = lines[:, ii]
+        lj = lines[:, jj]
+        pxi, pyi, dxi, dyi = li[0], li[1], li[2], li[3]
+        pxj, pyj, dxj, dyj = lj[0], lj[1], lj[2], lj[3]
+        den = dxi * dyj - dyi * dxj
+        num = dxj * (pyi - pyj) - dyj * (pxi - pxj)
+        pair_ok = valid[jj]
         parallel = np.abs(den) <= _PARALLEL_EPS
         # Parallel line j: line i is either entirely permitted or excluded.
-        fail |= np.logical_or.reduce(pair & parallel & (num < 0.0), axis=0)
+        bad = pair_ok & parallel & (num < 0.0)
+        fail[1:] |= np.logical_or.reduceat(bad, starts, axis=0)
         t = num / np.where(parallel, 1.0, den)
-        bound = pair & ~parallel
-        right = np.minimum.reduce(np.where(bound & (den > 0.0), t, np.inf), axis=0)
-        left = np.maximum.reduce(np.where(bound & (den < 0.0), t, -np.inf), axis=0)
-        t_right = np.minimum(t_right, right)
-        t_left = np.maximum(t_left, left)
+        bound = pair_ok & ~parallel
+        right = np.where(bound & (den > 0.0), t, np.inf)
+        left = np.where(bound & (den < 0.0), t, -np.inf)
+        t_right[1:] = np.minimum(t_right[1:], np.minimum.reduceat(right, starts, axis=0))
+        t_left[1:] = np.maximum(t_left[1:], np.maximum.reduceat(left, starts, axis=0))
     fail |= t_left > t_right
     fail &= valid
 
@@ -386,8 +411,10 @@ def _lp3(
     line i" by a directional 2-D LP over the lines ``j < i`` projected onto it
     (the bisectors of lines ``i`` and ``j``), maximising progress along the
     inward normal of line ``i``.  The projected LPs of all ``i`` are
-    independent of the current point and are solved in one batch.  Line arrays
-    are line-major ``(m, F)``.
+    independent of the current point and are solved in one batch, and the
+    sequential pass reduces to a selection (see below).  ``begin`` (the line
+    at which the 2-D LP failed) is accepted for reference; the selection
+    covers it.  Line arrays are line-major ``(m, F)``.
     """
     m, n_rows = px.shape
     # Projected lines, layout (j, i, F): line j projected on the plane of i.
@@ -424,18 +451,23 @@ def _lp3(
     sub_y = sub_y.reshape(m, n_rows)
     sub_ok = sub_fail.reshape(m, n_rows) >= m
 
-    distance = np.zeros(n_rows)
-    for i in range(int(begin.min()), m):
-        viol = dx[i] * (py[i] - ry) - dy[i] * (px[i] - rx)
-        trig = (viol > distance) & valid[i] & (begin <= i)
-        if not trig.any():
-            continue
-        # A (numerically) failed projected LP keeps the previous point.
-        upd = trig & sub_ok[i]
-        rx = np.where(upd, sub_x[i], rx)
-        ry = np.where(upd, sub_y[i], ry)
-        new_dist = dx[i] * (py[i] - ry) - dy[i] * (px[i] - rx)
-        distance = np.where(trig, new_dist, distance)
+    # The incremental 3-D LP visits the lines from ``begin`` and, whenever line
+    # i is violated by more than the current minimax value, moves to R_i, the
+    # minimax point of lines 0..i; its answer is the R_i it moved to last,
+    # which is a minimiser of the largest violation over all lines.  As every
+    # R_i is already known, that answer is selected directly: the candidate
+    # (R_i of a valid line whose projected LP succeeded, or the incoming
+    # point) with the smallest largest violation.
+    c = dx * py - dy * px  # det(d_l, p_l)
+    viol = c[:, None, :] - (dx[:, None, :] * sub_y - dy[:, None, :] * sub_x)
+    worst = np.maximum.reduce(np.where(valid[:, None, :], viol, -np.inf), axis=0)
+    worst = np.where(valid & sub_ok, worst, np.inf)
+    best = np.argmin(worst, axis=0)
+    cols = np.arange(n_rows)
+    own = np.where(valid, c - (dx * ry - dy * rx), -np.inf).max(axis=0)
+    better = worst[best, cols] < own
+    rx = np.where(better, sub_x[best, cols], rx)
+    ry = np.where(better, sub_y[best, cols], ry)
     return rx, ry
 
 

@@ -8,6 +8,7 @@ paper's eq. 1 omits the norm; segswarm uses it.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from segswarm.sim.neighbors import Neighbors
 
@@ -17,20 +18,22 @@ def mean_group_distances(
 ) -> np.ndarray:
     """(m, m) matrix of mean inter-robot distances d_XY between groups.
 
-    Costs O(n^2) distances in blocks of one group against all, so memory stays
-    O(n * n/m); used for a few metrics per step, not in the physics loop.
+    All n^2 distances, summed per group pair with a one-hot matrix; done in row
+    blocks so memory stays O(block * n).
     """
-    d = np.zeros((n_groups, n_groups))
-    counts = np.bincount(groups, minlength=n_groups)
-    for x in range(n_groups):
-        px = positions[groups == x]
-        dist = np.sqrt(((px[:, None, :] - positions[None, :, :]) ** 2).sum(-1))
-        sums = np.zeros(n_groups)
-        np.add.at(sums, groups, dist.sum(axis=0))
-        pairs = counts * counts[x]
-        pairs[x] = counts[x] * (counts[x] - 1)
-        d[x] = sums / np.maximum(pairs, 1)
-    return d
+    n = positions.shape[0]
+    onehot = np.zeros((n, n_groups))
+    onehot[np.arange(n), groups] = 1.0
+    sums = np.zeros((n_groups, n_groups))
+    block = max(1, 2_000_000 // max(n, 1))
+    for start in range(0, n, block):
+        stop = min(n, start + block)
+        dist = cdist(positions[start:stop], positions)
+        sums += onehot[start:stop].T @ dist @ onehot
+    counts = onehot.sum(axis=0)
+    pairs = np.outer(counts, counts)
+    np.fill_diagonal(pairs, counts * (counts - 1))
+    return sums / np.maximum(pairs, 1)
 
 
 def segregated_pairs(d: np.ndarray) -> np.ndarray:

@@ -14,10 +14,11 @@ from scipy.spatial import cKDTree
 
 @dataclass(frozen=True)
 class Neighbors:
-    """All ordered pairs (i, j), i != j, with ``dist < radius``; sorted by i, dist.
+    """This step's neighbourhoods within ``radius``.
 
     Attributes:
-        i: (P,) observer robot of each pair.
+        i: (P,) observer robot of each ordered pair (i != j, ``dist < radius``);
+            pairs come in no particular but deterministic order.
         j: (P,) neighbour robot of each pair.
         dist: (P,) centre distance, m.
         offset: (P, 2) ``pos[j] - pos[i]``.
@@ -37,8 +38,9 @@ class Neighbors:
 def find_neighbors(positions: np.ndarray, radius: float, k: int) -> Neighbors:
     """Pairs of robots closer than ``radius`` and each robot's k nearest of them."""
     n = positions.shape[0]
+    tree = cKDTree(positions)
     if n > 1:
-        half = cKDTree(positions).query_pairs(radius, output_type="ndarray")
+        half = tree.query_pairs(radius, output_type="ndarray")
     else:
         half = np.zeros((0, 2), dtype=np.intp)
     i = np.concatenate([half[:, 0], half[:, 1]]).astype(np.intp)
@@ -47,16 +49,29 @@ def find_neighbors(positions: np.ndarray, radius: float, k: int) -> Neighbors:
     dist = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2)
     # query_pairs is inclusive (<= r); sensing regions are half-open (< r).
     keep = dist < radius
-    # Sort by observer, then distance, then index: a total order, so ties between
-    # equidistant neighbours resolve the same way on every run.
-    order = np.lexsort((j[keep], dist[keep], i[keep]))
-    i, j, dist, offset = i[keep][order], j[keep][order], dist[keep][order], (
-        offset[keep][order]
-    )
-    starts = np.searchsorted(i, np.arange(n))
-    rank = np.arange(i.shape[0]) - starts[i]
-    sel = rank < k
-    knn = np.full((n, k), -1, dtype=np.intp)
-    knn[i[sel], rank[sel]] = j[sel]
-    return Neighbors(i=i, j=j, dist=dist, offset=offset, radius=radius, knn=knn)
+    if not keep.all():
+        i, j, dist, offset = i[keep], j[keep], dist[keep], offset[keep]
+    return Neighbors(i=i, j=j, dist=dist, offset=offset, radius=radius,
+                     knn=_knn(tree, positions, radius, k))
 
+
+def _knn(tree: cKDTree, positions: np.ndarray, radius: float, k: int) -> np.ndarray:
+    n = positions.shape[0]
+    kk = min(k + 1, n)
+    d, idx = tree.query(positions, k=kk, distance_upper_bound=radius)
+    d, idx = d.reshape(n, kk), idx.reshape(n, kk)
+    valid = (d < radius) & (idx < n)
+    own = np.arange(n)[:, None]
+    if np.array_equal(idx[:, 0], own[:, 0]):
+        idx, valid = idx[:, 1:], valid[:, 1:]
+    else:
+        # A coincident robot may be listed before self: drop self wherever it is,
+        # keeping the others' order (a stable sort of the "is self" flag).
+        not_self = valid & (idx != own)
+        order = np.argsort(~not_self, axis=1, kind="stable")[:, : kk - 1]
+        idx = np.take_along_axis(idx, order, axis=1)
+        valid = np.take_along_axis(not_self, order, axis=1)
+    out = np.where(valid, idx, -1).astype(np.intp)
+    if out.shape[1] < k:
+        out = np.concatenate([out, np.full((n, k - out.shape[1]), -1, np.intp)], axis=1)
+    return out

@@ -1,0 +1,100 @@
+"""Full env-step throughput with a per-stage breakdown and the bare-pymunk floor.
+
+    python -m benchmarks.bench_env --sizes 8x10,8x25 --steps 500 --json bench.json
+
+Each size runs one learner (random actions) among the FL-ORCA swarm; the episode
+restarts whenever it ends (reset time is excluded). The floor is a bare pymunk
+space with the same bodies, slop and substeps, stepped under constant commanded
+velocities: what any pymunk-based env pays per step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from typing import Any
+
+import numpy as np
+
+import segswarm
+from segswarm.env import STAGES
+from segswarm.sim.spawn import spawn
+from segswarm.sim.world import World
+
+
+def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, Any]:
+    env = segswarm.parallel_env(
+        n_groups=groups, robots_per_group=robots, scripted_policy=policy, max_steps=10**6
+    )
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    busy = 0.0
+    for _ in range(steps):
+        if env.episode_over:
+            env.reset()
+        acts = {a: int(rng.integers(env.config.n_sectors + 1)) for a in env.agents}
+        t0 = time.perf_counter()
+        env.step(acts)
+        busy += time.perf_counter() - t0
+    n = groups * robots
+    stages = {k: 1e6 * v / steps for k, v in env.stage_seconds.items()}
+    floor = bare_pymunk(env.config, steps)
+    return {
+        "groups": groups,
+        "robots_per_group": robots,
+        "n": n,
+        "policy": policy,
+        "steps": steps,
+        "steps_per_s": steps / busy,
+        "robot_steps_per_s": steps * n / busy,
+        "us_per_step": 1e6 * busy / steps,
+        "stage_us_per_step": stages,
+        "pymunk_floor_us_per_step": floor,
+        "ratio_to_floor": (1e6 * busy / steps) / floor,
+    }
+
+
+def bare_pymunk(cfg: Any, steps: int) -> float:
+    scene = spawn(cfg, np.random.default_rng(0))
+    world = World(scene.positions, cfg.robot_radius, cfg.collision_slop)
+    vel = np.tile([cfg.speed, 0.0], (cfg.n_robots, 1)) * 0.0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        world.step(vel, cfg.dt, cfg.substeps)
+    return 1e6 * (time.perf_counter() - t0) / steps
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--sizes", default="8x10,8x25", help="comma list of GROUPSxROBOTS")
+    p.add_argument("--steps", type=int, default=500, help="timed steps per size")
+    p.add_argument("--policy", default="fl-orca", help="scripted policy")
+    p.add_argument("--json", default=None, help="write results to this JSON file")
+    args = p.parse_args(argv)
+    rows = []
+    print(f"machine: {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cpus, python {platform.python_version()}")
+    hdr = f"{'setup':>9} {'n':>6} {'steps/s':>9} {'robot-steps/s':>14} {'us/step':>9} "
+    hdr += " ".join(f"{s:>12}" for s in STAGES) + f" {'floor us':>9} {'x floor':>8}"
+    print(hdr)
+    for part in args.sizes.split(","):
+        g, r = (int(x) for x in part.lower().split("x"))
+        row = bench_size(g, r, args.steps, args.policy)
+        rows.append(row)
+        st = " ".join(f"{row['stage_us_per_step'][s]:12.1f}" for s in STAGES)
+        print(f"{part:>9} {row['n']:>6} {row['steps_per_s']:9.1f} "
+              f"{row['robot_steps_per_s']:14.0f} {row['us_per_step']:9.1f} {st} "
+              f"{row['pymunk_floor_us_per_step']:9.1f} {row['ratio_to_floor']:8.2f}")
+    if args.json:
+        tmp = f"{args.json}.tmp"
+        with open(tmp, "w") as fh:
+            json.dump({"machine": platform.platform(), "rows": rows}, fh, indent=2)
+        os.replace(tmp, args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
