@@ -27,7 +27,10 @@ from segswarm.sim.world import World
 
 def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, Any]:
     env = segswarm.parallel_env(
-        n_groups=groups, robots_per_group=robots, scripted_policy=policy, max_steps=10**6
+        n_groups=groups,
+        robots_per_group=robots,
+        scripted_policy=policy,
+        max_steps=10**6,
     )
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -68,15 +71,19 @@ def bare_pymunk(cfg: Any, steps: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
     p.add_argument("--sizes", default="8x10,8x25", help="comma list of GROUPSxROBOTS")
     p.add_argument("--steps", type=int, default=500, help="timed steps per size")
     p.add_argument("--policy", default="fl-orca", help="scripted policy")
     p.add_argument("--json", default=None, help="write results to this JSON file")
     args = p.parse_args(argv)
     rows = []
-    print(f"machine: {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cpus, python {platform.python_version()}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cpus, python {platform.python_version()}"
+    )
     hdr = f"{'setup':>9} {'n':>6} {'steps/s':>9} {'robot-steps/s':>14} {'us/step':>9} "
     hdr += " ".join(f"{s:>12}" for s in STAGES) + f" {'floor us':>9} {'x floor':>8}"
     print(hdr)
@@ -85,9 +92,11 @@ def main(argv: list[str] | None = None) -> int:
         row = bench_size(g, r, args.steps, args.policy)
         rows.append(row)
         st = " ".join(f"{row['stage_us_per_step'][s]:12.1f}" for s in STAGES)
-        print(f"{part:>9} {row['n']:>6} {row['steps_per_s']:9.1f} "
-              f"{row['robot_steps_per_s']:14.0f} {row['us_per_step']:9.1f} {st} "
-              f"{row['pymunk_floor_us_per_step']:9.1f} {row['ratio_to_floor']:8.2f}")
+        print(
+            f"{part:>9} {row['n']:>6} {row['steps_per_s']:9.1f} "
+            f"{row['robot_steps_per_s']:14.0f} {row['us_per_step']:9.1f} {st} "
+            f"{row['pymunk_floor_us_per_step']:9.1f} {row['ratio_to_floor']:8.2f}"
+        )
     if args.json:
         tmp = f"{args.json}.tmp"
         with open(tmp, "w") as fh:

@@ -20,7 +20,9 @@ def _positive_int(text: str) -> int:
     try:
         v = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive int, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected a positive int, got {text!r}"
+        ) from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a positive int, got {v}")
     return v
@@ -31,7 +33,9 @@ def _progress(done: int, total: int, label: str) -> None:
         return
     width = 30
     filled = int(width * done / max(total, 1))
-    sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+    sys.stderr.write(
+        f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}"
+    )
     if done >= total:
         sys.stderr.write("\n")
     sys.stderr.flush()
@@ -64,8 +68,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
             break
     _ensure_dir(args.out)
     write_gif([f for f in frames if f is not None], args.out, fps=args.fps)
-    print(f"wrote {args.out}: {len(frames)} frames, {env.step_count} steps, "
-          f"{env.collisions_so_far} contacts")
+    print(
+        f"wrote {args.out}: {len(frames)} frames, {env.step_count} steps, "
+        f"{env.collisions_so_far} contacts"
+    )
     env.close()
     return 0
 
@@ -77,14 +83,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demo", help="animate a swarm crossing and write a GIF")
     d.add_argument("--groups", type=_positive_int, default=8, help="number of groups")
-    d.add_argument("--robots-per-group", type=_positive_int, default=10,
-                   help="robots in each group (>= 2)")
+    d.add_argument(
+        "--robots-per-group",
+        type=_positive_int,
+        default=10,
+        help="robots in each group (>= 2)",
+    )
     d.add_argument("--learners", type=int, default=1, help="learning robots (0: none)")
-    d.add_argument("--learner-action", choices=["random", "goal"], default="goal",
-                   help="what the learners do")
+    d.add_argument(
+        "--learner-action",
+        choices=["random", "goal"],
+        default="goal",
+        help="what the learners do",
+    )
     d.add_argument("--policy", default="fl-orca", help="scripted policy name")
     d.add_argument("--steps", type=_positive_int, default=400, help="control steps")
-    d.add_argument("--every", type=_positive_int, default=2, help="keep every k-th frame")
+    d.add_argument(
+        "--every", type=_positive_int, default=2, help="keep every k-th frame"
+    )
     d.add_argument("--fps", type=_positive_int, default=15, help="GIF frame rate")
     d.add_argument("--seed", type=int, default=0, help="episode seed")
     d.add_argument("--out", default="demo.gif", help="output GIF path")
@@ -92,17 +108,29 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="time full env steps (steps/s) at several sizes")
     b.add_argument("--sizes", default="8x10,8x25", help="comma list of GROUPSxROBOTS")
-    b.add_argument("--steps", type=_positive_int, default=300, help="timed steps per size")
+    b.add_argument(
+        "--steps", type=_positive_int, default=300, help="timed steps per size"
+    )
     b.add_argument("--policy", default="fl-orca", help="scripted policy name")
-    b.add_argument("--json", default=None, help="also write the results to this JSON file")
+    b.add_argument(
+        "--json", default=None, help="also write the results to this JSON file"
+    )
     b.set_defaults(func=cmd_bench_inline)
 
-    r = sub.add_parser("swarm-report", help="quality of the scripted swarm over the paper grid")
-    r.add_argument("--robots", default="5,10,15,20,25", help="robots per group, comma list")
+    r = sub.add_parser(
+        "swarm-report", help="quality of the scripted swarm over the paper grid"
+    )
+    r.add_argument(
+        "--robots", default="5,10,15,20,25", help="robots per group, comma list"
+    )
     r.add_argument("--groups", default="1,2,3,4,8", help="groups, comma list")
     r.add_argument("--seeds", type=_positive_int, default=10, help="episodes per setup")
-    r.add_argument("--policies", default="fl-orca,goal-orca", help="policies to compare")
-    r.add_argument("--max-steps", type=_positive_int, default=1000, help="episode length")
+    r.add_argument(
+        "--policies", default="fl-orca,goal-orca", help="policies to compare"
+    )
+    r.add_argument(
+        "--max-steps", type=_positive_int, default=1000, help="episode length"
+    )
     r.add_argument("--json", default=None, help="also write the rows to this JSON file")
     r.add_argument("--markdown", default=None, help="also write the table to this file")
     r.set_defaults(func=cmd_swarm_report)
@@ -116,16 +144,24 @@ def _parse_sizes(text: str) -> list[tuple[int, int]]:
             g, r = part.lower().split("x")
             out.append((int(g), int(r)))
         except ValueError:
-            raise SystemExit(f"--sizes: expected GROUPSxROBOTS items like 8x10, got {part!r}") from None
+            raise SystemExit(
+                f"--sizes: expected GROUPSxROBOTS items like 8x10, got {part!r}"
+            ) from None
     return out
 
 
-def bench_steps(groups: int, robots: int, steps: int, policy: str, seed: int = 0) -> dict[str, Any]:
+def bench_steps(
+    groups: int, robots: int, steps: int, policy: str, seed: int = 0
+) -> dict[str, Any]:
     """Steps/s of full env steps (1 learner, policy + ORCA + physics + sensing)."""
     import segswarm
 
-    env = segswarm.parallel_env(n_groups=groups, robots_per_group=robots,
-                                scripted_policy=policy, max_steps=10**6)
+    env = segswarm.parallel_env(
+        n_groups=groups,
+        robots_per_group=robots,
+        scripted_policy=policy,
+        max_steps=10**6,
+    )
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     done_steps = 0
@@ -136,9 +172,16 @@ def bench_steps(groups: int, robots: int, steps: int, policy: str, seed: int = 0
         env.step({a: int(rng.integers(env.config.n_sectors + 1)) for a in env.agents})
         done_steps += 1
     dt = time.perf_counter() - t0
-    return {"groups": groups, "robots_per_group": robots, "n": groups * robots,
-            "policy": policy, "steps": steps, "seconds": dt, "steps_per_s": steps / dt,
-            "robot_steps_per_s": steps * groups * robots / dt}
+    return {
+        "groups": groups,
+        "robots_per_group": robots,
+        "n": groups * robots,
+        "policy": policy,
+        "steps": steps,
+        "seconds": dt,
+        "steps_per_s": steps / dt,
+        "robot_steps_per_s": steps * groups * robots / dt,
+    }
 
 
 def cmd_bench_inline(args: argparse.Namespace) -> int:
@@ -147,8 +190,11 @@ def cmd_bench_inline(args: argparse.Namespace) -> int:
     for g, r in _parse_sizes(args.sizes):
         row = bench_steps(g, r, args.steps, args.policy)
         rows.append(row)
-        print(f"{g:>3} groups x {r:>3} robots  n={g * r:>6}  {row['steps_per_s']:9.1f} steps/s"
-              f"  {row['robot_steps_per_s']:11.0f} robot-steps/s")
+        print(
+            f"{g:>3} groups x {r:>3} robots  n={g * r:>6}  "
+            f"{row['steps_per_s']:9.1f} steps/s"
+            f"  {row['robot_steps_per_s']:11.0f} robot-steps/s"
+        )
     if args.json:
         _write_json(args.json, rows)
     return 0
@@ -173,8 +219,9 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
     robots = [int(x) for x in args.robots.split(",")]
     groups = [int(x) for x in args.groups.split(",")]
     policies = args.policies.split(",")
-    rows = swarm_report(robots, groups, policies, args.seeds, args.max_steps,
-                        progress=_progress)
+    rows = swarm_report(
+        robots, groups, policies, args.seeds, args.max_steps, progress=_progress
+    )
     table = format_table(rows)
     print(table)
     if args.json:

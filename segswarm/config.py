@@ -88,7 +88,8 @@ def reject_unknown(cls: type, kwargs: Mapping[str, Any]) -> None:
             near = difflib.get_close_matches(key, names, n=1)
             hint = f"; did you mean {near[0]!r}?" if near else ""
             raise TypeError(
-                f"unknown {cls.__name__} field {key!r}{hint} (valid: {', '.join(names)})"
+                f"unknown {cls.__name__} field {key!r}{hint} "
+                f"(valid: {', '.join(names)})"
             )
 
 
@@ -209,7 +210,8 @@ class SegregationConfig:
         check_int("substeps", self.substeps, 1, 1000)
         if self.speed * self.dt / self.substeps > 0.5 * self.robot_radius + 1e-12:
             raise ValueError(
-                "substeps must make speed*dt/substeps <= robot_radius/2 (no tunnelling):"
+                "substeps must make speed*dt/substeps <= robot_radius/2 "
+                "(no tunnelling):"
                 f" speed*dt/substeps = {self.speed * self.dt / self.substeps:g} > "
                 f"{0.5 * self.robot_radius:g}; raise substeps to at least "
                 f"{math.ceil(self.speed * self.dt / (0.5 * self.robot_radius))}"
@@ -217,8 +219,13 @@ class SegregationConfig:
         check_choice("layout", self.layout, LAYOUTS)
         if self.spawn_radius is not None:
             check_float("spawn_radius", self.spawn_radius, 0.0, 1e5)
-        check_float("spawn_spacing", self.spawn_spacing, 2 * self.robot_radius, 1e3,
-                    low_open=False)
+        check_float(
+            "spawn_spacing",
+            self.spawn_spacing,
+            2 * self.robot_radius,
+            1e3,
+            low_open=False,
+        )
         check_int("max_steps", self.max_steps, 1, 10_000_000)
         check_float("reward_scale", self.reward_scale, 0.0, 1e9)
         check_choice("sensing", self.sensing, SENSING)
@@ -227,8 +234,13 @@ class SegregationConfig:
 
         check_choice("scripted_policy", self.scripted_policy, tuple(sorted(POLICIES)))
         check_int("max_neighbors", self.max_neighbors, 1, 1000)
-        check_float("collision_slop", self.collision_slop, 0.0, self.robot_radius,
-                    low_open=False)
+        check_float(
+            "collision_slop",
+            self.collision_slop,
+            0.0,
+            self.robot_radius,
+            low_open=False,
+        )
         _check_type("policy_params", self.policy_params, (Mapping,), "a mapping")
         # Build the policy config now so a bad policy parameter fails here.
         self.policy_config()

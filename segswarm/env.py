@@ -115,9 +115,13 @@ INFO_KEYS = (
 )
 
 
-def _make_config(config: SegregationConfig | None, overrides: dict[str, Any]) -> SegregationConfig:
+def _make_config(
+    config: SegregationConfig | None, overrides: dict[str, Any]
+) -> SegregationConfig:
     if config is not None and not isinstance(config, SegregationConfig):
-        raise TypeError(f"config must be a SegregationConfig or None: got {type(config).__name__}")
+        raise TypeError(
+            f"config must be a SegregationConfig or None: got {type(config).__name__}"
+        )
     if config is None:
         return SegregationConfig.from_kwargs(**overrides)
     return config.replace(**overrides) if overrides else config
@@ -126,7 +130,7 @@ def _make_config(config: SegregationConfig | None, overrides: dict[str, Any]) ->
 class SegregationEnv(ParallelEnv):
     """The segregated-navigation task as a PettingZoo ParallelEnv (see module card)."""
 
-    metadata = {  # noqa: RUF012 - PettingZoo's API declares it a class attribute
+    metadata: dict[str, Any] = {  # noqa: RUF012 - PettingZoo's API: a class attribute
         "name": "segregation_v0",
         "render_modes": ["human", "rgb_array"],
         "render_fps": 10,
@@ -170,6 +174,10 @@ class SegregationEnv(ParallelEnv):
         self._policy = make_policy(cfg.scripted_policy, cfg.policy_config())
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
+        self._episode_over = True
+        self._contact_codes = np.zeros(0, dtype=np.int64)
+        self._dist_prev = np.zeros(0)
+        self.collisions_so_far = 0
         self._world: World | None = None
         self._renderer: Any = None
         self.step_count = 0
@@ -207,13 +215,21 @@ class SegregationEnv(ParallelEnv):
         """
         cfg = self.config
         if seed is not None:
-            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-                raise ValueError(f"seed must be a non-negative int or None: got {seed!r}")
+            if (
+                isinstance(seed, bool)
+                or not isinstance(seed, (int, np.integer))
+                or seed < 0
+            ):
+                raise ValueError(
+                    f"seed must be a non-negative int or None: got {seed!r}"
+                )
             rng, used = seeding.np_random(int(seed))
         else:
-            rng, used = self.np_random, self._np_random_seed
+            rng, used = self.np_random, (self._np_random_seed or 0)
         if options is not None and not isinstance(options, dict):
-            raise TypeError(f"options must be a dict or None: got {type(options).__name__}")
+            raise TypeError(
+                f"options must be a dict or None: got {type(options).__name__}"
+            )
         # Everything is validated into locals first: a bad option leaves the env as it was.
         state = rng.bit_generator.state
         try:
@@ -229,7 +245,9 @@ class SegregationEnv(ParallelEnv):
         self._np_random, self._np_random_seed = rng, used
         self._start(scene, learners)
         obs = self._observe(self.agents)
-        infos = self._infos(self.agents, np.zeros(len(self.possible_agents), dtype=np.int64))
+        infos = self._infos(
+            self.agents, np.zeros(len(self.possible_agents), dtype=np.int64)
+        )
         if self.render_mode == "human":
             self.render()
         return obs, infos
@@ -276,23 +294,33 @@ class SegregationEnv(ParallelEnv):
         contacts = self._world.step(vel, cfg.dt, cfg.substeps)
         t3 = time.perf_counter()
         self.step_count += 1
-        self._neighbors = find_neighbors(self._world.positions, cfg.r2, cfg.max_neighbors)
+        self._neighbors = find_neighbors(
+            self._world.positions, cfg.r2, cfg.max_neighbors
+        )
         t4 = time.perf_counter()
         touch = self._neighbors.dist < 2 * cfg.robot_radius
         close = np.stack([self._neighbors.i[touch], self._neighbors.j[touch]], axis=1)
         close = close[close[:, 0] < close[:, 1]]
-        pairs = np.unique(np.concatenate([contacts, close]), axis=0) if (
-            contacts.size or close.size
-        ) else np.zeros((0, 2), dtype=np.intp)
+        pairs = (
+            np.unique(np.concatenate([contacts, close]), axis=0)
+            if (contacts.size or close.size)
+            else np.zeros((0, 2), dtype=np.intp)
+        )
         codes = pairs[:, 0].astype(np.int64) * cfg.n_robots + pairs[:, 1]
-        self.collisions_so_far += int(np.count_nonzero(~np.isin(codes, self._contact_codes)))
+        self.collisions_so_far += int(
+            np.count_nonzero(~np.isin(codes, self._contact_codes))
+        )
         self._contact_codes = codes
         self._last_contacts = pairs
         outcome = self._outcomes(live, pairs)
         rewards: dict[str, float] = {}
         terms: dict[str, bool] = {}
         truncs: dict[str, bool] = {}
-        dist_now = np.linalg.norm(self._world.positions[self._robots] - self._goals[self._groups[self._robots]], axis=1)
+        dist_now = np.linalg.norm(
+            self._world.positions[self._robots]
+            - self._goals[self._groups[self._robots]],
+            axis=1,
+        )
         r, omega = cfg.reward_scale, cfg.max_steps
         for a in live:
             k = self._agent_index[a]
@@ -346,14 +374,18 @@ class SegregationEnv(ParallelEnv):
     def render(self) -> np.ndarray | None:
         """Draw the arena (Figure 2 of the paper); ``rgb_array`` returns pixels."""
         if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; set render_mode='rgb_array' or 'human'")
+            gymnasium.logger.warn(
+                "render() called without a render_mode; set render_mode='rgb_array' or 'human'"
+            )
             return None
         if self._world is None:
             raise RuntimeError("call reset() before render()")
         from segswarm.render import Renderer
 
         if self._renderer is None:
-            self._renderer = Renderer(self.config, self.render_mode, self.metadata["render_fps"])
+            self._renderer = Renderer(
+                self.config, self.render_mode, self.metadata["render_fps"]
+            )
         return self._renderer.draw(self.snapshot())
 
     def close(self) -> None:
@@ -403,7 +435,9 @@ class SegregationEnv(ParallelEnv):
     def snapshot(self) -> dict[str, Any]:
         """Everything a renderer or logger needs about the current step."""
         w = self._require_world()
-        live = np.array([self._robots[self._agent_index[a]] for a in self.agents], dtype=np.intp)
+        live = np.array(
+            [self._robots[self._agent_index[a]] for a in self.agents], dtype=np.intp
+        )
         return {
             "positions": w.positions.copy(),
             "groups": self._groups.copy(),
@@ -421,7 +455,9 @@ class SegregationEnv(ParallelEnv):
 
     def _check_agent(self, agent: Any) -> str:
         if agent not in self._agent_index:
-            raise ValueError(f"unknown agent {agent!r}: agents are {self.possible_agents}")
+            raise ValueError(
+                f"unknown agent {agent!r}: agents are {self.possible_agents}"
+            )
         return str(agent)
 
     def _start(self, scene: Scene, learners: np.ndarray) -> None:
@@ -439,9 +475,13 @@ class SegregationEnv(ParallelEnv):
         self._contact_codes = np.zeros(0, dtype=np.int64)
         self._last_contacts = np.zeros((0, 2), dtype=np.intp)
         self._episode_over = False
-        self._neighbors = find_neighbors(self._world.positions, cfg.r2, cfg.max_neighbors)
+        self._neighbors = find_neighbors(
+            self._world.positions, cfg.r2, cfg.max_neighbors
+        )
         self._dist_prev = np.linalg.norm(
-            self._world.positions[self._robots] - self._goals[self._groups[self._robots]], axis=1
+            self._world.positions[self._robots]
+            - self._goals[self._groups[self._robots]],
+            axis=1,
         )
 
     def _view(self) -> SwarmView:
@@ -464,10 +504,14 @@ class SegregationEnv(ParallelEnv):
 
     def _parse_actions(self, actions: Any, live: list[str]) -> np.ndarray:
         if not isinstance(actions, dict):
-            raise TypeError(f"actions must be a dict agent -> int: got {type(actions).__name__}")
+            raise TypeError(
+                f"actions must be a dict agent -> int: got {type(actions).__name__}"
+            )
         for a in actions:
             if a not in self._agent_index:
-                raise ValueError(f"unknown agent {a!r} in actions: agents are {self.possible_agents}")
+                raise ValueError(
+                    f"unknown agent {a!r} in actions: agents are {self.possible_agents}"
+                )
         n_act = self.config.n_sectors + 1
         out = np.zeros(len(live), dtype=np.intp)
         for idx, a in enumerate(live):
@@ -532,7 +576,12 @@ class SegregationEnv(ParallelEnv):
         idx = np.array([self._agent_index[a] for a in agents], dtype=np.intp)
         rob = self._robots[idx]
         counts = sense(
-            rob, w.positions, self._groups, self._neighbors, cfg.r1, cfg.n_sectors,
+            rob,
+            w.positions,
+            self._groups,
+            self._neighbors,
+            cfg.r1,
+            cfg.n_sectors,
             global_sensing=cfg.sensing == "global",
         )
         if cfg.observation == "paper+goal":
@@ -543,7 +592,9 @@ class SegregationEnv(ParallelEnv):
         obs = counts.astype(np.float32)
         return {a: obs[i] for i, a in enumerate(agents)}
 
-    def _infos(self, agents: list[str], outcome: np.ndarray) -> dict[str, dict[str, Any]]:
+    def _infos(
+        self, agents: list[str], outcome: np.ndarray
+    ) -> dict[str, dict[str, Any]]:
         if not agents:
             return {}
         w = self._require_world()
@@ -555,7 +606,9 @@ class SegregationEnv(ParallelEnv):
             r = int(self._robots[k])
             out[a] = {
                 "outcome": int(outcome[k]),
-                "distance_to_goal": float(np.linalg.norm(w.positions[r] - self._goals[self._groups[r]])),
+                "distance_to_goal": float(
+                    np.linalg.norm(w.positions[r] - self._goals[self._groups[r]])
+                ),
                 "group_distance_to_goal": float(gdist[self._groups[r]]),
                 "swarm_segregated": seg,
                 "collisions_so_far": int(self.collisions_so_far),
@@ -578,30 +631,44 @@ def _parse_action(agent: str, value: Any, n_act: int) -> int:
             f"got {type(value).__name__} {value!r}"
         )
     if arr.size != 1:
-        raise ValueError(f"action for {agent!r} must be one int in [0, {n_act}): got {value!r}")
+        raise ValueError(
+            f"action for {agent!r} must be one int in [0, {n_act}): got {value!r}"
+        )
     if arr.dtype == bool:
-        raise TypeError(f"action for {agent!r} must be an int in [0, {n_act}), not a bool")
+        raise TypeError(
+            f"action for {agent!r} must be an int in [0, {n_act}), not a bool"
+        )
     item = arr.reshape(()).item()
     if isinstance(item, float):
         if not math.isfinite(item) or item != int(item):
-            raise ValueError(f"action for {agent!r} must be an int in [0, {n_act}): got {value!r}")
+            raise ValueError(
+                f"action for {agent!r} must be an int in [0, {n_act}): got {value!r}"
+            )
         item = int(item)
     if not isinstance(item, int):
-        raise TypeError(f"action for {agent!r} must be an int in [0, {n_act}): got {type(value).__name__}")
+        raise TypeError(
+            f"action for {agent!r} must be an int in [0, {n_act}): got {type(value).__name__}"
+        )
     if not 0 <= item < n_act:
         raise ValueError(f"action for {agent!r} must be in [0, {n_act}): got {item}")
     return item
 
 
 def parallel_env(
-    config: SegregationConfig | None = None, *, render_mode: str | None = None, **fields: Any
+    config: SegregationConfig | None = None,
+    *,
+    render_mode: str | None = None,
+    **fields: Any,
 ) -> SegregationEnv:
     """The native ParallelEnv (``**fields``: any :class:`SegregationConfig` field)."""
     return SegregationEnv(config, render_mode=render_mode, **fields)
 
 
 def env(
-    config: SegregationConfig | None = None, *, render_mode: str | None = None, **fields: Any
+    config: SegregationConfig | None = None,
+    *,
+    render_mode: str | None = None,
+    **fields: Any,
 ) -> Any:
     """The AEC form, ``parallel_to_aec(parallel_env(...))``."""
     return parallel_to_aec(parallel_env(config, render_mode=render_mode, **fields))

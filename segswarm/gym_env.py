@@ -22,7 +22,7 @@ AGENT = "learner_0"
 class SegregationGymEnv(gymnasium.Env[np.ndarray, np.int64]):
     """One learner of :class:`SegregationEnv` as a Gymnasium env."""
 
-    metadata = SegregationEnv.metadata  # noqa: RUF012 - Gymnasium's API
+    metadata = SegregationEnv.metadata
 
     def __init__(
         self,
@@ -32,9 +32,13 @@ class SegregationGymEnv(gymnasium.Env[np.ndarray, np.int64]):
         **overrides: Any,
     ) -> None:
         if overrides.get("n_learners", 1) != 1 or (
-            config is not None and config.n_learners != 1 and "n_learners" not in overrides
+            config is not None
+            and config.n_learners != 1
+            and "n_learners" not in overrides
         ):
-            raise ValueError("n_learners must be 1 in the Gymnasium single-learner view")
+            raise ValueError(
+                "n_learners must be 1 in the Gymnasium single-learner view"
+            )
         self.parallel = SegregationEnv(config, render_mode=render_mode, **overrides)
         self.config = self.parallel.config
         self.render_mode = render_mode
@@ -49,14 +53,12 @@ class SegregationGymEnv(gymnasium.Env[np.ndarray, np.int64]):
         obs, infos = self.parallel.reset(seed=seed, options=options)
         return obs[AGENT], infos[AGENT]
 
-    def step(
-        self, action: Any
-    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Step with learner_0's action."""
         obs, rew, term, trunc, infos = self.parallel.step({AGENT: action})
         return obs[AGENT], rew[AGENT], term[AGENT], trunc[AGENT], infos[AGENT]
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         """Render through the ParallelEnv."""
         return self.parallel.render()
 

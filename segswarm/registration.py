@@ -12,9 +12,11 @@ ENV_ID = "segswarm/Segregation-v0"
 
 
 def register_envs() -> None:
-    """Register the parallel env (PettingZoo) and the single-learner view (Gymnasium)."""
+    """Register the ParallelEnv (PettingZoo) and single-learner view (Gymnasium)."""
     if ENV_ID not in pz_registration.parallel_registry:
-        pz_registration.register("parallel", ENV_ID, entry_point="segswarm.env:parallel_env")
+        pz_registration.register(
+            "parallel", ENV_ID, entry_point="segswarm.env:parallel_env"
+        )
     if ENV_ID not in pz_registration.aec_registry:
         pz_registration.register("aec", ENV_ID, entry_point="segswarm.env:env")
     if ENV_ID not in gymnasium.registry:

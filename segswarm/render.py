@@ -99,16 +99,22 @@ class Renderer:
             pg.draw.circle(shade, (0, 0, 0, 40), c, cfg.r1 * scale)
             for j in range(cfg.n_sectors):
                 ang = -math.pi + j * 2 * math.pi / cfg.n_sectors
-                end = snap["positions"][r] + cfg.r2 * np.array([math.cos(ang), math.sin(ang)])
+                end = snap["positions"][r] + cfg.r2 * np.array(
+                    [math.cos(ang), math.sin(ang)]
+                )
                 pg.draw.line(shade, (0, 0, 0, 70), c, self._px(end), 1)
         surf.blit(shade, (0, 0))
         half = max(4.0, 0.25 * scale)
         for g, goal in enumerate(snap["goals"]):
             x, y = self._px(goal)
-            pg.draw.rect(surf, group_colour(g), pg.Rect(x - half, y - half, 2 * half, 2 * half))
+            pg.draw.rect(
+                surf, group_colour(g), pg.Rect(x - half, y - half, 2 * half, 2 * half)
+            )
         rad = max(2.0, cfg.robot_radius * scale)
         learners = set(np.asarray(snap["learners"]).tolist())
-        for i, (p, g) in enumerate(zip(self._px(snap["positions"]), snap["groups"], strict=True)):
+        for i, (p, g) in enumerate(
+            zip(self._px(snap["positions"]), snap["groups"], strict=True)
+        ):
             colour = (0, 0, 0) if i in learners else group_colour(int(g))
             pg.draw.circle(surf, colour, p, rad)
         label = self.font.render(f"step {snap['step']}", True, (0, 0, 0))

@@ -71,7 +71,7 @@ def swarm_report(
     policy_params: dict[str, dict[str, Any]] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """One summary row per (policy, groups, robots per group) over ``seeds`` episodes."""
+    """One summary row per (policy, groups, robots per group), ``seeds`` episodes."""
     rows = []
     total = len(robots) * len(groups) * len(policies) * seeds
     done = 0
@@ -111,8 +111,12 @@ def summarise(policy: str, m: int, r: int, eps: list[dict[str, Any]]) -> dict[st
         "all_groups_arrived": float(np.mean([e["all_arrived"] for e in eps])),
         "groups_arrived": float(np.mean([e["arrived_fraction"] for e in eps])),
         "median_arrival_steps": float(np.median(arrival)) if arrival else float("nan"),
-        "all_pairs_segregated": float(np.mean([e["all_pairs_segregated"] for e in eps])),
-        "pairwise_segregation": float(np.mean([e["pairwise_segregation"] for e in eps])),
+        "all_pairs_segregated": float(
+            np.mean([e["all_pairs_segregated"] for e in eps])
+        ),
+        "pairwise_segregation": float(
+            np.mean([e["pairwise_segregation"] for e in eps])
+        ),
         "mixing": float(np.mean([e["mixing"] for e in eps])),
         "integrity": float(np.mean([e["integrity"] for e in eps])),
         "contacts": contacts,

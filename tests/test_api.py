@@ -7,7 +7,13 @@ import numpy as np
 import pettingzoo
 import pytest
 from gymnasium.utils.env_checker import check_env
-from pettingzoo.test import api_test, parallel_api_test, render_test, seed_test, state_test
+from pettingzoo.test import (
+    api_test,
+    parallel_api_test,
+    render_test,
+    seed_test,
+    state_test,
+)
 from pettingzoo.utils.conversions import parallel_to_aec
 
 import segswarm
@@ -19,7 +25,9 @@ SETUPS = [
 ]
 
 
-@pytest.mark.parametrize("kw", SETUPS, ids=lambda kw: "-".join(f"{v}" for v in kw.values()))
+@pytest.mark.parametrize(
+    "kw", SETUPS, ids=lambda kw: "-".join(f"{v}" for v in kw.values())
+)
 def test_parallel_api(kw):
     parallel_api_test(segswarm.parallel_env(max_steps=150, **kw), num_cycles=300)
 
@@ -30,15 +38,22 @@ def test_aec_api(kw):
 
 
 def test_seed_test_aec():
-    seed_test(lambda: segswarm.env(n_groups=2, robots_per_group=5, max_steps=100), num_cycles=200)
+    seed_test(
+        lambda: segswarm.env(n_groups=2, robots_per_group=5, max_steps=100),
+        num_cycles=200,
+    )
 
 
 def test_render_test():
-    render_test(lambda render_mode=None: segswarm.env(render_mode=render_mode, max_steps=20))
+    render_test(
+        lambda render_mode=None: segswarm.env(render_mode=render_mode, max_steps=20)
+    )
 
 
 def test_state_test():
-    state_test(segswarm.env(n_learners=2), segswarm.parallel_env(n_learners=2), num_cycles=20)
+    state_test(
+        segswarm.env(n_learners=2), segswarm.parallel_env(n_learners=2), num_cycles=20
+    )
 
 
 def test_gymnasium_check_env():
@@ -47,14 +62,16 @@ def test_gymnasium_check_env():
 
 
 def test_registry_make_parallel_and_gymnasium():
-    par = pettingzoo.make("parallel", "segswarm/Segregation-v0", n_groups=3, robots_per_group=4)
+    par = pettingzoo.make(
+        "parallel", "segswarm/Segregation-v0", n_groups=3, robots_per_group=4
+    )
     assert isinstance(par, segswarm.SegregationEnv)
     assert par.config.n_robots == 12
     gym_env = gymnasium.make("segswarm/Segregation-v0", n_groups=3, robots_per_group=4)
     obs, info = gym_env.reset(seed=3)
     assert obs.shape == (16,)
     assert set(info) == set(segswarm.env.__globals__["INFO_KEYS"])
-    obs2, rew, term, trunc, info = gym_env.step(8)
+    obs2, rew, _term, _trunc, info = gym_env.step(8)
     assert gym_env.observation_space.contains(obs2)
     assert isinstance(rew, float)
 
@@ -66,7 +83,7 @@ def test_gym_view_rejects_many_learners():
 
 def test_spaces_and_state_shape():
     env = segswarm.parallel_env(n_groups=3, robots_per_group=4, n_learners=2)
-    obs, infos = env.reset(seed=0)
+    obs, _infos = env.reset(seed=0)
     assert env.agents == ["learner_0", "learner_1"]
     assert env.action_space("learner_0") == gymnasium.spaces.Discrete(9)
     space = env.observation_space("learner_1")

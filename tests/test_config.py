@@ -64,8 +64,16 @@ def env():
 
 @pytest.mark.parametrize(
     ("action", "exc"),
-    [(9, ValueError), (-1, ValueError), (2.5, ValueError), (float("nan"), ValueError),
-     ("3", TypeError), (True, TypeError), ([1, 2], ValueError), (None, TypeError)],
+    [
+        (9, ValueError),
+        (-1, ValueError),
+        (2.5, ValueError),
+        (float("nan"), ValueError),
+        ("3", TypeError),
+        (True, TypeError),
+        ([1, 2], ValueError),
+        (None, TypeError),
+    ],
 )
 def test_bad_action_raises_and_env_stays_usable(env, action, exc):
     before = env.positions
@@ -106,8 +114,11 @@ BAD_OPTIONS = [
 ]
 
 
-@pytest.mark.parametrize(("opts", "exc", "field"), BAD_OPTIONS,
-                         ids=[str(list(o[0])) + o[2] for o in BAD_OPTIONS])
+@pytest.mark.parametrize(
+    ("opts", "exc", "field"),
+    BAD_OPTIONS,
+    ids=[str(list(o[0])) + o[2] for o in BAD_OPTIONS],
+)
 def test_bad_reset_options(env, opts, exc, field):
     env.step({"learner_0": 0, "learner_1": 0})
     snap = env.positions
@@ -136,8 +147,15 @@ def test_custom_scene_is_used():
     pos = np.array([[0, 0], [1, 0], [5, 5], [6, 5]], dtype=float)
     groups = np.array([1, 0, 1, 0])
     goals = np.array([[3.0, 3.0], [-3.0, -3.0]])
-    env.reset(seed=0, options={"positions": pos, "groups": groups, "goals": goals,
-                               "learner_robots": [2]})
+    env.reset(
+        seed=0,
+        options={
+            "positions": pos,
+            "groups": groups,
+            "goals": goals,
+            "learner_robots": [2],
+        },
+    )
     assert np.array_equal(env.positions, pos)
     assert np.array_equal(env.groups, groups)
     assert np.array_equal(env.goals, goals)

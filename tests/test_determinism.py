@@ -21,7 +21,7 @@ def rollout(env, seed, steps, action_seed):
             continue
         acts = {a: int(rng.integers(9)) for a in env.agents}
         out = env.step(acts)
-        trace.append(out + (env.positions.tobytes(),))
+        trace.append((*out, env.positions.tobytes()))
     return trace
 
 

@@ -39,7 +39,9 @@ def _names_a_field(exc: Exception, kw: dict) -> bool:
     return any(k in msg for k in [*kw, *FIELDS, "n_learners", "r1", "r2"])
 
 
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(configs)
 def test_config_fuzz(kw):
     try:
@@ -57,23 +59,35 @@ option_values = st.fixed_dictionaries(
     {},
     optional={
         "positions": st.one_of(
-            st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=5, max_size=7),
+            st.lists(
+                st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=5, max_size=7
+            ),
             st.just([[np.nan, 0.0]] * 6),
         ),
         "groups": st.lists(st.integers(-1, 2), min_size=5, max_size=7),
-        "goals": st.lists(st.tuples(st.floats(-9, 9), st.floats(-9, 9)), min_size=1,
-                          max_size=3),
+        "goals": st.lists(
+            st.tuples(st.floats(-9, 9), st.floats(-9, 9)), min_size=1, max_size=3
+        ),
         "learner_robots": st.lists(st.integers(-1, 7), min_size=0, max_size=3),
     },
 )
 actions = st.one_of(
-    st.integers(-2, 10), st.floats(-1, 10), st.just(float("nan")), st.just("a"), st.none(),
-    st.just([1, 2]), st.booleans(),
+    st.integers(-2, 10),
+    st.floats(-1, 10),
+    st.just(float("nan")),
+    st.just("a"),
+    st.none(),
+    st.just([1, 2]),
+    st.booleans(),
 )
 
 
 @settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(options=option_values, seed=st.integers(0, 2**16), acts=st.lists(actions, max_size=6))
+@given(
+    options=option_values,
+    seed=st.integers(0, 2**16),
+    acts=st.lists(actions, max_size=6),
+)
 def test_env_fuzz(options, seed, acts):
     env = segswarm.parallel_env(**SMALL)
     try:

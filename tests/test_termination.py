@@ -22,8 +22,9 @@ def sector_towards(deg):
 
 
 def make(n_learners=1, max_steps=100, m=2, r=5, **kw):
-    return segswarm.parallel_env(n_groups=m, robots_per_group=r, n_learners=n_learners,
-                                 max_steps=max_steps, **kw)
+    return segswarm.parallel_env(
+        n_groups=m, robots_per_group=r, n_learners=n_learners, max_steps=max_steps, **kw
+    )
 
 
 def far(n):

@@ -22,7 +22,9 @@ POLICIES: dict[str, Any] = {
 def make_policy(name: str, config: PolicyConfig | None = None) -> ScriptedPolicy:
     """Instantiate the scripted policy registered under ``name``."""
     if name not in POLICIES:
-        raise ValueError(f"scripted_policy must be one of {sorted(POLICIES)}: got {name!r}")
+        raise ValueError(
+            f"scripted_policy must be one of {sorted(POLICIES)}: got {name!r}"
+        )
     policy: ScriptedPolicy = POLICIES[name](config)
     return policy
 

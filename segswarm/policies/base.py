@@ -115,8 +115,11 @@ def arrival_velocity(
     speed: float,
     arrival_radius: float,
 ) -> np.ndarray:
-    """Preferred velocity with arrival: inside ``arrival_radius`` head straight to
-    the goal, slowing linearly to a stop on it; elsewhere ``speed * direction``."""
+    """Preferred velocity with arrival at the goal.
+
+    Inside ``arrival_radius`` head straight to the goal, slowing linearly to a stop
+    on it; elsewhere ``speed * direction`` (direction clipped to norm 1).
+    """
     v = speed * clip_norm(direction)
     inside = goal_dist < arrival_radius
     slow = goal_unit * (speed * goal_dist / arrival_radius)[:, None]

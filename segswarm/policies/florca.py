@@ -167,7 +167,8 @@ class FLOrcaPolicy:
         )
         sep = other & ahead(cfg.sep_angle) & (ud < cfg.d_sep)
         s = -(u * sep[..., None]).sum(1) / (sep.sum(1) + 1)[:, None]
-        s = clip_norm(s * (1.0 + cfg.sep_noise * view.rng.uniform(size=n))[:, None])
+        noise = 1.0 + cfg.sep_noise * view.rng.uniform(size=n)
+        s = clip_norm(s * np.asarray(noise)[:, None])
         g = clip_norm(ghat)
         gperp = np.stack([g[:, 1], -g[:, 0]], axis=1)
 

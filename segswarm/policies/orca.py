@@ -176,7 +176,7 @@ def _half_planes_xy(
 
     comb: FloatArray | np.float64
     if np.ndim(radius) == 0:
-        comb = np.float64(2.0 * float(radius))  # type: ignore[arg-type]
+        comb = np.float64(2.0 * float(radius))
     else:
         rad = np.asarray(radius, dtype=np.float64)
         comb = rad + rad[nb]
@@ -185,11 +185,8 @@ def _half_planes_xy(
     inv_tau = 1.0 / time_horizon
     overlap = dist_sq <= comb_sq
     # w = relVel - relPos / tau (relPos / dt when already overlapping).
-    inv: FloatArray | np.float64
-    if overlap.any():
-        inv = np.where(overlap, 1.0 / dt, inv_tau)
-    else:
-        inv = np.float64(inv_tau)
+    any_overlap = bool(overlap.any())
+    inv = np.where(overlap, 1.0 / dt, inv_tau) if any_overlap else np.float64(inv_tau)
     wx = rvx - inv * rpx
     wy = rvy - inv * rpy
     w_sq = wx * wx + wy * wy
@@ -285,7 +282,7 @@ def orca_half_planes(
 def _responsibility_t(responsibility: np.ndarray | float) -> FloatArray | float:
     """Scalar responsibility as float, an ``(n, k)`` array as its ``(k, n)`` view."""
     if np.ndim(responsibility) == 0:
-        return float(responsibility)  # type: ignore[arg-type]
+        return float(responsibility)
     return np.asarray(responsibility, dtype=np.float64).T
 
 
@@ -351,8 +348,8 @@ def _lp2(
         bound = pair_ok & ~parallel
         right = np.where(bound & (den > 0.0), t, np.inf)
         left = np.where(bound & (den < 0.0), t, -np.inf)
-        t_right[1:] = np.minimum(t_right[1:], np.minimum.reduceat(right, starts, axis=0))
-        t_left[1:] = np.maximum(t_left[1:], np.maximum.reduceat(left, starts, axis=0))
+        t_right[1:] = np.minimum(t_right[1:], np.minimum.reduceat(right, starts, 0))
+        t_left[1:] = np.maximum(t_left[1:], np.maximum.reduceat(left, starts, 0))
     fail |= t_left > t_right
     fail &= valid
 
@@ -412,9 +409,9 @@ def _lp3(
     (the bisectors of lines ``i`` and ``j``), maximising progress along the
     inward normal of line ``i``.  The projected LPs of all ``i`` are
     independent of the current point and are solved in one batch, and the
-    sequential pass reduces to a selection (see below).  ``begin`` (the line
-    at which the 2-D LP failed) is accepted for reference; the selection
-    covers it.  Line arrays are line-major ``(m, F)``.
+    sequential pass reduces to a selection (see below).  ``begin`` is the
+    line at which each row's 2-D LP failed.  Line arrays are line-major
+    ``(m, F)``.
     """
     m, n_rows = px.shape
     # Projected lines, layout (j, i, F): line j projected on the plane of i.
@@ -435,33 +432,43 @@ def _lp3(
     ex *= inv_e
     ey *= inv_e
 
+    # Only lines from ``begin`` on can be visited by the incremental 3-D LP, so
+    # the projected LPs are solved for those (line, row) pairs only.
+    need = (valid & (np.arange(m)[:, None] >= begin)).reshape(-1)
+    sel = np.flatnonzero(need)
     size = m * n_rows
-    sub_x, sub_y, sub_fail = _lp2(
-        qx.reshape(m, size),
-        qy.reshape(m, size),
-        ex.reshape(m, size),
-        ey.reshape(m, size),
-        keep.reshape(m, size),
-        -dy.reshape(size),
-        dx.reshape(size),
-        np.tile(r, m),
+    sub_x = np.zeros(size)
+    sub_y = np.zeros(size)
+    sub_ok_flat = np.zeros(size, dtype=bool)
+    gx, gy, g_fail = _lp2(
+        qx.reshape(m, size)[:, sel],
+        qy.reshape(m, size)[:, sel],
+        ex.reshape(m, size)[:, sel],
+        ey.reshape(m, size)[:, sel],
+        keep.reshape(m, size)[:, sel],
+        -dy.reshape(size)[sel],
+        dx.reshape(size)[sel],
+        np.tile(r, m)[sel],
         True,
     )
+    sub_x[sel] = gx
+    sub_y[sel] = gy
+    sub_ok_flat[sel] = g_fail >= m
     sub_x = sub_x.reshape(m, n_rows)
     sub_y = sub_y.reshape(m, n_rows)
-    sub_ok = sub_fail.reshape(m, n_rows) >= m
+    sub_ok = sub_ok_flat.reshape(m, n_rows)
 
     # The incremental 3-D LP visits the lines from ``begin`` and, whenever line
     # i is violated by more than the current minimax value, moves to R_i, the
     # minimax point of lines 0..i; its answer is the R_i it moved to last,
     # which is a minimiser of the largest violation over all lines.  As every
     # R_i is already known, that answer is selected directly: the candidate
-    # (R_i of a valid line whose projected LP succeeded, or the incoming
-    # point) with the smallest largest violation.
+    # (R_i of a valid line i >= begin whose projected LP succeeded, or the
+    # incoming point) with the smallest largest violation.
     c = dx * py - dy * px  # det(d_l, p_l)
     viol = c[:, None, :] - (dx[:, None, :] * sub_y - dy[:, None, :] * sub_x)
     worst = np.maximum.reduce(np.where(valid[:, None, :], viol, -np.inf), axis=0)
-    worst = np.where(valid & sub_ok, worst, np.inf)
+    worst = np.where(sub_ok, worst, np.inf)
     best = np.argmin(worst, axis=0)
     cols = np.arange(n_rows)
     own = np.where(valid, c - (dx * ry - dy * rx), -np.inf).max(axis=0)

@@ -55,7 +55,9 @@ def pairwise_segregation(seg: np.ndarray) -> float:
 
 def is_segregated(positions: np.ndarray, groups: np.ndarray, n_groups: int) -> bool:
     """The swarm is segregated iff every pair of groups is."""
-    return bool(segregated_pairs(mean_group_distances(positions, groups, n_groups)).all())
+    return bool(
+        segregated_pairs(mean_group_distances(positions, groups, n_groups)).all()
+    )
 
 
 def mixing(neighbors: Neighbors, groups: np.ndarray, r1: float) -> float:

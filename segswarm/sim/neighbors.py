@@ -51,8 +51,14 @@ def find_neighbors(positions: np.ndarray, radius: float, k: int) -> Neighbors:
     keep = dist < radius
     if not keep.all():
         i, j, dist, offset = i[keep], j[keep], dist[keep], offset[keep]
-    return Neighbors(i=i, j=j, dist=dist, offset=offset, radius=radius,
-                     knn=_knn(tree, positions, radius, k))
+    return Neighbors(
+        i=i,
+        j=j,
+        dist=dist,
+        offset=offset,
+        radius=radius,
+        knn=_knn(tree, positions, radius, k),
+    )
 
 
 def _knn(tree: cKDTree, positions: np.ndarray, radius: float, k: int) -> np.ndarray:

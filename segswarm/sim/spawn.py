@@ -62,7 +62,7 @@ def default_spawn_radius(cfg: SegregationConfig) -> float:
 
 def _lattice(count: int, spacing: float, rng: np.random.Generator) -> np.ndarray:
     pitch = _PITCH * spacing
-    half = int(math.ceil(math.sqrt(count))) + 2
+    half = math.ceil(math.sqrt(count)) + 2
     i, j = np.meshgrid(np.arange(-half, half + 1), np.arange(-half, half + 1))
     pts = np.stack([i + 0.5 * j, j * math.sqrt(3) / 2], axis=-1).reshape(-1, 2) * pitch
     pts = pts + rng.uniform(-0.5, 0.5, size=2) * pitch
@@ -78,8 +78,8 @@ def _lattice(count: int, spacing: float, rng: np.random.Generator) -> np.ndarray
 
 def layout_centres(cfg: SegregationConfig) -> tuple[np.ndarray, np.ndarray]:
     """Group centres and goals, each (n_groups, 2), of the configured layout."""
-    radius = cfg.spawn_radius if cfg.spawn_radius is not None else default_spawn_radius(
-        cfg
+    radius = (
+        cfg.spawn_radius if cfg.spawn_radius is not None else default_spawn_radius(cfg)
     )
     m = cfg.n_groups
     if cfg.layout == "circle":
@@ -113,10 +113,16 @@ def _as_array(name: str, value: Any, shape: tuple[int, ...], kind: str) -> np.nd
     if arr.shape != shape:
         raise ValueError(f"options[{name!r}] must have shape {shape}: got {arr.shape}")
     if kind == "float":
-        if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(
-            arr.dtype, np.integer
-        )) or arr.dtype == bool:
-            raise TypeError(f"options[{name!r}] must hold real numbers: got {arr.dtype}")
+        if (
+            not (
+                np.issubdtype(arr.dtype, np.floating)
+                or np.issubdtype(arr.dtype, np.integer)
+            )
+            or arr.dtype == bool
+        ):
+            raise TypeError(
+                f"options[{name!r}] must hold real numbers: got {arr.dtype}"
+            )
         arr = arr.astype(np.float64)
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"options[{name!r}] must be finite (no NaN or inf)")
@@ -172,8 +178,10 @@ def scene_from_options(
     if options.get("groups") is not None:
         groups = _as_array("groups", options["groups"], (n,), "int")
         if groups.min() < 0 or groups.max() >= m:
-            raise ValueError(f"options['groups'] must be ints in [0, {m}): got "
-                             f"min {groups.min()}, max {groups.max()}")
+            raise ValueError(
+                f"options['groups'] must be ints in [0, {m}): got "
+                f"min {groups.min()}, max {groups.max()}"
+            )
         counts = np.bincount(groups, minlength=m)
         if not np.all(counts == cfg.robots_per_group):
             raise ValueError(

@@ -83,8 +83,15 @@ class World:
 
     def __getstate__(self) -> dict[str, object]:
         # cffi buffers and body-pointer maps don't pickle; rebuilt on load.
-        keep = ("n", "radius", "space", "_bodies", "_vel_native", "positions",
-                "velocities")
+        keep = (
+            "n",
+            "radius",
+            "space",
+            "_bodies",
+            "_vel_native",
+            "positions",
+            "velocities",
+        )
         return {k: self.__dict__[k] for k in keep}
 
     def __setstate__(self, state: dict[str, object]) -> None:

@@ -129,6 +129,7 @@ def test_four_way_crossing():
     goals = -pos
     final, min_dist, arrived = _simulate(pos, goals, 150, _all_neighbors)
     assert min_dist >= 2 * RADIUS
+    assert np.all(arrived >= 0)
     assert np.all(np.linalg.norm(final - goals, axis=1) < 0.1)
 
 
@@ -387,19 +388,23 @@ def test_lp_rows_are_independent_and_order_of_rows_irrelevant():
 
 
 def test_lp_invalid_lines_ignored():
-    point, direction, valid, pref, speed = _random_lp_cases(seed=2, n_cases=200, m_max=8)
+    cases = _random_lp_cases(seed=2, n_cases=200, m_max=8)
+    point, direction, valid, pref, speed = cases
     base = solve_lp(point, direction, valid, pref, speed)
     rng = np.random.default_rng(9)
     garbage_p = rng.normal(0, 5, (200, 5, 2))
     ga = rng.uniform(0, 2 * np.pi, (200, 5))
     garbage_d = np.stack([np.cos(ga), np.sin(ga)], axis=-1)
     # Interleave garbage lines (marked invalid) before, between and after.
-    p2 = np.concatenate([garbage_p[:, :2], point[:, :4], garbage_p[:, 2:], point[:, 4:]],
-                        axis=1)  # fmt: skip
-    d2 = np.concatenate([garbage_d[:, :2], direction[:, :4], garbage_d[:, 2:],
-                         direction[:, 4:]], axis=1)  # fmt: skip
-    v2 = np.concatenate([np.zeros((200, 2), bool), valid[:, :4], np.zeros((200, 3), bool),
-                         valid[:, 4:]], axis=1)  # fmt: skip
+    no = np.zeros((200, 5), bool)
+
+    def interleave(garbage, real):
+        parts = [garbage[:, :2], real[:, :4], garbage[:, 2:], real[:, 4:]]
+        return np.concatenate(parts, axis=1)
+
+    p2 = interleave(garbage_p, point)
+    d2 = interleave(garbage_d, direction)
+    v2 = interleave(no, valid)
     np.testing.assert_allclose(solve_lp(p2, d2, v2, pref, speed), base, atol=1e-12)
 
 

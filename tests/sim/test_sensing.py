@@ -19,7 +19,9 @@ def far_positions(n):
 def scene_env(placed, *, sensing="local", n_groups=2, rpg=5):
     """Learner = robot 0 (group 0) at the origin; `placed` = [(group, dist, deg)]."""
     n = n_groups * rpg
-    env = segswarm.parallel_env(n_groups=n_groups, robots_per_group=rpg, sensing=sensing)
+    env = segswarm.parallel_env(
+        n_groups=n_groups, robots_per_group=rpg, sensing=sensing
+    )
     pos = far_positions(n)
     groups = np.repeat(np.arange(n_groups), rpg)
     pos[0] = (0.0, 0.0)
@@ -30,8 +32,9 @@ def scene_env(placed, *, sensing="local", n_groups=2, rpg=5):
         a = math.radians(deg)
         pos[i] = (dist * math.cos(a), dist * math.sin(a))
         used.append(i)
-    obs, _ = env.reset(seed=0, options={"positions": pos, "groups": groups,
-                                        "learner_robots": [0]})
+    obs, _ = env.reset(
+        seed=0, options={"positions": pos, "groups": groups, "learner_robots": [0]}
+    )
     return env, obs["learner_0"], pos, groups
 
 
@@ -39,7 +42,9 @@ def test_hand_built_scene_counts():
     # 10 deg, 0.3 m: sector floor((10 + 180) / 45) = 4 of region 1.
     # -170 deg, 1.0 m: sector 0 of region 2, another group: -1.
     # 100 deg, 1.2 m own + 110 deg, 1.0 m other: both sector 6 of region 2, net 0.
-    _, obs, _, _ = scene_env([(0, 0.3, 10), (1, 1.0, -170), (0, 1.2, 100), (1, 1.0, 110)])
+    _, obs, _, _ = scene_env(
+        [(0, 0.3, 10), (1, 1.0, -170), (0, 1.2, 100), (1, 1.0, 110)]
+    )
     expect = np.zeros(2 * Q, dtype=np.float32)
     expect[4] = 1
     expect[Q + 0] = -1
@@ -66,7 +71,7 @@ def test_radius_boundaries():
 
 
 def test_global_counts_everyone():
-    env, obs, pos, groups = scene_env([(0, 0.3, 10), (1, 2.5, 0)], sensing="global")
+    _env, obs, _pos, _groups = scene_env([(0, 0.3, 10), (1, 2.5, 0)], sensing="global")
     # Every other robot is counted: 9 robots, 4 own-group (+1) and 5 others (-1).
     assert obs[:Q].sum() == 1 and obs[4] == 1
     assert obs[Q:].sum() == (4 - 1) - 5
@@ -97,7 +102,9 @@ def test_matches_brute_force_on_random_scenes(seed, sensing):
     rng = np.random.default_rng(seed)
     m, r = 3, 6
     n = m * r
-    env = segswarm.parallel_env(n_groups=m, robots_per_group=r, n_learners=4, sensing=sensing)
+    env = segswarm.parallel_env(
+        n_groups=m, robots_per_group=r, n_learners=4, sensing=sensing
+    )
     # Rejection-sample a dense scene with no overlaps.
     pos = []
     while len(pos) < n:
@@ -107,8 +114,10 @@ def test_matches_brute_force_on_random_scenes(seed, sensing):
     pos = np.array(pos)
     groups = rng.permutation(np.repeat(np.arange(m), r))
     learners = rng.choice(n, size=4, replace=False)
-    obs, _ = env.reset(seed=seed, options={"positions": pos, "groups": groups,
-                                           "learner_robots": learners})
+    obs, _ = env.reset(
+        seed=seed,
+        options={"positions": pos, "groups": groups, "learner_robots": learners},
+    )
     for k, rob in enumerate(learners):
         ref = reference_obs(pos, groups, rob, 0.5, 1.5, Q, sensing == "global")
         assert np.array_equal(obs[f"learner_{k}"], ref)

@@ -51,7 +51,9 @@ def test_neighbors_match_brute_force(seed):
     d = np.sqrt(((pos[:, None] - pos[None]) ** 2).sum(-1))
     np.fill_diagonal(d, np.inf)
     bi, bj = np.nonzero(d < 1.5)
-    assert sorted(zip(nb.i.tolist(), nb.j.tolist())) == sorted(zip(bi.tolist(), bj.tolist()))
+    assert sorted(zip(nb.i.tolist(), nb.j.tolist(), strict=False)) == sorted(
+        zip(bi.tolist(), bj.tolist(), strict=False)
+    )
     assert nb.dist == pytest.approx(d[nb.i, nb.j])
     for i in range(150):
         expect = [j for j in np.argsort(d[i], kind="stable") if d[i, j] < 1.5][:10]
