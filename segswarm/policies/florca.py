@@ -180,7 +180,9 @@ class FLOrcaPolicy:
         follower = ~free_view & lead_ok.any(1)
         mate_goal_dist = np.where(
             lead_ok,
-            np.linalg.norm(view.positions[nb] - view.goals[view.groups][:, None], axis=-1),
+            np.linalg.norm(
+                view.positions[nb] - view.goals[view.groups][:, None], axis=-1
+            ),
             np.inf,
         )
         leader = nb[np.arange(n), np.argmin(mate_goal_dist, axis=1)]
@@ -197,22 +199,46 @@ class FLOrcaPolicy:
 
         k = cfg
         cases = [
-            (other_ahead & free_view,
-             mix((k.oa_free_c, c), (k.oa_free_s, s), (k.oa_free_a, a), (k.oa_free_g, g))),
-            (other_ahead & follower,
-             mix((k.oa_follow_c, c), (k.oa_follow_s, s), (k.oa_follow_l, to_leader))),
-            (other_ahead & turn_right,
-             mix((k.oa_right_c, c), (k.oa_right_s, s), (k.oa_right_a, a),
-                 (k.oa_right_r, gperp))),
-            (other_ahead,
-             mix((k.oa_else_c, c), (k.oa_else_s, s), (k.oa_else_a, a))),
-            (turn_right,
-             mix((k.cl_right_g, g), (k.cl_right_c, c), (k.cl_right_a, a),
-                 (k.cl_right_r, gperp))),
-            (follower,
-             mix((k.cl_follow_g, g), (k.cl_follow_c, c), (k.cl_follow_l, to_leader))),
-            (np.ones(n, dtype=bool),
-             mix((k.cl_else_g, g), (k.cl_else_c, c), (k.cl_else_a, a))),
+            (
+                other_ahead & free_view,
+                mix(
+                    (k.oa_free_c, c),
+                    (k.oa_free_s, s),
+                    (k.oa_free_a, a),
+                    (k.oa_free_g, g),
+                ),
+            ),
+            (
+                other_ahead & follower,
+                mix((k.oa_follow_c, c), (k.oa_follow_s, s), (k.oa_follow_l, to_leader)),
+            ),
+            (
+                other_ahead & turn_right,
+                mix(
+                    (k.oa_right_c, c),
+                    (k.oa_right_s, s),
+                    (k.oa_right_a, a),
+                    (k.oa_right_r, gperp),
+                ),
+            ),
+            (other_ahead, mix((k.oa_else_c, c), (k.oa_else_s, s), (k.oa_else_a, a))),
+            (
+                turn_right,
+                mix(
+                    (k.cl_right_g, g),
+                    (k.cl_right_c, c),
+                    (k.cl_right_a, a),
+                    (k.cl_right_r, gperp),
+                ),
+            ),
+            (
+                follower,
+                mix((k.cl_follow_g, g), (k.cl_follow_c, c), (k.cl_follow_l, to_leader)),
+            ),
+            (
+                np.ones(n, dtype=bool),
+                mix((k.cl_else_g, g), (k.cl_else_c, c), (k.cl_else_a, a)),
+            ),
         ]
         conds = [cond for cond, _ in cases]
         choices = [val for _, val in cases]
