@@ -106,12 +106,29 @@ class FLOrcaConfig(PolicyConfig):
     orca_tau: float = 3.0
     orca_margin: float = 0.05
     arrival_radius: float | None = None
+    variant: str = "segswarm"
+    coh_w: float = 2.0
+    coh_scale: float = 1.0
+    loc_coh_w: float = 0.0
+    align_w: float = 0.5
+    rep_w: float = 1.0
+    d_repel: float = 1.0
+    grep_w: float = 1.0
+    d_conflict: float = 1.5
+    conflict_angle: float = 90.0
+    conflict_cos: float = 0.5
+    veer_deg: float = 60.0
+    veer_full: float = 0.2
 
     def __post_init__(self) -> None:
         """Validate: radii > 0, angles in (0, 180], weights >= 0."""
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name.endswith("_angle"):
+            if f.name == "variant":
+                continue
+            if f.name == "conflict_cos":
+                check_float(f.name, v, -1.0, 1.0, low_open=False)
+            elif f.name.endswith("_angle"):
                 check_float(f.name, v, 0.0, 180.0)
             elif f.name in ("d_sep", "d_ahead", "orca_tau"):
                 check_float(f.name, v, 0.0, 1e3)
@@ -140,6 +157,71 @@ class FLOrcaPolicy:
 
     def preferred(self, view: SwarmView) -> np.ndarray:
         """(n, 2) FL-ORCA preferred velocities; updates the flags for next step."""
+        if self.config.variant == "paper":
+            return self._paper(view)
+        return self._segswarm(view)
+
+    def _segswarm(self, view: SwarmView) -> np.ndarray:
+        cfg = self.config
+        n = view.positions.shape[0]
+        pos = view.positions
+        grp = view.groups
+        m = view.goals.shape[0]
+        knn = view.neighbors.knn
+        valid = knn >= 0
+        nb = np.maximum(knn, 0)
+        ghat, gdist = goal_directions(view)
+        u = pos[nb] - pos[:, None, :]
+        ud = np.sqrt(u[..., 0] ** 2 + u[..., 1] ** 2)
+        unit = u / np.maximum(ud, 1e-12)[..., None]
+        cos = unit[..., 0] * ghat[:, None, 0] + unit[..., 1] * ghat[:, None, 1]
+        own = valid & (grp[nb] == grp[:, None])
+        other = valid & ~own
+        cnt = np.maximum(np.bincount(grp, minlength=m), 1)
+        cen = np.stack(
+            [np.bincount(grp, pos[:, 0], m), np.bincount(grp, pos[:, 1], m)], 1
+        ) / cnt[:, None]
+        cg = clip_norm((cen[grp] - pos) / cfg.coh_scale)
+        n_own = own.sum(axis=1)
+        c = clip_norm((u * own[..., None]).sum(1) / np.maximum(n_own, 1)[:, None])
+        a = clip_norm(
+            (view.velocities[nb] * own[..., None]).sum(1)
+            / np.maximum(n_own, 1)[:, None]
+        )
+        wrep = other & (ud < cfg.d_repel)
+        rep = -(unit * (wrep * (1.0 - ud / cfg.d_repel))[..., None]).sum(1)
+        rep = clip_norm(rep)
+        vj = view.velocities[nb]
+        vdot = vj[..., 0] * ghat[:, None, 0] + vj[..., 1] * ghat[:, None, 1]
+        conf = (
+            other
+            & (ud < cfg.d_conflict)
+            & (cos > math.cos(math.radians(cfg.conflict_angle)))
+            & (vdot < cfg.conflict_cos * view.speed)
+        ).any(1)
+        lev = np.bincount(grp, conf.astype(float), m) / cnt
+        grep = np.stack(
+            [np.bincount(grp, rep[:, 0], m), np.bincount(grp, rep[:, 1], m)], 1
+        ) / cnt[:, None]
+        gg = view.goals - cen
+        gg = gg / np.maximum(np.linalg.norm(gg, axis=1), 1e-12)[:, None]
+        phi = -math.radians(cfg.veer_deg) * np.minimum(1.0, lev / cfg.veer_full)
+        cph, sph = np.cos(phi), np.sin(phi)
+        head = np.stack(
+            [cph * gg[:, 0] - sph * gg[:, 1], sph * gg[:, 0] + cph * gg[:, 1]], 1
+        )
+        direction = (
+            head[grp]
+            + cfg.coh_w * cg
+            + cfg.loc_coh_w * c
+            + cfg.align_w * a
+            + cfg.rep_w * rep
+            + cfg.grep_w * grep[grp]
+        )
+        arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
+        return arrival_velocity(direction, ghat, gdist, view.speed, arrive)
+
+    def _paper(self, view: SwarmView) -> np.ndarray:
         cfg = self.config
         n = view.positions.shape[0]
         if self.free_view.shape[0] != n:

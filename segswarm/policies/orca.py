@@ -558,6 +558,7 @@ def orca_velocities(
     time_horizon: float,
     dt: float,
     responsibility: np.ndarray | float = 0.5,
+    backend: str = "numba",
 ) -> np.ndarray:
     """Compute collision-free velocities: :func:`orca_half_planes` + :func:`solve_lp`.
 
@@ -572,10 +573,15 @@ def orca_velocities(
         dt: control period in seconds.
         responsibility: scalar or ``(n, k)`` share of avoidance (0.5
             reciprocal, 1.0 against non-reacting neighbours).
+        backend: ``"numba"`` (compiled, one robot at a time; the default) or
+            ``"numpy"`` (this module's vectorised arrays). Same algorithm and
+            conventions; tested to agree.
 
     Returns:
         ``(n, 2)`` new velocities.
     """
+    if backend not in ("numba", "numpy"):
+        raise ValueError(f"backend must be 'numba' or 'numpy': got {backend!r}")
     pos = np.asarray(positions, dtype=np.float64)
     vel = np.asarray(velocities, dtype=np.float64)
     nbr = np.asarray(neighbors, dtype=np.int64)
@@ -584,7 +590,46 @@ def orca_velocities(
     rad: float | FloatArray
     rad = float(radius) if np.ndim(radius) == 0 else _per_robot(radius, n, "radius")
     r = _per_robot(max_speed, n, "max_speed")
+    if backend == "numba":
+        return _numba_velocities(pos, vel, pref, nbr, radius, r, time_horizon, dt,
+                                 responsibility)
     px, py, dx, dy, valid = _half_planes_xy(
         pos, vel, nbr.T, rad, time_horizon, dt, _responsibility_t(responsibility)
     )
     return _solve_lp_xy(px, py, dx, dy, valid, pref, r)
+
+
+def _numba_velocities(
+    pos: FloatArray,
+    vel: FloatArray,
+    pref: FloatArray,
+    nbr: IntArray,
+    radius: float | np.ndarray,
+    max_speed: FloatArray,
+    time_horizon: float,
+    dt: float,
+    responsibility: np.ndarray | float,
+) -> FloatArray:
+    from segswarm.policies.orca_kernel import orca_kernel
+
+    n, k = nbr.shape if nbr.ndim == 2 else (pos.shape[0], 0)
+    if time_horizon <= 0.0 or dt <= 0.0:
+        raise ValueError("time_horizon and dt must be positive")
+    if k and nbr.max() >= n:
+        raise ValueError("neighbour index out of range")
+    rad = _per_robot(radius, n, "radius")
+    resp = np.broadcast_to(np.asarray(responsibility, dtype=np.float64), (n, k))
+    out = np.empty((n, 2))
+    orca_kernel(
+        np.ascontiguousarray(pos),
+        np.ascontiguousarray(vel),
+        np.ascontiguousarray(pref),
+        np.ascontiguousarray(nbr.reshape(n, k)),
+        rad,
+        np.ascontiguousarray(max_speed),
+        float(time_horizon),
+        float(dt),
+        np.ascontiguousarray(resp),
+        out,
+    )
+    return out
