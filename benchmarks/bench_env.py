@@ -34,6 +34,10 @@ def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, A
     )
     env.reset(seed=0)
     rng = np.random.default_rng(0)
+    for _ in range(5):  # warm-up: numba kernels compile (or load) on first use
+        env.step(dict.fromkeys(env.agents, env.config.n_sectors))
+    env.reset(seed=0)
+    env.stage_seconds = dict.fromkeys(STAGES, 0.0)
     busy = 0.0
     for _ in range(steps):
         if env.episode_over:

@@ -61,10 +61,7 @@ def _lp1(
         if t_left > t_right:
             return False
     if direction_opt:
-        if optx * dx[line] + opty * dy[line] > 0.0:
-            t = t_right
-        else:
-            t = t_left
+        t = t_right if optx * dx[line] + opty * dy[line] > 0.0 else t_left
     else:
         t = dx[line] * (optx - px[line]) + dy[line] * (opty - py[line])
         t = min(max(t, t_left), t_right)
