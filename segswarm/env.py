@@ -97,7 +97,7 @@ from segswarm.sim.metrics import (
     has_mate,
     is_segregated,
 )
-from segswarm.sim.neighbors import Neighbors, find_neighbors
+from segswarm.sim.neighbors import Neighbors, Pairs, find_neighbors
 from segswarm.sim.sensing import sector_centres, sector_of, sense
 from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
 from segswarm.sim.world import World
@@ -177,6 +177,7 @@ class SegregationEnv(ParallelEnv):
         self._episode_over = True
         self._contact_codes = np.zeros(0, dtype=np.int64)
         self._dist_prev = np.zeros(0)
+        self._learner_pairs: Pairs | None = None
         self.collisions_so_far = 0
         self._world: World | None = None
         self._renderer: Any = None
@@ -294,12 +295,13 @@ class SegregationEnv(ParallelEnv):
         contacts = self._world.step(vel, cfg.dt, cfg.substeps)
         t3 = time.perf_counter()
         self.step_count += 1
-        self._neighbors = find_neighbors(
-            self._world.positions, cfg.r2, cfg.max_neighbors
-        )
+        self._search()
         t4 = time.perf_counter()
-        touch = self._neighbors.dist < 2 * cfg.robot_radius
-        close = np.stack([self._neighbors.i[touch], self._neighbors.j[touch]], axis=1)
+        # Touching pairs by centre distance: at most a handful per robot, all
+        # among its nearest neighbours.
+        touch = self._neighbors.knn_dist < 2 * cfg.robot_radius
+        rows, cols = np.nonzero(touch)
+        close = np.stack([rows, self._neighbors.knn[rows, cols]], axis=1)
         close = close[close[:, 0] < close[:, 1]]
         pairs = (
             np.unique(np.concatenate([contacts, close]), axis=0)
@@ -475,14 +477,20 @@ class SegregationEnv(ParallelEnv):
         self._contact_codes = np.zeros(0, dtype=np.int64)
         self._last_contacts = np.zeros((0, 2), dtype=np.intp)
         self._episode_over = False
-        self._neighbors = find_neighbors(
-            self._world.positions, cfg.r2, cfg.max_neighbors
-        )
+        self._search()
         self._dist_prev = np.linalg.norm(
             self._world.positions[self._robots]
             - self._goals[self._groups[self._robots]],
             axis=1,
         )
+
+    def _search(self) -> None:
+        """This step's neighbour search, and the pairs around every learner."""
+        cfg = self.config
+        self._neighbors = find_neighbors(
+            self._require_world().positions, cfg.r2, cfg.max_neighbors
+        )
+        self._learner_pairs = self._neighbors.around(self._robots)
 
     def _view(self) -> SwarmView:
         cfg = self.config
@@ -542,7 +550,7 @@ class SegregationEnv(ParallelEnv):
         rob = self._robots[idx]
         in_contact = np.zeros(cfg.n_robots, dtype=bool)
         in_contact[pairs.ravel()] = True
-        mate = has_mate(self._neighbors, self._groups)
+        mate = has_mate(self._learner_pairs, self._groups)
         gdist = group_goal_distance(w.positions, self._groups, self._goals)
         captured = self._captured(rob)
         for a_i, r_i, cap in zip(idx, rob, captured, strict=True):
@@ -557,7 +565,7 @@ class SegregationEnv(ParallelEnv):
     def _captured(self, robots: np.ndarray) -> np.ndarray:
         """Per robot: other-group robots within r2 in >= q/2 angular sectors."""
         cfg = self.config
-        nb = self._neighbors
+        nb = self._learner_pairs
         q = cfg.n_sectors
         row_of = np.full(cfg.n_robots, -1, dtype=np.intp)
         row_of[robots] = np.arange(robots.shape[0])
@@ -579,7 +587,7 @@ class SegregationEnv(ParallelEnv):
             rob,
             w.positions,
             self._groups,
-            self._neighbors,
+            self._learner_pairs,
             cfg.r1,
             cfg.n_sectors,
             global_sensing=cfg.sensing == "global",

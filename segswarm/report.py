@@ -39,8 +39,8 @@ def run_episode(env: SegregationEnv, seed: int) -> dict[str, Any]:
         seg = segregated_pairs(mean_group_distances(pos, groups, m))
         allpairs.append(float(seg.all()))
         pairwise.append(pairwise_segregation(seg))
-        mix.append(mixing(nb, groups, cfg.r1))
-        integ.append(integrity(nb, groups))
+        mix.append(mixing(nb.pairs, groups, cfg.r1))
+        integ.append(integrity(nb.pairs, groups))
         gd = group_goal_distance(pos, groups, env.goals)
         arrived_at[(arrived_at < 0) & (gd < cfg.r2)] = env.step_count
         if (arrived_at >= 0).all():

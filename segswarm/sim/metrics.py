@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from segswarm.sim.neighbors import Neighbors
+from segswarm.sim.neighbors import Pairs
 
 
 def mean_group_distances(
@@ -60,13 +60,14 @@ def is_segregated(positions: np.ndarray, groups: np.ndarray, n_groups: int) -> b
     )
 
 
-def mixing(neighbors: Neighbors, groups: np.ndarray, r1: float) -> float:
+def mixing(pairs: Pairs, groups: np.ndarray, r1: float) -> float:
     """Mean fraction of other-group robots among each robot's neighbours within r1.
 
     Averaged over robots with at least one neighbour within r1; 0 when none has.
+    ``pairs`` must hold all pairs within some radius >= r1.
     """
-    close = neighbors.dist < r1
-    i, j = neighbors.i[close], neighbors.j[close]
+    close = pairs.dist < r1
+    i, j = pairs.i[close], pairs.j[close]
     n = groups.shape[0]
     total = np.bincount(i, minlength=n)
     other = np.bincount(i, weights=(groups[i] != groups[j]).astype(float), minlength=n)
@@ -76,15 +77,15 @@ def mixing(neighbors: Neighbors, groups: np.ndarray, r1: float) -> float:
     return float((other[has] / total[has]).mean())
 
 
-def has_mate(neighbors: Neighbors, groups: np.ndarray) -> np.ndarray:
-    """(n,) bool: robot has a group-mate closer than the neighbour radius (r2)."""
-    same = groups[neighbors.i] == groups[neighbors.j]
-    return np.bincount(neighbors.i[same], minlength=groups.shape[0]) > 0
+def has_mate(pairs: Pairs, groups: np.ndarray) -> np.ndarray:
+    """(n,) bool: robot has a group-mate among its pairs (within r2)."""
+    same = groups[pairs.i] == groups[pairs.j]
+    return np.bincount(pairs.i[same], minlength=groups.shape[0]) > 0
 
 
-def integrity(neighbors: Neighbors, groups: np.ndarray) -> float:
-    """Fraction of robots that have a group-mate within r2."""
-    return float(has_mate(neighbors, groups).mean())
+def integrity(pairs: Pairs, groups: np.ndarray) -> float:
+    """Fraction of robots that have a group-mate within r2 (``pairs``: all of them)."""
+    return float(has_mate(pairs, groups).mean())
 
 
 def group_goal_distance(

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from segswarm.sim.neighbors import Neighbors
+from segswarm.sim.neighbors import Pairs
 
 _BOUNDARY_EPS = 1e-9
 
@@ -53,7 +53,7 @@ def sense(
     observers: np.ndarray,
     positions: np.ndarray,
     groups: np.ndarray,
-    neighbors: Neighbors,
+    pairs: Pairs,
     r1: float,
     q: int,
     *,
@@ -65,7 +65,8 @@ def sense(
         observers: (k,) robot indices that sense.
         positions: (n, 2) positions.
         groups: (n,) group of each robot.
-        neighbors: This step's pairs within r2 (used under local sensing).
+        pairs: Pairs within r2 around (at least) the observers; used under local
+            sensing.
         r1: Inner radius.
         q: Sectors per region.
         global_sensing: Count every robot in the world (region 2 = beyond r1).
@@ -89,11 +90,11 @@ def sense(
         # Map each pair's observer robot to its row among the observers.
         row_of = np.full(positions.shape[0], -1, dtype=np.intp)
         row_of[observers] = np.arange(k)
-        rows = row_of[neighbors.i]
+        rows = row_of[pairs.i]
         keep = rows >= 0
         rows = rows[keep]
-        obs_rob, other = neighbors.i[keep], neighbors.j[keep]
-        off, dist = neighbors.offset[keep], neighbors.dist[keep]
+        obs_rob, other = pairs.i[keep], pairs.j[keep]
+        off, dist = pairs.offset[keep], pairs.dist[keep]
     region = (dist >= r1).astype(np.intp)
     sector = sector_of(off[:, 0], off[:, 1], q)
     same = groups[other] == groups[obs_rob]

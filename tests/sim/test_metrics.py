@@ -52,9 +52,9 @@ def test_mixing_and_integrity_by_hand():
     groups = np.array([0, 0, 1, 1])
     nb = find_neighbors(pos, 1.5, 10)
     # Within r1: 0 -> {1, 2}: 1/2 other; 1 -> {0, 2}: 1/2; 2 -> {0, 1}: 2/2.
-    assert mixing(nb, groups, 0.5) == pytest.approx((0.5 + 0.5 + 1.0) / 3)
+    assert mixing(nb.pairs, groups, 0.5) == pytest.approx((0.5 + 0.5 + 1.0) / 3)
     # Robots 0, 1 have a mate within r2; robots 2, 3 have none.
-    assert integrity(nb, groups) == pytest.approx(0.5)
+    assert integrity(nb.pairs, groups) == pytest.approx(0.5)
 
 
 def test_group_goal_distance():
@@ -77,5 +77,5 @@ def test_every_layout_starts_segregated(layout, m, r):
         np.fill_diagonal(d, np.inf)
         assert d.min() >= cfg.spawn_spacing - 1e-9  # no overlap, spacing kept
         nb = find_neighbors(scene.positions, cfg.r2, cfg.max_neighbors)
-        assert integrity(nb, scene.groups) == 1.0  # nobody starts lost
+        assert integrity(nb.pairs, scene.groups) == 1.0  # nobody starts lost
         assert np.bincount(scene.groups).tolist() == [r] * m

@@ -48,14 +48,26 @@ def test_neighbors_match_brute_force(seed):
     rng = np.random.default_rng(seed)
     pos = rng.uniform(0, 6, size=(150, 2))
     nb = find_neighbors(pos, 1.5, 10)
+    pairs = nb.pairs
     d = np.sqrt(((pos[:, None] - pos[None]) ** 2).sum(-1))
     np.fill_diagonal(d, np.inf)
     bi, bj = np.nonzero(d < 1.5)
-    assert sorted(zip(nb.i.tolist(), nb.j.tolist(), strict=False)) == sorted(
+    assert sorted(zip(pairs.i.tolist(), pairs.j.tolist(), strict=False)) == sorted(
         zip(bi.tolist(), bj.tolist(), strict=False)
     )
-    assert nb.dist == pytest.approx(d[nb.i, nb.j])
+    assert pairs.dist == pytest.approx(d[pairs.i, pairs.j])
     for i in range(150):
-        expect = [j for j in np.argsort(d[i], kind="stable") if d[i, j] < 1.5][:10]
-        got = [j for j in nb.knn[i] if j >= 0]
-        assert np.allclose(d[i, got], d[i, expect])
+        # Nearest first, ties broken by index: exactly the lexicographic order.
+        expect = [j for j in np.lexsort((np.arange(150), d[i])) if d[i, j] < 1.5][:10]
+        assert [j for j in nb.knn[i] if j >= 0] == expect
+        assert nb.knn_dist[i, : len(expect)] == pytest.approx(d[i, expect])
+
+
+def test_neighbors_around_subset_and_far_spread():
+    # Robots spread over a huge extent: the grid stays O(n) in memory.
+    pos = np.array([[0.0, 0.0], [1.0, 0.0], [1e6, 1e6], [1e6 + 0.5, 1e6], [-3e5, 7.0]])
+    nb = find_neighbors(pos, 1.5, 3)
+    assert nb.knn[:, 0].tolist() == [1, 0, 3, 2, -1]
+    sub = nb.around(np.array([3, 4]))
+    assert sub.i.tolist() == [3] and sub.j.tolist() == [2]
+    assert sub.offset.tolist() == [[-0.5, 0.0]]

@@ -1,0 +1,161 @@
+"""Compiled uniform-grid neighbour search (numba), O(n) per step.
+
+Robots are binned into square cells of side ``radius``; a robot's neighbours
+within ``radius`` lie in its own cell or the 8 around it. Cells are found by
+binary search in the sorted cell keys, so memory is O(n) however far robots
+spread. Results are independent of scan order: each robot's k nearest are kept
+sorted by (distance, index).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def build_grid(
+    pos: np.ndarray, radius: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int]:
+    """Bin robots into cells: (cell x, cell y, order, sorted keys, x0, y0, height)."""
+    n = pos.shape[0]
+    inv = 1.0 / radius
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        cx[i] = math.floor(pos[i, 0] * inv)
+        cy[i] = math.floor(pos[i, 1] * inv)
+    x0 = cx.min() - 1 if n else 0
+    y0 = cy.min() - 1 if n else 0
+    height = (cy.max() - y0 + 2) if n else 1
+    keys = (cx - x0) * height + (cy - y0)
+    order = np.argsort(keys, kind="mergesort")
+    return cx, cy, order, keys[order], x0, y0, height
+
+
+@njit(cache=True, inline="always")
+def _cell_range(skeys: np.ndarray, key: int) -> tuple[int, int]:
+    return np.searchsorted(skeys, key, "left"), np.searchsorted(skeys, key, "right")
+
+
+@njit(cache=True)
+def knn_grid(
+    pos: np.ndarray,
+    radius: float,
+    k: int,
+    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each robot's k nearest others with distance < radius: (idx, dist), -1 padded."""
+    cx, cy, order, skeys, x0, y0, height = grid
+    n = pos.shape[0]
+    idx = np.full((n, k), -1, dtype=np.int64)
+    dist = np.full((n, k), np.inf)
+    r2 = radius * radius
+    for i in range(n):
+        cnt = 0
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
+                lo, hi = _cell_range(skeys, key)
+                for t in range(lo, hi):
+                    j = order[t]
+                    if j == i:
+                        continue
+                    dx = pos[j, 0] - pos[i, 0]
+                    dy = pos[j, 1] - pos[i, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 >= r2:
+                        continue
+                    d = math.sqrt(d2)
+                    # Insertion into the sorted top-k, ordered by (dist, index).
+                    if cnt == k and (
+                        d > dist[i, k - 1]
+                        or (d == dist[i, k - 1] and j > idx[i, k - 1])
+                    ):
+                        continue
+                    p = cnt if cnt < k else k - 1
+                    while p > 0 and (
+                        dist[i, p - 1] > d
+                        or (dist[i, p - 1] == d and idx[i, p - 1] > j)
+                    ):
+                        if p < k:
+                            dist[i, p] = dist[i, p - 1]
+                            idx[i, p] = idx[i, p - 1]
+                        p -= 1
+                    dist[i, p] = d
+                    idx[i, p] = j
+                    if cnt < k:
+                        cnt += 1
+    return idx, dist
+
+
+@njit(cache=True)
+def _scan_balls(
+    pos: np.ndarray,
+    r2: float,
+    queries: np.ndarray,
+    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int],
+    counts: np.ndarray,
+    out_i: np.ndarray,
+    out_j: np.ndarray,
+    out_d: np.ndarray,
+    out_x: np.ndarray,
+    out_y: np.ndarray,
+    fill: bool,
+) -> None:
+    cx, cy, order, skeys, x0, y0, height = grid
+    w = 0
+    for q in range(queries.shape[0]):
+        i = queries[q]
+        c = 0
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
+                lo, hi = _cell_range(skeys, key)
+                for t in range(lo, hi):
+                    j = order[t]
+                    if j == i:
+                        continue
+                    dx = pos[j, 0] - pos[i, 0]
+                    dy = pos[j, 1] - pos[i, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 >= r2:
+                        continue
+                    c += 1
+                    if fill:
+                        out_i[w] = i
+                        out_j[w] = j
+                        out_d[w] = math.sqrt(d2)
+                        out_x[w] = dx
+                        out_y[w] = dy
+                        w += 1
+        counts[q] = c
+
+
+@njit(cache=True)
+def ball_pairs(
+    pos: np.ndarray,
+    radius: float,
+    queries: np.ndarray,
+    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every (query robot, other robot) pair with distance < radius.
+
+    Returns (i, j, dist, dx, dy), grouped by query in query order; two passes
+    (count, then fill) so the output is allocated once.
+    """
+    r2 = radius * radius
+    counts = np.zeros(queries.shape[0], dtype=np.int64)
+    e_i = np.empty(0, dtype=np.int64)
+    e_f = np.empty(0)
+    _scan_balls(pos, r2, queries, grid, counts, e_i, e_i, e_f, e_f, e_f, False)
+    total = counts.sum()
+    oi = np.empty(total, dtype=np.int64)
+    oj = np.empty(total, dtype=np.int64)
+    od = np.empty(total)
+    ox = np.empty(total)
+    oy = np.empty(total)
+    _scan_balls(pos, r2, queries, grid, counts, oi, oj, od, ox, oy, True)
+    return oi, oj, od, ox, oy
