@@ -177,7 +177,12 @@ class SegregationEnv(ParallelEnv):
         self._episode_over = True
         self._contact_codes = np.zeros(0, dtype=np.int64)
         self._dist_prev = np.zeros(0)
-        self._learner_pairs: Pairs | None = None
+        self._learner_pairs = Pairs(
+            i=np.zeros(0, np.int64),
+            j=np.zeros(0, np.int64),
+            dist=np.zeros(0),
+            offset=np.zeros((0, 2)),
+        )
         self.collisions_so_far = 0
         self._world: World | None = None
         self._renderer: Any = None

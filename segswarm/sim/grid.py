@@ -37,7 +37,8 @@ def build_grid(
 
 @njit(cache=True, inline="always")
 def _cell_range(skeys: np.ndarray, key: int) -> tuple[int, int]:
-    return np.searchsorted(skeys, key, "left"), np.searchsorted(skeys, key, "right")
+    lo = int(np.searchsorted(skeys, key, "left"))
+    return lo, int(np.searchsorted(skeys, key, "right"))
 
 
 @njit(cache=True)
