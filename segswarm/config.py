@@ -128,6 +128,12 @@ class SegregationConfig:
             and ORCA consider.
         collision_slop: pymunk's allowed overlap, m (pymunk's default 0.1 equals a
             robot radius, far too loose to count contacts).
+        segregation_sample: Most robots per group used for ``swarm_segregated``
+            in infos. The test needs all n^2 distances; groups larger than this
+            are represented by a fixed random subsample drawn at reset (exact for
+            every paper setup, which has at most 25 robots per group).
+        policy_params: Parameters of the scripted policy's own config (e.g.
+            ``{"orca_tau": 2.0}`` for FL-ORCA); unknown keys are an error.
     """
 
     n_groups: int = 2
@@ -152,6 +158,7 @@ class SegregationConfig:
     scripted_policy: str = "fl-orca"
     max_neighbors: int = 10
     collision_slop: float = 1e-3
+    segregation_sample: int = 256
     policy_params: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -241,6 +248,7 @@ class SegregationConfig:
             self.robot_radius,
             low_open=False,
         )
+        check_int("segregation_sample", self.segregation_sample, 2, 10**7)
         _check_type("policy_params", self.policy_params, (Mapping,), "a mapping")
         # Build the policy config now so a bad policy parameter fails here.
         self.policy_config()

@@ -177,6 +177,7 @@ class SegregationEnv(ParallelEnv):
         self._episode_over = True
         self._contact_codes = np.zeros(0, dtype=np.int64)
         self._dist_prev = np.zeros(0)
+        self._seg_sample: np.ndarray | None = None
         self._learner_pairs = Pairs(
             i=np.zeros(0, np.int64),
             j=np.zeros(0, np.int64),
@@ -476,6 +477,7 @@ class SegregationEnv(ParallelEnv):
         self._controlled = np.ones(cfg.n_robots, dtype=bool)
         self._controlled[self._robots] = False
         self._policy.reset(cfg.n_robots)
+        self._seg_sample = self._segregation_sample()
         self.agents = list(self.possible_agents)
         self.step_count = 0
         self.collisions_so_far = 0
@@ -488,6 +490,24 @@ class SegregationEnv(ParallelEnv):
             - self._goals[self._groups[self._robots]],
             axis=1,
         )
+
+    def _segregation_sample(self) -> np.ndarray | None:
+        """Robots the segregation info uses: all, or a per-group subsample."""
+        cfg = self.config
+        if cfg.robots_per_group <= cfg.segregation_sample or cfg.num_learners == 0:
+            return None
+        rng = self.np_random
+        picks = [
+            np.sort(
+                rng.choice(
+                    np.flatnonzero(self._groups == g),
+                    cfg.segregation_sample,
+                    replace=False,
+                )
+            )
+            for g in range(cfg.n_groups)
+        ]
+        return np.concatenate(picks)
 
     def _search(self) -> None:
         """This step's neighbour search, and the pairs around every learner."""
@@ -611,7 +631,12 @@ class SegregationEnv(ParallelEnv):
         if not agents:
             return {}
         w = self._require_world()
-        seg = int(is_segregated(w.positions, self._groups, self.config.n_groups))
+        s = self._seg_sample
+        seg = int(
+            is_segregated(w.positions[s], self._groups[s], self.config.n_groups)
+            if s is not None
+            else is_segregated(w.positions, self._groups, self.config.n_groups)
+        )
         gdist = group_goal_distance(w.positions, self._groups, self._goals)
         out = {}
         for a in agents:

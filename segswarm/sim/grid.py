@@ -1,10 +1,13 @@
 """Compiled uniform-grid neighbour search (numba), O(n) per step.
 
-Robots are binned into square cells of side ``radius``; a robot's neighbours
-within ``radius`` lie in its own cell or the 8 around it. Cells are found by
-binary search in the sorted cell keys, so memory is O(n) however far robots
-spread. Results are independent of scan order: each robot's k nearest are kept
-sorted by (distance, index).
+Robots are binned into square cells of side ``radius / 2``; a robot's neighbours
+within ``radius`` lie in the 5 x 5 cells around it, and those within one cell
+side in the 3 x 3 block. The k-nearest search scans the 3 x 3 block first and
+stops there when it already holds k robots within one cell side (the usual case
+in a dense swarm), else scans the rest. Cells are found by binary search in the
+sorted cell keys, so memory is O(n) however far robots spread. Results do not
+depend on scan order: each robot's k nearest are kept sorted by (distance,
+index).
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+_SPLIT = 2  # cells per search radius
+
 
 @njit(cache=True)
 def build_grid(
@@ -21,15 +26,15 @@ def build_grid(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int]:
     """Bin robots into cells: (cell x, cell y, order, sorted keys, x0, y0, height)."""
     n = pos.shape[0]
-    inv = 1.0 / radius
+    inv = _SPLIT / radius
     cx = np.empty(n, dtype=np.int64)
     cy = np.empty(n, dtype=np.int64)
     for i in range(n):
         cx[i] = math.floor(pos[i, 0] * inv)
         cy[i] = math.floor(pos[i, 1] * inv)
-    x0 = cx.min() - 1 if n else 0
-    y0 = cy.min() - 1 if n else 0
-    height = (cy.max() - y0 + 2) if n else 1
+    x0 = cx.min() - _SPLIT if n else 0
+    y0 = cy.min() - _SPLIT if n else 0
+    height = (cy.max() - y0 + _SPLIT + 1) if n else 1
     keys = (cx - x0) * height + (cy - y0)
     order = np.argsort(keys, kind="mergesort")
     return cx, cy, order, keys[order], x0, y0, height
@@ -37,8 +42,41 @@ def build_grid(
 
 @njit(cache=True, inline="always")
 def _cell_range(skeys: np.ndarray, key: int) -> tuple[int, int]:
-    lo = int(np.searchsorted(skeys, key, "left"))
-    return lo, int(np.searchsorted(skeys, key, "right"))
+    # Two plain binary searches (numba's np.searchsorted is slow on scalars).
+    lo, hi = 0, skeys.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if skeys[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    end, hi = lo, skeys.shape[0]
+    while end < hi:
+        mid = (end + hi) >> 1
+        if skeys[mid] <= key:
+            end = mid + 1
+        else:
+            hi = mid
+    return lo, end
+
+
+@njit(cache=True, inline="always")
+def _insert(
+    idx: np.ndarray, dist: np.ndarray, i: int, k: int, cnt: int, j: int, d: float
+) -> int:
+    """Insert (d, j) into row i's sorted top-k; return the new count."""
+    last = k - 1
+    if cnt == k and (d > dist[i, last] or (d == dist[i, last] and j > idx[i, last])):
+        return cnt
+    p = cnt if cnt < k else last
+    while p > 0 and (dist[i, p - 1] > d or (dist[i, p - 1] == d and idx[i, p - 1] > j)):
+        if p < k:
+            dist[i, p] = dist[i, p - 1]
+            idx[i, p] = idx[i, p - 1]
+        p -= 1
+    dist[i, p] = d
+    idx[i, p] = j
+    return cnt + 1 if cnt < k else cnt
 
 
 @njit(cache=True)
@@ -54,41 +92,30 @@ def knn_grid(
     idx = np.full((n, k), -1, dtype=np.int64)
     dist = np.full((n, k), np.inf)
     r2 = radius * radius
+    side = radius / _SPLIT
     for i in range(n):
         cnt = 0
-        for ox in range(-1, 2):
-            for oy in range(-1, 2):
-                key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
-                lo, hi = _cell_range(skeys, key)
-                for t in range(lo, hi):
-                    j = order[t]
-                    if j == i:
+        for ring in range(2):
+            if ring == 1 and cnt == k and dist[i, k - 1] <= side:
+                break  # every robot outside the 3 x 3 block is farther than side
+            reach = 1 if ring == 0 else _SPLIT
+            for ox in range(-reach, reach + 1):
+                for oy in range(-reach, reach + 1):
+                    if ring == 1 and abs(ox) <= 1 and abs(oy) <= 1:
                         continue
-                    dx = pos[j, 0] - pos[i, 0]
-                    dy = pos[j, 1] - pos[i, 1]
-                    d2 = dx * dx + dy * dy
-                    if d2 >= r2:
-                        continue
-                    d = math.sqrt(d2)
-                    # Insertion into the sorted top-k, ordered by (dist, index).
-                    if cnt == k and (
-                        d > dist[i, k - 1]
-                        or (d == dist[i, k - 1] and j > idx[i, k - 1])
-                    ):
-                        continue
-                    p = cnt if cnt < k else k - 1
-                    while p > 0 and (
-                        dist[i, p - 1] > d
-                        or (dist[i, p - 1] == d and idx[i, p - 1] > j)
-                    ):
-                        if p < k:
-                            dist[i, p] = dist[i, p - 1]
-                            idx[i, p] = idx[i, p - 1]
-                        p -= 1
-                    dist[i, p] = d
-                    idx[i, p] = j
-                    if cnt < k:
-                        cnt += 1
+                    key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
+                    lo, hi = _cell_range(skeys, key)
+                    for t in range(lo, hi):
+                        j = order[t]
+                        if j == i:
+                            continue
+                        ddx = pos[j, 0] - pos[i, 0]
+                        ddy = pos[j, 1] - pos[i, 1]
+                        d2 = ddx * ddx + ddy * ddy
+                        if d2 >= r2:
+                            continue
+                        d = math.sqrt(d2)
+                        cnt = _insert(idx, dist, i, k, cnt, j, d)
     return idx, dist
 
 
@@ -111,8 +138,8 @@ def _scan_balls(
     for q in range(queries.shape[0]):
         i = queries[q]
         c = 0
-        for ox in range(-1, 2):
-            for oy in range(-1, 2):
+        for ox in range(-_SPLIT, _SPLIT + 1):
+            for oy in range(-_SPLIT, _SPLIT + 1):
                 key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
                 lo, hi = _cell_range(skeys, key)
                 for t in range(lo, hi):

@@ -7,8 +7,10 @@ paper's eq. 1 omits the norm; segswarm uses it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from scipy.spatial.distance import cdist
+from numba import njit
 
 from segswarm.sim.neighbors import Pairs
 
@@ -18,22 +20,31 @@ def mean_group_distances(
 ) -> np.ndarray:
     """(m, m) matrix of mean inter-robot distances d_XY between groups.
 
-    All n^2 distances, summed per group pair with a one-hot matrix; done in row
-    blocks so memory stays O(block * n).
+    All n(n-1)/2 distances, summed per group pair in one compiled pass.
     """
-    n = positions.shape[0]
-    onehot = np.zeros((n, n_groups))
-    onehot[np.arange(n), groups] = 1.0
-    sums = np.zeros((n_groups, n_groups))
-    block = max(1, 2_000_000 // max(n, 1))
-    for start in range(0, n, block):
-        stop = min(n, start + block)
-        dist = cdist(positions[start:stop], positions)
-        sums += onehot[start:stop].T @ dist @ onehot
-    counts = onehot.sum(axis=0)
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    grp = np.ascontiguousarray(groups, dtype=np.int64)
+    sums = _pair_distance_sums(pos, grp, n_groups)
+    counts = np.bincount(grp, minlength=n_groups).astype(np.float64)
     pairs = np.outer(counts, counts)
     np.fill_diagonal(pairs, counts * (counts - 1))
     return sums / np.maximum(pairs, 1)
+
+
+@njit(cache=True)
+def _pair_distance_sums(pos: np.ndarray, grp: np.ndarray, m: int) -> np.ndarray:
+    sums = np.zeros((m, m))
+    n = pos.shape[0]
+    for i in range(n):
+        gi = grp[i]
+        xi, yi = pos[i, 0], pos[i, 1]
+        for j in range(i + 1, n):
+            dx = pos[j, 0] - xi
+            dy = pos[j, 1] - yi
+            sums[gi, grp[j]] += math.sqrt(dx * dx + dy * dy)
+    # Each unordered pair counted once: symmetrise (the diagonal counts i<j
+    # only, so double it to match the ordered-pair count n_X (n_X - 1)).
+    return sums + sums.T
 
 
 def segregated_pairs(d: np.ndarray) -> np.ndarray:
