@@ -94,11 +94,10 @@ from segswarm.policies import make_policy
 from segswarm.policies.base import SwarmView
 from segswarm.sim.metrics import (
     group_goal_distance,
-    has_mate,
     is_segregated,
 )
-from segswarm.sim.neighbors import Neighbors, Pairs, find_neighbors
-from segswarm.sim.sensing import sector_centres, sector_of, sense
+from segswarm.sim.neighbors import Neighbors, find_neighbors
+from segswarm.sim.sensing import sector_centres, sensor_kernel
 from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
 from segswarm.sim.world import World
 
@@ -178,11 +177,10 @@ class SegregationEnv(ParallelEnv):
         self._contact_codes = np.zeros(0, dtype=np.int64)
         self._dist_prev = np.zeros(0)
         self._seg_sample: np.ndarray | None = None
-        self._learner_pairs = Pairs(
-            i=np.zeros(0, np.int64),
-            j=np.zeros(0, np.int64),
-            dist=np.zeros(0),
-            offset=np.zeros((0, 2)),
+        self._sensor: tuple[np.ndarray, np.ndarray, np.ndarray] = (
+            np.zeros((0, 2 * self.config.n_sectors)),
+            np.zeros(0, dtype=bool),
+            np.zeros(0, dtype=np.int64),
         )
         self.collisions_so_far = 0
         self._world: World | None = None
@@ -274,13 +272,7 @@ class SegregationEnv(ParallelEnv):
         action, an unknown agent id, or an invalid action raises before anything
         moves, so the env stays usable.
         """
-        if self._world is None:
-            raise RuntimeError("call reset() before step()")
-        if self._episode_over:
-            raise RuntimeError("the episode is over: call reset() before step()")
-        cfg = self.config
-        live = list(self.agents)
-        act = self._parse_actions(actions, live)
+        live, act = self._begin_step(actions)
         clock = self.stage_seconds
         t0 = time.perf_counter()
         if self._controlled.any():
@@ -290,7 +282,35 @@ class SegregationEnv(ParallelEnv):
             vel = np.array(self._policy.avoid(view, pref), dtype=np.float64)
         else:
             t1 = time.perf_counter()
-            vel = np.zeros((cfg.n_robots, 2))
+            vel = np.zeros((self.config.n_robots, 2))
+        t2 = time.perf_counter()
+        out = self._finish_step(live, act, vel)
+        clock["policy"] += t1 - t0
+        clock["orca"] += t2 - t1
+        return out
+
+    def _begin_step(self, actions: Any) -> tuple[list[str], np.ndarray]:
+        """Validate the actions of the live agents (nothing changes on error)."""
+        if self._world is None:
+            raise RuntimeError("call reset() before step()")
+        if self._episode_over:
+            raise RuntimeError("the episode is over: call reset() before step()")
+        live = list(self.agents)
+        return live, self._parse_actions(actions, live)
+
+    def _finish_step(
+        self, live: list[str], act: np.ndarray, vel: np.ndarray
+    ) -> tuple[
+        dict[str, np.ndarray],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Physics and everything after it, given the scripted robots' velocities."""
+        cfg = self.config
+        world = self._require_world()
+        clock = self.stage_seconds
         t2 = time.perf_counter()
         vel[~self._controlled] = 0.0
         if live:
@@ -298,7 +318,7 @@ class SegregationEnv(ParallelEnv):
             vel[rob] = self._learner_velocity(rob, act)
         if not np.all(np.isfinite(vel)):
             raise FloatingPointError("non-finite velocity from the scripted policy")
-        contacts = self._world.step(vel, cfg.dt, cfg.substeps)
+        contacts = world.step(vel, cfg.dt, cfg.substeps)
         t3 = time.perf_counter()
         self.step_count += 1
         self._search()
@@ -325,8 +345,7 @@ class SegregationEnv(ParallelEnv):
         terms: dict[str, bool] = {}
         truncs: dict[str, bool] = {}
         dist_now = np.linalg.norm(
-            self._world.positions[self._robots]
-            - self._goals[self._groups[self._robots]],
+            world.positions[self._robots] - self._goals[self._groups[self._robots]],
             axis=1,
         )
         r, omega = cfg.reward_scale, cfg.max_steps
@@ -359,8 +378,6 @@ class SegregationEnv(ParallelEnv):
         if live and not self.agents:
             self._episode_over = True
         t5 = time.perf_counter()
-        clock["policy"] += t1 - t0
-        clock["orca"] += t2 - t1
         clock["physics"] += t3 - t2
         clock["neighbors"] += t4 - t3
         clock["observations"] += t5 - t4
@@ -515,7 +532,16 @@ class SegregationEnv(ParallelEnv):
         self._neighbors = find_neighbors(
             self._require_world().positions, cfg.r2, cfg.max_neighbors
         )
-        self._learner_pairs = self._neighbors.around(self._robots)
+        self._sensor = sensor_kernel(
+            self._robots.astype(np.int64),
+            self._neighbors.positions,
+            self._groups,
+            cfg.r1,
+            cfg.r2,
+            cfg.n_sectors,
+            cfg.sensing == "global",
+            self._neighbors._grid,
+        )
 
     def _view(self) -> SwarmView:
         cfg = self.config
@@ -575,31 +601,17 @@ class SegregationEnv(ParallelEnv):
         rob = self._robots[idx]
         in_contact = np.zeros(cfg.n_robots, dtype=bool)
         in_contact[pairs.ravel()] = True
-        mate = has_mate(self._learner_pairs, self._groups)
+        _, mate, other_sectors = self._sensor
+        captured = other_sectors[idx] >= math.ceil(cfg.n_sectors / 2)
         gdist = group_goal_distance(w.positions, self._groups, self._goals)
-        captured = self._captured(rob)
         for a_i, r_i, cap in zip(idx, rob, captured, strict=True):
             if in_contact[r_i]:
                 outcome[a_i] = COLLISION
-            elif not mate[r_i]:
+            elif not mate[a_i]:
                 outcome[a_i] = CAPTURED if cap else LOST
             elif gdist[self._groups[r_i]] < cfg.r2:
                 outcome[a_i] = SUCCESS
         return outcome
-
-    def _captured(self, robots: np.ndarray) -> np.ndarray:
-        """Per robot: other-group robots within r2 in >= q/2 angular sectors."""
-        cfg = self.config
-        nb = self._learner_pairs
-        q = cfg.n_sectors
-        row_of = np.full(cfg.n_robots, -1, dtype=np.intp)
-        row_of[robots] = np.arange(robots.shape[0])
-        rows = row_of[nb.i]
-        keep = (rows >= 0) & (self._groups[nb.i] != self._groups[nb.j])
-        sec = sector_of(nb.offset[keep, 0], nb.offset[keep, 1], q)
-        occupied = np.zeros((robots.shape[0], q), dtype=bool)
-        occupied[rows[keep], sec] = True
-        return occupied.sum(axis=1) >= math.ceil(q / 2)
 
     def _observe(self, agents: list[str]) -> dict[str, np.ndarray]:
         cfg = self.config
@@ -608,15 +620,7 @@ class SegregationEnv(ParallelEnv):
         w = self._require_world()
         idx = np.array([self._agent_index[a] for a in agents], dtype=np.intp)
         rob = self._robots[idx]
-        counts = sense(
-            rob,
-            w.positions,
-            self._groups,
-            self._learner_pairs,
-            cfg.r1,
-            cfg.n_sectors,
-            global_sensing=cfg.sensing == "global",
-        )
+        counts = self._sensor[0][idx]
         if cfg.observation == "paper+goal":
             to_goal = self._goals[self._groups[rob]] - w.positions[rob]
             dist = np.linalg.norm(to_goal, axis=1)

@@ -23,6 +23,7 @@ def register_envs() -> None:
         gymnasium.register(
             id=ENV_ID,
             entry_point="segswarm.gym_env:SegregationGymEnv",
+            vector_entry_point="segswarm.vector:make_vector_env",
             max_episode_steps=None,
             disable_env_checker=False,
         )

@@ -1,8 +1,13 @@
 """FL-ORCA: flocking preferred velocities made collision-free by ORCA.
 
-The paper's scripted swarm. For scripted robot i of group k, with neighbours the
-nearest ``max_neighbors`` robots within r2, ĝ the unit vector to the goal and
-u_j = p_j - p_i ("ahead within θ": angle(u_j, ĝ) < θ):
+The paper's scripted swarm, in two variants (``FLOrcaConfig.variant``); both hand
+their preferred velocities to the same ORCA stage. See ``docs/policies.md`` for
+the rules, every field and the measurements that chose the defaults.
+
+``variant="paper"``: the rules exactly as SPEC §4 writes them. For scripted
+robot i of group k, with neighbours the nearest ``max_neighbors`` robots within
+r2, ĝ the unit vector to the goal and u_j = p_j - p_i ("ahead within θ":
+angle(u_j, ĝ) < θ):
 
 * cohesion c = mean own-group neighbour offset; alignment a = mean own-group
   neighbour velocity; separation s = -Σ u_j over other-group neighbours ahead
@@ -25,7 +30,27 @@ u_j = p_j - p_i ("ahead within θ": angle(u_j, ĝ) < θ):
       clear, follower          ĝ + 10c + 50(L - p)
       clear, otherwise         ĝ + c + a
 
-  clipped to norm 1, scaled to speed w, with arrival at the goal, then ORCA.
+``variant="segswarm"`` (default): groups that steer as one body and pass each
+other on the right. With G_k the centroid of group k (group-level information,
+a deliberate choice: a group shares its centroid and one "veer" decision), ĥ_k
+the unit vector from G_k to the goal and e_ij = u_j / |u_j|:
+
+* group cohesion g = clip((G_k - p_i) / ``cohesion_scale``, ``cohesion_max``);
+  alignment a as above;
+* repulsion q = clip(-Σ e_ij (1 - |u_j| / ``repulsion_radius``)) over other-group
+  neighbours closer than ``repulsion_radius`` (all around, not only ahead), and
+  its group mean Q_k (the whole group sidesteps what its members see);
+* conflict flag: an other-group neighbour ahead within ``conflict_angle``,
+  closer than ``conflict_radius``, whose velocity along ĝ is below
+  ``conflict_speed``·w (it is not travelling with us). A group whose fraction f_k
+  of members had the flag *at the previous step* turns its heading ĥ_k right by
+  ``veer_angle``·min(1, f_k / ``veer_full``): a consistent right-hand rule, so
+  groups that meet at the centre pass each other right side to right side;
+* direction = R(-φ_k) ĥ_k + ``group_cohesion``·g + ``alignment``·a
+  + ``repulsion``·q + ``group_repulsion``·Q_k.
+
+Either direction is clipped to norm 1, scaled to speed w, with arrival at the
+goal, then ORCA.
 """
 
 from __future__ import annotations
@@ -36,7 +61,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from segswarm.config import check_float
+from segswarm.config import check_choice, check_float
 from segswarm.policies.base import (
     PolicyConfig,
     SwarmView,
@@ -46,32 +71,64 @@ from segswarm.policies.base import (
 )
 from segswarm.policies.goal import orca_step
 
+VARIANTS = ("segswarm", "paper")
+
 
 @dataclass(frozen=True)
 class FLOrcaConfig(PolicyConfig):
-    """Every weight, radius and angle of FL-ORCA (defaults: SPEC §4).
+    """Every weight, radius and angle of FL-ORCA.
+
+    The paper variant's defaults are SPEC §4's; the segswarm variant's were chosen
+    by the swarm-quality report (``docs/policies.md``).
 
     Attributes:
-        d_sep: Separation radius from other-group robots ahead, m.
-        d_ahead: Radius of the ``other_ahead`` flag, m.
-        d_view: Radius of the ``free_view`` test, m; ``None`` uses r2.
-        sep_angle: Half-angle of the separation cone, degrees.
-        ahead_angle: Half-angle of the ``other_ahead`` cone, degrees.
-        view_angle: Half-angle of the ``free_view`` cone, degrees.
-        sep_noise: Separation is scaled by (1 + sep_noise * U(0, 1)).
-        oa_free_c, oa_free_s, oa_free_a, oa_free_g: Other ahead, free view.
-        oa_follow_c, oa_follow_s, oa_follow_l: Other ahead, follower.
-        oa_right_c, oa_right_s, oa_right_a, oa_right_r: Other ahead, turn right.
-        oa_else_c, oa_else_s, oa_else_a: Other ahead, otherwise.
-        cl_right_g, cl_right_c, cl_right_a, cl_right_r: Clear ahead, turn right.
-        cl_follow_g, cl_follow_c, cl_follow_l: Clear ahead, follower.
-        cl_else_g, cl_else_c, cl_else_a: Clear ahead, otherwise.
+        variant: ``"segswarm"`` (default: group steering with a right-hand rule)
+            or ``"paper"`` (SPEC §4's rules, bit for bit as first implemented).
+        d_sep: Paper: separation radius from other-group robots ahead, m.
+        d_ahead: Paper: radius of the ``other_ahead`` flag, m.
+        d_view: Paper: radius of the ``free_view`` test, m; ``None`` uses r2.
+        sep_angle: Paper: half-angle of the separation cone, degrees.
+        ahead_angle: Paper: half-angle of the ``other_ahead`` cone, degrees.
+        view_angle: Paper: half-angle of the ``free_view`` cone, degrees.
+        sep_noise: Paper: separation is scaled by (1 + sep_noise * U(0, 1)).
+        oa_free_c, oa_free_s, oa_free_a, oa_free_g: Paper: other ahead, free view.
+        oa_follow_c, oa_follow_s, oa_follow_l: Paper: other ahead, follower.
+        oa_right_c, oa_right_s, oa_right_a, oa_right_r: Paper: other ahead, turn
+            right.
+        oa_else_c, oa_else_s, oa_else_a: Paper: other ahead, otherwise.
+        cl_right_g, cl_right_c, cl_right_a, cl_right_r: Paper: clear ahead, turn
+            right.
+        cl_follow_g, cl_follow_c, cl_follow_l: Paper: clear ahead, follower.
+        cl_else_g, cl_else_c, cl_else_a: Paper: clear ahead, otherwise.
+        group_cohesion: Segswarm: weight of the pull to the group centroid.
+        cohesion_scale: Segswarm: centroid offset (m) at which the pull has norm 1.
+        cohesion_max: Segswarm: cap on the pull's norm (stragglers far from the
+            centroid are pulled harder than the heading, up to this).
+        alignment: Segswarm: weight of the mean own-group neighbour velocity
+            (m/s, clipped to norm 1).
+        repulsion: Segswarm: weight of the push away from other-group neighbours.
+        repulsion_radius: Segswarm: other-group neighbours closer than this push,
+            linearly stronger when closer, m.
+        group_repulsion: Segswarm: weight of the group's mean repulsion (every
+            member sidesteps what any member sees).
+        conflict_radius: Segswarm: range of the conflict flag, m.
+        conflict_angle: Segswarm: half-angle (degrees) of the cone ahead (about
+            ĝ) in which other-group neighbours can raise the conflict flag.
+        conflict_speed: Segswarm: an other-group neighbour conflicts if its
+            velocity along our ĝ is below ``conflict_speed`` * w (it is not
+            travelling with us), in [-1, 1].
+        veer_angle: Segswarm: how far a group in conflict turns its heading to
+            the right, degrees in [0, 180] (0 disables the right-hand rule).
+        veer_full: Segswarm: fraction of a group's members flagged at the
+            previous step at which it turns by the full ``veer_angle``
+            (proportionally less below it).
         orca_tau: ORCA time horizon, s.
         orca_margin: Safety margin added to the robot radius in ORCA, m.
         arrival_radius: Distance to the goal under which robots slow to a stop, m;
             ``None`` uses r1.
     """
 
+    variant: str = "segswarm"
     d_sep: float = 0.4
     d_ahead: float = 0.8
     d_view: float | None = None
@@ -103,40 +160,60 @@ class FLOrcaConfig(PolicyConfig):
     cl_else_g: float = 1.0
     cl_else_c: float = 1.0
     cl_else_a: float = 1.0
+    group_cohesion: float = 1.0
+    cohesion_scale: float = 1.0
+    cohesion_max: float = 2.0
+    alignment: float = 0.5
+    repulsion: float = 2.0
+    repulsion_radius: float = 1.5
+    group_repulsion: float = 1.0
+    conflict_radius: float = 1.5
+    conflict_angle: float = 90.0
+    conflict_speed: float = 0.5
+    veer_angle: float = 45.0
+    veer_full: float = 0.05
     orca_tau: float = 3.0
     orca_margin: float = 0.05
     arrival_radius: float | None = None
-    variant: str = "segswarm"
-    coh_w: float = 2.0
-    coh_scale: float = 1.0
-    loc_coh_w: float = 0.0
-    align_w: float = 0.5
-    rep_w: float = 1.0
-    d_repel: float = 1.0
-    grep_w: float = 1.0
-    d_conflict: float = 1.5
-    conflict_angle: float = 90.0
-    conflict_cos: float = 0.5
-    veer_deg: float = 60.0
-    veer_full: float = 0.2
 
     def __post_init__(self) -> None:
         """Validate: radii > 0, angles in (0, 180], weights >= 0."""
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name == "variant":
-                continue
-            if f.name == "conflict_cos":
+                check_choice(f.name, v, VARIANTS)
+            elif f.name == "conflict_speed":
                 check_float(f.name, v, -1.0, 1.0, low_open=False)
+            elif f.name == "veer_angle":
+                check_float(f.name, v, 0.0, 180.0, low_open=False)
+            elif f.name == "veer_full":
+                check_float(f.name, v, 0.0, 1.0)
             elif f.name.endswith("_angle"):
                 check_float(f.name, v, 0.0, 180.0)
-            elif f.name in ("d_sep", "d_ahead", "orca_tau"):
+            elif f.name in (
+                "d_sep",
+                "d_ahead",
+                "orca_tau",
+                "cohesion_scale",
+                "cohesion_max",
+                "repulsion_radius",
+                "conflict_radius",
+            ):
                 check_float(f.name, v, 0.0, 1e3)
             elif f.name in ("d_view", "arrival_radius"):
                 if v is not None:
                     check_float(f.name, v, 0.0, 1e3)
             else:
                 check_float(f.name, v, 0.0, 1e3, low_open=False)
+
+
+def _group_mean(
+    values: np.ndarray, groups: np.ndarray, counts: np.ndarray
+) -> np.ndarray:
+    """(m, d) per-group mean of (n, d) ``values`` (``counts`` >= 1 per group)."""
+    m = counts.shape[0]
+    sums = [np.bincount(groups, values[:, d], m) for d in range(values.shape[1])]
+    return np.stack(sums, axis=1) / counts[:, None]
 
 
 class FLOrcaPolicy:
@@ -149,11 +226,13 @@ class FLOrcaPolicy:
         self.config = config or FLOrcaConfig()
         self.free_view = np.zeros(0, dtype=bool)
         self.follower = np.zeros(0, dtype=bool)
+        self.conflict = np.zeros(0, dtype=bool)
 
     def reset(self, n_robots: int) -> None:
-        """Clear last step's flags (nobody is a leader or follower at t=0)."""
+        """Clear last step's flags (nobody leads, follows or conflicts at t=0)."""
         self.free_view = np.zeros(n_robots, dtype=bool)
         self.follower = np.zeros(n_robots, dtype=bool)
+        self.conflict = np.zeros(n_robots, dtype=bool)
 
     def preferred(self, view: SwarmView) -> np.ndarray:
         """(n, 2) FL-ORCA preferred velocities; updates the flags for next step."""
@@ -162,66 +241,64 @@ class FLOrcaPolicy:
         return self._segswarm(view)
 
     def _segswarm(self, view: SwarmView) -> np.ndarray:
+        """Group steering with a right-hand rule; updates the conflict flags."""
         cfg = self.config
-        n = view.positions.shape[0]
-        pos = view.positions
-        grp = view.groups
-        m = view.goals.shape[0]
+        pos, grp = view.positions, view.groups
+        n, m = pos.shape[0], view.goals.shape[0]
+        if self.conflict.shape[0] != n:
+            self.reset(n)
         knn = view.neighbors.knn
         valid = knn >= 0
         nb = np.maximum(knn, 0)
         ghat, gdist = goal_directions(view)
         u = pos[nb] - pos[:, None, :]
         ud = np.sqrt(u[..., 0] ** 2 + u[..., 1] ** 2)
-        unit = u / np.maximum(ud, 1e-12)[..., None]
-        cos = unit[..., 0] * ghat[:, None, 0] + unit[..., 1] * ghat[:, None, 1]
+        e = u / np.maximum(ud, 1e-12)[..., None]
         own = valid & (grp[nb] == grp[:, None])
         other = valid & ~own
-        cnt = np.maximum(np.bincount(grp, minlength=m), 1)
-        cen = np.stack(
-            [np.bincount(grp, pos[:, 0], m), np.bincount(grp, pos[:, 1], m)], 1
-        ) / cnt[:, None]
-        cg = clip_norm((cen[grp] - pos) / cfg.coh_scale)
-        n_own = own.sum(axis=1)
-        c = clip_norm((u * own[..., None]).sum(1) / np.maximum(n_own, 1)[:, None])
-        a = clip_norm(
-            (view.velocities[nb] * own[..., None]).sum(1)
-            / np.maximum(n_own, 1)[:, None]
-        )
-        wrep = other & (ud < cfg.d_repel)
-        rep = -(unit * (wrep * (1.0 - ud / cfg.d_repel))[..., None]).sum(1)
-        rep = clip_norm(rep)
-        vj = view.velocities[nb]
-        vdot = vj[..., 0] * ghat[:, None, 0] + vj[..., 1] * ghat[:, None, 1]
-        conf = (
+        counts = np.maximum(np.bincount(grp, minlength=m), 1)
+
+        centroid = _group_mean(pos, grp, counts)
+        g = clip_norm((centroid[grp] - pos) / cfg.cohesion_scale, cfg.cohesion_max)
+        n_own = np.maximum(own.sum(axis=1), 1)[:, None]
+        a = clip_norm((view.velocities[nb] * own[..., None]).sum(1) / n_own)
+        push = other & (ud < cfg.repulsion_radius)
+        fall = np.where(push, 1.0 - ud / cfg.repulsion_radius, 0.0)
+        q = clip_norm(-(e * fall[..., None]).sum(1))
+        q_group = _group_mean(q, grp, counts)
+
+        # Conflict: someone of another group ahead that is not travelling with us.
+        vel = view.velocities[nb]
+        along = vel[..., 0] * ghat[:, None, 0] + vel[..., 1] * ghat[:, None, 1]
+        cos = e[..., 0] * ghat[:, None, 0] + e[..., 1] * ghat[:, None, 1]
+        conflict = (
             other
-            & (ud < cfg.d_conflict)
+            & (ud < cfg.conflict_radius)
             & (cos > math.cos(math.radians(cfg.conflict_angle)))
-            & (vdot < cfg.conflict_cos * view.speed)
-        ).any(1)
-        lev = np.bincount(grp, conf.astype(float), m) / cnt
-        grep = np.stack(
-            [np.bincount(grp, rep[:, 0], m), np.bincount(grp, rep[:, 1], m)], 1
-        ) / cnt[:, None]
-        gg = view.goals - cen
-        gg = gg / np.maximum(np.linalg.norm(gg, axis=1), 1e-12)[:, None]
-        phi = -math.radians(cfg.veer_deg) * np.minimum(1.0, lev / cfg.veer_full)
+            & (along < cfg.conflict_speed * view.speed)
+        ).any(axis=1)
+        # The group decides from last step's flags (synchronous, order-free).
+        frac = np.bincount(grp, self.conflict.astype(np.float64), m) / counts
+        phi = -math.radians(cfg.veer_angle) * np.minimum(1.0, frac / cfg.veer_full)
+        to_goal = view.goals - centroid
+        h = to_goal / np.maximum(np.linalg.norm(to_goal, axis=1), 1e-12)[:, None]
         cph, sph = np.cos(phi), np.sin(phi)
-        head = np.stack(
-            [cph * gg[:, 0] - sph * gg[:, 1], sph * gg[:, 0] + cph * gg[:, 1]], 1
+        heading = np.stack(
+            [cph * h[:, 0] - sph * h[:, 1], sph * h[:, 0] + cph * h[:, 1]], axis=1
         )
         direction = (
-            head[grp]
-            + cfg.coh_w * cg
-            + cfg.loc_coh_w * c
-            + cfg.align_w * a
-            + cfg.rep_w * rep
-            + cfg.grep_w * grep[grp]
+            heading[grp]
+            + cfg.group_cohesion * g
+            + cfg.alignment * a
+            + cfg.repulsion * q
+            + cfg.group_repulsion * q_group[grp]
         )
+        self.conflict = conflict
         arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
         return arrival_velocity(direction, ghat, gdist, view.speed, arrive)
 
     def _paper(self, view: SwarmView) -> np.ndarray:
+        """SPEC §4's rules (``variant="paper"``); updates last step's flags."""
         cfg = self.config
         n = view.positions.shape[0]
         if self.free_view.shape[0] != n:

@@ -591,8 +591,9 @@ def orca_velocities(
     rad = float(radius) if np.ndim(radius) == 0 else _per_robot(radius, n, "radius")
     r = _per_robot(max_speed, n, "max_speed")
     if backend == "numba":
-        return _numba_velocities(pos, vel, pref, nbr, radius, r, time_horizon, dt,
-                                 responsibility)
+        return _numba_velocities(
+            pos, vel, pref, nbr, radius, r, time_horizon, dt, responsibility
+        )
     px, py, dx, dy, valid = _half_planes_xy(
         pos, vel, nbr.T, rad, time_horizon, dt, _responsibility_t(responsibility)
     )

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-_SPLIT = 2  # cells per search radius
+SPLIT = 2  # cells per search radius
 
 
 @njit(cache=True)
@@ -26,22 +26,23 @@ def build_grid(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int]:
     """Bin robots into cells: (cell x, cell y, order, sorted keys, x0, y0, height)."""
     n = pos.shape[0]
-    inv = _SPLIT / radius
+    inv = SPLIT / radius
     cx = np.empty(n, dtype=np.int64)
     cy = np.empty(n, dtype=np.int64)
     for i in range(n):
         cx[i] = math.floor(pos[i, 0] * inv)
         cy[i] = math.floor(pos[i, 1] * inv)
-    x0 = cx.min() - _SPLIT if n else 0
-    y0 = cy.min() - _SPLIT if n else 0
-    height = (cy.max() - y0 + _SPLIT + 1) if n else 1
+    x0 = cx.min() - SPLIT if n else 0
+    y0 = cy.min() - SPLIT if n else 0
+    height = (cy.max() - y0 + SPLIT + 1) if n else 1
     keys = (cx - x0) * height + (cy - y0)
     order = np.argsort(keys, kind="mergesort")
     return cx, cy, order, keys[order], x0, y0, height
 
 
 @njit(cache=True, inline="always")
-def _cell_range(skeys: np.ndarray, key: int) -> tuple[int, int]:
+def cell_range(skeys: np.ndarray, key: int) -> tuple[int, int]:
+    """Slice [lo, hi) of the sorted cell keys equal to ``key``."""
     # Two plain binary searches (numba's np.searchsorted is slow on scalars).
     lo, hi = 0, skeys.shape[0]
     while lo < hi:
@@ -60,25 +61,6 @@ def _cell_range(skeys: np.ndarray, key: int) -> tuple[int, int]:
     return lo, end
 
 
-@njit(cache=True, inline="always")
-def _insert(
-    idx: np.ndarray, dist: np.ndarray, i: int, k: int, cnt: int, j: int, d: float
-) -> int:
-    """Insert (d, j) into row i's sorted top-k; return the new count."""
-    last = k - 1
-    if cnt == k and (d > dist[i, last] or (d == dist[i, last] and j > idx[i, last])):
-        return cnt
-    p = cnt if cnt < k else last
-    while p > 0 and (dist[i, p - 1] > d or (dist[i, p - 1] == d and idx[i, p - 1] > j)):
-        if p < k:
-            dist[i, p] = dist[i, p - 1]
-            idx[i, p] = idx[i, p - 1]
-        p -= 1
-    dist[i, p] = d
-    idx[i, p] = j
-    return cnt + 1 if cnt < k else cnt
-
-
 @njit(cache=True)
 def knn_grid(
     pos: np.ndarray,
@@ -91,31 +73,59 @@ def knn_grid(
     n = pos.shape[0]
     idx = np.full((n, k), -1, dtype=np.int64)
     dist = np.full((n, k), np.inf)
+    # Positions in cell order: a cell's robots are contiguous in memory.
+    xs = np.empty(n)
+    ys = np.empty(n)
+    for t in range(n):
+        xs[t] = pos[order[t], 0]
+        ys[t] = pos[order[t], 1]
     r2 = radius * radius
-    side = radius / _SPLIT
+    side2 = (radius / SPLIT) ** 2
+    best_d = np.empty(k)  # squared distances, ascending
+    best_j = np.empty(k, dtype=np.int64)
     for i in range(n):
         cnt = 0
+        xi, yi = pos[i, 0], pos[i, 1]
         for ring in range(2):
-            if ring == 1 and cnt == k and dist[i, k - 1] <= side:
+            if ring == 1 and cnt == k and best_d[k - 1] <= side2:
                 break  # every robot outside the 3 x 3 block is farther than side
-            reach = 1 if ring == 0 else _SPLIT
+            reach = 1 if ring == 0 else SPLIT
             for ox in range(-reach, reach + 1):
                 for oy in range(-reach, reach + 1):
                     if ring == 1 and abs(ox) <= 1 and abs(oy) <= 1:
                         continue
                     key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
-                    lo, hi = _cell_range(skeys, key)
+                    lo, hi = cell_range(skeys, key)
                     for t in range(lo, hi):
-                        j = order[t]
-                        if j == i:
-                            continue
-                        ddx = pos[j, 0] - pos[i, 0]
-                        ddy = pos[j, 1] - pos[i, 1]
+                        ddx = xs[t] - xi
+                        ddy = ys[t] - yi
                         d2 = ddx * ddx + ddy * ddy
                         if d2 >= r2:
                             continue
-                        d = math.sqrt(d2)
-                        cnt = _insert(idx, dist, i, k, cnt, j, d)
+                        j = order[t]
+                        if j == i:
+                            continue
+                        # Insertion into the sorted top-k, ordered by (d2, index).
+                        if cnt == k and (
+                            d2 > best_d[k - 1]
+                            or (d2 == best_d[k - 1] and j > best_j[k - 1])
+                        ):
+                            continue
+                        p = cnt if cnt < k else k - 1
+                        while p > 0 and (
+                            best_d[p - 1] > d2
+                            or (best_d[p - 1] == d2 and best_j[p - 1] > j)
+                        ):
+                            best_d[p] = best_d[p - 1]
+                            best_j[p] = best_j[p - 1]
+                            p -= 1
+                        best_d[p] = d2
+                        best_j[p] = j
+                        if cnt < k:
+                            cnt += 1
+        for c in range(cnt):
+            idx[i, c] = best_j[c]
+            dist[i, c] = math.sqrt(best_d[c])
     return idx, dist
 
 
@@ -138,10 +148,10 @@ def _scan_balls(
     for q in range(queries.shape[0]):
         i = queries[q]
         c = 0
-        for ox in range(-_SPLIT, _SPLIT + 1):
-            for oy in range(-_SPLIT, _SPLIT + 1):
+        for ox in range(-SPLIT, SPLIT + 1):
+            for oy in range(-SPLIT, SPLIT + 1):
                 key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
-                lo, hi = _cell_range(skeys, key)
+                lo, hi = cell_range(skeys, key)
                 for t in range(lo, hi):
                     j = order[t]
                     if j == i:

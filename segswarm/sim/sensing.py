@@ -14,8 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
-from segswarm.sim.neighbors import Pairs
+from segswarm.sim.grid import SPLIT, cell_range
 
 _BOUNDARY_EPS = 1e-9
 
@@ -35,67 +36,72 @@ def sector_centres(q: int) -> np.ndarray:
     return math.pi / q + np.arange(q) * (2 * math.pi / q) - math.pi
 
 
-def _accumulate(
-    rows: np.ndarray,
-    same: np.ndarray,
-    region: np.ndarray,
-    sector: np.ndarray,
-    n_obs: int,
-    q: int,
-) -> np.ndarray:
-    flat = rows * (2 * q) + region * q + sector
-    sign = np.where(same, 1.0, -1.0)
-    counts = np.bincount(flat, weights=sign, minlength=n_obs * 2 * q)
-    return counts.reshape(n_obs, 2 * q)
+@njit(cache=True)
+def _sector(dx: float, dy: float, q: int) -> int:
+    s = math.floor((math.atan2(dy, dx) + math.pi) * (q / (2 * math.pi)) + _BOUNDARY_EPS)
+    return int(s) % q
 
 
-def sense(
+@njit(cache=True)
+def sensor_kernel(
     observers: np.ndarray,
-    positions: np.ndarray,
+    pos: np.ndarray,
     groups: np.ndarray,
-    pairs: Pairs,
     r1: float,
+    r2: float,
     q: int,
-    *,
-    global_sensing: bool = False,
-) -> np.ndarray:
-    """Signed sector counts for each observer robot.
-
-    Args:
-        observers: (k,) robot indices that sense.
-        positions: (n, 2) positions.
-        groups: (n,) group of each robot.
-        pairs: Pairs within r2 around (at least) the observers; used under local
-            sensing.
-        r1: Inner radius.
-        q: Sectors per region.
-        global_sensing: Count every robot in the world (region 2 = beyond r1).
+    global_sensing: bool,
+    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Everything a learner's sensor gives, in one compiled pass per observer.
 
     Returns:
-        (k, 2q) float64 counts.
+        counts: (k, 2q) signed sector counts (local or global, as :func:`sense`).
+        mate: (k,) bool, an own-group robot within r2 (always local).
+        other_sectors: (k,) number of angular sectors holding an other-group robot
+            within r2 (always local; "captured" counts these).
     """
     k = observers.shape[0]
-    if k == 0:
-        return np.zeros((0, 2 * q))
-    if global_sensing:
-        n = positions.shape[0]
-        rows = np.repeat(np.arange(k), n)
-        obs_rob = observers[rows]
-        other = np.tile(np.arange(n), k)
-        keep = other != obs_rob
-        rows, obs_rob, other = rows[keep], obs_rob[keep], other[keep]
-        off = positions[other] - positions[obs_rob]
-        dist = np.hypot(off[:, 0], off[:, 1])
-    else:
-        # Map each pair's observer robot to its row among the observers.
-        row_of = np.full(positions.shape[0], -1, dtype=np.intp)
-        row_of[observers] = np.arange(k)
-        rows = row_of[pairs.i]
-        keep = rows >= 0
-        rows = rows[keep]
-        obs_rob, other = pairs.i[keep], pairs.j[keep]
-        off, dist = pairs.offset[keep], pairs.dist[keep]
-    region = (dist >= r1).astype(np.intp)
-    sector = sector_of(off[:, 0], off[:, 1], q)
-    same = groups[other] == groups[obs_rob]
-    return _accumulate(rows, same, region, sector, k, q)
+    counts = np.zeros((k, 2 * q))
+    mate = np.zeros(k, dtype=np.bool_)
+    other_sectors = np.zeros(k, dtype=np.int64)
+    occupied = np.zeros(q, dtype=np.bool_)
+    cx, cy, order, skeys, x0, y0, height = grid
+    reach = SPLIT
+    r2sq = r2 * r2
+    for row in range(k):
+        i = observers[row]
+        occupied[:] = False
+        for ox in range(-reach, reach + 1):
+            for oy in range(-reach, reach + 1):
+                key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
+                lo, hi = cell_range(skeys, key)
+                for t in range(lo, hi):
+                    j = order[t]
+                    if j == i:
+                        continue
+                    dx = pos[j, 0] - pos[i, 0]
+                    dy = pos[j, 1] - pos[i, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 >= r2sq:
+                        continue
+                    sec = _sector(dx, dy, q)
+                    same = groups[j] == groups[i]
+                    if same:
+                        mate[row] = True
+                    else:
+                        occupied[sec] = True
+                    if not global_sensing:
+                        region = 0 if math.sqrt(d2) < r1 else 1
+                        counts[row, region * q + sec] += 1.0 if same else -1.0
+        other_sectors[row] = occupied.sum()
+        if global_sensing:
+            for j in range(pos.shape[0]):
+                if j == i:
+                    continue
+                dx = pos[j, 0] - pos[i, 0]
+                dy = pos[j, 1] - pos[i, 1]
+                region = 0 if math.sqrt(dx * dx + dy * dy) < r1 else 1
+                sec = _sector(dx, dy, q)
+                counts[row, region * q + sec] += 1.0 if groups[j] == groups[i] else -1.0
+    return counts, mate, other_sectors

@@ -1,0 +1,237 @@
+"""Batched worlds: B independent single-learner envs stepped together.
+
+:class:`SegregationVectorEnv` is a Gymnasium ``VectorEnv`` of B worlds, each a
+:class:`segswarm.env.SegregationEnv` with one learner. Its hot paths treat all
+B·n robots as one array: one scripted-policy call (FL-ORCA's preferred
+velocities) and one ORCA kernel call cover every world, with neighbour indices
+offset per world and groups renumbered so that worlds never see each other.
+Physics, sensing and rewards stay per world (one pymunk space each), so every
+world is bit-for-bit the trajectory a lone env with the same seed would follow
+(a test checks it).
+
+Seeding: ``reset(seed=s)`` seeds world b with ``s + b`` (or takes a list of
+seeds). Auto-reset is Gymnasium's SAME_STEP mode: a world whose episode ended is
+reset inside the same ``step``; its last observation and info are in
+``infos["final_obs"]`` / ``infos["final_info"]`` (masked by ``"_final_obs"``).
+
+>>> import segswarm
+>>> from segswarm.vector import SegregationVectorEnv
+>>> venv = SegregationVectorEnv(4, n_groups=2, robots_per_group=5)
+>>> obs, infos = venv.reset(seed=0)
+>>> obs.shape
+(4, 16)
+>>> obs, rew, term, trunc, infos = venv.step([8, 8, 8, 8])
+>>> rew.shape, infos["outcome"].shape
+((4,), (4,))
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from segswarm.config import SegregationConfig
+from segswarm.env import STAGES, SegregationEnv
+from segswarm.policies import make_policy
+from segswarm.policies.base import SwarmView
+from segswarm.sim.neighbors import Neighbors
+
+AGENT = "learner_0"
+
+
+class _SplitRNG:
+    """Draws per-robot random arrays from each world's own generator.
+
+    A batched policy call asks for ``size=(B*n, ...)``; each world's generator
+    gives its n rows, exactly as it would in a lone env. Scalar draws cannot be
+    split and raise, so a policy must draw randomness per robot.
+    """
+
+    def __init__(self, rngs: Sequence[np.random.Generator], n: int) -> None:
+        self.rngs = rngs
+        self.n = n
+
+    def __getattr__(self, name: str) -> Any:
+        def draw(*args: Any, size: Any = None, **kwargs: Any) -> np.ndarray:
+            shape = (size,) if isinstance(size, (int, np.integer)) else size
+            if shape is None or shape[0] != self.n * len(self.rngs):
+                raise ValueError(
+                    "batched scripted policies must draw randomness per robot "
+                    f"(size=(n_robots, ...)); got size={size!r}"
+                )
+            part = (self.n, *shape[1:])
+            return np.concatenate(
+                [getattr(r, name)(*args, size=part, **kwargs) for r in self.rngs]
+            )
+
+        return draw
+
+
+class SegregationVectorEnv(VectorEnv):
+    """B single-learner segregation worlds with batched scripted-policy steps.
+
+    Args:
+        num_envs: Number of worlds B.
+        config: A :class:`SegregationConfig` (``n_learners`` must be 1).
+        **overrides: Config fields.
+    """
+
+    metadata = {  # noqa: RUF012 - Gymnasium's API: a class attribute
+        "autoreset_mode": AutoresetMode.SAME_STEP,
+        "render_modes": [],
+    }
+
+    def __init__(
+        self, num_envs: int, config: SegregationConfig | None = None, **overrides: Any
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be an int >= 1: got {num_envs!r}")
+        self.envs = [SegregationEnv(config, **overrides) for _ in range(num_envs)]
+        self.config = cfg = self.envs[0].config
+        if cfg.num_learners != 1:
+            raise ValueError("n_learners must be 1 in the vector env (one per world)")
+        self.num_envs = num_envs
+        self.single_observation_space = self.envs[0].observation_space(AGENT)
+        self.single_action_space = self.envs[0].action_space(AGENT)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._policy = make_policy(cfg.scripted_policy, cfg.policy_config())
+        self._n = cfg.n_robots
+        self._policy.reset(self._n * num_envs)
+        self.stage_seconds = dict.fromkeys(STAGES, 0.0)
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every world (world b gets ``seed + b``, or ``seed[b]``)."""
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds = [
+                None if seed is None else int(seed) + b for b in range(self.num_envs)
+            ]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must be an int or {self.num_envs} seeds")
+        obs: list[np.ndarray] = []
+        infos: dict[str, Any] = {}
+        for b, (env, s) in enumerate(zip(self.envs, seeds, strict=True)):
+            o, info = env.reset(seed=s, options=options)
+            obs.append(o[AGENT])
+            infos = self._add_info(infos, info[AGENT], b)
+        self._policy.reset(self._n * self.num_envs)
+        return np.stack(obs), infos
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Step every world; worlds whose episode ended are reset (SAME_STEP)."""
+        acts = np.asarray(actions)
+        if acts.shape[:1] != (self.num_envs,):
+            raise ValueError(
+                f"actions must have one entry per world ({self.num_envs}): "
+                f"got shape {acts.shape}"
+            )
+        begun = [env._begin_step({AGENT: acts[b]}) for b, env in enumerate(self.envs)]
+        t0 = time.perf_counter()
+        view = self._batched_view()
+        pref = self._policy.preferred(view)
+        t1 = time.perf_counter()
+        vel = np.asarray(self._policy.avoid(view, pref), dtype=np.float64)
+        t2 = time.perf_counter()
+        self.stage_seconds["policy"] += t1 - t0
+        self.stage_seconds["orca"] += t2 - t1
+        n = self._n
+        obs = np.empty((self.num_envs, self.config.obs_size), np.float32)
+        rew = np.zeros(self.num_envs)
+        term = np.zeros(self.num_envs, dtype=bool)
+        trunc = np.zeros(self.num_envs, dtype=bool)
+        infos: dict[str, Any] = {}
+        for b, env in enumerate(self.envs):
+            live, act = begun[b]
+            o, r, te, tr, info = env._finish_step(
+                live, act, vel[b * n : (b + 1) * n].copy()
+            )
+            obs[b], rew[b], term[b], trunc[b] = o[AGENT], r[AGENT], te[AGENT], tr[AGENT]
+            if term[b] or trunc[b]:
+                infos = self._add_info(
+                    infos, {"final_obs": o[AGENT], "final_info": info[AGENT]}, b
+                )
+                o2, info2 = env.reset()
+                obs[b] = o2[AGENT]
+                self._reset_policy_rows(b)
+                infos = self._add_info(infos, info2[AGENT], b)
+            else:
+                infos = self._add_info(infos, info[AGENT], b)
+        return obs, rew, term, trunc, infos
+
+    def _batched_view(self) -> SwarmView:
+        n, m = self._n, self.config.n_groups
+        envs = self.envs
+        views = [env._view() for env in envs]
+        knn = np.concatenate(
+            [
+                np.where(v.neighbors.knn >= 0, v.neighbors.knn + b * n, -1)
+                for b, v in enumerate(views)
+            ]
+        )
+        pos = np.concatenate([v.positions for v in views])
+        nb = Neighbors(
+            positions=pos,
+            radius=self.config.r2,
+            knn=knn,
+            knn_dist=np.concatenate([v.neighbors.knn_dist for v in views]),
+            _grid=(),
+        )
+        v0 = views[0]
+        return SwarmView(
+            positions=pos,
+            velocities=np.concatenate([v.velocities for v in views]),
+            groups=np.concatenate([v.groups + b * m for b, v in enumerate(views)]),
+            goals=np.concatenate([v.goals for v in views]),
+            neighbors=nb,
+            controlled=np.concatenate([v.controlled for v in views]),
+            speed=v0.speed,
+            robot_radius=v0.robot_radius,
+            r1=v0.r1,
+            r2=v0.r2,
+            dt=v0.dt,
+            rng=_SplitRNG([env.np_random for env in envs], n),  # type: ignore[arg-type]
+        )
+
+    def _reset_policy_rows(self, b: int) -> None:
+        """Give world b's rows of the policy state the values of a fresh reset.
+
+        Policy state is a set of per-robot numpy arrays (the interface's
+        convention), so a fresh policy's arrays are copied into the rows.
+        """
+        fresh = make_policy(self.config.scripted_policy, self.config.policy_config())
+        fresh.reset(self._n)
+        rows = slice(b * self._n, (b + 1) * self._n)
+        for name, value in vars(fresh).items():
+            if isinstance(value, np.ndarray) and value.shape[:1] == (self._n,):
+                getattr(self._policy, name)[rows] = value
+
+    def close(self, **kwargs: Any) -> None:
+        """Close every world."""
+        for env in self.envs:
+            env.close()
+
+
+def make_vector_env(num_envs: int, **fields: Any) -> SegregationVectorEnv:
+    """Entry point of ``gymnasium.make_vec(..., vectorization_mode=...)``.
+
+    Used with ``vectorization_mode="vector_entry_point"``.
+    """
+    fields.pop("render_mode", None)
+    return SegregationVectorEnv(num_envs, **fields)
+
+
+__all__ = ["SegregationVectorEnv", "make_vector_env"]

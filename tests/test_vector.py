@@ -1,0 +1,74 @@
+"""The batched vector env: same trajectories as separate envs, auto-reset, API."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+
+import segswarm
+from segswarm.vector import SegregationVectorEnv
+
+KW = dict(n_groups=3, robots_per_group=5, max_steps=60)
+
+
+@pytest.mark.parametrize(
+    ("policy", "params"),
+    [("fl-orca", {}), ("fl-orca", {"variant": "paper"}), ("goal-orca", {})],
+)
+def test_batched_equals_separate_envs(policy, params):
+    b = 4
+    kw = dict(scripted_policy=policy, policy_params=params, **KW)
+    venv = SegregationVectorEnv(b, **kw)
+    solo = [segswarm.parallel_env(**kw) for _ in range(b)]
+    obs, _ = venv.reset(seed=10)
+    solo_obs = [e.reset(seed=10 + i)[0]["learner_0"] for i, e in enumerate(solo)]
+    assert np.array_equal(obs, np.stack(solo_obs))
+    rng = np.random.default_rng(0)
+    resets = 0
+    for _ in range(150):
+        acts = rng.integers(0, 9, size=b)
+        obs, rew, term, trunc, infos = venv.step(acts)
+        for i, e in enumerate(solo):
+            o, r, te, tr, info = e.step({"learner_0": acts[i]})
+            done = te["learner_0"] or tr["learner_0"]
+            assert rew[i] == r["learner_0"] and term[i] == te["learner_0"]
+            assert trunc[i] == tr["learner_0"]
+            if done:
+                resets += 1
+                assert np.array_equal(infos["final_obs"][i], o["learner_0"])
+                assert infos["final_info"]["outcome"][i] == info["learner_0"]["outcome"]
+                o, info = e.reset()
+            assert np.array_equal(obs[i], o["learner_0"])
+            assert np.array_equal(venv.envs[i].positions, e.positions)
+            assert infos["robot_index"][i] == info["learner_0"]["robot_index"]
+    assert resets >= 4  # auto-reset really happened
+
+
+def test_make_vec_and_spaces():
+    venv = gymnasium.make_vec(
+        "segswarm/Segregation-v0",
+        num_envs=3,
+        vectorization_mode="vector_entry_point",
+        **KW,
+    )
+    obs, infos = venv.reset(seed=0)
+    assert obs.shape == (3, 16) and venv.action_space.shape == (3,)
+    assert set(infos) >= {"outcome", "_outcome", "distance_to_goal"}
+    obs, *_ = venv.step(venv.action_space.sample())
+    assert venv.observation_space.contains(obs)
+
+
+def test_bad_inputs():
+    with pytest.raises(ValueError, match="num_envs"):
+        SegregationVectorEnv(0)
+    with pytest.raises(ValueError, match="n_learners"):
+        SegregationVectorEnv(2, n_learners=2)
+    venv = SegregationVectorEnv(2, **KW)
+    venv.reset(seed=1)
+    with pytest.raises(ValueError, match="one entry per world"):
+        venv.step([1, 2, 3])
+    with pytest.raises(ValueError, match="learner_0"):
+        venv.step([1, 99])
+    obs, *_ = venv.step([1, 2])  # still usable
+    assert obs.shape == (2, 16)
