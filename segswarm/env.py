@@ -174,8 +174,10 @@ class SegregationEnv(ParallelEnv):
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
         self._episode_over = True
-        self._contact_codes = np.zeros(0, dtype=np.int64)
+        self._contact_codes: set[int] = set()
         self._dist_prev = np.zeros(0)
+        self._dist_now = np.zeros(0)
+        self._gdist = np.zeros(0)
         self._seg_sample: np.ndarray | None = None
         self._sensor: tuple[np.ndarray, np.ndarray, np.ndarray] = (
             np.zeros((0, 2 * self.config.n_sectors)),
@@ -321,6 +323,7 @@ class SegregationEnv(ParallelEnv):
         contacts = world.step(vel, cfg.dt, cfg.substeps)
         t3 = time.perf_counter()
         self.step_count += 1
+        self._dist_prev = self._dist_now
         self._search()
         t4 = time.perf_counter()
         # Touching pairs by centre distance: at most a handful per robot, all
@@ -335,19 +338,16 @@ class SegregationEnv(ParallelEnv):
             else np.zeros((0, 2), dtype=np.intp)
         )
         codes = pairs[:, 0].astype(np.int64) * cfg.n_robots + pairs[:, 1]
-        self.collisions_so_far += int(
-            np.count_nonzero(~np.isin(codes, self._contact_codes))
-        )
-        self._contact_codes = codes
+        # Contact onsets: pairs touching now that did not touch at the last step.
+        now = set(codes.tolist())
+        self.collisions_so_far += len(now - self._contact_codes)
+        self._contact_codes = now
         self._last_contacts = pairs
         outcome = self._outcomes(live, pairs)
         rewards: dict[str, float] = {}
         terms: dict[str, bool] = {}
         truncs: dict[str, bool] = {}
-        dist_now = np.linalg.norm(
-            world.positions[self._robots] - self._goals[self._groups[self._robots]],
-            axis=1,
-        )
+        dist_now = self._dist_now
         r, omega = cfg.reward_scale, cfg.max_steps
         for a in live:
             k = self._agent_index[a]
@@ -368,7 +368,6 @@ class SegregationEnv(ParallelEnv):
                     truncs[a] = True
                     outcome[self._agent_index[a]] = TIMEOUT
             self._episode_over = True
-        self._dist_prev = dist_now
         obs = self._observe(live)
         infos = self._infos(live, outcome)
         for a in live:
@@ -498,15 +497,10 @@ class SegregationEnv(ParallelEnv):
         self.agents = list(self.possible_agents)
         self.step_count = 0
         self.collisions_so_far = 0
-        self._contact_codes = np.zeros(0, dtype=np.int64)
+        self._contact_codes = set()
         self._last_contacts = np.zeros((0, 2), dtype=np.intp)
         self._episode_over = False
         self._search()
-        self._dist_prev = np.linalg.norm(
-            self._world.positions[self._robots]
-            - self._goals[self._groups[self._robots]],
-            axis=1,
-        )
 
     def _segregation_sample(self) -> np.ndarray | None:
         """Robots the segregation info uses: all, or a per-group subsample."""
@@ -527,8 +521,12 @@ class SegregationEnv(ParallelEnv):
         return np.concatenate(picks)
 
     def _search(self) -> None:
-        """This step's neighbour search, and the pairs around every learner."""
+        """This step's neighbour search, learner sensors and goal distances."""
         cfg = self.config
+        pos = self._require_world().positions
+        self._gdist = group_goal_distance(pos, self._groups, self._goals)
+        to_goal = pos[self._robots] - self._goals[self._groups[self._robots]]
+        self._dist_now = np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2)
         self._neighbors = find_neighbors(
             self._require_world().positions, cfg.r2, cfg.max_neighbors
         )
@@ -581,18 +579,19 @@ class SegregationEnv(ParallelEnv):
 
     def _learner_velocity(self, robots: np.ndarray, act: np.ndarray) -> np.ndarray:
         cfg = self.config
-        vel = np.empty((robots.shape[0], 2))
-        to_goal = self._goals[self._groups[robots]] - self._world.positions[robots]  # type: ignore[union-attr]
-        dist = np.linalg.norm(to_goal, axis=1)
-        goal_dir = to_goal / np.maximum(dist, 1e-12)[:, None]
+        # Rows of `_directions` 0..q-1 are sector centres; the goal action's row
+        # is each learner's own unit vector to its goal.
+        vel = self._directions[np.minimum(act, cfg.n_sectors - 1)]
         is_goal = act == cfg.n_sectors
-        vel[~is_goal] = self._directions[act[~is_goal]]
-        vel[is_goal] = goal_dir[is_goal]
+        if is_goal.any():
+            r = robots[is_goal]
+            to_goal = self._goals[self._groups[r]] - self._require_world().positions[r]
+            dist = np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2)
+            vel[is_goal] = to_goal / np.maximum(dist, 1e-12)[:, None]
         return cfg.speed * vel
 
     def _outcomes(self, live: list[str], pairs: np.ndarray) -> np.ndarray:
         cfg = self.config
-        w = self._require_world()
         k = len(self.possible_agents)
         outcome = np.zeros(k, dtype=np.int64)
         if not live:
@@ -603,7 +602,7 @@ class SegregationEnv(ParallelEnv):
         in_contact[pairs.ravel()] = True
         _, mate, other_sectors = self._sensor
         captured = other_sectors[idx] >= math.ceil(cfg.n_sectors / 2)
-        gdist = group_goal_distance(w.positions, self._groups, self._goals)
+        gdist = self._gdist
         for a_i, r_i, cap in zip(idx, rob, captured, strict=True):
             if in_contact[r_i]:
                 outcome[a_i] = COLLISION
@@ -641,16 +640,14 @@ class SegregationEnv(ParallelEnv):
             if s is not None
             else is_segregated(w.positions, self._groups, self.config.n_groups)
         )
-        gdist = group_goal_distance(w.positions, self._groups, self._goals)
+        gdist = self._gdist
         out = {}
         for a in agents:
             k = self._agent_index[a]
             r = int(self._robots[k])
             out[a] = {
                 "outcome": int(outcome[k]),
-                "distance_to_goal": float(
-                    np.linalg.norm(w.positions[r] - self._goals[self._groups[r]])
-                ),
+                "distance_to_goal": float(self._dist_now[k]),
                 "group_distance_to_goal": float(gdist[self._groups[r]]),
                 "swarm_segregated": seg,
                 "collisions_so_far": int(self.collisions_so_far),

@@ -65,10 +65,27 @@ def pairwise_segregation(seg: np.ndarray) -> float:
 
 
 def is_segregated(positions: np.ndarray, groups: np.ndarray, n_groups: int) -> bool:
-    """The swarm is segregated iff every pair of groups is."""
-    return bool(
-        segregated_pairs(mean_group_distances(positions, groups, n_groups)).all()
-    )
+    """The swarm is segregated iff every pair of groups is (one compiled pass)."""
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    grp = np.ascontiguousarray(groups, dtype=np.int64)
+    return bool(_all_segregated(pos, grp, n_groups))
+
+
+@njit(cache=True)
+def _all_segregated(pos: np.ndarray, grp: np.ndarray, m: int) -> bool:
+    sums = _pair_distance_sums(pos, grp, m)
+    counts = np.zeros(m)
+    for i in range(grp.shape[0]):
+        counts[grp[i]] += 1.0
+    diag = np.empty(m)
+    for x in range(m):
+        diag[x] = sums[x, x] / max(counts[x] * (counts[x] - 1.0), 1.0)
+    for x in range(m):
+        for y in range(x + 1, m):
+            d_xy = sums[x, y] / max(counts[x] * counts[y], 1.0)
+            if not (diag[x] < d_xy and diag[y] < d_xy):
+                return False
+    return True
 
 
 def mixing(pairs: Pairs, groups: np.ndarray, r1: float) -> float:
