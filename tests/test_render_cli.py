@@ -1,0 +1,68 @@
+"""Rendering (Figure-2 look) and the command line."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import segswarm
+from segswarm.cli import main
+from segswarm.render import group_colour
+
+pytest.importorskip("pygame")
+
+
+def test_rgb_array_draws_groups_learner_and_goals():
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=4, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (640, 640, 3) and frame.dtype == np.uint8
+    renderer = env._renderer
+    colours = {tuple(c) for c in frame.reshape(-1, 3)}
+    assert group_colour(0) in colours and group_colour(1) in colours
+    # The learner is black at its centre pixel; goal squares are in group colours.
+    lx, ly = renderer._px(env.positions[env.learner_robots[0]]).astype(int)
+    assert tuple(frame[ly, lx]) == (0, 0, 0)
+    gx, gy = renderer._px(env.goals[1]).astype(int)
+    assert tuple(frame[gy, gx]) == group_colour(1)
+    # The sensing disc is shaded: darker than the white background near the learner.
+    sx = int(lx + 0.3 * 640 / (2 * renderer.extent))
+    assert frame[ly + 3, sx].mean() < 255
+
+
+def test_render_without_mode_warns_and_returns_none():
+    env = segswarm.parallel_env()
+    env.reset(seed=0)
+    assert env.render() is None
+
+
+def test_demo_writes_gif(tmp_path):
+    out = tmp_path / "d.gif"
+    assert main(["demo", "--groups", "2", "--robots-per-group", "4", "--steps", "20",
+                 "--out", str(out)]) == 0
+    import imageio.v3 as iio
+
+    frames = iio.imread(out)
+    assert frames.ndim == 4 and frames.shape[0] >= 5
+
+
+def test_swarm_report_and_bench(tmp_path, capsys):
+    js = tmp_path / "r.json"
+    assert main(["swarm-report", "--robots", "5", "--groups", "2", "--seeds", "1",
+                 "--max-steps", "60", "--json", str(js)]) == 0
+    rows = json.loads(js.read_text())
+    assert {r["policy"] for r in rows} == {"fl-orca", "goal-orca"}
+    assert all(0.0 <= r["mixing"] <= 1.0 for r in rows)
+    assert "| policy |" in capsys.readouterr().out
+    assert main(["bench", "--sizes", "2x5", "--steps", "5"]) == 0
+
+
+def test_cli_rejects_bad_arguments(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["demo", "--groups", "0"])
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit):
+        main(["demo", "--robots-per-group", "1", "--steps", "1", "--out", "/tmp/x.gif"])
+    assert "robots_per_group" in capsys.readouterr().err
