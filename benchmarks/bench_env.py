@@ -11,7 +11,6 @@ velocities: what any pymunk-based env pays per step.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -20,6 +19,7 @@ from typing import Any
 import numpy as np
 
 import segswarm
+from segswarm._io import atomic_write_json
 from segswarm.env import STAGES
 from segswarm.sim.spawn import spawn
 from segswarm.sim.world import World
@@ -102,10 +102,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{row['pymunk_floor_us_per_step']:9.1f} {row['ratio_to_floor']:8.2f}"
         )
     if args.json:
-        tmp = f"{args.json}.tmp"
-        with open(tmp, "w") as fh:
-            json.dump({"machine": platform.platform(), "rows": rows}, fh, indent=2)
-        os.replace(tmp, args.json)
+        atomic_write_json(args.json, {"machine": platform.platform(), "rows": rows})
     return 0
 
 

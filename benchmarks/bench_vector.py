@@ -9,13 +9,12 @@ the way a trainer would use the machine's cores; robot-steps/s is the sum.
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing as mp
-import os
 import time
 
 import numpy as np
 
+from segswarm._io import atomic_write_json
 from segswarm.vector import SegregationVectorEnv
 
 
@@ -68,10 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         f"batched steps/s)"
     )
     if args.json:
-        tmp = f"{args.json}.tmp"
-        with open(tmp, "w") as fh:
-            json.dump({"rows": rows, "robot_steps_per_s": total}, fh, indent=2)
-        os.replace(tmp, args.json)
+        atomic_write_json(args.json, {"rows": rows, "robot_steps_per_s": total})
     return 0
 
 

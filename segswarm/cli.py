@@ -6,14 +6,14 @@ Run ``segswarm --help`` or ``segswarm <command> --help``.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 import time
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+
+from segswarm._io import atomic_write_json, atomic_write_text
 
 
 def _positive_int(text: str) -> int:
@@ -66,7 +66,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
         _progress(t + 1, args.steps, "demo")
         if env.episode_over:
             break
-    _ensure_dir(args.out)
     write_gif([f for f in frames if f is not None], args.out, fps=args.fps)
     print(
         f"wrote {args.out}: {len(frames)} frames, {env.step_count} steps, "
@@ -196,20 +195,8 @@ def cmd_bench_inline(args: argparse.Namespace) -> int:
             f"  {row['robot_steps_per_s']:11.0f} robot-steps/s"
         )
     if args.json:
-        _write_json(args.json, rows)
+        atomic_write_json(args.json, rows)
     return 0
-
-
-def _ensure_dir(path: str) -> None:
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-
-
-def _write_json(path: str, obj: Any) -> None:
-    _ensure_dir(path)
-    tmp = f"{path}.tmp"
-    with open(tmp, "w") as fh:
-        json.dump(obj, fh, indent=2)
-    os.replace(tmp, path)
 
 
 def cmd_swarm_report(args: argparse.Namespace) -> int:
@@ -225,13 +212,9 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
     table = format_table(rows)
     print(table)
     if args.json:
-        _write_json(args.json, rows)
+        atomic_write_json(args.json, rows)
     if args.markdown:
-        _ensure_dir(args.markdown)
-        tmp = f"{args.markdown}.tmp"
-        with open(tmp, "w") as fh:
-            fh.write(table + "\n")
-        os.replace(tmp, args.markdown)
+        atomic_write_text(args.markdown, table + "\n")
     return 0
 
 

@@ -97,7 +97,7 @@ from segswarm.sim.metrics import (
     is_segregated,
 )
 from segswarm.sim.neighbors import Neighbors, find_neighbors
-from segswarm.sim.sensing import sector_centres, sensor_kernel
+from segswarm.sim.sensing import learner_sensor, sector_centres
 from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
 from segswarm.sim.world import World
 
@@ -530,15 +530,13 @@ class SegregationEnv(ParallelEnv):
         self._neighbors = find_neighbors(
             self._require_world().positions, cfg.r2, cfg.max_neighbors
         )
-        self._sensor = sensor_kernel(
-            self._robots.astype(np.int64),
-            self._neighbors.positions,
+        self._sensor = learner_sensor(
+            self._robots,
             self._groups,
+            self._neighbors,
             cfg.r1,
-            cfg.r2,
             cfg.n_sectors,
-            cfg.sensing == "global",
-            self._neighbors._grid,
+            global_sensing=cfg.sensing == "global",
         )
 
     def _view(self) -> SwarmView:

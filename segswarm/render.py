@@ -147,6 +147,7 @@ def write_gif(frames: Sequence[np.ndarray], path: str, fps: int = 10) -> None:
         raise ImportError(
             "writing GIFs needs imageio: install it with pip install 'segswarm[render]'"
         ) from exc
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     tmp = f"{path}.tmp.gif"
     iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000 / fps, loop=0)
     os.replace(tmp, path)

@@ -72,6 +72,7 @@ from segswarm.policies.base import (
 from segswarm.policies.goal import orca_step
 
 VARIANTS = ("segswarm", "paper")
+ORCA_MARGINS = {"segswarm": 0.07, "paper": 0.05}
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,9 @@ class FLOrcaConfig(PolicyConfig):
             previous step at which it turns by the full ``veer_angle``
             (proportionally less below it).
         orca_tau: ORCA time horizon, s.
-        orca_margin: Safety margin added to the robot radius in ORCA, m.
+        orca_margin: Safety margin added to the robot radius in ORCA, m; ``None``
+            uses the variant's: 0.05 (paper, SPEC §4) or 0.07 (segswarm, which
+            has no contacts with it on the paper grid's setups up to 4 groups).
         arrival_radius: Distance to the goal under which robots slow to a stop, m;
             ``None`` uses r1.
     """
@@ -173,7 +176,7 @@ class FLOrcaConfig(PolicyConfig):
     veer_angle: float = 45.0
     veer_full: float = 0.05
     orca_tau: float = 3.0
-    orca_margin: float = 0.05
+    orca_margin: float | None = None
     arrival_radius: float | None = None
 
     def __post_init__(self) -> None:
@@ -203,8 +206,18 @@ class FLOrcaConfig(PolicyConfig):
             elif f.name in ("d_view", "arrival_radius"):
                 if v is not None:
                     check_float(f.name, v, 0.0, 1e3)
+            elif f.name == "orca_margin":
+                if v is not None:
+                    check_float(f.name, v, 0.0, 1.0, low_open=False)
             else:
                 check_float(f.name, v, 0.0, 1e3, low_open=False)
+
+    @property
+    def margin(self) -> float:
+        """The ORCA safety margin in use (``orca_margin`` or the variant's)."""
+        if self.orca_margin is not None:
+            return self.orca_margin
+        return ORCA_MARGINS[self.variant]
 
 
 def _group_mean(
@@ -409,7 +422,7 @@ class FLOrcaPolicy:
 
     def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
         """ORCA on the preferred velocities."""
-        return orca_step(view, pref, self.config.orca_tau, self.config.orca_margin)
+        return orca_step(view, pref, self.config.orca_tau, self.config.margin)
 
     def act(self, view: SwarmView) -> np.ndarray:
         """(n, 2) collision-free velocities: FL-ORCA preferences through ORCA."""

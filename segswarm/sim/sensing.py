@@ -16,19 +16,9 @@ import math
 import numpy as np
 from numba import njit
 
-from segswarm.sim.grid import SPLIT, cell_range
+from segswarm.sim.neighbors import Neighbors
 
 _BOUNDARY_EPS = 1e-9
-
-
-def sector_of(dx: np.ndarray, dy: np.ndarray, q: int) -> np.ndarray:
-    """Global-frame sector index in [0, q) of offsets (dx, dy)."""
-    ang = np.arctan2(dy, dx)
-    # The tolerance puts a robot lying exactly on a boundary (within float error
-    # of atan2) into the upper sector, as the half-open definition says.
-    sec = np.floor((ang + math.pi) * (q / (2 * math.pi)) + _BOUNDARY_EPS)
-    sec = sec.astype(np.intp)
-    return sec % q
 
 
 def sector_centres(q: int) -> np.ndarray:
@@ -43,65 +33,89 @@ def _sector(dx: float, dy: float, q: int) -> int:
 
 
 @njit(cache=True)
-def sensor_kernel(
-    observers: np.ndarray,
-    pos: np.ndarray,
+def _sensor_pass(
+    k: int,
+    pair_row: np.ndarray,
+    pair_j: np.ndarray,
+    pair_d: np.ndarray,
+    pair_dx: np.ndarray,
+    pair_dy: np.ndarray,
+    own_group: np.ndarray,
     groups: np.ndarray,
     r1: float,
-    r2: float,
     q: int,
-    global_sensing: bool,
-    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int],
+    local_counts: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Everything a learner's sensor gives, in one compiled pass per observer.
-
-    Returns:
-        counts: (k, 2q) signed sector counts (local or global, as :func:`sense`).
-        mate: (k,) bool, an own-group robot within r2 (always local).
-        other_sectors: (k,) number of angular sectors holding an other-group robot
-            within r2 (always local; "captured" counts these).
-    """
-    k = observers.shape[0]
     counts = np.zeros((k, 2 * q))
     mate = np.zeros(k, dtype=np.bool_)
-    other_sectors = np.zeros(k, dtype=np.int64)
-    occupied = np.zeros(q, dtype=np.bool_)
-    cx, cy, order, skeys, x0, y0, height = grid
-    reach = SPLIT
-    r2sq = r2 * r2
-    for row in range(k):
+    occupied = np.zeros((k, q), dtype=np.bool_)
+    for t in range(pair_row.shape[0]):
+        row = pair_row[t]
+        sec = _sector(pair_dx[t], pair_dy[t], q)
+        same = groups[pair_j[t]] == own_group[row]
+        if same:
+            mate[row] = True
+        else:
+            occupied[row, sec] = True
+        if local_counts:
+            region = 0 if pair_d[t] < r1 else 1
+            counts[row, region * q + sec] += 1.0 if same else -1.0
+    return counts, mate, occupied.sum(axis=1)
+
+
+@njit(cache=True)
+def _global_counts(
+    observers: np.ndarray, pos: np.ndarray, groups: np.ndarray, r1: float, q: int
+) -> np.ndarray:
+    counts = np.zeros((observers.shape[0], 2 * q))
+    for row in range(observers.shape[0]):
         i = observers[row]
-        occupied[:] = False
-        for ox in range(-reach, reach + 1):
-            for oy in range(-reach, reach + 1):
-                key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
-                lo, hi = cell_range(skeys, key)
-                for t in range(lo, hi):
-                    j = order[t]
-                    if j == i:
-                        continue
-                    dx = pos[j, 0] - pos[i, 0]
-                    dy = pos[j, 1] - pos[i, 1]
-                    d2 = dx * dx + dy * dy
-                    if d2 >= r2sq:
-                        continue
-                    sec = _sector(dx, dy, q)
-                    same = groups[j] == groups[i]
-                    if same:
-                        mate[row] = True
-                    else:
-                        occupied[sec] = True
-                    if not global_sensing:
-                        region = 0 if math.sqrt(d2) < r1 else 1
-                        counts[row, region * q + sec] += 1.0 if same else -1.0
-        other_sectors[row] = occupied.sum()
-        if global_sensing:
-            for j in range(pos.shape[0]):
-                if j == i:
-                    continue
-                dx = pos[j, 0] - pos[i, 0]
-                dy = pos[j, 1] - pos[i, 1]
-                region = 0 if math.sqrt(dx * dx + dy * dy) < r1 else 1
-                sec = _sector(dx, dy, q)
-                counts[row, region * q + sec] += 1.0 if groups[j] == groups[i] else -1.0
-    return counts, mate, other_sectors
+        for j in range(pos.shape[0]):
+            if j == i:
+                continue
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            region = 0 if math.sqrt(dx * dx + dy * dy) < r1 else 1
+            sec = _sector(dx, dy, q)
+            counts[row, region * q + sec] += 1.0 if groups[j] == groups[i] else -1.0
+    return counts
+
+
+def learner_sensor(
+    observers: np.ndarray,
+    groups: np.ndarray,
+    neighbors: Neighbors,
+    r1: float,
+    q: int,
+    *,
+    global_sensing: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Everything a learner's sensor gives, for each observer robot.
+
+    Returns:
+        counts: (k, 2q) signed sector counts (local, or global: every robot).
+        mate: (k,) bool, an own-group robot within r2 (always local).
+        other_sectors: (k,) angular sectors holding an other-group robot within
+            r2 (always local; "captured" counts these).
+    """
+    obs = np.ascontiguousarray(observers, dtype=np.int64)
+    pairs = neighbors.around(obs)
+    # around() groups pairs by query: map each pair back to its observer's row.
+    row_of = np.full(groups.shape[0], -1, dtype=np.int64)
+    row_of[obs] = np.arange(obs.shape[0])
+    counts, mate, other = _sensor_pass(
+        obs.shape[0],
+        row_of[pairs.i],
+        pairs.j,
+        pairs.dist,
+        np.ascontiguousarray(pairs.offset[:, 0]),
+        np.ascontiguousarray(pairs.offset[:, 1]),
+        groups[obs],
+        groups,
+        r1,
+        q,
+        not global_sensing,
+    )
+    if global_sensing:
+        counts = _global_counts(obs, neighbors.positions, groups, r1, q)
+    return counts, mate, other
