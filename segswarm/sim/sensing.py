@@ -93,10 +93,11 @@ def learner_sensor(
     """Everything a learner's sensor gives, for each observer robot.
 
     Returns:
-        counts: (k, 2q) signed sector counts (local, or global: every robot).
-        mate: (k,) bool, an own-group robot within r2 (always local).
-        other_sectors: (k,) angular sectors holding an other-group robot within
-            r2 (always local; "captured" counts these).
+        A tuple ``(counts, mate, other_sectors)``: ``counts`` (k, 2q) signed
+        sector counts (local, or global: every robot); ``mate`` (k,) bool, an
+        own-group robot within r2 (always local); ``other_sectors`` (k,) angular
+        sectors holding an other-group robot within r2 (always local; "captured"
+        counts these).
     """
     obs = np.ascontiguousarray(observers, dtype=np.int64)
     pairs = neighbors.around(obs)
