@@ -40,8 +40,22 @@ def test_render_without_mode_warns_and_returns_none():
 
 def test_demo_writes_gif(tmp_path):
     out = tmp_path / "d.gif"
-    assert main(["demo", "--groups", "2", "--robots-per-group", "4", "--steps", "20",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "demo",
+                "--groups",
+                "2",
+                "--robots-per-group",
+                "4",
+                "--steps",
+                "20",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     import imageio.v3 as iio
 
     frames = iio.imread(out)
@@ -50,8 +64,24 @@ def test_demo_writes_gif(tmp_path):
 
 def test_swarm_report_and_bench(tmp_path, capsys):
     js = tmp_path / "r.json"
-    assert main(["swarm-report", "--robots", "5", "--groups", "2", "--seeds", "1",
-                 "--max-steps", "60", "--json", str(js)]) == 0
+    assert (
+        main(
+            [
+                "swarm-report",
+                "--robots",
+                "5",
+                "--groups",
+                "2",
+                "--seeds",
+                "1",
+                "--max-steps",
+                "60",
+                "--json",
+                str(js),
+            ]
+        )
+        == 0
+    )
     rows = json.loads(js.read_text())
     assert {r["policy"] for r in rows} == {"fl-orca", "goal-orca"}
     assert all(0.0 <= r["mixing"] <= 1.0 for r in rows)

@@ -31,26 +31,30 @@ angle(u_j, ĝ) < θ):
       clear, otherwise         ĝ + c + a
 
 ``variant="segswarm"`` (default): groups that steer as one body and pass each
-other on the right. With G_k the centroid of group k (group-level information,
-a deliberate choice: a group shares its centroid and one "veer" decision), ĥ_k
-the unit vector from G_k to the goal and e_ij = u_j / |u_j|:
+other on the right. With G_k the centroid of group k's scripted robots
+(group-level information, a deliberate choice: a group's scripted robots share
+their centroid, mean repulsion and one "veer" decision; learners take no part),
+ĥ_k the unit vector from G_k to the goal and e_ij = u_j / ‖u_j‖:
 
-* group cohesion g = clip((G_k - p_i) / ``cohesion_scale``, ``cohesion_max``);
-  alignment a as above;
-* repulsion q = clip(-Σ e_ij (1 - |u_j| / ``repulsion_radius``)) over other-group
+* group cohesion g = clip(o_i / ``cohesion_scale``, ``cohesion_max``), where
+  o_i is G_k - p_i shortened by ``cohesion_slack``·sqrt(N_k) (no pull inside
+  that radius, N_k the group's scripted robots); alignment a as above;
+* repulsion q = clip(-Σ e_ij (1 - ‖u_j‖ / ``repulsion_radius``)) over other-group
   neighbours closer than ``repulsion_radius`` (all around, not only ahead), and
-  its group mean Q_k (the whole group sidesteps what its members see);
+  its mean Q_k over the group's scripted robots (the whole group sidesteps what
+  its members see);
 * conflict flag: an other-group neighbour ahead within ``conflict_angle``,
   closer than ``conflict_radius``, whose velocity along ĝ is below
   ``conflict_speed``·w (it is not travelling with us). A group whose fraction f_k
   of members had the flag *at the previous step* turns its heading ĥ_k right by
-  ``veer_angle``·min(1, f_k / ``veer_full``): a consistent right-hand rule, so
+  φ_k = ``veer_angle``·min(1, f_k / ``veer_full``): a consistent right-hand rule, so
   groups that meet at the centre pass each other right side to right side;
 * direction = R(-φ_k) ĥ_k + ``group_cohesion``·g + ``alignment``·a
   + ``repulsion``·q + ``group_repulsion``·Q_k.
 
 Either direction is clipped to norm 1, scaled to speed w, with arrival at the
-goal, then ORCA.
+goal, then ORCA (safety margin ``orca_margin``: 0.05 m for the paper variant,
+0.1 m for segswarm).
 """
 
 from __future__ import annotations
@@ -72,7 +76,7 @@ from segswarm.policies.base import (
 from segswarm.policies.goal import orca_step
 
 VARIANTS = ("segswarm", "paper")
-ORCA_MARGINS = {"segswarm": 0.07, "paper": 0.05}
+ORCA_MARGINS = {"segswarm": 0.1, "paper": 0.05}
 
 
 @dataclass(frozen=True)
@@ -105,6 +109,9 @@ class FLOrcaConfig(PolicyConfig):
         cohesion_scale: Segswarm: centroid offset (m) at which the pull has norm 1.
         cohesion_max: Segswarm: cap on the pull's norm (stragglers far from the
             centroid are pulled harder than the heading, up to this).
+        cohesion_slack: Segswarm: no pull within ``cohesion_slack`` * sqrt(N_k)
+            m of the centroid (N_k scripted robots in the group: about the
+            radius of a packed group), so a group's front is not held back.
         alignment: Segswarm: weight of the mean own-group neighbour velocity
             (m/s, clipped to norm 1).
         repulsion: Segswarm: weight of the push away from other-group neighbours.
@@ -125,8 +132,9 @@ class FLOrcaConfig(PolicyConfig):
             (proportionally less below it).
         orca_tau: ORCA time horizon, s.
         orca_margin: Safety margin added to the robot radius in ORCA, m; ``None``
-            uses the variant's: 0.05 (paper, SPEC §4) or 0.07 (segswarm, which
-            has no contacts with it on the paper grid's setups up to 4 groups).
+            uses the variant's: 0.05 (paper, SPEC §4) or 0.1 (segswarm: no
+            contacts over the paper grid with it; its faster groups touch a few
+            times at 4 and 8 groups with 0.05-0.08).
         arrival_radius: Distance to the goal under which robots slow to a stop, m;
             ``None`` uses r1.
     """
@@ -166,6 +174,7 @@ class FLOrcaConfig(PolicyConfig):
     group_cohesion: float = 1.0
     cohesion_scale: float = 1.0
     cohesion_max: float = 2.0
+    cohesion_slack: float = 0.15
     alignment: float = 0.5
     repulsion: float = 2.0
     repulsion_radius: float = 1.5
@@ -221,12 +230,14 @@ class FLOrcaConfig(PolicyConfig):
 
 
 def _group_mean(
-    values: np.ndarray, groups: np.ndarray, counts: np.ndarray
+    values: np.ndarray, groups: np.ndarray, weights: np.ndarray, totals: np.ndarray
 ) -> np.ndarray:
-    """(m, d) per-group mean of (n, d) ``values`` (``counts`` >= 1 per group)."""
-    m = counts.shape[0]
-    sums = [np.bincount(groups, values[:, d], m) for d in range(values.shape[1])]
-    return np.stack(sums, axis=1) / counts[:, None]
+    """(m, d) per-group weighted mean of (n, d) ``values`` (``totals`` > 0)."""
+    m = totals.shape[0]
+    sums = [
+        np.bincount(groups, values[:, d] * weights, m) for d in range(values.shape[1])
+    ]
+    return np.stack(sums, axis=1) / totals[:, None]
 
 
 class FLOrcaPolicy:
@@ -269,16 +280,28 @@ class FLOrcaPolicy:
         e = u / np.maximum(ud, 1e-12)[..., None]
         own = valid & (grp[nb] == grp[:, None])
         other = valid & ~own
-        counts = np.maximum(np.bincount(grp, minlength=m), 1)
+        # Group-level quantities are shared among the group's scripted robots:
+        # a learner neither reports to its group nor is waited for. A group
+        # without scripted robots (every robot a learner) averages all of them.
+        scripted = view.controlled.astype(np.float64)
+        share = np.where((np.bincount(grp, scripted, m) > 0)[grp], scripted, 1.0)
+        totals = np.maximum(np.bincount(grp, share, m), 1e-12)
 
-        centroid = _group_mean(pos, grp, counts)
-        g = clip_norm((centroid[grp] - pos) / cfg.cohesion_scale, cfg.cohesion_max)
+        centroid = _group_mean(pos, grp, share, totals)
+        off = centroid[grp] - pos
+        if cfg.cohesion_slack > 0:
+            dist = np.sqrt(off[:, 0] ** 2 + off[:, 1] ** 2)
+            slack = cfg.cohesion_slack * np.sqrt(totals)[grp]
+            off = (
+                off * (np.maximum(dist - slack, 0.0) / np.maximum(dist, 1e-12))[:, None]
+            )
+        g = clip_norm(off / cfg.cohesion_scale, cfg.cohesion_max)
         n_own = np.maximum(own.sum(axis=1), 1)[:, None]
         a = clip_norm((view.velocities[nb] * own[..., None]).sum(1) / n_own)
         push = other & (ud < cfg.repulsion_radius)
         fall = np.where(push, 1.0 - ud / cfg.repulsion_radius, 0.0)
         q = clip_norm(-(e * fall[..., None]).sum(1))
-        q_group = _group_mean(q, grp, counts)
+        q_group = _group_mean(q, grp, share, totals)
 
         # Conflict: someone of another group ahead that is not travelling with us.
         vel = view.velocities[nb]
@@ -291,7 +314,7 @@ class FLOrcaPolicy:
             & (along < cfg.conflict_speed * view.speed)
         ).any(axis=1)
         # The group decides from last step's flags (synchronous, order-free).
-        frac = np.bincount(grp, self.conflict.astype(np.float64), m) / counts
+        frac = np.bincount(grp, share * self.conflict, m) / totals
         phi = -math.radians(cfg.veer_angle) * np.minimum(1.0, frac / cfg.veer_full)
         to_goal = view.goals - centroid
         h = to_goal / np.maximum(np.linalg.norm(to_goal, axis=1), 1e-12)[:, None]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -71,9 +72,22 @@ def test_default_variant_is_segswarm():
 
 
 @pytest.mark.parametrize(
+    ("kwargs", "margin"),
+    [
+        ({"variant": "paper"}, 0.05),
+        ({"variant": "segswarm"}, 0.1),
+        ({"variant": "paper", "orca_margin": 0.02}, 0.02),
+    ],
+)
+def test_orca_margin_defaults_per_variant(kwargs, margin):
+    assert FLOrcaConfig(**kwargs).margin == margin
+
+
+@pytest.mark.parametrize(
     "kwargs",
     [
         {"variant": "kumar"},
+        {"orca_margin": -0.01},
         {"veer_angle": -1.0},
         {"veer_full": 0.0},
         {"conflict_speed": 1.5},
@@ -172,9 +186,37 @@ def test_segswarm_group_cohesion_uses_the_centroid():
     """Mates out of sensing range are still pulled together (group centroid)."""
     pos = [[0.0, 1.0], [0.0, -1.0]]  # 2 m apart: not neighbours
     view = make_view(pos, [0, 0], [[10.0, 0.0]])
-    out = segswarm_policy(2).preferred(view)
+    out = segswarm_policy(2, cohesion_slack=0.0).preferred(view)
     np.testing.assert_allclose(out[0], unit([1.0, -1.0]), atol=1e-12)
     np.testing.assert_allclose(out[1], unit([1.0, 1.0]), atol=1e-12)
+
+
+def test_segswarm_cohesion_slack_scales_with_group_size():
+    """No pull within cohesion_slack * sqrt(N) of the centroid, linear beyond."""
+    # 4 robots on a cross, 1 m from the centroid: slack 0.15 * 2 = 0.3 m.
+    pos = [[0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]]
+    view = make_view(pos, [0] * 4, [[0.0, 50.0]])
+    out = segswarm_policy(4, alignment=0.0).preferred(view)
+    # Robot 0 is ahead of the centroid: heading (0, 1), pull (0, -0.7).
+    np.testing.assert_allclose(out[0], [0.0, 0.3], atol=1e-12)
+    wide = segswarm_policy(4, alignment=0.0, cohesion_slack=0.5).preferred(view)
+    np.testing.assert_allclose(wide[0], [0.0, 1.0], atol=1e-12)
+
+
+def test_segswarm_group_ignores_learners():
+    """A learner (not controlled) neither moves the centroid nor votes to veer."""
+    pos = [[0.0, 1.0], [0.0, -1.0], [0.0, -9.0], [1.0, -9.0]]
+    vel = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [-1.0, 0.0]]
+    view = make_view(pos, [0, 0, 0, 1], [[10.0, 0.0], [-10.0, 0.0]], vel)
+    view = dataclasses.replace(view, controlled=np.array([True, True, False, True]))
+    policy = segswarm_policy(4, cohesion_slack=0.0)
+    first = policy.preferred(view)
+    np.testing.assert_allclose(first[0], unit([1.0, -1.0]), atol=1e-12)
+    # The learner (robot 2) faces robot 3 head-on: flagged, but its group of
+    # scripted robots 0 and 1 does not turn.
+    assert policy.conflict[2]
+    second = policy.preferred(view)
+    np.testing.assert_allclose(second[:2], first[:2], atol=1e-12)
 
 
 def test_segswarm_cohesion_cap_pulls_stragglers_harder():
