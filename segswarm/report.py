@@ -4,6 +4,15 @@ Runs the purely scripted swarm (``n_learners=0``) over a grid of setups and
 summarises, per setup and policy, the swarm-quality metrics of SPEC §5. An episode
 ends when every group has arrived (group mean distance to its goal < r2) or at
 ``max_steps``; the per-step metrics are averaged over those steps.
+
+Two more measures check that groups still *meet* (the benchmark's learner must
+face other groups; a policy that keeps groups apart by never letting them near
+each other would defeat it):
+
+* ``exposure``: fraction of robot-steps with another group's robot within r2;
+* ``centre_approach``: how close each group's centroid comes to the midpoint of
+  its start and goal, over the episode, in units of half the start-goal distance
+  (0 = it passes through the crossing point, 1 = it never leaves its start).
 """
 
 from __future__ import annotations
@@ -31,7 +40,12 @@ def run_episode(env: SegregationEnv, seed: int) -> dict[str, Any]:
     env.reset(seed=seed)
     m = cfg.n_groups
     arrived_at = np.full(m, -1, dtype=np.int64)
-    allpairs, pairwise, mix, integ = [], [], [], []
+    allpairs, pairwise, mix, integ, expo = [], [], [], [], []
+    groups0 = env.groups
+    start = _centroids(env.positions, groups0, m)
+    mid = 0.5 * (start + env.goals)
+    half = np.maximum(0.5 * np.linalg.norm(env.goals - start, axis=1), 1e-9)
+    approach = np.full(m, np.inf)
     t0 = time.perf_counter()
     while not env.episode_over:
         env.step({})
@@ -41,6 +55,10 @@ def run_episode(env: SegregationEnv, seed: int) -> dict[str, Any]:
         pairwise.append(pairwise_segregation(seg))
         mix.append(mixing(nb.pairs, groups, cfg.r1))
         integ.append(integrity(nb.pairs, groups))
+        other = groups[nb.pairs.i] != groups[nb.pairs.j]
+        expo.append(np.unique(nb.pairs.i[other]).shape[0] / groups.shape[0])
+        gap = np.linalg.norm(_centroids(pos, groups, m) - mid, axis=1) / half
+        approach = np.minimum(approach, gap)
         gd = group_goal_distance(pos, groups, env.goals)
         arrived_at[(arrived_at < 0) & (gd < cfg.r2)] = env.step_count
         if (arrived_at >= 0).all():
@@ -57,9 +75,19 @@ def run_episode(env: SegregationEnv, seed: int) -> dict[str, Any]:
         "mixing": float(np.mean(mix)),
         "integrity": float(np.mean(integ)),
         "contacts": int(env.collisions_so_far),
+        "exposure": float(np.mean(expo)) if expo else 0.0,
+        "centre_approach": float(np.mean(approach))
+        if np.isfinite(approach).all()
+        else 1.0,
         "robot_steps": steps * cfg.n_robots,
         "seconds": seconds,
     }
+
+
+def _centroids(pos: np.ndarray, groups: np.ndarray, m: int) -> np.ndarray:
+    counts = np.maximum(np.bincount(groups, minlength=m), 1)[:, None]
+    sums = np.stack([np.bincount(groups, pos[:, d], m) for d in range(2)], axis=1)
+    return sums / counts
 
 
 def swarm_report(
@@ -119,6 +147,8 @@ def summarise(policy: str, m: int, r: int, eps: list[dict[str, Any]]) -> dict[st
         ),
         "mixing": float(np.mean([e["mixing"] for e in eps])),
         "integrity": float(np.mean([e["integrity"] for e in eps])),
+        "exposure": float(np.mean([e["exposure"] for e in eps])),
+        "centre_approach": float(np.mean([e["centre_approach"] for e in eps])),
         "contacts": contacts,
         "contacts_per_10k_robot_steps": 1e4 * contacts / max(robot_steps, 1),
         "steps_per_s": steps / max(secs, 1e-9),
@@ -135,6 +165,8 @@ COLUMNS = (
     ("pairwise_segregation", "pairwise seg", "{:.3f}"),
     ("mixing", "mixing", "{:.3f}"),
     ("integrity", "integrity", "{:.3f}"),
+    ("exposure", "exposure", "{:.2f}"),
+    ("centre_approach", "centre approach", "{:.2f}"),
     ("contacts", "contacts", "{}"),
     ("contacts_per_10k_robot_steps", "per 10k r-steps", "{:.2f}"),
     ("steps_per_s", "steps/s", "{:.0f}"),

@@ -85,6 +85,9 @@ def test_swarm_report_and_bench(tmp_path, capsys):
     rows = json.loads(js.read_text())
     assert {r["policy"] for r in rows} == {"fl-orca", "goal-orca"}
     assert all(0.0 <= r["mixing"] <= 1.0 for r in rows)
+    # Goal-seeking groups drive straight through the crossing point.
+    goal = next(r for r in rows if r["policy"] == "goal-orca")
+    assert goal["centre_approach"] < 0.2 and 0.0 < goal["exposure"] <= 1.0
     assert "| policy |" in capsys.readouterr().out
     assert main(["bench", "--sizes", "2x5", "--steps", "5"]) == 0
 
