@@ -3,9 +3,9 @@
     python -m benchmarks.bench_env --sizes 8x10,8x25 --steps 500 --json bench.json
 
 Each size runs one learner (random actions) among the FL-ORCA swarm; the episode
-restarts whenever it ends (reset time is excluded). The floor is a bare pymunk
-space with the same bodies, slop and substeps, stepped under constant commanded
-velocities: what any pymunk-based env pays per step.
+restarts whenever it ends (reset time is excluded). The floor is a copy of the
+env's own pymunk space at the end of the run (same bodies, positions, last
+velocities, slop and substeps) stepped bare: what any pymunk-based env pays.
 """
 
 from __future__ import annotations
@@ -21,8 +21,6 @@ import numpy as np
 import segswarm
 from segswarm._io import atomic_write_json
 from segswarm.env import STAGES
-from segswarm.sim.spawn import spawn
-from segswarm.sim.world import World
 
 
 def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, Any]:
@@ -48,7 +46,7 @@ def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, A
         busy += time.perf_counter() - t0
     n = groups * robots
     stages = {k: 1e6 * v / steps for k, v in env.stage_seconds.items()}
-    floor = bare_pymunk(env.config, steps)
+    floor = bare_pymunk(env, steps)
     return {
         "groups": groups,
         "robots_per_group": robots,
@@ -64,13 +62,20 @@ def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, A
     }
 
 
-def bare_pymunk(cfg: Any, steps: int) -> float:
-    scene = spawn(cfg, np.random.default_rng(0))
-    world = World(scene.positions, cfg.robot_radius, cfg.collision_slop)
-    vel = np.tile([cfg.speed, 0.0], (cfg.n_robots, 1)) * 0.0
+def bare_pymunk(env: Any, steps: int) -> float:
+    """Time bare ``space.step`` calls on a copy of the env's pymunk space.
+
+    Same bodies, positions, velocities (the last commanded ones), slop and
+    substeps as the real run, and nothing else: no reads, writes or contact
+    queries. This is the floor any pymunk-based env pays per control step.
+    """
+    cfg = env.config
+    space = env._world.space.copy()
+    h = cfg.dt / cfg.substeps
     t0 = time.perf_counter()
     for _ in range(steps):
-        world.step(vel, cfg.dt, cfg.substeps)
+        for _ in range(cfg.substeps):
+            space.step(h)
     return 1e6 * (time.perf_counter() - t0) / steps
 
 

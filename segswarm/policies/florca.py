@@ -64,6 +64,7 @@ from dataclasses import dataclass, fields
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from segswarm.config import check_choice, check_float
 from segswarm.policies.base import (
@@ -229,6 +230,63 @@ class FLOrcaConfig(PolicyConfig):
         return ORCA_MARGINS[self.variant]
 
 
+@njit(cache=True)
+def _neighbour_terms(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    grp: np.ndarray,
+    knn: np.ndarray,
+    ghat: np.ndarray,
+    repulsion_radius: float,
+    conflict_radius: float,
+    cos_conflict: float,
+    conflict_speed: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-robot sums over the k nearest neighbours (the O(n k) part of the rule).
+
+    Returns the mean own-group velocity, the raw repulsion
+    ``-Σ e_ij (1 - ‖u_j‖ / repulsion_radius)`` from other-group robots within
+    ``repulsion_radius``, and the conflict flag (an other-group robot closer than
+    ``conflict_radius``, ahead within the cone, not travelling along ĝ at
+    ``conflict_speed`` or more).
+    """
+    n, k = knn.shape
+    a = np.zeros((n, 2))
+    q = np.zeros((n, 2))
+    conflict = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        n_own = 0
+        gx, gy = ghat[i, 0], ghat[i, 1]
+        for c in range(k):
+            j = knn[i, c]
+            if j < 0:
+                continue
+            if grp[j] == grp[i]:
+                a[i, 0] += vel[j, 0]
+                a[i, 1] += vel[j, 1]
+                n_own += 1
+                continue
+            ux = pos[j, 0] - pos[i, 0]
+            uy = pos[j, 1] - pos[i, 1]
+            ud = math.sqrt(ux * ux + uy * uy)
+            inv = 1.0 / max(ud, 1e-12)
+            ex, ey = ux * inv, uy * inv
+            if ud < repulsion_radius:
+                fall = 1.0 - ud / repulsion_radius
+                q[i, 0] -= ex * fall
+                q[i, 1] -= ey * fall
+            if (
+                ud < conflict_radius
+                and ex * gx + ey * gy > cos_conflict
+                and vel[j, 0] * gx + vel[j, 1] * gy < conflict_speed
+            ):
+                conflict[i] = True
+        if n_own:
+            a[i, 0] /= n_own
+            a[i, 1] /= n_own
+    return a, q, conflict
+
+
 def _group_mean(
     values: np.ndarray, groups: np.ndarray, weights: np.ndarray, totals: np.ndarray
 ) -> np.ndarray:
@@ -271,15 +329,19 @@ class FLOrcaPolicy:
         n, m = pos.shape[0], view.goals.shape[0]
         if self.conflict.shape[0] != n:
             self.reset(n)
-        knn = view.neighbors.knn
-        valid = knn >= 0
-        nb = np.maximum(knn, 0)
         ghat, gdist = goal_directions(view)
-        u = pos[nb] - pos[:, None, :]
-        ud = np.sqrt(u[..., 0] ** 2 + u[..., 1] ** 2)
-        e = u / np.maximum(ud, 1e-12)[..., None]
-        own = valid & (grp[nb] == grp[:, None])
-        other = valid & ~own
+        # Per-robot sums over the k nearest (compiled: the O(n k) part).
+        a_raw, q_raw, conflict = _neighbour_terms(
+            pos,
+            np.ascontiguousarray(view.velocities),
+            grp,
+            view.neighbors.knn,
+            ghat,
+            cfg.repulsion_radius,
+            cfg.conflict_radius,
+            math.cos(math.radians(cfg.conflict_angle)),
+            cfg.conflict_speed * view.speed,
+        )
         # Group-level quantities are shared among the group's scripted robots:
         # a learner neither reports to its group nor is waited for. A group
         # without scripted robots (every robot a learner) averages all of them.
@@ -296,23 +358,9 @@ class FLOrcaPolicy:
                 off * (np.maximum(dist - slack, 0.0) / np.maximum(dist, 1e-12))[:, None]
             )
         g = clip_norm(off / cfg.cohesion_scale, cfg.cohesion_max)
-        n_own = np.maximum(own.sum(axis=1), 1)[:, None]
-        a = clip_norm((view.velocities[nb] * own[..., None]).sum(1) / n_own)
-        push = other & (ud < cfg.repulsion_radius)
-        fall = np.where(push, 1.0 - ud / cfg.repulsion_radius, 0.0)
-        q = clip_norm(-(e * fall[..., None]).sum(1))
+        a = clip_norm(a_raw)
+        q = clip_norm(q_raw)
         q_group = _group_mean(q, grp, share, totals)
-
-        # Conflict: someone of another group ahead that is not travelling with us.
-        vel = view.velocities[nb]
-        along = vel[..., 0] * ghat[:, None, 0] + vel[..., 1] * ghat[:, None, 1]
-        cos = e[..., 0] * ghat[:, None, 0] + e[..., 1] * ghat[:, None, 1]
-        conflict = (
-            other
-            & (ud < cfg.conflict_radius)
-            & (cos > math.cos(math.radians(cfg.conflict_angle)))
-            & (along < cfg.conflict_speed * view.speed)
-        ).any(axis=1)
         # The group decides from last step's flags (synchronous, order-free).
         frac = np.bincount(grp, share * self.conflict, m) / totals
         phi = -math.radians(cfg.veer_angle) * np.minimum(1.0, frac / cfg.veer_full)

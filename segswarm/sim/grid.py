@@ -23,8 +23,14 @@ SPLIT = 2  # cells per search radius
 @njit(cache=True)
 def build_grid(
     pos: np.ndarray, radius: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int]:
-    """Bin robots into cells: (cell x, cell y, order, sorted keys, x0, y0, height)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int, np.ndarray]:
+    """Bin robots into cells.
+
+    Returns (cell x, cell y, order, sorted keys, x0, y0, height, starts): when the
+    cells' bounding box is small (at most 4n + 4096 cells) ``starts`` is a dense
+    table of where each cell's robots begin in ``order`` (O(1) lookups);
+    otherwise it is empty and cells are found by binary search in the keys.
+    """
     n = pos.shape[0]
     inv = SPLIT / radius
     cx = np.empty(n, dtype=np.int64)
@@ -37,12 +43,24 @@ def build_grid(
     height = (cy.max() - y0 + SPLIT + 1) if n else 1
     keys = (cx - x0) * height + (cy - y0)
     order = np.argsort(keys, kind="mergesort")
-    return cx, cy, order, keys[order], x0, y0, height
+    skeys = keys[order]
+    width = (cx.max() - x0 + SPLIT + 1) if n else 1
+    if width * height <= 4 * n + 4096:
+        starts = np.zeros(width * height + 1, dtype=np.int64)
+        for t in range(n):
+            starts[skeys[t] + 1] += 1
+        for c in range(width * height):
+            starts[c + 1] += starts[c]
+    else:
+        starts = np.zeros(0, dtype=np.int64)
+    return cx, cy, order, skeys, x0, y0, height, starts
 
 
 @njit(cache=True, inline="always")
-def cell_range(skeys: np.ndarray, key: int) -> tuple[int, int]:
+def cell_range(skeys: np.ndarray, starts: np.ndarray, key: int) -> tuple[int, int]:
     """Slice [lo, hi) of the sorted cell keys equal to ``key``."""
+    if starts.shape[0]:
+        return starts[key], starts[key + 1]
     # Two plain binary searches (numba's np.searchsorted is slow on scalars).
     lo, hi = 0, skeys.shape[0]
     while lo < hi:
@@ -66,10 +84,12 @@ def knn_grid(
     pos: np.ndarray,
     radius: float,
     k: int,
-    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int],
+    grid: tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int, np.ndarray
+    ],
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each robot's k nearest others with distance < radius: (idx, dist), -1 padded."""
-    cx, cy, order, skeys, x0, y0, height = grid
+    cx, cy, order, skeys, x0, y0, height, starts = grid
     n = pos.shape[0]
     idx = np.full((n, k), -1, dtype=np.int64)
     dist = np.full((n, k), np.inf)
@@ -95,7 +115,7 @@ def knn_grid(
                     if ring == 1 and abs(ox) <= 1 and abs(oy) <= 1:
                         continue
                     key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
-                    lo, hi = cell_range(skeys, key)
+                    lo, hi = cell_range(skeys, starts, key)
                     for t in range(lo, hi):
                         ddx = xs[t] - xi
                         ddy = ys[t] - yi
@@ -134,7 +154,9 @@ def _scan_balls(
     pos: np.ndarray,
     r2: float,
     queries: np.ndarray,
-    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int],
+    grid: tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int, np.ndarray
+    ],
     counts: np.ndarray,
     out_i: np.ndarray,
     out_j: np.ndarray,
@@ -143,7 +165,7 @@ def _scan_balls(
     out_y: np.ndarray,
     fill: bool,
 ) -> None:
-    cx, cy, order, skeys, x0, y0, height = grid
+    cx, cy, order, skeys, x0, y0, height, starts = grid
     w = 0
     for q in range(queries.shape[0]):
         i = queries[q]
@@ -151,7 +173,7 @@ def _scan_balls(
         for ox in range(-SPLIT, SPLIT + 1):
             for oy in range(-SPLIT, SPLIT + 1):
                 key = (cx[i] + ox - x0) * height + (cy[i] + oy - y0)
-                lo, hi = cell_range(skeys, key)
+                lo, hi = cell_range(skeys, starts, key)
                 for t in range(lo, hi):
                     j = order[t]
                     if j == i:
@@ -177,7 +199,9 @@ def ball_pairs(
     pos: np.ndarray,
     radius: float,
     queries: np.ndarray,
-    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int],
+    grid: tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, int, np.ndarray
+    ],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every (query robot, other robot) pair with distance < radius.
 
