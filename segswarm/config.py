@@ -158,7 +158,7 @@ class SegregationConfig:
     scripted_policy: str = "fl-orca"
     max_neighbors: int = 10
     collision_slop: float = 1e-3
-    segregation_sample: int = 128
+    segregation_sample: int = 64
     policy_params: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
