@@ -3,9 +3,10 @@
     python -m benchmarks.bench_env --sizes 8x10,8x25 --steps 500 --json bench.json
 
 Each size runs one learner (random actions) among the FL-ORCA swarm; the episode
-restarts whenever it ends (reset time is excluded). The floor is a copy of the
-env's own pymunk space at the end of the run (same bodies, positions, last
-velocities, slop and substeps) stepped bare: what any pymunk-based env pays.
+restarts whenever it ends (reset time is excluded); the best of ``--repeat`` runs
+is reported. The floor: copies of the env's own pymunk space taken at five
+points of the run (same bodies, positions, last velocities, slop, substeps),
+stepped bare, averaged: what any pymunk-based env pays.
 """
 
 from __future__ import annotations
@@ -23,7 +24,15 @@ from segswarm._io import atomic_write_json
 from segswarm.env import STAGES
 
 
-def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, Any]:
+def bench_size(
+    groups: int, robots: int, steps: int, policy: str, repeat: int = 1
+) -> dict[str, Any]:
+    """Best of ``repeat`` timed runs (the least disturbed by other load)."""
+    runs = [_bench_once(groups, robots, steps, policy) for _ in range(repeat)]
+    return min(runs, key=lambda row: row["us_per_step"])
+
+
+def _bench_once(groups: int, robots: int, steps: int, policy: str) -> dict[str, Any]:
     env = segswarm.parallel_env(
         n_groups=groups,
         robots_per_group=robots,
@@ -37,16 +46,19 @@ def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, A
     env.reset(seed=0)
     env.stage_seconds = dict.fromkeys(STAGES, 0.0)
     busy = 0.0
-    for _ in range(steps):
+    spaces = []
+    for t in range(steps):
         if env.episode_over:
             env.reset()
         acts = {a: int(rng.integers(env.config.n_sectors + 1)) for a in env.agents}
         t0 = time.perf_counter()
         env.step(acts)
         busy += time.perf_counter() - t0
+        if t % max(1, steps // 5) == 0:
+            spaces.append(env._world.space.copy())
     n = groups * robots
     stages = {k: 1e6 * v / steps for k, v in env.stage_seconds.items()}
-    floor = bare_pymunk(env, steps)
+    floor = float(np.mean([bare_pymunk(s, env.config, steps // 5 + 1) for s in spaces]))
     return {
         "groups": groups,
         "robots_per_group": robots,
@@ -62,15 +74,13 @@ def bench_size(groups: int, robots: int, steps: int, policy: str) -> dict[str, A
     }
 
 
-def bare_pymunk(env: Any, steps: int) -> float:
+def bare_pymunk(space: Any, cfg: Any, steps: int) -> float:
     """Time bare ``space.step`` calls on a copy of the env's pymunk space.
 
     Same bodies, positions, velocities (the last commanded ones), slop and
     substeps as the real run, and nothing else: no reads, writes or contact
     queries. This is the floor any pymunk-based env pays per control step.
     """
-    cfg = env.config
-    space = env._world.space.copy()
     h = cfg.dt / cfg.substeps
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -86,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sizes", default="8x10,8x25", help="comma list of GROUPSxROBOTS")
     p.add_argument("--steps", type=int, default=500, help="timed steps per size")
     p.add_argument("--policy", default="fl-orca", help="scripted policy")
+    p.add_argument("--repeat", type=int, default=3, help="report the best of R runs")
     p.add_argument("--json", default=None, help="write results to this JSON file")
     args = p.parse_args(argv)
     rows = []
@@ -98,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     print(hdr)
     for part in args.sizes.split(","):
         g, r = (int(x) for x in part.lower().split("x"))
-        row = bench_size(g, r, args.steps, args.policy)
+        row = bench_size(g, r, args.steps, args.policy, args.repeat)
         rows.append(row)
         st = " ".join(f"{row['stage_us_per_step'][s]:12.1f}" for s in STAGES)
         print(
