@@ -82,6 +82,17 @@ def test_same_seed_same_weights():
         assert torch.equal(a["state_dict"][k], b["state_dict"][k])
 
 
+def test_shipped_learners_resolve_by_name():
+    from baselines.inference import shipped_checkpoints, shipped_policy
+
+    names = sorted(shipped_checkpoints())
+    if not names:
+        pytest.skip("no shipped checkpoints")
+    assert shipped_policy(names[0])(torch.zeros(16).numpy()) in range(9)
+    with pytest.raises(ValueError, match="no shipped learner"):
+        shipped_policy("ddqn-99x9")
+
+
 def test_shipped_checkpoints_load():
     from pathlib import Path
 
@@ -96,3 +107,12 @@ def test_shipped_checkpoints_load():
     for path in paths:
         policy = load_any(path)
         assert policy(torch.zeros(16).numpy()) in range(9)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [{"sensing": "remote"}, {"setup": "5by2"}, {"eps_end": 2.0}, {"batch_size": 0}],
+)
+def test_config_rejects_bad_values(bad):
+    with pytest.raises(ValueError):
+        DDQNConfig(**bad)

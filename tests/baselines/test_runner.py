@@ -112,3 +112,67 @@ def test_ray_path_explains_a_missing_install(tmp_path, monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_ray)
     with pytest.raises(SystemExit, match="pip install"):
         run_preset(TINY, tmp_path, workers=0, ray_address="auto", max_tasks=1)
+
+
+class Ref:
+    """A hashable stand-in for a Ray ObjectRef."""
+
+    def __init__(self, value):
+        self.value = value
+
+
+class FakeRay:
+    """Just enough of Ray's API, run synchronously, to drive the --ray path."""
+
+    def __init__(self):
+        self.address = None
+        self.cpus = None
+
+    def init(self, address=None, ignore_reinit_error=False):
+        self.address = address
+
+    def remote(self, num_cpus):
+        self.cpus = num_cpus
+
+        def wrap(fn):
+            class Remote:
+                @staticmethod
+                def remote(*args):
+                    return Ref(fn(*args))
+
+            return Remote
+
+        return wrap
+
+    def wait(self, refs, num_returns=1):
+        return refs[:num_returns], refs[num_returns:]
+
+    def get(self, ref):
+        return ref.value
+
+    def cancel(self, ref):
+        pass
+
+
+def test_ray_path_writes_rows_and_ships_saved_learners(tmp_path, monkeypatch):
+    import sys
+
+    import baselines.ddqn  # noqa: F401 - torchrl probes for ray at import: do it first
+
+    fake = FakeRay()
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    db = tmp_path / "r.sqlite"
+    run_preset(TINY, tmp_path, db=db, workers=0, ray_address="auto", max_tasks=1)
+    assert fake.address == "auto" and fake.cpus == 1
+    # The driver, not the worker, saved the learner the remote task returned.
+    ckpt = tmp_path / "checkpoints" / "ddqn-5x1-r0.pt"
+    assert ckpt.exists()
+    with sqlite3.connect(db) as con:
+        con.execute("DELETE FROM runs WHERE policy = 'ddqn'")
+    tasks = plan(TINY, set(), tmp_path)
+    from baselines.runner import _preload
+
+    assert _preload(tasks[0]).preloaded is not None
+    run_preset(TINY, tmp_path, db=db, workers=0, ray_address="auto")
+    final = keys_in(db)
+    assert sorted(final) == sorted(expected_keys(TINY))
