@@ -55,7 +55,7 @@ def _bench_once(groups: int, robots: int, steps: int, policy: str) -> dict[str, 
         env.step(acts)
         busy += time.perf_counter() - t0
         if t % max(1, steps // 5) == 0:
-            spaces.append(env._world.space.copy())
+            spaces.append(env._require_world().space.copy())
     n = groups * robots
     stages = {k: 1e6 * v / steps for k, v in env.stage_seconds.items()}
     floor = float(np.mean([bare_pymunk(s, env.config, steps // 5 + 1) for s in spaces]))

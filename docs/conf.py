@@ -49,3 +49,4 @@ html_theme_options = {
     "source_branch": "main",
     "source_directory": "docs/",
 }
+suppress_warnings = ["myst.header"]  # generated result tables start at H3

@@ -9,6 +9,7 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,9 +42,22 @@ def _progress(done: int, total: int, label: str) -> None:
     sys.stderr.flush()
 
 
+def _learner_controller(name: str, q: int, seed: int) -> Any:
+    """The demo learners' controller (obs -> action): goal, random or shipped."""
+    if name == "goal":
+        return lambda obs: q
+    if name == "random":
+        rng = np.random.default_rng(seed)
+        return lambda obs: int(rng.integers(q + 1))
+    from segswarm.policies.learned import shipped_policy
+
+    return shipped_policy(name)
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
-    """Run an episode with random learner actions and write an animated GIF."""
+    """Run an episode and write an animated GIF (learners in black)."""
     import segswarm
+    from segswarm.env import OUTCOMES
     from segswarm.render import write_gif
 
     env = segswarm.parallel_env(
@@ -51,28 +65,54 @@ def cmd_demo(args: argparse.Namespace) -> int:
         robots_per_group=args.robots_per_group,
         n_learners=args.learners,
         scripted_policy=args.policy,
+        max_steps=args.steps,
         render_mode="rgb_array",
     )
-    env.reset(seed=args.seed)
-    rng = np.random.default_rng(args.seed)
+    control = _learner_controller(args.learner_policy, env.config.n_sectors, args.seed)
+    obs, infos = env.reset(seed=args.seed)
     frames = [env.render()]
     for t in range(args.steps):
-        actions = {a: int(rng.integers(env.config.n_sectors + 1)) for a in env.agents}
-        if args.learner_action == "goal":
-            actions = dict.fromkeys(env.agents, env.config.n_sectors)
-        env.step(actions)
+        obs, _, _, _, step_infos = env.step({a: control(obs[a]) for a in env.agents})
+        infos.update(step_infos)
         if t % args.every == 0:
             frames.append(env.render())
         _progress(t + 1, args.steps, "demo")
         if env.episode_over:
             break
     write_gif([f for f in frames if f is not None], args.out, fps=args.fps)
+    outcomes = ", ".join(
+        f"{a}: {OUTCOMES[int(info['outcome'])]}" for a, info in sorted(infos.items())
+    )
     print(
         f"wrote {args.out}: {len(frames)} frames, {env.step_count} steps, "
-        f"{env.collisions_so_far} contacts"
+        f"{env.collisions_so_far} contacts" + (f"; {outcomes}" if outcomes else "")
     )
     env.close()
     return 0
+
+
+def _experiment(argv: list[str]) -> int:
+    """``segswarm experiment ...``: the paper's experiment runner (baselines/).
+
+    The baselines are not part of the installed package (they are research
+    scripts with heavy dependencies); they run from a source checkout, which an
+    editable install points at.
+    """
+    checkout = Path(__file__).resolve().parent.parent
+    if (checkout / "baselines" / "runner.py").exists() and str(
+        checkout
+    ) not in sys.path:
+        sys.path.insert(0, str(checkout))
+    try:
+        from baselines.runner import main as runner_main
+    except ImportError as exc:
+        raise SystemExit(
+            "segswarm experiment: the experiment runner lives in the repository's "
+            "baselines/ folder and needs the [train] extra: run it from a clone "
+            "with pip install -e '.[train]' -c .ci/constraints.txt "
+            f"(import failed: {exc})"
+        ) from None
+    return int(runner_main(argv))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -90,10 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     d.add_argument("--learners", type=int, default=1, help="learning robots (0: none)")
     d.add_argument(
-        "--learner-action",
-        choices=["random", "goal"],
+        "--learner-policy",
         default="goal",
-        help="what the learners do",
+        help="what the learners do: goal, random, or a shipped trained learner "
+        "(ddqn-5x1, ddqn-5x2; numpy only)",
     )
     d.add_argument("--policy", default="fl-orca", help="scripted policy name")
     d.add_argument("--steps", type=_positive_int, default=400, help="control steps")
@@ -133,6 +173,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--json", default=None, help="also write the rows to this JSON file")
     r.add_argument("--markdown", default=None, help="also write the table to this file")
     r.set_defaults(func=cmd_swarm_report)
+
+    sub.add_parser(
+        "experiment",
+        help="the paper's experiment grid (Double DQN, Fixed vs Extrapolation): "
+        "segswarm experiment --preset quick; see segswarm experiment --help",
+        add_help=False,
+    )
     return p
 
 
@@ -220,6 +267,9 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``segswarm`` command."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["experiment"]:
+        return _experiment(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -99,3 +99,38 @@ def test_cli_rejects_bad_arguments(capsys):
     with pytest.raises(SystemExit):
         main(["demo", "--robots-per-group", "1", "--steps", "1", "--out", "/tmp/x.gif"])
     assert "robots_per_group" in capsys.readouterr().err
+
+
+def test_demo_with_shipped_learner(tmp_path, capsys):
+    out = tmp_path / "l.gif"
+    assert (
+        main(
+            [
+                "demo",
+                "--groups",
+                "2",
+                "--robots-per-group",
+                "5",
+                "--steps",
+                "30",
+                "--learner-policy",
+                "ddqn-5x2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert out.exists() and "learner_0" in capsys.readouterr().out
+
+
+def test_shipped_learner_acts_on_observations():
+    from segswarm.policies.learned import shipped_checkpoints, shipped_policy
+
+    assert {"ddqn-5x1", "ddqn-5x2"} <= set(shipped_checkpoints())
+    policy = shipped_policy("ddqn-5x2")
+    obs = np.zeros(16, dtype=np.float32)
+    q = policy.q_values(obs)
+    assert q.shape == (9,) and policy(obs) == int(np.argmax(q))
+    with pytest.raises(ValueError, match="ddqn-5x1"):
+        shipped_policy("ddqn-9x9")

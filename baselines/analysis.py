@@ -1,0 +1,497 @@
+"""Success rates, confidence intervals, significance tests and figures.
+
+Statistics (stated once, used everywhere):
+
+- **Success rate**: successes / episodes, pooled over the repetitions of a
+  (training setup, test setup, sensing, policy) combination. The spread of the
+  per-repetition rates is reported beside it (``rep_sd``).
+- **99% confidence interval**: the Wilson score interval with z = 2.5758 (the
+  0.995 normal quantile) on the pooled count.
+- **Significance**: Fisher's exact test, two-sided, on the pooled 2x2 table
+  (successes / failures of the two policies); "significant" means p <= 0.01.
+  Pairs tested: Fixed vs Extrapolation on each test setup; the learner (Fixed)
+  vs each heuristic; local vs global sensing of the same learners.
+
+The figures follow the paper's: bar pairs Fixed / Extrapolation with CI whiskers
+(Fig. 3-5), local vs global (Fig. 6), failure causes vs robots and groups
+(Fig. 8a-b), explored states vs robots and groups (Fig. 8c-d).
+
+Example::
+
+    python -m baselines.analysis --db results/quick/segswarm.sqlite --out results/quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from baselines.common import Setup
+from baselines.runner import LEARNER, NO_TRAINING, read_rows
+
+Z99 = 2.5758293035489004  # normal quantile 0.995: a two-sided 99% interval
+ALPHA = 0.01
+FAILURES = ("collision", "lost", "captured", "timeout")
+
+
+def wilson_interval(successes: int, n: int, z: float = Z99) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (99% by default).
+
+    Args:
+        successes: k.
+        n: Trials (0 gives (0, 1)).
+        z: Normal quantile of the two-sided level.
+
+    Returns:
+        (low, high) in [0, 1].
+    """
+    if n <= 0:
+        return 0.0, 1.0
+    p = successes / n
+    z2 = z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z / (1 + z2 / n) * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def fisher_p(k1: int, n1: int, k2: int, n2: int) -> float:
+    """Two-sided Fisher's exact test p-value of k1/n1 vs k2/n2."""
+    if n1 == 0 or n2 == 0:
+        return float("nan")
+    _, p = stats.fisher_exact([[k1, n1 - k1], [k2, n2 - k2]])
+    return float(p)
+
+
+@dataclass
+class Cell:
+    """Pooled results of one (train setup, test setup, sensing, policy)."""
+
+    train: str
+    test: str
+    sensing: str
+    policy: str
+    episodes: int = 0
+    counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(FAILURES, 0))
+    success: int = 0
+    rep_rates: list[float] = field(default_factory=list)
+    explored: list[int] = field(default_factory=list)
+    steps: list[float] = field(default_factory=list)
+    segregated: list[float] = field(default_factory=list)
+    fps: list[float] = field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        """``"ddqn 5x1"``-style name of the policy and its training setup."""
+        return self.policy if self.train == NO_TRAINING else f"ddqn@{self.train}"
+
+    @property
+    def kind(self) -> str:
+        """``fixed``, ``extrapolation`` or ``heuristic``."""
+        if self.train == NO_TRAINING:
+            return "heuristic"
+        return "fixed" if self.train == self.test else "extrapolation"
+
+    @property
+    def rate(self) -> float:
+        """Pooled success rate."""
+        return self.success / self.episodes if self.episodes else float("nan")
+
+    @property
+    def ci(self) -> tuple[float, float]:
+        """99% Wilson interval."""
+        return wilson_interval(self.success, self.episodes)
+
+    def failure_rate(self, name: str) -> float:
+        """Pooled rate of one failure cause."""
+        return self.counts[name] / self.episodes if self.episodes else float("nan")
+
+
+def aggregate(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str, str], Cell]:
+    """Pool rows over repetitions."""
+    cells: dict[tuple[str, str, str, str], Cell] = {}
+    for r in rows:
+        key = (r["train_setup"], r["test_setup"], r["sensing"], r["policy"])
+        c = cells.setdefault(key, Cell(*key))
+        c.episodes += r["episodes"]
+        c.success += r["success"]
+        for f in FAILURES:
+            c.counts[f] += r[f]
+        c.rep_rates.append(r["success"] / r["episodes"])
+        c.steps.append(r["mean_steps"])
+        c.segregated.append(r["mean_segregated"])
+        if r["explored_states"] is not None:
+            c.explored.append(r["explored_states"])
+        if r["train_fps"] is not None:
+            c.fps.append(r["train_fps"])
+    return cells
+
+
+def _pct(x: float) -> str:
+    return "—" if math.isnan(x) else f"{100 * x:.0f}"
+
+
+def _ci(c: Cell) -> str:
+    lo, hi = c.ci
+    return f"{_pct(c.rate)} [{_pct(lo)}, {_pct(hi)}]"
+
+
+def _p(p: float) -> str:
+    if math.isnan(p):
+        return "—"
+    star = " *" if p <= ALPHA else ""
+    return (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}") + star
+
+
+def _setups(names: Iterable[str]) -> list[str]:
+    return sorted(
+        set(names), key=lambda s: (Setup.parse(s).groups, Setup.parse(s).robots)
+    )
+
+
+def matrix_table(
+    cells: dict[tuple[str, str, str, str], Cell], sensing: str
+) -> list[str]:
+    """Success % of every policy (columns) on every test setup (rows).
+
+    The last column compares the Fixed learner with the better of the ``goal``
+    and ``follow`` heuristics on the same episodes (Fisher's exact test).
+    """
+    sub = {k: c for k, c in cells.items() if k[2] == sensing}
+    trains = _setups(k[0] for k in sub if k[3] == LEARNER)
+    heur = sorted({k[3] for k in sub if k[0] == NO_TRAINING})
+    head = [f"ddqn@{t}" for t in trains] + heur
+    lines = [
+        f"### Success rate (%), {sensing} sensing: policies x test setups",
+        "",
+        "**bold** = Fixed (trained on the test setup); other ddqn columns are "
+        "Extrapolation. Last column: Fixed learner vs the better of goal/follow "
+        "(Fisher's exact test, * = p <= 0.01).",
+        "",
+        "| test | " + " | ".join(head) + " | Fixed vs best heuristic |",
+        "| --- " * (len(head) + 2) + "|",
+    ]
+    for test in _setups(k[1] for k in sub):
+        row = []
+        for t in trains:
+            c = sub.get((t, test, sensing, LEARNER))
+            txt = _pct(c.rate) if c else ""
+            row.append(f"**{txt}**" if c and c.kind == "fixed" else txt)
+        for h in heur:
+            c = sub.get((NO_TRAINING, test, sensing, h))
+            row.append(_pct(c.rate) if c else "")
+        fixed = sub.get((test, test, sensing, LEARNER))
+        rivals = [sub.get((NO_TRAINING, test, sensing, h)) for h in ("goal", "follow")]
+        best = max((r for r in rivals if r), key=lambda r: r.rate, default=None)
+        verdict = ""
+        if fixed is not None and best is not None:
+            p = fisher_p(fixed.success, fixed.episodes, best.success, best.episodes)
+            a, b = _pct(fixed.rate), _pct(best.rate)
+            sign = "=" if a == b else ">" if fixed.rate > best.rate else "<"
+            verdict = f"{a} {sign} {best.policy} {b}, {_p(p)}"
+        lines.append(f"| {test} | " + " | ".join(row) + f" | {verdict} |")
+    return [*lines, ""]
+
+
+def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
+    """The results as Markdown: the matrix, per test setup every policy, pairs."""
+    lines: list[str] = []
+    for sensing in sorted({k[2] for k in cells}, key=lambda s: s != "local"):
+        lines += matrix_table(cells, sensing)
+    sensings = sorted({k[2] for k in cells}, key=lambda s: s != "local")
+    for sensing in sensings:
+        sub = {k: c for k, c in cells.items() if k[2] == sensing}
+        lines += [
+            f"### Success rate (%) with 99% Wilson CI — {sensing} sensing",
+            "",
+            "`ddqn@S` = Double DQN trained on S (local sensing); Fixed when S is the "
+            "test setup, else Extrapolation. p: Fisher's exact test vs the Fixed "
+            "learner of that test setup (* = p <= 0.01).",
+            "",
+            "| test | policy | kind | success % [99% CI] | rep sd | collision % "
+            "| lost % | captured % | timeout % | steps | segregated % "
+            "| explored states | p vs Fixed |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
+            "| --- |",
+        ]
+        for test in _setups(k[1] for k in sub):
+            group = [c for k, c in sub.items() if k[1] == test]
+            order = {"fixed": 0, "extrapolation": 1, "heuristic": 2}
+            group.sort(key=lambda c: (order[c.kind], c.train, c.policy))
+            fixed = next((c for c in group if c.kind == "fixed"), None)
+            for c in group:
+                p = (
+                    fisher_p(c.success, c.episodes, fixed.success, fixed.episodes)
+                    if fixed is not None and c is not fixed
+                    else float("nan")
+                )
+                sd = float(np.std(c.rep_rates)) if len(c.rep_rates) > 1 else math.nan
+                seg = _pct(float(np.mean(c.segregated)))
+                expl = f"{np.mean(c.explored):.0f}" if c.explored else "—"
+                lines.append(
+                    f"| {test} | {c.label} | {c.kind} | {_ci(c)} | {_pct(sd)} | "
+                    + " | ".join(_pct(c.failure_rate(f)) for f in FAILURES)
+                    + f" | {np.mean(c.steps):.0f} | {seg}"
+                    + f" | {expl} | {_p(p)} |"
+                )
+        lines.append("")
+    lines += _pairs_table(cells)
+    lines += _local_global_table(cells)
+    return "\n".join(lines)
+
+
+def _pairs_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[str]:
+    lines = [
+        "### Fixed vs Extrapolation (local sensing)",
+        "",
+        "| train -> test | Fixed % | Extrapolation % | p (Fisher) | verdict |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for (train, test, sensing, policy), c in sorted(cells.items()):
+        if policy != LEARNER or sensing != "local" or c.kind != "extrapolation":
+            continue
+        fixed = cells.get((test, test, "local", LEARNER))
+        if fixed is None:  # no learner trained on the test setup: no pair
+            continue
+        p = fisher_p(c.success, c.episodes, fixed.success, fixed.episodes)
+        if p <= ALPHA:
+            verdict = "Extrapolation better" if c.rate > fixed.rate else "Fixed better"
+        else:
+            verdict = "no significant difference"
+        lines.append(
+            f"| {train} -> {test} | {_ci(fixed)} | {_ci(c)} | {_p(p)} | {verdict} |"
+        )
+    return [*lines, ""]
+
+
+def _local_global_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[str]:
+    lines = [
+        "### Local vs global sensing at test time (learners trained with local)",
+        "",
+        "| train -> test | local % | global % | p (Fisher) |",
+        "| --- | --- | --- | --- |",
+    ]
+    for (train, test, sensing, policy), c in sorted(cells.items()):
+        if policy != LEARNER or sensing != "local":
+            continue
+        g = cells.get((train, test, "global", LEARNER))
+        if g is None:
+            continue
+        p = fisher_p(c.success, c.episodes, g.success, g.episodes)
+        lines.append(f"| {train} -> {test} | {_ci(c)} | {_ci(g)} | {_p(p)} |")
+    return [*lines, ""]
+
+
+# -- figures ----------------------------------------------------------------------
+
+
+def _bars(
+    ax: Any, xs: np.ndarray, width: float, cs: list[Cell | None], **kw: Any
+) -> None:
+    rates = np.array([c.rate if c else np.nan for c in cs])
+    lo = np.array([c.ci[0] if c else np.nan for c in cs])
+    hi = np.array([c.ci[1] if c else np.nan for c in cs])
+    ax.bar(xs, 100 * rates, width, **kw)
+    ax.errorbar(
+        xs,
+        100 * rates,
+        yerr=100 * np.clip([rates - lo, hi - rates], 0, None),
+        fmt="none",
+        ecolor="black",
+        capsize=2,
+        lw=0.8,
+    )
+
+
+def plot_all(
+    cells: dict[tuple[str, str, str, str], Cell], out: str | Path
+) -> list[Path]:
+    """Write the paper-style figures as PNG into ``out``; return their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+    trains = _setups(k[0] for k in cells if k[3] == LEARNER)
+
+    # Fig. 3-5: Fixed / Extrapolation pairs per training setup, heuristics beside.
+    for train in trains:
+        tests = _setups(
+            k[1] for k in cells if k[0] == train and k[3] == LEARNER and k[2] == "local"
+        )
+        fig, ax = plt.subplots(figsize=(1.4 + 1.1 * len(tests), 3.2))
+        xs = np.arange(len(tests))
+        series = [
+            ("Fixed", [cells.get((t, t, "local", LEARNER)) for t in tests], "tab:blue"),
+            (
+                "Extrapolation",
+                [cells.get((train, t, "local", LEARNER)) for t in tests],
+                "tab:red",
+            ),
+            (
+                "goal heuristic",
+                [cells.get((NO_TRAINING, t, "local", "goal")) for t in tests],
+                "0.6",
+            ),
+            (
+                "follow heuristic",
+                [cells.get((NO_TRAINING, t, "local", "follow")) for t in tests],
+                "0.8",
+            ),
+        ]
+        w = 0.8 / len(series)
+        for i, (name, cs, color) in enumerate(series):
+            _bars(ax, xs + (i - 1.5) * w, w, cs, label=name, color=color)
+        ax.set_xticks(xs, [_rg(t) for t in tests])
+        ax.set_ylim(0, 105)
+        ax.set_ylabel("success rate (%)")
+        ax.set_title(f"trained on {_rg(train)} (local sense), 99% Wilson CI")
+        ax.legend(fontsize=7, loc="upper right")
+        fig.tight_layout()
+        paths.append(out / f"fixed_vs_extrapolation_{train}.png")
+        fig.savefig(paths[-1], dpi=120)
+        plt.close(fig)
+
+    # Fig. 6: local vs global sense at test time.
+    lg = [t for t in trains if any(k[0] == t and k[2] == "global" for k in cells)]
+    if lg:
+        fig, axes = plt.subplots(
+            1, len(lg), figsize=(4.5 * len(lg), 3.2), squeeze=False
+        )
+        for ax, train in zip(axes[0], lg, strict=True):
+            tests = _setups(k[1] for k in cells if k[0] == train and k[3] == LEARNER)
+            xs = np.arange(len(tests))
+            for i, (sensing, color) in enumerate(
+                (("local", "tab:orange"), ("global", "tab:green"))
+            ):
+                cs = [cells.get((train, t, sensing, LEARNER)) for t in tests]
+                _bars(ax, xs + (i - 0.5) * 0.4, 0.4, cs, label=sensing, color=color)
+            ax.set_xticks(xs, [_rg(t) for t in tests])
+            ax.set_ylim(0, 105)
+            ax.set_title(f"trained on {_rg(train)}")
+            ax.set_ylabel("success rate (%)")
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(out / "local_vs_global.png")
+        fig.savefig(paths[-1], dpi=120)
+        plt.close(fig)
+
+    # Fig. 8a-b: failure causes of the learners (local sensing, Fixed and
+    # Extrapolation pooled) vs the test setup's robots per group and groups.
+    learners = [
+        c for c in cells.values() if c.policy == LEARNER and c.sensing == "local"
+    ]
+    if learners:
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+        for ax, attr, xlabel in (
+            (axes[0], "robots", "robots per group at test"),
+            (axes[1], "groups", "groups at test"),
+        ):
+            pooled: dict[int, dict[str, int]] = defaultdict(lambda: defaultdict(int))
+            for c in learners:
+                v = getattr(Setup.parse(c.test), attr)
+                pooled[v]["episodes"] += c.episodes
+                for f in FAILURES:
+                    pooled[v][f] += c.counts[f]
+            xs_v = sorted(pooled)
+            xs = np.arange(len(xs_v))
+            for i, f in enumerate(FAILURES):
+                rates = [100 * pooled[v][f] / pooled[v]["episodes"] for v in xs_v]
+                ax.bar(xs + (i - 1.5) * 0.2, rates, 0.2, label=f)
+            ax.set_xticks(xs, [str(v) for v in xs_v])
+            ax.set_xlabel(xlabel + " (learners, local, pooled)")
+            ax.set_ylabel("failure rate (%)")
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(out / "failures.png")
+        fig.savefig(paths[-1], dpi=120)
+        plt.close(fig)
+
+        # Fig. 8c-d: explored states of the learners vs their training setup.
+        explored: dict[str, list[int]] = {}
+        for c in learners:
+            if c.explored:
+                explored.setdefault(c.train, list(c.explored))
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+        for ax, attr, other, xlabel in (
+            (axes[0], "robots", "groups", "robots per group in training"),
+            (axes[1], "groups", "robots", "groups in training"),
+        ):
+            lines: dict[int, list[tuple[int, float]]] = defaultdict(list)
+            for train, values in explored.items():
+                s = Setup.parse(train)
+                lines[getattr(s, other)].append(
+                    (getattr(s, attr), float(np.mean(values)))
+                )
+            for key in sorted(lines):
+                pts = sorted(lines[key])
+                ax.plot(
+                    [p[0] for p in pts],
+                    [p[1] for p in pts],
+                    "o-",
+                    label=f"{key} {other}",
+                )
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel("explored states (distinct obs)")
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(out / "explored_states.png")
+        fig.savefig(paths[-1], dpi=120)
+        plt.close(fig)
+    return paths
+
+
+def _rg(name: str) -> str:
+    s = Setup.parse(name)
+    return f"{s.robots}r {s.groups}gr"
+
+
+def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
+    """Tables (written to ``out/results.md`` and returned) and figures."""
+    rows = read_rows(db, preset)
+    if not rows:
+        return "no results in the database"
+    cells = aggregate(rows)
+    text = markdown_tables(cells)
+    versions = sorted({str(r.get("env_version")) for r in rows})
+    if len(versions) > 1:
+        text += (
+            f"\nWarning: these rows come from {len(versions)} versions of the env "
+            f"({', '.join(versions)}): the env changed while the grid ran.\n"
+        )
+    fps = [f for c in cells.values() for f in c.fps]
+    if fps:
+        text += (
+            f"\nTraining throughput: {np.mean(fps):.0f} frames/s "
+            f"(min {np.min(fps):.0f}, max {np.max(fps):.0f}) over {len(rows)} rows.\n"
+        )
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.md").write_text(text)
+    plot_all(cells, out)
+    return text
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: tables and figures from a results database."""
+    parser = argparse.ArgumentParser(description="Tables and figures of a grid.")
+    parser.add_argument("--db", required=True, help="SQLite results database")
+    parser.add_argument("--out", required=True, help="folder for results.md and PNGs")
+    parser.add_argument("--preset", default=None, help="only this preset's rows")
+    args = parser.parse_args(argv)
+    print(report(args.db, args.out, args.preset))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,288 @@
+"""Helpers shared by the baselines: setups, env factories, config CLI, logging.
+
+Nothing here imports torch at module level, so the heuristics, the evaluation and
+the analysis run without the ``[train]`` extra; torch helpers import it lazily.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import os
+import random
+import re
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar, get_type_hints
+
+import gymnasium
+import numpy as np
+
+import segswarm  # noqa: F401 - registers segswarm/Segregation-v0
+
+ENV_ID = "segswarm/Segregation-v0"
+
+T = TypeVar("T")
+
+
+# -- setups -------------------------------------------------------------------
+
+
+@dataclass(frozen=True, order=True)
+class Setup:
+    """One world size of the paper's grid: robots per group x groups.
+
+    Its name is ``"{robots}x{groups}"`` (robots *per group*, as the paper's "r"),
+    e.g. ``"5x2"``: two groups of five robots.
+    """
+
+    robots: int
+    groups: int
+
+    @property
+    def name(self) -> str:
+        """``"{robots}x{groups}"``."""
+        return f"{self.robots}x{self.groups}"
+
+    @classmethod
+    def parse(cls, text: str) -> Setup:
+        """Parse ``"5x2"`` (robots per group x groups)."""
+        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+        if m is None:
+            raise ValueError(f"a setup is ROBOTSxGROUPS, e.g. '5x2': got {text!r}")
+        return cls(int(m.group(1)), int(m.group(2)))
+
+    def is_larger_or_equal(self, other: Setup) -> bool:
+        """At least as many robots per group and as many groups as ``other``."""
+        return self.robots >= other.robots and self.groups >= other.groups
+
+    def env_fields(self) -> dict[str, int]:
+        """The env config fields this setup fixes."""
+        return {"robots_per_group": self.robots, "n_groups": self.groups}
+
+
+def parse_setups(text: str) -> list[Setup]:
+    """Parse a comma list ``"5x1,5x2"``."""
+    return [Setup.parse(t) for t in text.split(",") if t.strip()]
+
+
+# -- env factories --------------------------------------------------------------
+
+
+class NumericInfo(gymnasium.Wrapper):
+    """Cast every info value to a float32 numpy scalar.
+
+    segswarm's infos are Python ints and floats; torchrl's info reader needs numpy
+    values with one dtype at reset and at every step to build a fixed spec.
+    """
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset, casting infos."""
+        obs, info = self.env.reset(**kwargs)
+        return obs, _cast(info)
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        """Step, casting infos."""
+        obs, rew, term, trunc, info = self.env.step(action)
+        return obs, rew, term, trunc, _cast(info)
+
+
+def _cast(info: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: np.asarray(v, dtype=np.float32) for k, v in info.items()}
+
+
+def make_gym_env(setup: Setup, **fields: Any) -> gymnasium.Env:
+    """The Gymnasium single-learner view of ``setup`` (``fields`` override more)."""
+    kwargs: dict[str, Any] = {**setup.env_fields(), **fields}
+    return gymnasium.make(ENV_ID, **kwargs)
+
+
+def make_torchrl_env(setup: Setup, info_keys: Iterable[str] = (), **fields: Any) -> Any:
+    """``setup`` wrapped for torchrl, reading ``info_keys`` into the tensordict.
+
+    A ``RewardSum`` transform adds ``episode_reward``, so training logs returns.
+    """
+    from torchrl.envs import GymWrapper, RewardSum, TransformedEnv
+    from torchrl.envs.libs.gym import default_info_dict_reader
+
+    base = GymWrapper(NumericInfo(make_gym_env(setup, **fields)))
+    keys = list(info_keys)
+    if keys:
+        base.set_info_dict_reader(default_info_dict_reader(keys))
+    return TransformedEnv(base, RewardSum())
+
+
+# -- seeding --------------------------------------------------------------------
+
+
+def seed_everything(seed: int) -> None:
+    """Seed Python's, numpy's and (when installed) torch's global generators once."""
+    random.seed(seed)
+    np.random.seed(seed)
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.manual_seed(seed)
+
+
+def derive_seed(*parts: int | str) -> int:
+    """A stable 31-bit seed from ``parts`` (Python's ``hash`` is salted per run)."""
+    import zlib
+
+    return zlib.crc32(repr(parts).encode()) & 0x7FFFFFFF
+
+
+# -- typed config <-> command line ------------------------------------------------
+
+
+def field_(default: Any, help: str) -> Any:
+    """A dataclass field with a default and the ``--help`` text of its option."""
+    return dataclasses.field(default=default, metadata={"help": help})
+
+
+def parse_bool(text: str) -> bool:
+    """``true/false``, ``1/0``, ``yes/no``, ``on/off`` (argparse's ``bool`` is not)."""
+    low = text.lower()
+    if low in ("1", "true", "yes", "on"):
+        return True
+    if low in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected a boolean: got {text!r}")
+
+
+def add_dataclass_args(parser: argparse.ArgumentParser, cls: type) -> None:
+    """One ``--field-name`` option per field of dataclass ``cls``, help included."""
+    hints = get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        kind = hints[f.name]
+        default = f.default
+        conv: Callable[[str], Any]
+        if kind is bool:
+            conv = parse_bool
+        elif kind in (int, float, str):
+            conv = kind
+        else:
+            conv = str
+        parser.add_argument(
+            "--" + f.name.replace("_", "-"),
+            dest=f.name,
+            type=conv,
+            default=default,
+            help=f"{f.metadata.get('help', '')} (default: {default!r})",
+        )
+
+
+def dataclass_from_args(cls: type[T], ns: argparse.Namespace) -> T:
+    """Build ``cls`` from the options :func:`add_dataclass_args` added."""
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    return cls(**{k: v for k, v in vars(ns).items() if k in names})
+
+
+# -- logging --------------------------------------------------------------------
+
+
+class MetricLogger:
+    """``train/``, ``eval/``, ``time/`` scalars to CSV and, if installed, TensorBoard.
+
+    The CSV is long-form (``step,name,value``) so new metric names never change
+    its header.
+    """
+
+    def __init__(self, log_dir: str | Path | None, tensorboard: bool = True) -> None:
+        self.log_dir = Path(log_dir) if log_dir is not None else None
+        self._file: Any = None
+        self._writer: Any = None
+        self._tb: Any = None
+        if self.log_dir is None:
+            return
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self._file = (self.log_dir / "metrics.csv").open("w", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(["step", "name", "value", "wall_time"])
+        if tensorboard:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+            except ImportError:  # tensorboard is optional
+                return
+            self._tb = SummaryWriter(str(self.log_dir))
+
+    def log(self, metrics: Mapping[str, float], step: int) -> None:
+        """Write scalar ``metrics`` at ``step``."""
+        if self._writer is None:
+            return
+        now = time.time()
+        for name, value in metrics.items():
+            self._writer.writerow([step, name, f"{float(value):.6g}", f"{now:.3f}"])
+            if self._tb is not None:
+                self._tb.add_scalar(name, float(value), step)
+        self._file.flush()
+
+    def close(self) -> None:
+        """Flush and close."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+        if self._tb is not None:
+            self._tb.close()
+            self._tb = None
+
+
+# -- files ----------------------------------------------------------------------
+
+
+def atomic_write(path: str | Path, write: Callable[[Any], None]) -> Path:
+    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename.
+
+    ``os.replace`` is atomic on POSIX and Windows: a reader sees the old file or
+    the new one, never half of it, even if the writer is killed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes it 0600; a result file is for sharing
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+# -- explored states -------------------------------------------------------------
+
+
+class DistinctCounter:
+    """Count distinct observation vectors, with a memory cap.
+
+    Each row, rounded to 1e-3 (sector counts are integers; ``paper+goal``'s goal
+    features are floats), is stored as int64 bytes in a set. Past ``cap``
+    distinct rows the set stops growing and :attr:`capped` is set: the count is
+    then a lower bound.
+    """
+
+    def __init__(self, cap: int = 2_000_000) -> None:
+        self.cap = cap
+        self._seen: set[bytes] = set()
+        self.capped = False
+
+    def update(self, obs: np.ndarray) -> None:
+        """Add a batch of observations, shape (..., d)."""
+        arr = np.ascontiguousarray(
+            np.rint(np.asarray(obs, dtype=np.float64) * 1000).astype(np.int64)
+        )
+        rows = np.unique(arr.reshape(-1, arr.shape[-1]), axis=0)
+        for row in rows:
+            if len(self._seen) >= self.cap:
+                self.capped = True
+                return
+            self._seen.add(row.tobytes())
+
+    def __len__(self) -> int:
+        return len(self._seen)

@@ -1,0 +1,176 @@
+r"""Run a policy for K episodes on a setup and record how every episode ended.
+
+A policy is any callable ``obs -> action`` for the learner's seat: a trained
+learner (:func:`baselines.ddqn.load_policy`), or a heuristic
+(:mod:`baselines.heuristics`). Episodes are seeded ``seed, seed + 1, ...`` so two
+policies evaluated with the same seed face the same initial scenes (common
+random numbers: their difference has less variance than independent runs').
+
+Example::
+
+    python -m baselines.evaluate --policy follow --setup 5x2 --episodes 20
+    python -m baselines.evaluate --policy segswarm/checkpoints/ddqn-5x1.pt \\
+        --setup 10x1 --sensing global
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from baselines.common import Setup, make_gym_env
+from baselines.heuristics import HEURISTICS, make_heuristic
+from segswarm import OUTCOMES
+
+FAILURES = ("collision", "lost", "captured", "timeout")
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """How one evaluation episode went.
+
+    Attributes:
+        seed: The episode's reset seed.
+        outcome: Outcome code (1 success, 2 collision, 3 lost, 4 captured,
+            5 timeout).
+        steps: Control steps until the learner finished.
+        ret: Undiscounted return.
+        segregated: Fraction of steps the swarm was segregated (all pairs).
+    """
+
+    seed: int
+    outcome: int
+    steps: int
+    ret: float
+    segregated: float
+
+    @property
+    def outcome_name(self) -> str:
+        """The outcome's name (``"success"``, ``"lost"``...)."""
+        return OUTCOMES[self.outcome]
+
+
+def evaluate(
+    policy: Callable[[np.ndarray], int],
+    setup: Setup,
+    episodes: int,
+    *,
+    seed: int = 0,
+    sensing: str = "local",
+    observation: str = "paper",
+    **fields: Any,
+) -> list[EpisodeRecord]:
+    """Run ``policy`` for ``episodes`` episodes of ``setup``.
+
+    Args:
+        policy: ``obs -> action`` for the learner.
+        setup: Robots per group x groups.
+        episodes: K.
+        seed: Episode i is reset with seed ``seed + i``.
+        sensing: ``"local"`` or ``"global"``.
+        observation: ``"paper"`` or ``"paper+goal"`` (what the policy reads).
+        **fields: More env config fields.
+
+    Returns:
+        One record per episode.
+    """
+    env = make_gym_env(setup, sensing=sensing, observation=observation, **fields)
+    records = []
+    try:
+        for i in range(episodes):
+            obs, info = env.reset(seed=seed + i)
+            ret, steps, seg = 0.0, 0, 0
+            done = False
+            while not done:
+                obs, rew, term, trunc, info = env.step(policy(obs))
+                ret += float(rew)
+                steps += 1
+                seg += int(info["swarm_segregated"])
+                done = bool(term or trunc)
+            records.append(
+                EpisodeRecord(
+                    seed=seed + i,
+                    outcome=int(info["outcome"]),
+                    steps=steps,
+                    ret=ret,
+                    segregated=seg / max(steps, 1),
+                )
+            )
+    finally:
+        env.close()
+    return records
+
+
+def summarise(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
+    """Counts per outcome and means of steps, return and segregated fraction."""
+    n = len(records)
+    out: dict[str, Any] = {"episodes": n}
+    codes = np.array([r.outcome for r in records], dtype=np.int64)
+    for code, name in enumerate(OUTCOMES):
+        if name != "running":
+            out[name] = int(np.count_nonzero(codes == code))
+    out["success_rate"] = out["success"] / n if n else float("nan")
+    for key, attr in (("steps", "steps"), ("ret", "ret"), ("segregated", "segregated")):
+        vals = [getattr(r, attr) for r in records]
+        out[f"mean_{key}"] = float(np.mean(vals)) if vals else float("nan")
+    return out
+
+
+def make_policy(name: str, n_sectors: int = 8, seed: int = 0) -> Any:
+    """A heuristic by name, or a trained learner from a ``.pt`` or ``.npz`` path."""
+    if name in HEURISTICS:
+        return make_heuristic(name, n_sectors, seed)
+    from baselines.inference import load_policy
+
+    return load_policy(name)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: evaluate a policy, print a JSON summary."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument(
+        "--policy",
+        default="follow",
+        help=f"one of {HEURISTICS} or a .pt/.npz checkpoint (default: follow)",
+    )
+    parser.add_argument("--setup", default="5x2", help="ROBOTSxGROUPS (default 5x2)")
+    parser.add_argument("--episodes", type=int, default=20, help="K (default 20)")
+    parser.add_argument("--seed", type=int, default=0, help="first episode seed")
+    parser.add_argument("--sensing", default="local", choices=("local", "global"))
+    parser.add_argument(
+        "--observation",
+        default=None,
+        help="paper or paper+goal (default: the checkpoint's, else paper)",
+    )
+    parser.add_argument("--episodes-out", help="write per-episode records (JSON)")
+    args = parser.parse_args(argv)
+    policy = make_policy(args.policy, seed=args.seed)
+    observation = args.observation or getattr(policy, "observation", "paper")
+    t0 = time.perf_counter()
+    records = evaluate(
+        policy,
+        Setup.parse(args.setup),
+        args.episodes,
+        seed=args.seed,
+        sensing=args.sensing,
+        observation=observation,
+    )
+    summary = summarise(records)
+    summary["seconds"] = round(time.perf_counter() - t0, 2)
+    json.dump(summary, sys.stdout, indent=1)
+    print()
+    if args.episodes_out:
+        with open(args.episodes_out, "w") as fh:
+            json.dump([asdict(r) for r in records], fh)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
