@@ -103,6 +103,14 @@ from segswarm.sim.world import World
 
 RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = range(6)
 OUTCOMES = ("running", "success", "collision", "lost", "captured", "timeout")
+# What step() returns: observations, rewards, terminations, truncations, infos.
+StepResult = tuple[
+    dict[str, np.ndarray],
+    dict[str, float],
+    dict[str, bool],
+    dict[str, bool],
+    dict[str, dict[str, Any]],
+]
 STAGES = ("policy", "orca", "physics", "neighbors", "observations")
 INFO_KEYS = (
     "outcome",
@@ -259,15 +267,7 @@ class SegregationEnv(ParallelEnv):
             self.render()
         return obs, infos
 
-    def step(
-        self, actions: dict[str, Any]
-    ) -> tuple[
-        dict[str, np.ndarray],
-        dict[str, float],
-        dict[str, bool],
-        dict[str, bool],
-        dict[str, dict[str, Any]],
-    ]:
+    def step(self, actions: dict[str, Any]) -> StepResult:
         """Advance one control step under the live learners' actions.
 
         Actions for agents that are not live are ignored. A live agent without an
@@ -302,13 +302,7 @@ class SegregationEnv(ParallelEnv):
 
     def _finish_step(
         self, live: list[str], act: np.ndarray, vel: np.ndarray
-    ) -> tuple[
-        dict[str, np.ndarray],
-        dict[str, float],
-        dict[str, bool],
-        dict[str, bool],
-        dict[str, dict[str, Any]],
-    ]:
+    ) -> StepResult:
         """Physics and everything after it, given the scripted robots' velocities."""
         cfg = self.config
         world = self._require_world()
