@@ -30,6 +30,7 @@ LAYOUTS = ("circle", "line")
 SENSING = ("local", "global")
 OBSERVATIONS = ("paper", "paper+goal")
 LEARNER_PLACEMENTS = ("random", "one-per-group", "one-group")
+FINISHED_AGENTS = ("leave", "stay")
 
 
 def _check_type(name: str, value: Any, kinds: tuple[type, ...], label: str) -> None:
@@ -107,6 +108,13 @@ class SegregationConfig:
         learner_placement: How learners pick groups when ``learner_groups`` is
             unset: ``"random"`` (the paper), ``"one-per-group"`` (learner i in group
             i mod m), ``"one-group"`` (all learners in one random group).
+        finished_agents: What a learner that finished before the others becomes:
+            ``"leave"`` (PettingZoo's convention: it leaves ``env.agents``) or
+            ``"stay"`` (a fixed agent count: it stays in ``env.agents`` and in
+            every step's dicts, frozen -- its last observation, reward 0, its
+            done flag held, its actions ignored -- with ``infos[a]["active"]``
+            0). Either way its robot continues under the scripted policy, so
+            both modes produce the same trajectories.
         robot_radius: Robot disc radius, m.
         r1: Radius of the inner sensing disc sigma_1, m.
         r2: Outer radius of the sensing ring sigma_2, m (also the "lost" radius).
@@ -141,6 +149,7 @@ class SegregationConfig:
     n_learners: int | Literal["all"] = 1
     learner_groups: tuple[int, ...] | None = None
     learner_placement: str = "random"
+    finished_agents: str = "leave"
     robot_radius: float = 0.1
     r1: float = 0.5
     r2: float = 1.5
@@ -201,6 +210,7 @@ class SegregationConfig:
                 f"learner_placement 'one-group' needs n_learners <= robots_per_group"
                 f"={self.robots_per_group}: got {k}"
             )
+        check_choice("finished_agents", self.finished_agents, FINISHED_AGENTS)
         check_float("robot_radius", self.robot_radius, 0.0, 10.0)
         check_float("r2", self.r2, 0.0, 1e4)
         check_float("r1", self.r1, 0.0, None)

@@ -54,7 +54,12 @@ contact in any substep or centre distance < 2·radius), or *lost* (no robot of i
 group within r2; *captured* when, at that step, other-group robots lie within r2 in
 at least half of its q angular sectors). Priority: collision > lost > success.
 All learners are truncated at `max_steps`. A finished learner leaves `env.agents`
-and its robot is handed to the scripted policy. `infos[agent]["outcome"]`:
+and its robot is handed to the scripted policy. With `finished_agents="stay"` (a
+fixed agent count, for algorithms that need one) it stays in `env.agents` and in
+every step's dicts, frozen: its last observation, reward 0, its done flags held,
+its actions ignored, `infos[agent]["active"]` 0 (1 while it acts); its robot goes
+scripted all the same, so both modes give the same trajectories. `env.agents` is
+empty once the episode is over, in both modes. `infos[agent]["outcome"]`:
 0 running, 1 success, 2 collision, 3 lost, 4 captured, 5 timeout.
 
 Infos (the same numeric keys at reset and every step): `outcome`,
@@ -162,6 +167,10 @@ class SegregationEnv(ParallelEnv):
         n, q = cfg.n_robots, cfg.n_sectors
         self.possible_agents = [f"learner_{i}" for i in range(cfg.num_learners)]
         self.agents: list[str] = []
+        # Learners still running; `agents` equals it unless finished_agents="stay".
+        self._live: list[str] = []
+        self._stay = cfg.finished_agents == "stay"
+        self._frozen: dict[str, tuple[np.ndarray, bool, bool, dict[str, Any]]] = {}
         self._agent_index = {a: i for i, a in enumerate(self.possible_agents)}
         low = np.full(cfg.obs_size, -(n - 1), dtype=np.float32)
         high = np.full(cfg.obs_size, n - 1, dtype=np.float32)
@@ -259,10 +268,13 @@ class SegregationEnv(ParallelEnv):
             raise
         self._np_random, self._np_random_seed = rng, used
         self._start(scene, learners)
-        obs = self._observe(self.agents)
+        obs = self._observe(self._live)
         infos = self._infos(
-            self.agents, np.zeros(len(self.possible_agents), dtype=np.int64)
+            self._live, np.zeros(len(self.possible_agents), dtype=np.int64)
         )
+        if self._stay:
+            for a in self._live:
+                infos[a]["active"] = 1
         if self.render_mode == "human":
             self.render()
         return obs, infos
@@ -272,7 +284,8 @@ class SegregationEnv(ParallelEnv):
 
         Actions for agents that are not live are ignored. A live agent without an
         action, an unknown agent id, or an invalid action raises before anything
-        moves, so the env stays usable.
+        moves, so the env stays usable. With ``finished_agents="stay"`` the dicts
+        also hold every finished learner, frozen (see :class:`SegregationConfig`).
         """
         live, act = self._begin_step(actions)
         clock = self.stage_seconds
@@ -297,7 +310,7 @@ class SegregationEnv(ParallelEnv):
             raise RuntimeError("call reset() before step()")
         if self._episode_over:
             raise RuntimeError("the episode is over: call reset() before step()")
-        live = list(self.agents)
+        live = list(self._live)
         return live, self._parse_actions(actions, live)
 
     def _finish_step(
@@ -367,9 +380,15 @@ class SegregationEnv(ParallelEnv):
         for a in live:
             if terms[a] or truncs[a]:
                 self._controlled[self._robots[self._agent_index[a]]] = True
-        self.agents = [a for a in live if not (terms[a] or truncs[a])]
-        if live and not self.agents:
+        self._live = [a for a in live if not (terms[a] or truncs[a])]
+        if live and not self._live:
             self._episode_over = True
+        if self._stay:
+            obs, rewards, terms, truncs, infos = self._with_frozen(
+                live, obs, rewards, terms, truncs, infos
+            )
+        else:
+            self.agents = list(self._live)
         t5 = time.perf_counter()
         clock["physics"] += t3 - t2
         clock["neighbors"] += t4 - t3
@@ -377,6 +396,37 @@ class SegregationEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
+
+    def _with_frozen(
+        self,
+        live: list[str],
+        obs: dict[str, np.ndarray],
+        rewards: dict[str, float],
+        terms: dict[str, bool],
+        truncs: dict[str, bool],
+        infos: dict[str, dict[str, Any]],
+    ) -> StepResult:
+        """``finished_agents="stay"``: every learner in every dict, in agent order.
+
+        A learner that finished at this step reports as usual (``active`` 1) and
+        is frozen; one that finished earlier repeats its frozen observation, done
+        flags and info with reward 0 and ``active`` 0.
+        """
+        for a in live:
+            infos[a]["active"] = 1
+            if terms[a] or truncs[a]:
+                self._frozen[a] = (obs[a].copy(), terms[a], truncs[a], dict(infos[a]))
+        out: StepResult = ({}, {}, {}, {}, {})
+        for a in self.possible_agents:
+            if a in obs:
+                vals = (obs[a], rewards[a], terms[a], truncs[a], infos[a])
+            else:
+                o, te, tr, inf = self._frozen[a]
+                vals = (o.copy(), 0.0, te, tr, {**inf, "active": 0})
+            for d, v in zip(out, vals, strict=True):
+                d[a] = v  # type: ignore[index]
+        self.agents = [] if self._episode_over else list(self.possible_agents)
+        return out
 
     def state(self) -> np.ndarray:
         """(n, 4 + n_groups) float32: x, y, vx, vy, one-hot group, robot order."""
@@ -420,6 +470,11 @@ class SegregationEnv(ParallelEnv):
         return bool(self._world is None or self._episode_over)
 
     @property
+    def live_agents(self) -> list[str]:
+        """Learners still acting (``agents`` minus the frozen ones in "stay" mode)."""
+        return list(self._live)
+
+    @property
     def positions(self) -> np.ndarray:
         """(n, 2) robot positions (a copy)."""
         return self._require_world().positions.copy()
@@ -454,7 +509,7 @@ class SegregationEnv(ParallelEnv):
         """Everything a renderer or logger needs about the current step."""
         w = self._require_world()
         live = np.array(
-            [self._robots[self._agent_index[a]] for a in self.agents], dtype=np.intp
+            [self._robots[self._agent_index[a]] for a in self._live], dtype=np.intp
         )
         return {
             "positions": w.positions.copy(),
@@ -489,6 +544,8 @@ class SegregationEnv(ParallelEnv):
         self._policy.reset(cfg.n_robots)
         self._seg_sample = self._segregation_sample()
         self.agents = list(self.possible_agents)
+        self._live = list(self.possible_agents)
+        self._frozen = {}
         self.step_count = 0
         self.collisions_so_far = 0
         self._contact_codes = set()
