@@ -428,21 +428,27 @@ def _task_seeds(preset: Preset, task: Task) -> dict[tuple[str, str], int]:
 # -- executors ---------------------------------------------------------------------
 
 
+# Each executor runs ``fn(task, seeds)`` for every job: ``run_task`` here, the
+# MARL study's own task function in :mod:`baselines.marl_study`.
+
+
 def _execute_inline(
-    jobs: Sequence[tuple[Task, dict[tuple[str, str], int]]],
+    jobs: Sequence[tuple[Any, dict[Any, int]]], fn: Any = None
 ) -> Iterator[dict[str, Any]]:
+    fn = fn or run_task
     for task, seeds in jobs:
-        yield run_task(task, seeds)
+        yield fn(task, seeds)
 
 
 def _execute_pool(
-    jobs: Sequence[tuple[Task, dict[tuple[str, str], int]]], workers: int
+    jobs: Sequence[tuple[Any, dict[Any, int]]], workers: int, fn: Any = None
 ) -> Iterator[dict[str, Any]]:
+    fn = fn or run_task
     # spawn, not fork: torch's thread pools do not survive a fork safely.
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     pending: set[Future[dict[str, Any]]] = {
-        pool.submit(run_task, task, seeds) for task, seeds in jobs
+        pool.submit(fn, task, seeds) for task, seeds in jobs
     }
     try:
         while pending:
@@ -461,8 +467,9 @@ def _execute_pool(
 
 
 def _execute_ray(
-    jobs: Sequence[tuple[Task, dict[tuple[str, str], int]]], address: str
+    jobs: Sequence[tuple[Any, dict[Any, int]]], address: str, fn: Any = None
 ) -> Iterator[dict[str, Any]]:
+    fn = fn or run_task
     try:
         import ray
     except ImportError as err:
@@ -470,7 +477,7 @@ def _execute_ray(
             "--ray needs Ray on this machine and the cluster: pip install 'ray>=2.9'"
         ) from err
     ray.init(address=None if address == "local" else address, ignore_reinit_error=True)
-    remote = ray.remote(num_cpus=1)(run_task)
+    remote = ray.remote(num_cpus=1)(fn)
     pending = {remote.remote(task, seeds): task for task, seeds in jobs}
     try:
         while pending:

@@ -1,0 +1,482 @@
+"""What the multi-agent baselines share: teams, rollouts, masks, targets, evaluation.
+
+A *team* is k learners placed in a setup by a placement rule (``5x2/k2/one-per-group``:
+two groups of five robots, one learner in each). Training runs the native
+ParallelEnv with ``finished_agents="stay"`` - a fixed agent count, so every step has
+a row for every learner - and records for each learner whether it *acted* at that
+step (``active``). Everything a learner does after it finished (its frozen
+observation, its zero reward) is masked out of every loss, and every target stops
+at its own end: :func:`q_targets` and :func:`masked_gae` are the two places where
+that happens, and ``tests/baselines/test_marl.py`` checks both on a constructed
+episode.
+
+The rollout loop is ours rather than torchrl's ``Collector`` over
+``PettingZooWrapper``: on 5x2 with two learners the wrapper steps at ~540 env
+steps/s against ~2,350 for the bare env (2 cores), and the learners' networks are
+tiny. The batches are torchrl ``TensorDict``s with the same meaning as the
+wrapper's keys (``tests/test_finished_agents.py`` runs the wrapper on the same env).
+
+Evaluation is decentralised for every algorithm: each learner acts from its own
+observation (``obs (k, d) -> actions (k,)``), so trained teams, the single-learner
+DDQN deployed to k seats, and the heuristics are tested on the same seeded
+episodes. :func:`evaluate_scripted` scores the purely scripted swarm on the same
+scenes by applying the env's termination rules to the robots the learners would
+have been.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+import segswarm
+from baselines.common import Setup
+from segswarm.config import LEARNER_PLACEMENTS
+from segswarm.env import CAPTURED, COLLISION, LOST, SUCCESS, TIMEOUT
+from segswarm.sim.metrics import is_segregated
+
+TeamPolicy = Callable[[np.ndarray], np.ndarray]
+
+
+# -- teams ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Team:
+    """k learners in a setup, placed by a rule: ``"5x2/k2/one-per-group"``."""
+
+    setup: Setup
+    learners: int
+    placement: str = "one-per-group"
+
+    def __post_init__(self) -> None:
+        """Validate (the env config validates the rest when it is built)."""
+        if self.placement not in LEARNER_PLACEMENTS:
+            raise ValueError(
+                f"placement must be one of {LEARNER_PLACEMENTS}: {self.placement!r}"
+            )
+        n = self.setup.robots * self.setup.groups
+        if not 1 <= self.learners <= n:
+            raise ValueError(f"learners must be in [1, {n}] for {self.setup.name}")
+
+    @property
+    def name(self) -> str:
+        """``"{setup}/k{learners}/{placement}"``."""
+        return f"{self.setup.name}/k{self.learners}/{self.placement}"
+
+    @classmethod
+    def parse(cls, text: str) -> Team:
+        """Parse ``"5x2/k2/one-per-group"`` (placement optional)."""
+        m = re.fullmatch(r"\s*([^/]+)/k(\d+)(?:/([a-z-]+))?\s*", text)
+        if m is None:
+            raise ValueError(
+                f"a team is SETUP/kK[/PLACEMENT], e.g. '5x2/k2/one-per-group': {text!r}"
+            )
+        return cls(Setup.parse(m.group(1)), int(m.group(2)), m.group(3) or "one-per-group")
+
+    def env_fields(self) -> dict[str, Any]:
+        """The env config fields this team fixes."""
+        return {
+            **self.setup.env_fields(),
+            "n_learners": self.learners,
+            "learner_placement": self.placement,
+        }
+
+
+def make_team_env(team: Team, **fields: Any) -> segswarm.SegregationEnv:
+    """The native ParallelEnv of ``team`` with a fixed agent count ("stay")."""
+    return segswarm.parallel_env(**{**team.env_fields(), **fields, "finished_agents": "stay"})
+
+
+def flat_state(env: segswarm.SegregationEnv) -> np.ndarray:
+    """``env.state()`` flattened (n * (4 + groups),), float32: the critics' input."""
+    return env.state().reshape(-1)
+
+
+# -- rollouts --------------------------------------------------------------------
+
+
+class TeamRollout:
+    """Steps one team env under a policy, episode after episode, into batches.
+
+    Each call of :meth:`collect` returns ``steps`` rows (a TensorDict with batch
+    size ``[steps]``) and carries the running episode over to the next call.
+
+    Keys: ``observation`` (T, k, d), ``state`` (T, S), ``action`` (T, k),
+    ``active`` (T, k) - the learner acts at this step -, and under ``next``:
+    ``observation``, ``state``, ``reward`` (T, k), ``terminated`` (T, k) - the
+    learner's episode ended here for good (success, collision, lost) -,
+    ``truncated`` (T, k) - it ended at ``max_steps`` -, ``active`` (T, k) - it
+    acts at the next row (false after its end and after the episode's) -, and
+    ``done`` (T,) - the episode is over.
+    """
+
+    def __init__(
+        self,
+        env: segswarm.SegregationEnv,
+        seed: int,
+        options: dict[str, Any] | None = None,
+    ) -> None:
+        self.env = env
+        self.agents = list(env.possible_agents)
+        self.k = len(self.agents)
+        self._options = options  # reset options of every episode (tests build scenes)
+        self._obs, self._state = self._reset(seed)
+        self._active = np.ones(self.k, dtype=bool)
+        self._ret = np.zeros(self.k)
+        self._seg = 0
+        self._steps = 0
+        self.episodes: list[dict[str, Any]] = []  # finished episodes' summaries
+
+    def _reset(self, seed: int | None) -> tuple[np.ndarray, np.ndarray]:
+        obs, _ = self.env.reset(seed=seed, options=self._options)
+        return np.stack([obs[a] for a in self.agents]), flat_state(self.env)
+
+    def collect(self, steps: int, policy: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> Any:
+        """``steps`` rows under ``policy(obs (k, d), state (S,)) -> actions (k,)``."""
+        from tensordict import TensorDict
+        import torch
+
+        k, d = self.k, self._obs.shape[1]
+        s_dim = self._state.shape[0]
+        buf = {
+            "observation": np.zeros((steps, k, d), np.float32),
+            "state": np.zeros((steps, s_dim), np.float32),
+            "action": np.zeros((steps, k), np.int64),
+            "active": np.zeros((steps, k), bool),
+            "n_observation": np.zeros((steps, k, d), np.float32),
+            "n_state": np.zeros((steps, s_dim), np.float32),
+            "reward": np.zeros((steps, k), np.float32),
+            "terminated": np.zeros((steps, k), bool),
+            "truncated": np.zeros((steps, k), bool),
+            "n_active": np.zeros((steps, k), bool),
+            "done": np.zeros(steps, bool),
+        }
+        env = self.env
+        for t in range(steps):
+            act = np.asarray(policy(self._obs, self._state), dtype=np.int64)
+            obs, rew, term, trunc, info = env.step(
+                {a: int(act[i]) for i, a in enumerate(self.agents) if self._active[i]}
+            )
+            n_obs = np.stack([obs[a] for a in self.agents])
+            r = np.array([rew[a] for a in self.agents], dtype=np.float32)
+            te = np.array([term[a] for a in self.agents]) & self._active
+            tr = np.array([trunc[a] for a in self.agents]) & self._active
+            over = env.episode_over
+            n_state = flat_state(env)
+            buf["observation"][t] = self._obs
+            buf["state"][t] = self._state
+            buf["action"][t] = act
+            buf["active"][t] = self._active
+            buf["n_observation"][t] = n_obs
+            buf["n_state"][t] = n_state
+            buf["reward"][t] = np.where(self._active, r, 0.0)
+            buf["terminated"][t] = te
+            buf["truncated"][t] = tr
+            nxt = self._active & ~te & ~tr & (not over)
+            buf["n_active"][t] = nxt
+            buf["done"][t] = over
+            self._ret += np.where(self._active, r, 0.0)
+            self._steps += 1
+            self._seg += int(is_segregated(env.positions, env.groups, env.config.n_groups))
+            if over:
+                self.episodes.append(
+                    {
+                        "outcomes": [int(info[a]["outcome"]) for a in self.agents],
+                        "returns": self._ret.tolist(),
+                        "steps": self._steps,
+                        "segregated": self._seg / self._steps,
+                    }
+                )
+                self._obs, self._state = self._reset(None)
+                self._active = np.ones(self.k, dtype=bool)
+                self._ret = np.zeros(self.k)
+                self._seg = self._steps = 0
+            else:
+                self._obs, self._state, self._active = n_obs, n_state, nxt
+        nxt_keys = {
+            "observation": buf.pop("n_observation"),
+            "state": buf.pop("n_state"),
+            "active": buf.pop("n_active"),
+            "reward": buf.pop("reward"),
+            "terminated": buf.pop("terminated"),
+            "truncated": buf.pop("truncated"),
+            "done": buf.pop("done"),
+        }
+        root = {key: torch.from_numpy(v) for key, v in buf.items()}
+        root["next"] = TensorDict(
+            {key: torch.from_numpy(v) for key, v in nxt_keys.items()}, batch_size=[steps]
+        )
+        return TensorDict(root, batch_size=[steps])
+
+
+# -- masked targets -----------------------------------------------------------------
+
+
+def q_targets(
+    reward: Any,
+    terminated: Any,
+    active: Any,
+    next_value: Any,
+    gamma: float,
+    mixer: Callable[[Any], Any] | None = None,
+) -> Any:
+    """One-step Double-DQN targets that never reach past a learner's own end.
+
+    Args:
+        reward: (B, k) rewards (0 where not active).
+        terminated: (B, k) the learner's episode ended here (no bootstrap).
+        active: (B, k) the learner acted in this transition.
+        next_value: (B, k) target-network value of each learner's next
+            observation (at the online network's greedy action).
+        gamma: Discount.
+        mixer: ``None`` for independent targets; else ``mixer(values (B, k)) ->
+            (B,)`` mixes the bootstrapped next values into the team's (VDN: the
+            sum; QMIX: the target mixer on the next state).
+
+    Returns:
+        (B, k) per-learner targets (meaningful where ``active``) or, with a mixer,
+        (B,) team targets: the sum of the active learners' rewards plus the mixed
+        next values of the learners that go on (acted and did not terminate; a
+        timeout bootstraps). A transition where no learner goes on bootstraps
+        nothing, whatever the mixer's bias.
+    """
+    import torch
+
+    go_on = (active & ~terminated).to(next_value.dtype)
+    if mixer is None:
+        return reward + gamma * go_on * next_value
+    team_reward = (reward * active.to(reward.dtype)).sum(-1)
+    any_on = (go_on.sum(-1) > 0).to(next_value.dtype)
+    mixed = mixer(next_value * go_on)
+    return team_reward + gamma * any_on * torch.as_tensor(mixed).reshape(team_reward.shape)
+
+
+def masked_gae(
+    reward: np.ndarray,
+    value: np.ndarray,
+    next_value: np.ndarray,
+    terminated: np.ndarray,
+    active: np.ndarray,
+    next_active: np.ndarray,
+    gamma: float,
+    lam: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimates per learner over a batch of rows.
+
+    All arrays are (T, k) in time order. A learner's advantage at row t
+    accumulates over the following rows only while it keeps acting in the same
+    episode (``next_active``); a terminal row bootstraps nothing, a timeout row
+    bootstraps ``next_value``. Rows where the learner does not act get advantage
+    and return 0 (and must be masked out of the loss).
+
+    Returns:
+        ``(advantages, returns)``, each (T, k); returns = advantages + values.
+    """
+    T = reward.shape[0]
+    adv = np.zeros_like(reward, dtype=np.float64)
+    last = np.zeros(reward.shape[1], dtype=np.float64)
+    for t in range(T - 1, -1, -1):
+        boot = np.where(terminated[t], 0.0, next_value[t])
+        delta = reward[t] + gamma * boot - value[t]
+        cont = next_active[t].astype(np.float64)
+        last = delta + gamma * lam * cont * last
+        last = np.where(active[t], last, 0.0)
+        adv[t] = last
+    ret = np.where(active, adv + value, 0.0)
+    return adv.astype(np.float32), ret.astype(np.float32)
+
+
+# -- evaluation ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TeamEpisode:
+    """How one evaluation episode went for a team.
+
+    Attributes:
+        seed: The reset seed (the scene and the learners' seats).
+        outcomes: Each learner's outcome code (1 success ... 5 timeout).
+        steps: Control steps until the episode ended.
+        returns: Each learner's undiscounted return.
+        segregated: Fraction of steps the whole swarm was segregated.
+        contacts: Contact onsets among all robots in the episode.
+    """
+
+    seed: int
+    outcomes: tuple[int, ...]
+    steps: int
+    returns: tuple[float, ...]
+    segregated: float
+    contacts: int
+
+
+def evaluate_team(
+    policy: TeamPolicy,
+    team: Team,
+    episodes: int,
+    *,
+    seed: int = 0,
+    **fields: Any,
+) -> list[TeamEpisode]:
+    """Run ``policy(obs (k, d)) -> actions (k,)`` for ``episodes`` seeded episodes.
+
+    Episode i resets with ``seed + i``: every policy faces the same scenes and
+    seats. ``fields`` override env config fields (sensing, teammates' policy...).
+    """
+    env = make_team_env(team, **fields)
+    agents = env.possible_agents
+    out = []
+    try:
+        for i in range(episodes):
+            obs, _ = env.reset(seed=seed + i)
+            ret = np.zeros(len(agents))
+            steps = seg = 0
+            info: dict[str, Any] = {}
+            while env.agents:
+                live = env.live_agents
+                act = np.asarray(policy(np.stack([obs[a] for a in agents])))
+                obs, rew, _, _, info = env.step(
+                    {a: int(act[j]) for j, a in enumerate(agents) if a in live}
+                )
+                ret += np.array([rew[a] for a in agents])
+                steps += 1
+                seg += int(is_segregated(env.positions, env.groups, env.config.n_groups))
+            out.append(
+                TeamEpisode(
+                    seed=seed + i,
+                    outcomes=tuple(int(info[a]["outcome"]) for a in agents),
+                    steps=steps,
+                    returns=tuple(float(x) for x in ret),
+                    segregated=seg / max(steps, 1),
+                    contacts=int(env.collisions_so_far),
+                )
+            )
+    finally:
+        env.close()
+    return out
+
+
+def scripted_outcomes(
+    env: segswarm.SegregationEnv, robots: np.ndarray, running: np.ndarray
+) -> np.ndarray:
+    """The env's termination rules applied to (scripted) ``robots``, this step.
+
+    Collision (in a contact pair, or centre distance < 2 radius) beats lost (no
+    group-mate within r2; captured if other-group robots lie within r2 in at
+    least half of the q global sectors) beats success (the group's mean distance
+    to its goal < r2). Written from the env card, independently of the env's code.
+    """
+    cfg = env.config
+    pos, groups, goals = env.positions, env.groups, env.goals
+    q = cfg.n_sectors
+    touching = set(env.last_contacts.ravel().tolist())
+    out = np.zeros(len(robots), dtype=np.int64)
+    for j, r in enumerate(robots):
+        if not running[j]:
+            continue
+        d = np.linalg.norm(pos - pos[r], axis=1)
+        d[r] = np.inf
+        near = d < cfg.r2
+        g = groups[r]
+        if r in touching or np.any(d < 2 * cfg.robot_radius):
+            out[j] = COLLISION
+        elif not np.any(near & (groups == g)):
+            rel = pos[near & (groups != g)] - pos[r]
+            ang = np.arctan2(rel[:, 1], rel[:, 0])
+            sectors = np.unique(np.floor((ang + math.pi) / (2 * math.pi / q)).astype(int) % q)
+            out[j] = CAPTURED if len(sectors) >= math.ceil(q / 2) else LOST
+        else:
+            mine = groups == g
+            if np.linalg.norm(pos[mine] - goals[g], axis=1).mean() < cfg.r2:
+                out[j] = SUCCESS
+    return out
+
+
+def evaluate_scripted(
+    team: Team, episodes: int, *, seed: int = 0, **fields: Any
+) -> list[TeamEpisode]:
+    """The purely scripted swarm on the scenes of :func:`evaluate_team`.
+
+    For each seed the team env is reset to draw the scene and the learners'
+    seats; a swarm with no learner then starts from that scene, and the robots
+    in those seats are scored by :func:`scripted_outcomes` each step until each
+    one's first outcome (or the timeout). Returns are not defined (0).
+    """
+    seat_env = make_team_env(team, **fields)
+    env = segswarm.parallel_env(
+        **{**team.env_fields(), **fields, "n_learners": 0, "learner_placement": "random"}
+    )
+    out = []
+    for i in range(episodes):
+        seat_env.reset(seed=seed + i)
+        robots = seat_env.learner_robots
+        env.reset(
+            seed=seed + i,
+            options={
+                "positions": seat_env.positions,
+                "groups": seat_env.groups,
+                "goals": seat_env.goals,
+            },
+        )
+        result = np.zeros(len(robots), dtype=np.int64)
+        running = np.ones(len(robots), dtype=bool)
+        steps = seg = 0
+        while running.any() and steps < env.config.max_steps:
+            env.step({})
+            steps += 1
+            seg += int(is_segregated(env.positions, env.groups, env.config.n_groups))
+            now = scripted_outcomes(env, robots, running)
+            result = np.where(running & (now > 0), now, result)
+            running &= now == 0
+        result[running] = TIMEOUT
+        out.append(
+            TeamEpisode(
+                seed=seed + i,
+                outcomes=tuple(int(x) for x in result),
+                steps=steps,
+                returns=tuple(0.0 for _ in robots),
+                segregated=seg / max(steps, 1),
+                contacts=int(env.collisions_so_far),
+            )
+        )
+    return out
+
+
+def summarise_team(records: Sequence[TeamEpisode]) -> dict[str, Any]:
+    """Outcome counts over learner-episodes, the team success rate, swarm means."""
+    codes = np.array([r.outcomes for r in records], dtype=np.int64).reshape(len(records), -1)
+    n = codes.size
+    out: dict[str, Any] = {"episodes": len(records), "learner_episodes": int(n)}
+    for name, code in (
+        ("success", SUCCESS),
+        ("collision", COLLISION),
+        ("lost", LOST),
+        ("captured", CAPTURED),
+        ("timeout", TIMEOUT),
+    ):
+        out[name] = int(np.count_nonzero(codes == code))
+    out["success_rate"] = out["success"] / n if n else float("nan")
+    out["team_success"] = (
+        float(np.mean(np.all(codes == SUCCESS, axis=1))) if len(records) else float("nan")
+    )
+    for key in ("steps", "segregated", "contacts"):
+        vals = [getattr(r, key) for r in records]
+        out[f"mean_{key}"] = float(np.mean(vals)) if vals else float("nan")
+    rets = [x for r in records for x in r.returns]
+    out["mean_return"] = float(np.mean(rets)) if rets else float("nan")
+    return out
+
+
+def per_learner(policy: Callable[[np.ndarray], int]) -> TeamPolicy:
+    """Deploy a single-learner policy ``obs -> action`` to every seat."""
+
+    def team_policy(obs: np.ndarray) -> np.ndarray:
+        return np.array([policy(o) for o in obs], dtype=np.int64)
+
+    return team_policy

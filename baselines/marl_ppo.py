@@ -1,0 +1,323 @@
+"""MAPPO and IPPO for k learners of segswarm (discrete actions, shared actor).
+
+Every learner samples its action from one shared categorical policy over the q + 1
+actions, reading only its own observation (decentralised execution). ``--algo``
+picks the critic used while training:
+
+* ``ippo``: a decentralised critic ``V(o_i)`` (de Witt et al. 2020);
+* ``mappo``: a centralised critic ``V(state, o_i)`` on the global ``state()``
+  and the learner's own observation (the agent-specific global state of Yu et
+  al. 2022).
+
+Learners finish at different steps: each one's advantages (GAE) run only over
+the rows where it acted and stop at its own end
+(:func:`baselines.marl_common.masked_gae`); rows where it no longer acts are
+masked out of the policy, value and entropy terms.
+
+The script follows :mod:`baselines.ddqn`'s layout (seed -> env -> model ->
+rollout -> advantages -> loss -> optimiser -> logger -> loop -> eval ->
+checkpoint). ``python -m baselines.marl_ppo --help`` lists every option, e.g.::
+
+    python -m baselines.marl_ppo --algo mappo --team 5x2/k2 --total-frames 60000
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from baselines.common import (
+    MetricLogger,
+    add_dataclass_args,
+    dataclass_from_args,
+    field_,
+    seed_everything,
+)
+from baselines.ddqn import SymLog, _hidden, build_qnet, save_checkpoint
+from baselines.marl_common import (
+    Team,
+    TeamRollout,
+    evaluate_team,
+    make_team_env,
+    masked_gae,
+    summarise_team,
+)
+from baselines.marl_value import CHECKPOINT_FORMAT, policy_from_checkpoint
+
+ALGOS = ("mappo", "ippo")
+
+
+@dataclass
+class MARLPPOConfig:
+    """Every hyper-parameter of a MAPPO / IPPO run (each one a ``--option``)."""
+
+    algo: str = field_("mappo", "mappo (centralised critic) or ippo")
+    team: str = field_("5x2/k2/one-per-group", "SETUP/kLEARNERS/PLACEMENT")
+    sensing: str = field_("local", "sensing while training: local or global")
+    observation: str = field_("paper", "observation: paper or paper+goal")
+    seed: int = field_(0, "seeds torch, numpy, random and the env")
+    total_frames: int = field_(60_000, "environment steps to train for")
+    frames_per_batch: int = field_(1_000, "env steps per rollout (one PPO iteration)")
+    epochs: int = field_(4, "passes over each rollout")
+    minibatch_size: int = field_(256, "learner-steps per gradient step")
+    lr: float = field_(1e-3, "Adam learning rate (actor and critic)")
+    max_grad_norm: float = field_(1.0, "gradient norm clip")
+    gamma: float = field_(0.99, "discount")
+    gae_lambda: float = field_(0.95, "GAE lambda")
+    clip_epsilon: float = field_(0.2, "PPO ratio clip")
+    entropy_coef: float = field_(0.01, "entropy bonus weight")
+    value_coef: float = field_(0.5, "value loss weight")
+    hidden: str = field_("64,64", "hidden layer sizes of actor and critic, commas")
+    obs_transform: str = field_("symlog", "network input: symlog or none")
+    eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
+    torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
+    out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
+    progress: bool = field_(True, "show a tqdm progress bar")
+    tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
+
+    def __post_init__(self) -> None:
+        """Validate the choices and ranges once, naming the field."""
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")
+        Team.parse(self.team)
+        for name, allowed in {
+            "sensing": ("local", "global"),
+            "observation": ("paper", "paper+goal"),
+            "obs_transform": ("symlog", "none"),
+        }.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}: {getattr(self, name)!r}")
+        for name in ("total_frames", "frames_per_batch", "epochs", "minibatch_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
+        for name in ("gamma", "gae_lambda"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1]: got {getattr(self, name)}")
+        if not 0.0 < self.clip_epsilon < 1.0:
+            raise ValueError(f"clip_epsilon must be in (0, 1): got {self.clip_epsilon}")
+        _hidden(self.hidden)
+
+
+class Critic(nn.Module):
+    """``V(o_i)`` (IPPO) or ``V(state, o_i)`` (MAPPO), inputs through SymLog."""
+
+    def __init__(self, obs_size: int, state_dim: int, hidden: Sequence[int], central: bool) -> None:
+        super().__init__()
+        self.central = central
+        width = obs_size + (state_dim if central else 0)
+        layers: list[nn.Module] = [SymLog()]
+        for h in hidden:
+            layers += [nn.Linear(width, h), nn.Tanh()]
+            width = h
+        layers.append(nn.Linear(width, 1))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, obs: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """(..., k, d) observations, (..., S) states -> (..., k) values."""
+        x = obs
+        if self.central:
+            s = state.unsqueeze(-2).expand(*obs.shape[:-1], state.shape[-1])
+            x = torch.cat([s, obs], dim=-1)
+        return self.net(x).squeeze(-1)
+
+
+def ppo_loss(
+    actor: nn.Module,
+    critic: Critic,
+    batch: dict[str, torch.Tensor],
+    cfg: MARLPPOConfig,
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """Clipped PPO objective over a minibatch of (row, learner) entries that acted."""
+    logits = actor(batch["obs"])
+    dist = torch.distributions.Categorical(logits=logits)
+    logp = dist.log_prob(batch["action"])
+    ratio = torch.exp(logp - batch["logp"])
+    adv = batch["adv"]
+    surrogate = torch.min(
+        ratio * adv, torch.clamp(ratio, 1 - cfg.clip_epsilon, 1 + cfg.clip_epsilon) * adv
+    )
+    value = critic.net(batch["critic_in"]).squeeze(-1)
+    value_loss = nn.functional.mse_loss(value, batch["ret"])
+    entropy = dist.entropy().mean()
+    loss = -surrogate.mean() + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
+    with torch.no_grad():
+        stats = {
+            "train/policy_loss": float(-surrogate.mean()),
+            "train/value_loss": float(value_loss),
+            "train/entropy": float(entropy),
+            "train/clip_fraction": float(
+                ((ratio - 1).abs() > cfg.clip_epsilon).float().mean()
+            ),
+        }
+    return loss, stats
+
+
+def train(cfg: MARLPPOConfig) -> dict[str, Any]:
+    """Train one team; return the checkpoint dict (same format as marl_value's)."""
+    t_start = time.perf_counter()
+    # Seed.
+    seed_everything(cfg.seed)
+    torch.set_num_threads(cfg.torch_threads)
+    team = Team.parse(cfg.team)
+    gen = torch.Generator().manual_seed(cfg.seed)
+
+    # Env.
+    env_fields = {"sensing": cfg.sensing, "observation": cfg.observation}
+    env = make_team_env(team, **env_fields)
+    rollout = TeamRollout(env, seed=cfg.seed)
+    obs_size = env.config.obs_size
+    n_actions = env.config.n_sectors + 1
+    state_dim = int(np.prod(env.state_space.shape))
+
+    # Model.
+    hidden = _hidden(cfg.hidden)
+    actor = build_qnet(obs_size, n_actions, hidden, cfg.obs_transform)  # logits
+    with torch.no_grad():  # a near-uniform initial policy
+        actor[-1].weight.mul_(0.01)
+        actor[-1].bias.zero_()
+    critic = Critic(obs_size, state_dim, hidden, central=cfg.algo == "mappo")
+    params = list(actor.parameters()) + list(critic.parameters())
+    optim = torch.optim.Adam(params, lr=cfg.lr)
+    logger = MetricLogger(cfg.out or None, tensorboard=cfg.tensorboard)
+
+    def act(obs: np.ndarray, state: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            logits = actor(torch.from_numpy(obs))
+            return torch.multinomial(torch.softmax(logits, -1), 1, generator=gen).squeeze(-1).numpy()
+
+    # Training loop.
+    frames, iterations, seen = 0, 0, 0
+    update_s = 0.0
+    pbar = tqdm(total=cfg.total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}")
+    while frames < cfg.total_frames:
+        n = min(cfg.frames_per_batch, cfg.total_frames - frames)
+        t0 = time.perf_counter()
+        data = rollout.collect(n, act)
+        collect_s = time.perf_counter() - t0
+        frames += n
+        pbar.update(n)
+        t0 = time.perf_counter()
+        nxt = data["next"]
+        with torch.no_grad():
+            logp_old = torch.distributions.Categorical(logits=actor(data["observation"])).log_prob(
+                data["action"]
+            )
+            value = critic(data["observation"], data["state"])
+            next_value = critic(nxt["observation"], nxt["state"])
+        adv, ret = masked_gae(
+            nxt["reward"].numpy(),
+            value.numpy(),
+            next_value.numpy(),
+            nxt["terminated"].numpy(),
+            data["active"].numpy(),
+            nxt["active"].numpy(),
+            cfg.gamma,
+            cfg.gae_lambda,
+        )
+        mask = data["active"]
+        obs = data["observation"]
+        critic_in = obs
+        if critic.central:
+            s = data["state"].unsqueeze(-2).expand(*obs.shape[:-1], data["state"].shape[-1])
+            critic_in = torch.cat([s, obs], dim=-1)
+        flat = {
+            "obs": obs[mask],
+            "action": data["action"][mask],
+            "logp": logp_old[mask],
+            "adv": torch.from_numpy(adv)[mask],
+            "ret": torch.from_numpy(ret)[mask],
+            "critic_in": critic_in[mask],
+        }
+        a = flat["adv"]
+        flat["adv"] = (a - a.mean()) / (a.std() + 1e-8) if a.numel() > 1 else a * 0
+        m = flat["obs"].shape[0]
+        stats: dict[str, float] = {}
+        for _ in range(cfg.epochs):
+            order = torch.randperm(m, generator=gen)
+            for start in range(0, m, cfg.minibatch_size):
+                idx = order[start : start + cfg.minibatch_size]
+                loss, stats = ppo_loss(actor, critic, {k: v[idx] for k, v in flat.items()}, cfg)
+                optim.zero_grad()
+                loss.backward()
+                nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
+                optim.step()
+        iterations += 1
+        update_s += time.perf_counter() - t0
+        metrics = {**stats, "time/collect_fps": n / max(collect_s, 1e-9)}
+        new = rollout.episodes[seen:]
+        if new:
+            seen = len(rollout.episodes)
+            codes = np.array([e["outcomes"] for e in new])
+            metrics["train/success_rate"] = float(np.mean(codes == 1))
+            metrics["train/episode_reward"] = float(np.mean([e["returns"] for e in new]))
+            pbar.set_postfix(succ=f"{metrics['train/success_rate']:.2f}")
+        metrics["time/fps"] = frames / (time.perf_counter() - t_start)
+        logger.log(metrics, frames)
+    pbar.close()
+    env.close()
+    train_seconds = time.perf_counter() - t_start
+
+    ckpt = {
+        "format": CHECKPOINT_FORMAT,
+        "algo": cfg.algo,
+        "eval_mode": "sample",
+        "config": dataclasses.asdict(cfg),
+        "obs_size": obs_size,
+        "n_actions": n_actions,
+        "hidden": cfg.hidden,
+        "obs_transform": cfg.obs_transform,
+        "state_dict": {k: v.detach().clone() for k, v in actor.state_dict().items()},
+        "critic_state_dict": {k: v.detach().clone() for k, v in critic.state_dict().items()},
+        "frames": frames,
+        "updates": iterations,
+        "episodes": len(rollout.episodes),
+        "train_seconds": train_seconds,
+        "update_seconds": update_s,
+        "fps": frames / train_seconds,
+        "torch_version": str(torch.__version__),
+    }
+    final = {}
+    if cfg.eval_episodes:
+        s = summarise_team(
+            evaluate_team(
+                policy_from_checkpoint(ckpt),
+                team,
+                cfg.eval_episodes,
+                seed=10_000_000 + cfg.seed,
+                **env_fields,
+            )
+        )
+        final = {"eval/success_rate": s["success_rate"], "eval/team_success": s["team_success"]}
+        ckpt["final_eval"] = final
+    logger.log({**final, "time/train_seconds": train_seconds, "time/fps": ckpt["fps"]}, frames)
+    logger.close()
+    if cfg.out:
+        save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
+    return ckpt
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: train one team, print its final evaluation."""
+    parser = argparse.ArgumentParser(description="MAPPO / IPPO for segswarm teams.")
+    add_dataclass_args(parser, MARLPPOConfig)
+    cfg = dataclass_from_args(MARLPPOConfig, parser.parse_args(argv))
+    ckpt = train(cfg)
+    print(
+        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in {ckpt['train_seconds']:.0f} s "
+        f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

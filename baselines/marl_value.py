@@ -1,0 +1,394 @@
+"""IQL, VDN and QMIX for k learners of segswarm (torchrl modules, our masks).
+
+Every learner reads its own observation (the paper's 2q sector counts) and all
+share one Q-network (parameter sharing: the learners are interchangeable robots).
+``--algo`` picks how their values are trained:
+
+* ``iql``: independent Double DQN - each learner's own TD target (Tan 1993,
+  van Hasselt et al. 2016).
+* ``vdn``: the team's Q is the sum of the learners' chosen-action values,
+  trained on the sum of their rewards (Sunehag et al. 2018; torchrl's
+  ``VDNMixer``).
+* ``qmix``: a monotonic mixing network conditioned on the global ``state()``
+  (Rashid et al. 2018; torchrl's ``QMixer``).
+
+Learners finish at different steps. A learner that has finished contributes no
+transition (IQL) or a zero value (VDN, QMIX) from then on, and no target
+bootstraps past its end (:func:`baselines.marl_common.q_targets`).
+
+The script follows :mod:`baselines.ddqn`: seed -> env -> model -> exploration ->
+rollout -> replay buffer -> loss -> target updates -> optimiser -> logger ->
+loop -> deterministic eval -> checkpoint. ``python -m baselines.marl_value --help``
+lists every option, e.g.::
+
+    python -m baselines.marl_value --algo qmix --team 5x2/k2 --total-frames 40000
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.modules import QMixer, VDNMixer
+from tqdm import tqdm
+
+from baselines.common import (
+    MetricLogger,
+    add_dataclass_args,
+    dataclass_from_args,
+    field_,
+    seed_everything,
+)
+from baselines.ddqn import SymLog, _hidden, build_qnet, save_checkpoint
+from baselines.marl_common import (
+    Team,
+    TeamRollout,
+    evaluate_team,
+    make_team_env,
+    q_targets,
+    summarise_team,
+)
+
+CHECKPOINT_FORMAT = "segswarm-marl-v1"
+ALGOS = ("iql", "vdn", "qmix")
+
+
+@dataclass
+class MARLValueConfig:
+    """Every hyper-parameter of an IQL / VDN / QMIX run (each one a ``--option``)."""
+
+    algo: str = field_("iql", "iql, vdn or qmix")
+    team: str = field_("5x2/k2/one-per-group", "SETUP/kLEARNERS/PLACEMENT")
+    sensing: str = field_("local", "sensing while training: local or global")
+    observation: str = field_("paper", "observation: paper or paper+goal")
+    seed: int = field_(0, "seeds torch, numpy, random and the env")
+    total_frames: int = field_(40_000, "environment steps to train for")
+    init_random_frames: int = field_(2_000, "uniformly random steps first")
+    frames_per_batch: int = field_(100, "env steps per rollout batch")
+    updates_per_batch: int = field_(25, "gradient steps after each batch")
+    batch_size: int = field_(128, "team transitions per gradient step")
+    buffer_size: int = field_(100_000, "replay buffer capacity (uniform)")
+    lr: float = field_(1e-3, "Adam learning rate")
+    max_grad_norm: float = field_(10.0, "gradient norm clip")
+    gamma: float = field_(0.99, "discount")
+    hard_update_interval: int = field_(500, "gradient steps between target copies")
+    eps_start: float = field_(1.0, "initial exploration epsilon")
+    eps_end: float = field_(0.05, "final exploration epsilon")
+    eps_fraction: float = field_(0.4, "fraction of total_frames to anneal epsilon")
+    hidden: str = field_("64,64", "hidden layer sizes of the Q-network, commas")
+    obs_transform: str = field_("symlog", "network input: symlog or none")
+    mixing_embed_dim: int = field_(32, "QMIX mixing network width")
+    eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
+    torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
+    out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
+    progress: bool = field_(True, "show a tqdm progress bar")
+    tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
+
+    def __post_init__(self) -> None:
+        """Validate the choices and ranges once, naming the field."""
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")
+        Team.parse(self.team)
+        for name, allowed in {
+            "sensing": ("local", "global"),
+            "observation": ("paper", "paper+goal"),
+            "obs_transform": ("symlog", "none"),
+        }.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}: {getattr(self, name)!r}")
+        for name in (
+            "total_frames",
+            "frames_per_batch",
+            "batch_size",
+            "buffer_size",
+            "hard_update_interval",
+            "mixing_embed_dim",
+        ):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
+        if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
+            raise ValueError("need 0 <= eps_end <= eps_start <= 1")
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1]: got {self.gamma}")
+        _hidden(self.hidden)
+
+
+class _StateMixer(nn.Module):
+    """QMIX on SymLog(state): positions and velocities on one scale."""
+
+    def __init__(self, state_dim: int, n_agents: int, embed: int) -> None:
+        super().__init__()
+        self.squash = SymLog()
+        self.qmix = QMixer(
+            state_shape=(state_dim,), mixing_embed_dim=embed, n_agents=n_agents, device="cpu"
+        )
+
+    def forward(self, values: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """(B, k) chosen values, (B, S) states -> (B,) team values."""
+        return self.qmix(values.unsqueeze(-1), self.squash(state)).squeeze(-1)
+
+
+class _SumMixer(nn.Module):
+    """VDN through torchrl's ``VDNMixer``."""
+
+    def __init__(self, n_agents: int) -> None:
+        super().__init__()
+        self.vdn = VDNMixer(n_agents=n_agents, device="cpu")
+
+    def forward(self, values: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """(B, k) chosen values -> (B,) their sum (``state`` is unused)."""
+        return self.vdn(values.unsqueeze(-1)).squeeze(-1)
+
+
+def td_loss(
+    sample: Any,
+    qnet: nn.Module,
+    target_qnet: nn.Module,
+    mixer: nn.Module | None,
+    target_mixer: nn.Module | None,
+    gamma: float,
+) -> torch.Tensor:
+    """The masked Double-DQN TD loss of a batch of team transitions."""
+    obs, act, active = sample["observation"], sample["action"], sample["active"]
+    nxt = sample["next"]
+    q_all = qnet(obs)  # (B, k, A)
+    q_taken = q_all.gather(-1, act.unsqueeze(-1)).squeeze(-1)  # (B, k)
+    with torch.no_grad():
+        greedy = qnet(nxt["observation"]).argmax(-1, keepdim=True)
+        next_value = target_qnet(nxt["observation"]).gather(-1, greedy).squeeze(-1)
+        mix_fn = None
+        if target_mixer is not None:
+            state = nxt["state"]
+
+            def mix_fn(values: torch.Tensor) -> torch.Tensor:
+                return target_mixer(values, state)
+
+        target = q_targets(
+            nxt["reward"], nxt["terminated"], active, next_value, gamma, mixer=mix_fn
+        )
+    if mixer is None:
+        err = nn.functional.smooth_l1_loss(q_taken, target, reduction="none")
+        w = active.to(err.dtype)
+        return (err * w).sum() / w.sum().clamp_min(1.0)
+    team_q = mixer(q_taken * active.to(q_taken.dtype), sample["state"])
+    return nn.functional.smooth_l1_loss(team_q, target)
+
+
+def train(cfg: MARLValueConfig) -> dict[str, Any]:
+    """Train one team; return the checkpoint dict (see :func:`policy_from_checkpoint`)."""
+    t_start = time.perf_counter()
+    # Seed.
+    seed_everything(cfg.seed)
+    torch.set_num_threads(cfg.torch_threads)
+    team = Team.parse(cfg.team)
+    rng = np.random.default_rng(cfg.seed)
+
+    # Env.
+    env_fields = {"sensing": cfg.sensing, "observation": cfg.observation}
+    env = make_team_env(team, **env_fields)
+    rollout = TeamRollout(env, seed=cfg.seed)
+    k = rollout.k
+    obs_size = env.config.obs_size
+    n_actions = env.config.n_sectors + 1
+    state_dim = int(np.prod(env.state_space.shape))
+
+    # Model (one Q-network shared by every learner) and mixer.
+    qnet = build_qnet(obs_size, n_actions, _hidden(cfg.hidden), cfg.obs_transform)
+    mixer: nn.Module | None = None
+    if cfg.algo == "vdn":
+        mixer = _SumMixer(k)
+    elif cfg.algo == "qmix":
+        mixer = _StateMixer(state_dim, k, cfg.mixing_embed_dim)
+    target_qnet = copy.deepcopy(qnet).requires_grad_(False)
+    target_mixer = copy.deepcopy(mixer).requires_grad_(False) if mixer is not None else None
+    params = list(qnet.parameters()) + (list(mixer.parameters()) if mixer else [])
+
+    # Exploration: epsilon-greedy per learner, linearly annealed.
+    anneal = max(1, int(cfg.eps_fraction * cfg.total_frames))
+
+    def epsilon(frames: int) -> float:
+        return cfg.eps_start + (cfg.eps_end - cfg.eps_start) * min(1.0, frames / anneal)
+
+    frames = 0
+
+    def act(obs: np.ndarray, state: np.ndarray) -> np.ndarray:
+        if frames < cfg.init_random_frames:
+            return rng.integers(n_actions, size=k)
+        with torch.no_grad():
+            greedy = qnet(torch.from_numpy(obs)).argmax(-1).numpy()
+        explore = rng.random(k) < epsilon(frames)
+        return np.where(explore, rng.integers(n_actions, size=k), greedy)
+
+    # Replay buffer of team transitions (uniform).
+    buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
+
+    # Optimiser and logger.
+    optim = torch.optim.Adam(params, lr=cfg.lr)
+    logger = MetricLogger(cfg.out or None, tensorboard=cfg.tensorboard)
+
+    # Training loop.
+    updates, seen = 0, 0
+    update_s = 0.0
+    pbar = tqdm(total=cfg.total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}")
+    while frames < cfg.total_frames:
+        n = min(cfg.frames_per_batch, cfg.total_frames - frames)
+        t0 = time.perf_counter()
+        data = rollout.collect(n, act)
+        collect_s = time.perf_counter() - t0
+        frames += n
+        pbar.update(n)
+        buffer.extend(data[data["active"].any(-1)])
+        losses = []
+        t0 = time.perf_counter()
+        if frames >= cfg.init_random_frames:
+            qnet.train()
+            for _ in range(cfg.updates_per_batch):
+                loss = td_loss(buffer.sample(), qnet, target_qnet, mixer, target_mixer, cfg.gamma)
+                optim.zero_grad()
+                loss.backward()
+                nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
+                optim.step()
+                updates += 1
+                losses.append(loss.detach())
+                if updates % cfg.hard_update_interval == 0:
+                    target_qnet.load_state_dict(qnet.state_dict())
+                    if mixer is not None and target_mixer is not None:
+                        target_mixer.load_state_dict(mixer.state_dict())
+        update_s += time.perf_counter() - t0
+        metrics = {"train/epsilon": epsilon(frames), "time/collect_fps": n / max(collect_s, 1e-9)}
+        if losses:
+            metrics["train/loss"] = float(torch.stack(losses).mean())
+        new = rollout.episodes[seen:]
+        if len(new) >= 10:
+            seen = len(rollout.episodes)
+            codes = np.array([e["outcomes"] for e in new])
+            metrics["train/success_rate"] = float(np.mean(codes == 1))
+            metrics["train/episode_reward"] = float(np.mean([e["returns"] for e in new]))
+            pbar.set_postfix(succ=f"{metrics['train/success_rate']:.2f}", eps=f"{epsilon(frames):.2f}")
+        metrics["time/fps"] = frames / (time.perf_counter() - t_start)
+        logger.log(metrics, frames)
+    pbar.close()
+    env.close()
+    train_seconds = time.perf_counter() - t_start
+
+    ckpt = {
+        "format": CHECKPOINT_FORMAT,
+        "algo": cfg.algo,
+        "eval_mode": "greedy",
+        "config": dataclasses.asdict(cfg),
+        "obs_size": obs_size,
+        "n_actions": n_actions,
+        "hidden": cfg.hidden,
+        "obs_transform": cfg.obs_transform,
+        "state_dict": {k_: v.detach().clone() for k_, v in qnet.state_dict().items()},
+        "mixer_state_dict": (
+            {k_: v.detach().clone() for k_, v in mixer.state_dict().items()} if mixer else {}
+        ),
+        "frames": frames,
+        "updates": updates,
+        "episodes": len(rollout.episodes),
+        "train_seconds": train_seconds,
+        "update_seconds": update_s,
+        "fps": frames / train_seconds,
+        "torch_version": str(torch.__version__),
+    }
+    final = {}
+    if cfg.eval_episodes:
+        s = summarise_team(
+            evaluate_team(
+                policy_from_checkpoint(ckpt),
+                team,
+                cfg.eval_episodes,
+                seed=10_000_000 + cfg.seed,
+                **env_fields,
+            )
+        )
+        final = {"eval/success_rate": s["success_rate"], "eval/team_success": s["team_success"]}
+        ckpt["final_eval"] = final
+    logger.log({**final, "time/train_seconds": train_seconds, "time/fps": ckpt["fps"]}, frames)
+    logger.close()
+    if cfg.out:
+        save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
+    return ckpt
+
+
+class TeamGreedyPolicy:
+    """``obs (k, d) -> actions (k,)`` from a shared network, one row per learner.
+
+    ``mode="greedy"`` takes the argmax (a Q-network's greedy action, a policy
+    network's mode); ``mode="sample"`` samples the categorical policy of the
+    logits with its own seeded generator (PPO's learners are stochastic: their
+    mode can be much worse than the policy itself). Attributes: ``observation``,
+    the env observation it reads, and ``mode``.
+    """
+
+    def __init__(
+        self, net: nn.Module, observation: str = "paper", mode: str = "greedy", seed: int = 0
+    ) -> None:
+        if mode not in ("greedy", "sample"):
+            raise ValueError(f"mode must be greedy or sample: {mode!r}")
+        self.net = net.eval()
+        self.observation = observation
+        self.mode = mode
+        self._gen = torch.Generator().manual_seed(seed)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Actions for every row of ``obs``."""
+        with torch.no_grad():
+            out = self.net(torch.as_tensor(np.asarray(obs, dtype=np.float32)))
+            if self.mode == "greedy":
+                return out.argmax(-1).numpy()
+            probs = torch.softmax(out, -1).reshape(-1, out.shape[-1])
+            pick = torch.multinomial(probs, 1, generator=self._gen)
+            return pick.reshape(out.shape[:-1]).numpy()
+
+
+def policy_from_checkpoint(
+    ckpt: dict[str, Any], mode: str | None = None, seed: int = 0
+) -> TeamGreedyPolicy:
+    """The decentralised team policy of a MARL checkpoint (any algorithm).
+
+    ``mode`` defaults to the checkpoint's ``eval_mode`` (``"greedy"`` for IQL,
+    VDN and QMIX, ``"sample"`` for MAPPO and IPPO).
+    """
+    if ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"not a {CHECKPOINT_FORMAT} checkpoint: {ckpt.get('format')}")
+    net = build_qnet(
+        ckpt["obs_size"], ckpt["n_actions"], _hidden(ckpt["hidden"]), ckpt["obs_transform"]
+    )
+    net.load_state_dict(ckpt["state_dict"])
+    return TeamGreedyPolicy(
+        net, ckpt["config"]["observation"], mode or ckpt.get("eval_mode", "greedy"), seed
+    )
+
+
+def load_policy(path: str | Path) -> TeamGreedyPolicy:
+    """Load a MARL checkpoint (``weights_only=True``) as a team policy."""
+    return policy_from_checkpoint(torch.load(path, map_location="cpu", weights_only=True))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: train one team, print its final evaluation."""
+    parser = argparse.ArgumentParser(description="IQL / VDN / QMIX for segswarm teams.")
+    add_dataclass_args(parser, MARLValueConfig)
+    cfg = dataclass_from_args(MARLValueConfig, parser.parse_args(argv))
+    ckpt = train(cfg)
+    print(
+        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in {ckpt['train_seconds']:.0f} s "
+        f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
