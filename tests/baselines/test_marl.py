@@ -119,7 +119,7 @@ def test_masked_gae_matches_hand_returns_and_does_not_cross_episodes():
     assert np.all(adv[~active] == 0)
     # lam = 0: one-step TD errors.
     adv0, _ = masked_gae(reward, value, nval, term, active, nact, g, 0.0)
-    assert adv0[1, 1] == pytest.approx(1 + g * 10)
+    assert adv0[1, 1] == pytest.approx(1.0) and adv0[4, 1] == pytest.approx(6 + g * 10)
 
 
 @pytest.mark.parametrize("algo", ["iql", "vdn", "qmix"])
@@ -147,7 +147,7 @@ def test_td_loss_ignores_everything_a_finished_learner_reports(staggered, algo):
     junk["action"][off, 0] = 7
     junk["next", "reward"][off, 0] = 123.0
     assert off.any()
-    assert td_loss(junk, qnet, tq, mixer, tmixer, 0.99) == pytest.approx(float(base))
+    assert float(td_loss(junk, qnet, tq, mixer, tmixer, 0.99)) == pytest.approx(float(base))
 
 
 def test_scripted_rules_agree_with_the_env_on_learners():
