@@ -576,6 +576,27 @@ def run_preset(
         con.close()
 
 
+def _main_marl(args: argparse.Namespace) -> int:
+    from baselines.marl_study import MARL_PRESETS, report, run_marl_preset
+
+    preset = MARL_PRESETS[args.preset]
+    out = Path(args.out or f"results/{preset.name}")
+    db = Path(args.db) if args.db else out / "segswarm.sqlite"
+    t0 = time.perf_counter()
+    stats = run_marl_preset(
+        preset,
+        out,
+        db=db,
+        workers=args.workers,
+        ray_address=args.ray,
+        max_tasks=args.max_tasks,
+    )
+    print(f"[{preset.name}] {stats} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    if not args.no_report:
+        print(report(db, out, preset=preset.name))
+    return 0
+
+
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt(f"signal {signum}")
 
@@ -585,7 +606,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description="Fixed / Extrapolation experiment grid of the paper (resumable)."
     )
-    parser.add_argument("--preset", default="quick", choices=sorted(PRESETS))
+    from baselines.marl_study import MARL_PRESETS
+
+    parser.add_argument(
+        "--preset",
+        default="quick",
+        choices=sorted(PRESETS) + sorted(MARL_PRESETS),
+        help="single-learner grids: " + ", ".join(sorted(PRESETS))
+        + "; multi-agent studies (baselines.marl_study): " + ", ".join(sorted(MARL_PRESETS)),
+    )
     parser.add_argument("--out", default=None, help="output folder (results/PRESET)")
     parser.add_argument("--db", default=None, help="SQLite path (OUT/segswarm.sqlite)")
     parser.add_argument(
@@ -608,6 +637,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     # A kill (SIGTERM) stops the workers and keeps every committed row, as Ctrl-C.
     signal.signal(signal.SIGTERM, _interrupt)
+    if args.preset in MARL_PRESETS:
+        return _main_marl(args)
     preset = PRESETS[args.preset]
     out = Path(args.out or f"results/{preset.name}")
     db = Path(args.db) if args.db else out / "segswarm.sqlite"
