@@ -77,7 +77,9 @@ class Team:
             raise ValueError(
                 f"a team is SETUP/kK[/PLACEMENT], e.g. '5x2/k2/one-per-group': {text!r}"
             )
-        return cls(Setup.parse(m.group(1)), int(m.group(2)), m.group(3) or "one-per-group")
+        return cls(
+            Setup.parse(m.group(1)), int(m.group(2)), m.group(3) or "one-per-group"
+        )
 
     def env_fields(self) -> dict[str, Any]:
         """The env config fields this team fixes."""
@@ -90,7 +92,9 @@ class Team:
 
 def make_team_env(team: Team, **fields: Any) -> segswarm.SegregationEnv:
     """The native ParallelEnv of ``team`` with a fixed agent count ("stay")."""
-    return segswarm.parallel_env(**{**team.env_fields(), **fields, "finished_agents": "stay"})
+    return segswarm.parallel_env(
+        **{**team.env_fields(), **fields, "finished_agents": "stay"}
+    )
 
 
 def flat_state(env: segswarm.SegregationEnv) -> np.ndarray:
@@ -137,14 +141,16 @@ class TeamRollout:
         obs, _ = self.env.reset(seed=seed, options=self._options)
         return np.stack([obs[a] for a in self.agents]), flat_state(self.env)
 
-    def collect(self, steps: int, policy: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> Any:
+    def collect(
+        self, steps: int, policy: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    ) -> Any:
         """``steps`` rows under ``policy(obs (k, d), state (S,)) -> actions (k,)``."""
-        from tensordict import TensorDict
         import torch
+        from tensordict import TensorDict
 
         k, d = self.k, self._obs.shape[1]
         s_dim = self._state.shape[0]
-        buf = {
+        buf: dict[str, np.ndarray] = {
             "observation": np.zeros((steps, k, d), np.float32),
             "state": np.zeros((steps, s_dim), np.float32),
             "action": np.zeros((steps, k), np.int64),
@@ -183,7 +189,9 @@ class TeamRollout:
             buf["done"][t] = over
             self._ret += np.where(self._active, r, 0.0)
             self._steps += 1
-            self._seg += int(is_segregated(env.positions, env.groups, env.config.n_groups))
+            self._seg += int(
+                is_segregated(env.positions, env.groups, env.config.n_groups)
+            )
             if over:
                 self.episodes.append(
                     {
@@ -210,7 +218,8 @@ class TeamRollout:
         }
         root = {key: torch.from_numpy(v) for key, v in buf.items()}
         root["next"] = TensorDict(
-            {key: torch.from_numpy(v) for key, v in nxt_keys.items()}, batch_size=[steps]
+            {key: torch.from_numpy(v) for key, v in nxt_keys.items()},
+            batch_size=[steps],
         )
         return TensorDict(root, batch_size=[steps])
 
@@ -254,7 +263,9 @@ def q_targets(
     team_reward = (reward * active.to(reward.dtype)).sum(-1)
     any_on = (go_on.sum(-1) > 0).to(next_value.dtype)
     mixed = mixer(next_value * go_on)
-    return team_reward + gamma * any_on * torch.as_tensor(mixed).reshape(team_reward.shape)
+    return team_reward + gamma * any_on * torch.as_tensor(mixed).reshape(
+        team_reward.shape
+    )
 
 
 def masked_gae(
@@ -346,7 +357,9 @@ def evaluate_team(
                 )
                 ret += np.array([rew[a] for a in agents])
                 steps += 1
-                seg += int(is_segregated(env.positions, env.groups, env.config.n_groups))
+                seg += int(
+                    is_segregated(env.positions, env.groups, env.config.n_groups)
+                )
             out.append(
                 TeamEpisode(
                     seed=seed + i,
@@ -389,7 +402,9 @@ def scripted_outcomes(
         elif not np.any(near & (groups == g)):
             rel = pos[near & (groups != g)] - pos[r]
             ang = np.arctan2(rel[:, 1], rel[:, 0])
-            sectors = np.unique(np.floor((ang + math.pi) / (2 * math.pi / q)).astype(int) % q)
+            sectors = np.unique(
+                np.floor((ang + math.pi) / (2 * math.pi / q)).astype(int) % q
+            )
             out[j] = CAPTURED if len(sectors) >= math.ceil(q / 2) else LOST
         else:
             mine = groups == g
@@ -410,7 +425,12 @@ def evaluate_scripted(
     """
     seat_env = make_team_env(team, **fields)
     env = segswarm.parallel_env(
-        **{**team.env_fields(), **fields, "n_learners": 0, "learner_placement": "random"}
+        **{
+            **team.env_fields(),
+            **fields,
+            "n_learners": 0,
+            "learner_placement": "random",
+        }
     )
     out = []
     for i in range(episodes):
@@ -450,7 +470,9 @@ def evaluate_scripted(
 
 def summarise_team(records: Sequence[TeamEpisode]) -> dict[str, Any]:
     """Outcome counts over learner-episodes, the team success rate, swarm means."""
-    codes = np.array([r.outcomes for r in records], dtype=np.int64).reshape(len(records), -1)
+    codes = np.array([r.outcomes for r in records], dtype=np.int64).reshape(
+        len(records), -1
+    )
     n = codes.size
     out: dict[str, Any] = {"episodes": len(records), "learner_episodes": int(n)}
     for name, code in (
@@ -463,7 +485,9 @@ def summarise_team(records: Sequence[TeamEpisode]) -> dict[str, Any]:
         out[name] = int(np.count_nonzero(codes == code))
     out["success_rate"] = out["success"] / n if n else float("nan")
     out["team_success"] = (
-        float(np.mean(np.all(codes == SUCCESS, axis=1))) if len(records) else float("nan")
+        float(np.mean(np.all(codes == SUCCESS, axis=1)))
+        if len(records)
+        else float("nan")
     )
     for key in ("steps", "segregated", "contacts"):
         vals = [getattr(r, key) for r in records]

@@ -96,7 +96,9 @@ class MARLPPOConfig:
             "obs_transform": ("symlog", "none"),
         }.items():
             if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {allowed}: {getattr(self, name)!r}")
+                raise ValueError(
+                    f"{name} must be one of {allowed}: {getattr(self, name)!r}"
+                )
         for name in ("total_frames", "frames_per_batch", "epochs", "minibatch_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
@@ -111,7 +113,9 @@ class MARLPPOConfig:
 class Critic(nn.Module):
     """``V(o_i)`` (IPPO) or ``V(state, o_i)`` (MAPPO), inputs through SymLog."""
 
-    def __init__(self, obs_size: int, state_dim: int, hidden: Sequence[int], central: bool) -> None:
+    def __init__(
+        self, obs_size: int, state_dim: int, hidden: Sequence[int], central: bool
+    ) -> None:
         super().__init__()
         self.central = central
         width = obs_size + (state_dim if central else 0)
@@ -144,7 +148,8 @@ def ppo_loss(
     ratio = torch.exp(logp - batch["logp"])
     adv = batch["adv"]
     surrogate = torch.min(
-        ratio * adv, torch.clamp(ratio, 1 - cfg.clip_epsilon, 1 + cfg.clip_epsilon) * adv
+        ratio * adv,
+        torch.clamp(ratio, 1 - cfg.clip_epsilon, 1 + cfg.clip_epsilon) * adv,
     )
     value = critic.net(batch["critic_in"]).squeeze(-1)
     value_loss = nn.functional.mse_loss(value, batch["ret"])
@@ -182,9 +187,11 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     # Model.
     hidden = _hidden(cfg.hidden)
     actor = build_qnet(obs_size, n_actions, hidden, cfg.obs_transform)  # logits
+    head = actor[-1]
+    assert isinstance(head, nn.Linear)
     with torch.no_grad():  # a near-uniform initial policy
-        actor[-1].weight.mul_(0.01)
-        actor[-1].bias.zero_()
+        head.weight.mul_(0.01)
+        head.bias.zero_()
     critic = Critic(obs_size, state_dim, hidden, central=cfg.algo == "mappo")
     params = list(actor.parameters()) + list(critic.parameters())
     optim = torch.optim.Adam(params, lr=cfg.lr)
@@ -193,12 +200,18 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     def act(obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         with torch.no_grad():
             logits = actor(torch.from_numpy(obs))
-            return torch.multinomial(torch.softmax(logits, -1), 1, generator=gen).squeeze(-1).numpy()
+            return (
+                torch.multinomial(torch.softmax(logits, -1), 1, generator=gen)
+                .squeeze(-1)
+                .numpy()
+            )
 
     # Training loop.
     frames, iterations, seen = 0, 0, 0
     update_s = 0.0
-    pbar = tqdm(total=cfg.total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}")
+    pbar = tqdm(
+        total=cfg.total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}"
+    )
     while frames < cfg.total_frames:
         n = min(cfg.frames_per_batch, cfg.total_frames - frames)
         t0 = time.perf_counter()
@@ -209,9 +222,9 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         t0 = time.perf_counter()
         nxt = data["next"]
         with torch.no_grad():
-            logp_old = torch.distributions.Categorical(logits=actor(data["observation"])).log_prob(
-                data["action"]
-            )
+            logp_old = torch.distributions.Categorical(
+                logits=actor(data["observation"])
+            ).log_prob(data["action"])
             value = critic(data["observation"], data["state"])
             next_value = critic(nxt["observation"], nxt["state"])
         adv, ret = masked_gae(
@@ -228,7 +241,11 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         obs = data["observation"]
         critic_in = obs
         if critic.central:
-            s = data["state"].unsqueeze(-2).expand(*obs.shape[:-1], data["state"].shape[-1])
+            s = (
+                data["state"]
+                .unsqueeze(-2)
+                .expand(*obs.shape[:-1], data["state"].shape[-1])
+            )
             critic_in = torch.cat([s, obs], dim=-1)
         flat = {
             "obs": obs[mask],
@@ -246,7 +263,9 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
             order = torch.randperm(m, generator=gen)
             for start in range(0, m, cfg.minibatch_size):
                 idx = order[start : start + cfg.minibatch_size]
-                loss, stats = ppo_loss(actor, critic, {k: v[idx] for k, v in flat.items()}, cfg)
+                loss, stats = ppo_loss(
+                    actor, critic, {k: v[idx] for k, v in flat.items()}, cfg
+                )
                 optim.zero_grad()
                 loss.backward()
                 nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
@@ -259,7 +278,9 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
             seen = len(rollout.episodes)
             codes = np.array([e["outcomes"] for e in new])
             metrics["train/success_rate"] = float(np.mean(codes == 1))
-            metrics["train/episode_reward"] = float(np.mean([e["returns"] for e in new]))
+            metrics["train/episode_reward"] = float(
+                np.mean([e["returns"] for e in new])
+            )
             pbar.set_postfix(succ=f"{metrics['train/success_rate']:.2f}")
         metrics["time/fps"] = frames / (time.perf_counter() - t_start)
         logger.log(metrics, frames)
@@ -277,7 +298,9 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         "hidden": cfg.hidden,
         "obs_transform": cfg.obs_transform,
         "state_dict": {k: v.detach().clone() for k, v in actor.state_dict().items()},
-        "critic_state_dict": {k: v.detach().clone() for k, v in critic.state_dict().items()},
+        "critic_state_dict": {
+            k: v.detach().clone() for k, v in critic.state_dict().items()
+        },
         "frames": frames,
         "updates": iterations,
         "episodes": len(rollout.episodes),
@@ -286,7 +309,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         "fps": frames / train_seconds,
         "torch_version": str(torch.__version__),
     }
-    final = {}
+    final: dict[str, float] = {}
     if cfg.eval_episodes:
         s = summarise_team(
             evaluate_team(
@@ -297,9 +320,19 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
                 **env_fields,
             )
         )
-        final = {"eval/success_rate": s["success_rate"], "eval/team_success": s["team_success"]}
+        final = {
+            "eval/success_rate": s["success_rate"],
+            "eval/team_success": s["team_success"],
+        }
         ckpt["final_eval"] = final
-    logger.log({**final, "time/train_seconds": train_seconds, "time/fps": ckpt["fps"]}, frames)
+    logger.log(
+        {
+            **final,
+            "time/train_seconds": train_seconds,
+            "time/fps": frames / train_seconds,
+        },
+        frames,
+    )
     logger.close()
     if cfg.out:
         save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
@@ -313,7 +346,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     cfg = dataclass_from_args(MARLPPOConfig, parser.parse_args(argv))
     ckpt = train(cfg)
     print(
-        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in {ckpt['train_seconds']:.0f} s "
+        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in "
+        f"{ckpt['train_seconds']:.0f} s "
         f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
     )
     return 0

@@ -27,6 +27,7 @@ and Ray options as :mod:`baselines.runner`::
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import sqlite3
 import sys
@@ -125,8 +126,11 @@ class MARLPreset:
         return list(seen)
 
     def ddqn_setup_for(self, test_team: str) -> Setup:
-        """The single learner deployed on ``test_team``: trained on its setup if a
-        training team has it, else on the largest training setup it extends."""
+        """The setup of the single learner deployed on ``test_team``.
+
+        The test team's own setup if a training team has it, else the largest
+        training setup it extends.
+        """
         target = Team.parse(test_team).setup
         setups = sorted({Team.parse(t).setup for t in self.teams})
         if target in setups:
@@ -153,7 +157,12 @@ MARL_PRESETS: dict[str, MARLPreset] = {
         teammates=("fl-orca", "goal-orca"),
         extra_tests=("5x2/k1/random",),
         value=_VALUE_TINY,
-        ppo={"total_frames": 400, "frames_per_batch": 200, "epochs": 1, "eval_episodes": 0},
+        ppo={
+            "total_frames": 400,
+            "frames_per_batch": 200,
+            "epochs": 1,
+            "eval_episodes": 0,
+        },
         ddqn={**_VALUE_TINY, "eval_every": 10_000},
     ),
     "marl": MARLPreset(  # ~40 minutes on 2 cores with --workers 2
@@ -214,14 +223,18 @@ def connect(db: str | Path) -> sqlite3.Connection:
 
     con = connect_runs(db)
     cols = ", ".join(f"{n} {t}" for n, t in COLUMNS)
-    con.execute(f"CREATE TABLE IF NOT EXISTS marl_runs ({cols}, UNIQUE ({', '.join(KEY)}))")
+    con.execute(
+        f"CREATE TABLE IF NOT EXISTS marl_runs ({cols}, UNIQUE ({', '.join(KEY)}))"
+    )
     con.commit()
     return con
 
 
 def done_keys(con: sqlite3.Connection, preset: str) -> set[tuple[Any, ...]]:
     """Keys of the rows of ``preset`` already there."""
-    cur = con.execute(f"SELECT {', '.join(KEY)} FROM marl_runs WHERE preset = ?", (preset,))
+    cur = con.execute(
+        f"SELECT {', '.join(KEY)} FROM marl_runs WHERE preset = ?", (preset,)
+    )
     return {tuple(r) for r in cur}
 
 
@@ -284,16 +297,23 @@ class MARLTask:
 
 def eval_seed(preset: MARLPreset, repetition: int, test: str, teammates: str) -> int:
     """The first episode seed of a test: shared by every policy (common numbers)."""
-    return derive_seed("marl-eval", preset.seed, repetition, test, teammates) % 1_000_000_000
+    return (
+        derive_seed("marl-eval", preset.seed, repetition, test, teammates)
+        % 1_000_000_000
+    )
 
 
 def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[MARLTask]:
     """Missing tasks, repetition by repetition (rep 0 of everything first)."""
     tasks = []
 
-    def missing(policy: str, train: str, rep: int, tests: Iterable[tuple[str, str]]) -> tuple:
+    def missing(
+        policy: str, train: str, rep: int, tests: Iterable[tuple[str, str]]
+    ) -> tuple:
         return tuple(
-            (t, c) for t, c in tests if (preset.name, policy, train, rep, t, c) not in done
+            (t, c)
+            for t, c in tests
+            if (preset.name, policy, train, rep, t, c) not in done
         )
 
     for rep in range(preset.repetitions):
@@ -310,9 +330,15 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[MARL
                             repetition=rep,
                             tests=tests,
                             episodes=preset.episodes,
-                            seed=derive_seed("marl-train", preset.seed, algo, team, rep),
-                            overrides=dict(preset.value if algo in VALUE_ALGOS else preset.ppo),
-                            checkpoint=str(out / "checkpoints" / f"{algo}-{slug}-r{rep}.pt"),
+                            seed=derive_seed(
+                                "marl-train", preset.seed, algo, team, rep
+                            ),
+                            overrides=dict(
+                                preset.value if algo in VALUE_ALGOS else preset.ppo
+                            ),
+                            checkpoint=str(
+                                out / "checkpoints" / f"{algo}-{slug}-r{rep}.pt"
+                            ),
                         )
                     )
         all_tests = preset.all_tests()
@@ -332,9 +358,13 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[MARL
                             repetition=rep,
                             tests=tests,
                             episodes=preset.episodes,
-                            seed=derive_seed("marl-train", preset.seed, "ddqn", train, rep),
+                            seed=derive_seed(
+                                "marl-train", preset.seed, "ddqn", train, rep
+                            ),
                             overrides=dict(preset.ddqn),
-                            checkpoint=str(out / "checkpoints" / f"ddqn-{setup.name}-r{rep}.pt"),
+                            checkpoint=str(
+                                out / "checkpoints" / f"ddqn-{setup.name}-r{rep}.pt"
+                            ),
                         )
                     )
         for name in preset.comparisons:
@@ -376,25 +406,43 @@ def _trained(task: MARLTask) -> tuple[dict[str, Any], bool]:
         from baselines.marl_value import train as train_value
 
         ckpt = train_value(
-            MARLValueConfig(**{**task.overrides, **common, "algo": task.policy, "team": task.train_team})
+            MARLValueConfig(
+                **{
+                    **task.overrides,
+                    **common,
+                    "algo": task.policy,
+                    "team": task.train_team,
+                }
+            )
         )
     elif task.policy in PPO_ALGOS:
         from baselines.marl_ppo import MARLPPOConfig
         from baselines.marl_ppo import train as train_ppo
 
         ckpt = train_ppo(
-            MARLPPOConfig(**{**task.overrides, **common, "algo": task.policy, "team": task.train_team})
+            MARLPPOConfig(
+                **{
+                    **task.overrides,
+                    **common,
+                    "algo": task.policy,
+                    "team": task.train_team,
+                }
+            )
         )
     else:  # the single-learner DDQN among scripted robots
         from baselines.ddqn import DDQNConfig
         from baselines.ddqn import train as train_ddqn
 
         setup = Team.parse(task.train_team).setup
-        ckpt = train_ddqn(DDQNConfig(**{**task.overrides, **common, "setup": setup.name}))
+        ckpt = train_ddqn(
+            DDQNConfig(**{**task.overrides, **common, "setup": setup.name})
+        )
     return ckpt, True
 
 
-def _policy(task: MARLTask, ckpt: dict[str, Any] | None, seed: int) -> TeamPolicy | None:
+def _policy(
+    task: MARLTask, ckpt: dict[str, Any] | None, seed: int
+) -> TeamPolicy | None:
     """The team policy of a test (``None``: the scripted swarm)."""
     if task.policy == "scripted":
         return None
@@ -450,7 +498,10 @@ def run_marl_task(task: MARLTask, seeds: dict[tuple[str, str], int]) -> dict[str
                 "repetition": task.repetition,
                 "test_team": test,
                 "teammates": mates,
-                **{k: s[k] for k in ("episodes", "learner_episodes", "success", "collision")},
+                **{
+                    k: s[k]
+                    for k in ("episodes", "learner_episodes", "success", "collision")
+                },
                 **{k: s[k] for k in ("lost", "captured", "timeout", "team_success")},
                 "mean_steps": s["mean_steps"],
                 "mean_return": s["mean_return"] if policy is not None else None,
@@ -483,7 +534,7 @@ def run_marl_preset(
     max_tasks: int | None = None,
     log: Any = sys.stderr,
 ) -> dict[str, int]:
-    """Run every missing task of ``preset`` (see :func:`baselines.runner.run_preset`)."""
+    """Run every missing task of ``preset`` (as :func:`baselines.runner.run_preset`)."""
     from baselines.runner import _execute_inline, _execute_pool, _execute_ray
 
     out = Path(out)
@@ -517,7 +568,9 @@ def run_marl_preset(
             results = _execute_pool(jobs, workers, run_marl_task)
         inserted = skipped = 0
         t0 = time.perf_counter()
-        by_key = {(t.policy, t.train_team, t.repetition): t for t in plan(preset, set(), out)}
+        by_key = {
+            (t.policy, t.train_team, t.repetition): t for t in plan(preset, set(), out)
+        }
         for i, res in enumerate(results, 1):
             task = res["task"]
             if res["checkpoint"] is not None:
@@ -529,18 +582,23 @@ def run_marl_preset(
                 inserted += ok
                 skipped += not ok
             print(
-                f"[{preset.name}] {i}/{len(tasks)} {task.policy} train={task.train_team} "
+                f"[{preset.name}] {i}/{len(tasks)} {task.policy} "
+                f"train={task.train_team} "
                 f"rep={task.repetition}: {len(res['rows'])} runs "
                 f"({time.perf_counter() - t0:.0f} s)",
                 file=log,
                 flush=True,
             )
-        return {"tasks": len(tasks), "inserted": inserted, "skipped_duplicates": skipped}
+        return {
+            "tasks": len(tasks),
+            "inserted": inserted,
+            "skipped_duplicates": skipped,
+        }
     finally:
         con.close()
 
 
-# -- report ------------------------------------------------------------------------------
+# -- report -----------------------------------------------------------------------
 
 
 @dataclass
@@ -566,7 +624,7 @@ class Pooled:
 
 
 def pool(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str], Pooled]:
-    """(policy, test team, teammates) -> pooled counts, over trainings and repetitions."""
+    """(policy, test team, teammates) -> counts pooled over trainings and reps."""
     out: dict[tuple[str, str, str], Pooled] = defaultdict(Pooled)
     for r in rows:
         c = out[(r["policy"], r["test_team"], r["teammates"])]
@@ -585,7 +643,9 @@ def pool(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str], Pooled]:
 
 def _own_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Trained teams on their own training team only; comparison policies everywhere."""
-    return [r for r in rows if r["policy"] not in ALGOS or r["test_team"] == r["train_team"]]
+    return [
+        r for r in rows if r["policy"] not in ALGOS or r["test_team"] == r["train_team"]
+    ]
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
@@ -594,7 +654,9 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 
     cells = pool(_own_rows(rows))
     policies = [p for p in (*ALGOS, *COMPARISONS) if any(k[0] == p for k in cells)]
-    trained_teams = list(dict.fromkeys(r["train_team"] for r in rows if r["policy"] in ALGOS))
+    trained_teams = list(
+        dict.fromkeys(r["train_team"] for r in rows if r["policy"] in ALGOS)
+    )
     lines: list[str] = []
 
     def pct(x: float) -> str:
@@ -607,8 +669,9 @@ def markdown(rows: list[dict[str, Any]]) -> str:
         lines += [
             f"### {team} (teammates: {TRAIN_TEAMMATES})",
             "",
-            "| policy | success % [99% CI] | vs random p | team success % | collision % "
-            "| lost % | captured % | timeout % | segregated % | contacts/ep | train s |",
+            "| policy | success % [99% CI] | vs random p | team success % "
+            "| collision % | lost % | captured % | timeout % | segregated % "
+            "| contacts/ep | train s |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         rnd = cells.get(("random", team, TRAIN_TEAMMATES))
@@ -624,7 +687,8 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             lines.append(
                 f"| {pol} | {pct(c.rate)} [{pct(lo)}, {pct(hi)}] | {p_str(p)} | "
                 f"{pct(float(np.mean(c.team_success)))} | {pct(c.collision / c.n)} | "
-                f"{pct(c.lost / c.n)} | {pct(c.captured / c.n)} | {pct(c.timeout / c.n)} | "
+                f"{pct(c.lost / c.n)} | {pct(c.captured / c.n)} | "
+                f"{pct(c.timeout / c.n)} | "
                 f"{pct(float(np.mean(c.segregated)))} | {np.mean(c.contacts):.2f} | "
                 f"{train_s} |"
             )
@@ -648,7 +712,9 @@ def markdown(rows: list[dict[str, Any]]) -> str:
                     + " |"
                 )
         lines.append("")
-    extras = [t for t in dict.fromkeys(r["test_team"] for r in rows) if t not in trained_teams]
+    extras = [
+        t for t in dict.fromkeys(r["test_team"] for r in rows) if t not in trained_teams
+    ]
     if extras:
         lines += [
             "### Compositions: trained teams tested on other teams (success %)",
@@ -659,10 +725,20 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             "| --- | --- | " + " | ".join("---" for _ in extras) + " |",
         ]
         for pol in policies:
-            trains = sorted({r["train_team"] for r in rows if r["policy"] == pol and r["test_team"] in extras})
+            trains = sorted(
+                {
+                    r["train_team"]
+                    for r in rows
+                    if r["policy"] == pol and r["test_team"] in extras
+                }
+            )
             for tr in trains:
                 sub = pool(
-                    r for r in rows if r["policy"] == pol and r["train_team"] == tr and r["test_team"] in extras
+                    r
+                    for r in rows
+                    if r["policy"] == pol
+                    and r["train_team"] == tr
+                    and r["test_team"] in extras
                 )
                 lines.append(
                     f"| {pol} | {tr} | "
@@ -695,7 +771,10 @@ def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
     teams = list(dict.fromkeys(r["train_team"] for r in rows if r["policy"] in ALGOS))
     policies = [p for p in (*ALGOS, *COMPARISONS) if any(k[0] == p for k in cells)]
     paths = []
-    for mates, fname in ((TRAIN_TEAMMATES, "marl-success.png"), (None, "marl-adhoc.png")):
+    for mates, fname in (
+        (TRAIN_TEAMMATES, "marl-success.png"),
+        (None, "marl-adhoc.png"),
+    ):
         groups = (
             [(t, TRAIN_TEAMMATES) for t in teams]
             if mates
@@ -710,7 +789,9 @@ def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
         for j, pol in enumerate(policies):
             cs = [cells.get((pol, *g)) for g in groups]
             rate = np.array([c.rate if c else np.nan for c in cs])
-            ci = [wilson_interval(c.success, c.n) if c else (np.nan, np.nan) for c in cs]
+            ci = [
+                wilson_interval(c.success, c.n) if c else (np.nan, np.nan) for c in cs
+            ]
             lo = np.array([x[0] for x in ci])
             hi = np.array([x[1] for x in ci])
             ax.bar(xs + j * width, 100 * rate, width, label=pol)
@@ -728,13 +809,23 @@ def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
         ax.set_ylabel("learner success %")
         ax.set_ylim(0, 105)
         ax.legend(fontsize=6, ncol=3, loc="upper right")
-        ax.set_title("k learners per team" if mates else "ad hoc: other teammates", fontsize=9)
+        ax.set_title(
+            "k learners per team" if mates else "ad hoc: other teammates", fontsize=9
+        )
         fig.tight_layout()
         path = out / fname
-        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+        atomic_write(path, functools.partial(_savefig, fig))
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def _write_text(text: str, tmp: str) -> None:
+    Path(tmp).write_text(text)
+
+
+def _savefig(fig: Any, tmp: str) -> None:
+    fig.savefig(tmp, dpi=120, format="png")
 
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
@@ -744,6 +835,6 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
         return "no MARL results in the database"
     text = markdown(rows)
     out = Path(out)
-    atomic_write(out / "marl-results.md", lambda tmp: Path(tmp).write_text(text))
+    atomic_write(out / "marl-results.md", functools.partial(_write_text, text))
     plot(rows, out)
     return text

@@ -105,7 +105,9 @@ class MARLValueConfig:
             "obs_transform": ("symlog", "none"),
         }.items():
             if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {allowed}: {getattr(self, name)!r}")
+                raise ValueError(
+                    f"{name} must be one of {allowed}: {getattr(self, name)!r}"
+                )
         for name in (
             "total_frames",
             "frames_per_batch",
@@ -130,7 +132,10 @@ class _StateMixer(nn.Module):
         super().__init__()
         self.squash = SymLog()
         self.qmix = QMixer(
-            state_shape=(state_dim,), mixing_embed_dim=embed, n_agents=n_agents, device="cpu"
+            state_shape=(state_dim,),
+            mixing_embed_dim=embed,
+            n_agents=n_agents,
+            device="cpu",
         )
 
     def forward(self, values: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
@@ -185,7 +190,7 @@ def td_loss(
 
 
 def train(cfg: MARLValueConfig) -> dict[str, Any]:
-    """Train one team; return the checkpoint dict (see :func:`policy_from_checkpoint`)."""
+    """Train one team; return its checkpoint (see :func:`policy_from_checkpoint`)."""
     t_start = time.perf_counter()
     # Seed.
     seed_everything(cfg.seed)
@@ -210,7 +215,9 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     elif cfg.algo == "qmix":
         mixer = _StateMixer(state_dim, k, cfg.mixing_embed_dim)
     target_qnet = copy.deepcopy(qnet).requires_grad_(False)
-    target_mixer = copy.deepcopy(mixer).requires_grad_(False) if mixer is not None else None
+    target_mixer = (
+        copy.deepcopy(mixer).requires_grad_(False) if mixer is not None else None
+    )
     params = list(qnet.parameters()) + (list(mixer.parameters()) if mixer else [])
 
     # Exploration: epsilon-greedy per learner, linearly annealed.
@@ -230,7 +237,9 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         return np.where(explore, rng.integers(n_actions, size=k), greedy)
 
     # Replay buffer of team transitions (uniform).
-    buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
+    buffer = ReplayBuffer(
+        storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size
+    )
 
     # Optimiser and logger.
     optim = torch.optim.Adam(params, lr=cfg.lr)
@@ -239,7 +248,9 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     # Training loop.
     updates, seen = 0, 0
     update_s = 0.0
-    pbar = tqdm(total=cfg.total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}")
+    pbar = tqdm(
+        total=cfg.total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}"
+    )
     while frames < cfg.total_frames:
         n = min(cfg.frames_per_batch, cfg.total_frames - frames)
         t0 = time.perf_counter()
@@ -253,7 +264,9 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         if frames >= cfg.init_random_frames:
             qnet.train()
             for _ in range(cfg.updates_per_batch):
-                loss = td_loss(buffer.sample(), qnet, target_qnet, mixer, target_mixer, cfg.gamma)
+                loss = td_loss(
+                    buffer.sample(), qnet, target_qnet, mixer, target_mixer, cfg.gamma
+                )
                 optim.zero_grad()
                 loss.backward()
                 nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
@@ -265,7 +278,10 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
                     if mixer is not None and target_mixer is not None:
                         target_mixer.load_state_dict(mixer.state_dict())
         update_s += time.perf_counter() - t0
-        metrics = {"train/epsilon": epsilon(frames), "time/collect_fps": n / max(collect_s, 1e-9)}
+        metrics = {
+            "train/epsilon": epsilon(frames),
+            "time/collect_fps": n / max(collect_s, 1e-9),
+        }
         if losses:
             metrics["train/loss"] = float(torch.stack(losses).mean())
         new = rollout.episodes[seen:]
@@ -273,8 +289,13 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
             seen = len(rollout.episodes)
             codes = np.array([e["outcomes"] for e in new])
             metrics["train/success_rate"] = float(np.mean(codes == 1))
-            metrics["train/episode_reward"] = float(np.mean([e["returns"] for e in new]))
-            pbar.set_postfix(succ=f"{metrics['train/success_rate']:.2f}", eps=f"{epsilon(frames):.2f}")
+            metrics["train/episode_reward"] = float(
+                np.mean([e["returns"] for e in new])
+            )
+            pbar.set_postfix(
+                succ=f"{metrics['train/success_rate']:.2f}",
+                eps=f"{epsilon(frames):.2f}",
+            )
         metrics["time/fps"] = frames / (time.perf_counter() - t_start)
         logger.log(metrics, frames)
     pbar.close()
@@ -292,7 +313,9 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         "obs_transform": cfg.obs_transform,
         "state_dict": {k_: v.detach().clone() for k_, v in qnet.state_dict().items()},
         "mixer_state_dict": (
-            {k_: v.detach().clone() for k_, v in mixer.state_dict().items()} if mixer else {}
+            {k_: v.detach().clone() for k_, v in mixer.state_dict().items()}
+            if mixer
+            else {}
         ),
         "frames": frames,
         "updates": updates,
@@ -302,7 +325,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         "fps": frames / train_seconds,
         "torch_version": str(torch.__version__),
     }
-    final = {}
+    final: dict[str, float] = {}
     if cfg.eval_episodes:
         s = summarise_team(
             evaluate_team(
@@ -313,9 +336,19 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
                 **env_fields,
             )
         )
-        final = {"eval/success_rate": s["success_rate"], "eval/team_success": s["team_success"]}
+        final = {
+            "eval/success_rate": s["success_rate"],
+            "eval/team_success": s["team_success"],
+        }
         ckpt["final_eval"] = final
-    logger.log({**final, "time/train_seconds": train_seconds, "time/fps": ckpt["fps"]}, frames)
+    logger.log(
+        {
+            **final,
+            "time/train_seconds": train_seconds,
+            "time/fps": frames / train_seconds,
+        },
+        frames,
+    )
     logger.close()
     if cfg.out:
         save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
@@ -333,7 +366,11 @@ class TeamGreedyPolicy:
     """
 
     def __init__(
-        self, net: nn.Module, observation: str = "paper", mode: str = "greedy", seed: int = 0
+        self,
+        net: nn.Module,
+        observation: str = "paper",
+        mode: str = "greedy",
+        seed: int = 0,
     ) -> None:
         if mode not in ("greedy", "sample"):
             raise ValueError(f"mode must be greedy or sample: {mode!r}")
@@ -364,17 +401,25 @@ def policy_from_checkpoint(
     if ckpt.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"not a {CHECKPOINT_FORMAT} checkpoint: {ckpt.get('format')}")
     net = build_qnet(
-        ckpt["obs_size"], ckpt["n_actions"], _hidden(ckpt["hidden"]), ckpt["obs_transform"]
+        ckpt["obs_size"],
+        ckpt["n_actions"],
+        _hidden(ckpt["hidden"]),
+        ckpt["obs_transform"],
     )
     net.load_state_dict(ckpt["state_dict"])
     return TeamGreedyPolicy(
-        net, ckpt["config"]["observation"], mode or ckpt.get("eval_mode", "greedy"), seed
+        net,
+        ckpt["config"]["observation"],
+        mode or ckpt.get("eval_mode", "greedy"),
+        seed,
     )
 
 
 def load_policy(path: str | Path) -> TeamGreedyPolicy:
     """Load a MARL checkpoint (``weights_only=True``) as a team policy."""
-    return policy_from_checkpoint(torch.load(path, map_location="cpu", weights_only=True))
+    return policy_from_checkpoint(
+        torch.load(path, map_location="cpu", weights_only=True)
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -384,7 +429,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     cfg = dataclass_from_args(MARLValueConfig, parser.parse_args(argv))
     ckpt = train(cfg)
     print(
-        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in {ckpt['train_seconds']:.0f} s "
+        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in "
+        f"{ckpt['train_seconds']:.0f} s "
         f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
     )
     return 0

@@ -591,7 +591,9 @@ def _main_marl(args: argparse.Namespace) -> int:
         ray_address=args.ray,
         max_tasks=args.max_tasks,
     )
-    print(f"[{preset.name}] {stats} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    print(
+        f"[{preset.name}] {stats} in {time.perf_counter() - t0:.0f} s", file=sys.stderr
+    )
     if not args.no_report:
         print(report(db, out, preset=preset.name))
     return 0
@@ -612,8 +614,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--preset",
         default="quick",
         choices=sorted(PRESETS) + sorted(MARL_PRESETS),
-        help="single-learner grids: " + ", ".join(sorted(PRESETS))
-        + "; multi-agent studies (baselines.marl_study): " + ", ".join(sorted(MARL_PRESETS)),
+        help="single-learner grids: "
+        + ", ".join(sorted(PRESETS))
+        + "; multi-agent studies (baselines.marl_study): "
+        + ", ".join(sorted(MARL_PRESETS)),
     )
     parser.add_argument("--out", default=None, help="output folder (results/PRESET)")
     parser.add_argument("--db", default=None, help="SQLite path (OUT/segswarm.sqlite)")

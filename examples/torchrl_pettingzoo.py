@@ -5,6 +5,8 @@
 ``use_mask=True`` because learners leave ``env.agents`` when they finish;
 ``done_on_any=False`` so the episode goes on until every learner is done;
 ``return_state=True`` adds the global ``state()`` for centralised critics.
+``--finished-agents stay`` keeps a fixed agent count instead: a finished learner
+stays, frozen, and ``("learner", "info", "active")`` says which ones still act.
 Needs the ``train`` extra (torch, torchrl).
 """
 
@@ -17,7 +19,9 @@ from torchrl.envs.utils import check_env_specs
 import segswarm
 
 
-def make_env(groups: int, robots: int, learners: int, max_steps: int) -> object:
+def make_env(
+    groups: int, robots: int, learners: int, max_steps: int, finished: str = "leave"
+) -> object:
     """The segswarm ParallelEnv as a torchrl env (one group "learner")."""
     return PettingZooWrapper(
         segswarm.parallel_env(
@@ -25,6 +29,7 @@ def make_env(groups: int, robots: int, learners: int, max_steps: int) -> object:
             robots_per_group=robots,
             n_learners=learners,
             max_steps=max_steps,
+            finished_agents=finished,
         ),
         use_mask=True,
         done_on_any=False,
@@ -38,8 +43,20 @@ def main(argv: list[str] | None = None) -> object:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--learners", type=int, default=2, help="learning robots")
     p.add_argument("--steps", type=int, default=20, help="rollout length")
+    p.add_argument(
+        "--finished-agents",
+        default="leave",
+        choices=("leave", "stay"),
+        help="what a finished learner becomes",
+    )
     args = p.parse_args(argv)
-    env = make_env(args.groups, args.robots_per_group, args.learners, args.max_steps)
+    env = make_env(
+        args.groups,
+        args.robots_per_group,
+        args.learners,
+        args.max_steps,
+        args.finished_agents,
+    )
     check_env_specs(env, seed=args.seed)
     rollout = env.rollout(args.steps)
     print(rollout)

@@ -1,4 +1,4 @@
-"""Learners that finish at different steps: PettingZoo's "leave" and the fixed-count "stay".
+"""Learners finishing at different steps: PettingZoo's "leave" and fixed-count "stay".
 
 A constructed scene makes learner_0 lost at its first step while learner_1 goes on
 with its group; the two modes must then differ only in what the dicts report.
@@ -62,11 +62,11 @@ def test_leave_removes_the_finished_learner():
 
 def test_stay_freezes_the_finished_learner():
     env, out = run("stay")
-    (obs0, rew0, term0, trunc0, info0), agents, _ = out[0]
+    (obs0, rew0, _, _, info0), agents, _ = out[0]
     assert agents == env.possible_agents
     assert info0["learner_0"]["outcome"] == LOST and rew0["learner_0"] == -1.0
     assert info0["learner_0"]["active"] == 1 and info0["learner_1"]["active"] == 1
-    for (obs, rew, term, trunc, info), agents, _ in out[1:]:
+    for (obs, rew, term, trunc, info), _agents, _ in out[1:]:
         assert set(obs) == set(env.possible_agents)
         np.testing.assert_array_equal(obs["learner_0"], obs0["learner_0"])
         assert rew["learner_0"] == 0.0

@@ -70,7 +70,17 @@ def test_rollout_masks_a_learner_after_it_finishes(staggered):
     data, roll = staggered
     active, nxt = data["active"], data["next"]
     # Episode 1: rows 0-5 (max_steps=6); episode 2 starts at row 6, same scene.
-    assert active[:, 0].tolist() == [True, False, False, False, False, False, True, False, False]
+    assert active[:, 0].tolist() == [
+        True,
+        False,
+        False,
+        False,
+        False,
+        False,
+        True,
+        False,
+        False,
+    ]
     assert active[:6, 1].all() and active[6:, 1].all()
     assert nxt["terminated"][0, 0] and nxt["reward"][0, 0] == -1.0
     assert torch.all(nxt["reward"][1:6, 0] == 0)
@@ -94,9 +104,13 @@ def test_q_targets_stop_at_each_learners_end():
     assert ind[2, 1] == pytest.approx(1.0)
     # VDN: team reward of the active learners + the sum of those that go on.
     vdn = q_targets(reward, terminated, active, nv, g, mixer=lambda v: v.sum(-1))
-    assert vdn.tolist() == pytest.approx([-0.999 + 0.5 * 2.0, 0.001 + 0.5 * 3.0, 1.0], abs=1e-6)
+    assert vdn.tolist() == pytest.approx(
+        [-0.999 + 0.5 * 2.0, 0.001 + 0.5 * 3.0, 1.0], abs=1e-6
+    )
     # A mixer with a bias must not bootstrap when nobody goes on (row 2).
-    biased = q_targets(reward, terminated, active, nv, g, mixer=lambda v: v.sum(-1) + 100)
+    biased = q_targets(
+        reward, terminated, active, nv, g, mixer=lambda v: v.sum(-1) + 100
+    )
     assert biased[2] == pytest.approx(1.0)
     assert biased[0] == pytest.approx(-0.999 + 0.5 * 102.0, abs=1e-5)
 
@@ -112,7 +126,9 @@ def test_masked_gae_matches_hand_returns_and_does_not_cross_episodes():
     nval = np.zeros((5, 2), np.float32)  # V(next) = V(row t + 1) = 0 ...
     nval[4] = 10.0  # ... except past the batch cut, where it bootstraps
     adv, ret = masked_gae(reward, value, nval, term, active, nact, g, lam)
-    assert ret[:, 0].tolist() == pytest.approx([1.0, 0.0, 0.0, 3 + g * (5 + g * 10), 5 + g * 10])
+    assert ret[:, 0].tolist() == pytest.approx(
+        [1.0, 0.0, 0.0, 3 + g * (5 + g * 10), 5 + g * 10]
+    )
     assert ret[:, 1].tolist() == pytest.approx(
         [1 + g * (1 + g * 2), 1 + g * 2, 2.0, 4 + g * (6 + g * 10), 6 + g * 10]
     )
@@ -147,7 +163,9 @@ def test_td_loss_ignores_everything_a_finished_learner_reports(staggered, algo):
     junk["action"][off, 0] = 7
     junk["next", "reward"][off, 0] = 123.0
     assert off.any()
-    assert float(td_loss(junk, qnet, tq, mixer, tmixer, 0.99)) == pytest.approx(float(base))
+    assert float(td_loss(junk, qnet, tq, mixer, tmixer, 0.99)) == pytest.approx(
+        float(base)
+    )
 
 
 def test_scripted_rules_agree_with_the_env_on_learners():
@@ -201,7 +219,10 @@ def test_value_methods_train_save_and_act(algo, tmp_path):
     policy = load_policy(tmp_path / "checkpoint.pt")
     act = policy(np.zeros((2, 16), np.float32))
     assert act.shape == (2,) and set(act.tolist()) <= set(range(9))
-    names = {line.split(",")[1] for line in (tmp_path / "metrics.csv").read_text().split()[1:]}
+    names = {
+        line.split(",")[1]
+        for line in (tmp_path / "metrics.csv").read_text().split()[1:]
+    }
     assert {"train/loss", "time/fps"} <= names
 
 
@@ -234,7 +255,9 @@ def test_ppo_methods_train_save_and_act(algo, tmp_path):
     policy = load_policy(tmp_path / "checkpoint.pt")
     s = summarise_team(evaluate_team(policy, Team.parse("5x2/k2"), 2, seed=0))
     assert s["learner_episodes"] == 4
-    assert sum(s[k] for k in ("success", "collision", "lost", "captured", "timeout")) == 4
+    assert (
+        sum(s[k] for k in ("success", "collision", "lost", "captured", "timeout")) == 4
+    )
 
 
 def test_goal_seeking_team_is_scored_per_learner():

@@ -67,6 +67,14 @@ def test_torchrl_check_env_specs():
     assert "state" in rollout
 
 
+def test_torchrl_fixed_agent_count():
+    pytest.importorskip("torchrl", reason="torchrl is in the train extra")
+    rollout = load("torchrl_pettingzoo").main(
+        [*SMALL, "--steps", "8", "--finished-agents", "stay"]
+    )
+    assert ("next", "learner", "info", "active") in rollout.keys(include_nested=True)
+
+
 def test_supersuit_wrappers():
     pytest.importorskip("supersuit", reason="pip install supersuit")
     stacked, vec_shape = load("supersuit_wrappers").main([*SMALL, "--stack", "3"])
