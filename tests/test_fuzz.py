@@ -26,6 +26,7 @@ FIELDS = {
     "max_steps": st.integers(-1, 50),
     "scripted_policy": st.sampled_from(["fl-orca", "goal-orca", "boids"]),
     "spawn_radius": st.one_of(st.none(), st.floats(-1, 10)),
+    "finished_agents": st.sampled_from(["leave", "stay", "freeze"]),
     "bogus_key": st.integers(),
 }
 
@@ -87,9 +88,10 @@ actions = st.one_of(
     options=option_values,
     seed=st.integers(0, 2**16),
     acts=st.lists(actions, max_size=6),
+    finished=st.sampled_from(["leave", "stay"]),
 )
-def test_env_fuzz(options, seed, acts):
-    env = segswarm.parallel_env(**SMALL)
+def test_env_fuzz(options, seed, acts, finished):
+    env = segswarm.parallel_env(**SMALL, finished_agents=finished)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -102,3 +102,19 @@ def test_interrupted_study_resumes_with_every_row_once(tmp_path, capsys):
     assert (tmp_path / "marl-results.md").read_text() == text
     assert (tmp_path / "marl-success.png").stat().st_size > 1000
     assert set(ALGOS) >= set(TINY.algos)
+
+
+def test_ray_path_returns_learners_to_the_driver(tmp_path, monkeypatch):
+    import sys
+
+    import baselines.marl_value  # noqa: F401 - torchrl probes for ray at import
+    from tests.baselines.test_runner import FakeRay
+
+    fake = FakeRay()
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    db = tmp_path / "s.sqlite"
+    run_marl_preset(TINY, tmp_path, db=db, workers=0, ray_address="auto", max_tasks=1)
+    assert fake.address == "auto" and fake.cpus == 1
+    # The remote task had no checkpoint path: the driver saved what it returned.
+    assert (tmp_path / "checkpoints" / "iql-5x2_k2_one-per-group-r0.pt").exists()
+    assert {r["policy"] for r in read_rows(db)} == {"iql"}
