@@ -39,6 +39,7 @@ from baselines.common import Setup
 from segswarm.config import LEARNER_PLACEMENTS
 from segswarm.env import CAPTURED, COLLISION, LOST, SUCCESS, TIMEOUT
 from segswarm.sim.metrics import is_segregated
+from segswarm.sim.sensing import _sector  # the env's sector rule, boundaries included
 
 TeamPolicy = Callable[[np.ndarray], np.ndarray]
 
@@ -338,7 +339,10 @@ def evaluate_team(
     """Run ``policy(obs (k, d)) -> actions (k,)`` for ``episodes`` seeded episodes.
 
     Episode i resets with ``seed + i``: every policy faces the same scenes and
-    seats. ``fields`` override env config fields (sensing, teammates' policy...).
+    seats. A stochastic policy with a ``reseed(seed)`` method is reseeded with
+    the episode's seed, so its draws in an episode do not depend on the length
+    of the episodes before. ``fields`` override env config fields (sensing,
+    teammates' policy...).
     """
     env = make_team_env(team, **fields)
     agents = env.possible_agents
@@ -346,6 +350,8 @@ def evaluate_team(
     try:
         for i in range(episodes):
             obs, _ = env.reset(seed=seed + i)
+            if hasattr(policy, "reseed"):
+                policy.reseed(seed + i)
             ret = np.zeros(len(agents))
             steps = seg = 0
             info: dict[str, Any] = {}
@@ -401,10 +407,7 @@ def scripted_outcomes(
             out[j] = COLLISION
         elif not np.any(near & (groups == g)):
             rel = pos[near & (groups != g)] - pos[r]
-            ang = np.arctan2(rel[:, 1], rel[:, 0])
-            sectors = np.unique(
-                np.floor((ang + math.pi) / (2 * math.pi / q)).astype(int) % q
-            )
+            sectors = {_sector(float(x), float(y), q) for x, y in rel}
             out[j] = CAPTURED if len(sectors) >= math.ceil(q / 2) else LOST
         else:
             mine = groups == g
@@ -421,7 +424,9 @@ def evaluate_scripted(
     For each seed the team env is reset to draw the scene and the learners'
     seats; a swarm with no learner then starts from that scene, and the robots
     in those seats are scored by :func:`scripted_outcomes` each step until each
-    one's first outcome (or the timeout). Returns are not defined (0).
+    one's first outcome (or the timeout). The swarm's generator starts where
+    the team env's does after its reset, so the scripted robots' noise begins
+    alike. Returns are not defined (0).
     """
     seat_env = make_team_env(team, **fields)
     env = segswarm.parallel_env(
@@ -432,6 +437,21 @@ def evaluate_scripted(
             "learner_placement": "random",
         }
     )
+    out = []
+    try:
+        out = _score_scripted(seat_env, env, episodes, seed)
+    finally:
+        seat_env.close()
+        env.close()
+    return out
+
+
+def _score_scripted(
+    seat_env: segswarm.SegregationEnv,
+    env: segswarm.SegregationEnv,
+    episodes: int,
+    seed: int,
+) -> list[TeamEpisode]:
     out = []
     for i in range(episodes):
         seat_env.reset(seed=seed + i)
@@ -444,6 +464,7 @@ def evaluate_scripted(
                 "goals": seat_env.goals,
             },
         )
+        env.np_random.bit_generator.state = seat_env.np_random.bit_generator.state
         result = np.zeros(len(robots), dtype=np.int64)
         running = np.ones(len(robots), dtype=bool)
         steps = seg = 0
@@ -470,8 +491,10 @@ def evaluate_scripted(
 
 def summarise_team(records: Sequence[TeamEpisode]) -> dict[str, Any]:
     """Outcome counts over learner-episodes, the team success rate, swarm means."""
-    codes = np.array([r.outcomes for r in records], dtype=np.int64).reshape(
-        len(records), -1
+    codes = (
+        np.array([r.outcomes for r in records], dtype=np.int64)
+        if records
+        else np.zeros((0, 0), dtype=np.int64)
     )
     n = codes.size
     out: dict[str, Any] = {"episodes": len(records), "learner_episodes": int(n)}

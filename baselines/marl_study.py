@@ -172,9 +172,10 @@ MARL_PRESETS: dict[str, MARLPreset] = {
             "5x2/k4/one-per-group",
             "5x3/k3/one-per-group",
             "5x2/k5/one-group",
+            "5x2/k10/random",  # the whole swarm learns
         ),
         algos=ALGOS,
-        repetitions=2,
+        repetitions=3,
         episodes=50,
         extra_tests=("5x2/k1/random", "10x2/k2/one-per-group"),
         value={"total_frames": 40_000, "eval_episodes": 0},
@@ -337,7 +338,9 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[MARL
                                 preset.value if algo in VALUE_ALGOS else preset.ppo
                             ),
                             checkpoint=str(
-                                out / "checkpoints" / f"{algo}-{slug}-r{rep}.pt"
+                                out
+                                / "checkpoints"
+                                / f"{preset.name}-{algo}-{slug}-r{rep}.pt"
                             ),
                         )
                     )
@@ -363,7 +366,9 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[MARL
                             ),
                             overrides=dict(preset.ddqn),
                             checkpoint=str(
-                                out / "checkpoints" / f"ddqn-{setup.name}-r{rep}.pt"
+                                out
+                                / "checkpoints"
+                                / f"{preset.name}-ddqn-{setup.name}-r{rep}.pt"
                             ),
                         )
                     )
@@ -396,11 +401,25 @@ def _load(path: str | None) -> dict[str, Any] | None:
 
 
 def _trained(task: MARLTask) -> tuple[dict[str, Any], bool]:
-    """The task's checkpoint: preloaded, loaded, or trained now (then saved)."""
+    """The task's checkpoint: preloaded, loaded, or trained now (then saved).
+
+    A checkpoint on disk is reused only if it was trained with this task's
+    seed and config overrides; anything else is an error, not a silent reuse.
+    """
+    common = {"seed": task.seed, "progress": False, "tensorboard": False}
     ckpt = task.preloaded or _load(task.checkpoint)
     if ckpt is not None:
+        cfg = ckpt.get("config", {})
+        want = {**task.overrides, "seed": task.seed}
+        if task.policy != "ddqn":
+            want.update(algo=task.policy, team=task.train_team)
+        bad = {k: (cfg.get(k), v) for k, v in want.items() if cfg.get(k) != v}
+        if bad:
+            raise ValueError(
+                f"checkpoint {task.checkpoint} was trained with other settings "
+                f"(field: (saved, wanted)) {bad}: delete it or use another --out"
+            )
         return ckpt, False
-    common = {"seed": task.seed, "progress": False, "tensorboard": False}
     if task.policy in VALUE_ALGOS:
         from baselines.marl_value import MARLValueConfig
         from baselines.marl_value import train as train_value
@@ -483,7 +502,12 @@ def run_marl_task(task: MARLTask, seeds: dict[tuple[str, str], int]) -> dict[str
         t0 = time.perf_counter()
         seed = seeds[(test, mates)]
         team = Team.parse(test)
-        fields = TEAMMATES[mates]
+        fields = dict(TEAMMATES[mates])
+        if ckpt is not None:  # test under the sensing and observation it trained on
+            fields.update(
+                sensing=ckpt["config"]["sensing"],
+                observation=ckpt["config"]["observation"],
+            )
         policy = _policy(task, ckpt, derive_seed("act", task.seed, test, mates))
         if policy is None:
             records = evaluate_scripted(team, task.episodes, seed=seed, **fields)

@@ -120,6 +120,8 @@ class MARLValueConfig:
                 raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
         if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
             raise ValueError("need 0 <= eps_end <= eps_start <= 1")
+        if not 0.0 < self.eps_fraction <= 1.0:
+            raise ValueError(f"eps_fraction must be in (0, 1]: got {self.eps_fraction}")
         if not 0.0 < self.gamma <= 1.0:
             raise ValueError(f"gamma must be in (0, 1]: got {self.gamma}")
         _hidden(self.hidden)
@@ -378,6 +380,10 @@ class TeamGreedyPolicy:
         self.observation = observation
         self.mode = mode
         self._gen = torch.Generator().manual_seed(seed)
+
+    def reseed(self, seed: int) -> None:
+        """Restart the sampling generator (evaluation calls it per episode)."""
+        self._gen.manual_seed(seed)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Actions for every row of ``obs``."""

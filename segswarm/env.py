@@ -57,9 +57,13 @@ All learners are truncated at `max_steps`. A finished learner leaves `env.agents
 and its robot is handed to the scripted policy. With `finished_agents="stay"` (a
 fixed agent count, for algorithms that need one) it stays in `env.agents` and in
 every step's dicts, frozen: its last observation, reward 0, its done flags held,
-its actions ignored, `infos[agent]["active"]` 0 (1 while it acts); its robot goes
-scripted all the same, so both modes give the same trajectories. `env.agents` is
-empty once the episode is over, in both modes. `infos[agent]["outcome"]`:
+its actions ignored, `infos[agent]["active"]` 0 (1 while it acts), the swarm-wide
+infos current; its robot goes scripted all the same, so both modes give the same
+trajectories. `env.agents` is empty once the episode is over, in both modes.
+"stay" is parallel-only (`segswarm.env()` refuses it) and by design does not
+follow PettingZoo's "done agents leave `agents`" rule; under torchrl's
+`PettingZooWrapper` its `mask` stays true for frozen learners: mask with
+`("learner", "info", "active")` instead. `infos[agent]["outcome"]`:
 0 running, 1 success, 2 collision, 3 lost, 4 captured, 5 timeout.
 
 Infos (the same numeric keys at reset and every step): `outcome`,
@@ -410,8 +414,15 @@ class SegregationEnv(ParallelEnv):
 
         A learner that finished at this step reports as usual (``active`` 1) and
         is frozen; one that finished earlier repeats its frozen observation, done
-        flags and info with reward 0 and ``active`` 0.
+        flags and own info (outcome, distances, robot) with reward 0 and
+        ``active`` 0; the swarm-wide info keys are this step's.
         """
+        swarm: dict[str, int] = {}
+        if len(live) < len(self.possible_agents):
+            swarm = {
+                "swarm_segregated": self._swarm_segregated(),
+                "collisions_so_far": int(self.collisions_so_far),
+            }
         for a in live:
             infos[a]["active"] = 1
             if terms[a] or truncs[a]:
@@ -422,7 +433,7 @@ class SegregationEnv(ParallelEnv):
                 vals = (obs[a], rewards[a], terms[a], truncs[a], infos[a])
             else:
                 o, te, tr, inf = self._frozen[a]
-                vals = (o.copy(), 0.0, te, tr, {**inf, "active": 0})
+                vals = (o.copy(), 0.0, te, tr, {**inf, **swarm, "active": 0})
             for d, v in zip(out, vals, strict=True):
                 d[a] = v  # type: ignore[index]
         self.agents = [] if self._episode_over else list(self.possible_agents)
@@ -682,13 +693,7 @@ class SegregationEnv(ParallelEnv):
     ) -> dict[str, dict[str, Any]]:
         if not agents:
             return {}
-        w = self._require_world()
-        s = self._seg_sample
-        seg = int(
-            is_segregated(w.positions[s], self._groups[s], self.config.n_groups)
-            if s is not None
-            else is_segregated(w.positions, self._groups, self.config.n_groups)
-        )
+        seg = self._swarm_segregated()
         gdist = self._gdist
         out = {}
         for a in agents:
@@ -703,6 +708,15 @@ class SegregationEnv(ParallelEnv):
                 "robot_index": r,
             }
         return out
+
+    def _swarm_segregated(self) -> int:
+        w = self._require_world()
+        s = self._seg_sample
+        return int(
+            is_segregated(w.positions[s], self._groups[s], self.config.n_groups)
+            if s is not None
+            else is_segregated(w.positions, self._groups, self.config.n_groups)
+        )
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle everything but the render window."""
@@ -758,8 +772,19 @@ def env(
     render_mode: str | None = None,
     **fields: Any,
 ) -> Any:
-    """The AEC form, ``parallel_to_aec(parallel_env(...))``."""
-    return parallel_to_aec(parallel_env(config, render_mode=render_mode, **fields))
+    """The AEC form, ``parallel_to_aec(parallel_env(...))``.
+
+    ``finished_agents="stay"`` is parallel-only: PettingZoo's AEC conversion
+    expects done agents to leave ``agents``.
+    """
+    par = parallel_env(config, render_mode=render_mode, **fields)
+    if par.config.finished_agents == "stay":
+        raise ValueError(
+            "finished_agents='stay' is for the parallel API only (PettingZoo's AEC "
+            "conversion needs done agents to leave env.agents): use "
+            "segswarm.parallel_env(...), or finished_agents='leave'"
+        )
+    return parallel_to_aec(par)
 
 
 __all__ = ["INFO_KEYS", "OUTCOMES", "SegregationEnv", "env", "parallel_env"]

@@ -81,6 +81,19 @@ def test_stay_freezes_the_finished_learner():
     assert env.live_agents == []
 
 
+def test_stay_keeps_swarm_wide_infos_current():
+    _, out = run("stay")
+    for (_, _, _, _, info), _, _ in out[1:]:
+        frozen, live = info["learner_0"], info["learner_1"]
+        for key in ("swarm_segregated", "collisions_so_far"):
+            assert frozen[key] == live[key]
+
+
+def test_stay_is_parallel_only():
+    with pytest.raises(ValueError, match="parallel API only"):
+        segswarm.env(n_learners=2, finished_agents="stay")
+
+
 def test_stay_still_requires_live_actions_and_ignores_frozen_ones():
     env = segswarm.parallel_env(
         n_groups=2, robots_per_group=5, n_learners=2, finished_agents="stay"

@@ -70,7 +70,9 @@ def test_interrupted_study_resumes_with_every_row_once(tmp_path, capsys):
     assert first["tasks"] == 2
     rows = read_rows(db)
     assert {r["policy"] for r in rows} == {"iql", "qmix"}
-    assert (tmp_path / "checkpoints" / "iql-5x2_k2_one-per-group-r0.pt").exists()
+    assert (
+        tmp_path / "checkpoints" / "marl-tiny-iql-5x2_k2_one-per-group-r0.pt"
+    ).exists()
     left = plan(TINY, {tuple(r[k] for k in KEY) for r in rows}, tmp_path)
     assert all(t.policy not in ("iql", "qmix") for t in left)
     second = run_marl_preset(TINY, tmp_path, db=db, workers=0)
@@ -116,5 +118,18 @@ def test_ray_path_returns_learners_to_the_driver(tmp_path, monkeypatch):
     run_marl_preset(TINY, tmp_path, db=db, workers=0, ray_address="auto", max_tasks=1)
     assert fake.address == "auto" and fake.cpus == 1
     # The remote task had no checkpoint path: the driver saved what it returned.
-    assert (tmp_path / "checkpoints" / "iql-5x2_k2_one-per-group-r0.pt").exists()
+    assert (
+        tmp_path / "checkpoints" / "marl-tiny-iql-5x2_k2_one-per-group-r0.pt"
+    ).exists()
     assert {r["policy"] for r in read_rows(db)} == {"iql"}
+
+
+def test_a_checkpoint_trained_otherwise_is_not_reused(tmp_path):
+    import dataclasses
+
+    run_marl_preset(TINY, tmp_path, db=tmp_path / "a.sqlite", workers=0, max_tasks=1)
+    other = dataclasses.replace(TINY, value={**TINY.value, "total_frames": 200})
+    with pytest.raises(ValueError, match="total_frames"):
+        run_marl_preset(
+            other, tmp_path, db=tmp_path / "b.sqlite", workers=0, max_tasks=1
+        )
