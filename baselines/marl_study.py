@@ -165,7 +165,7 @@ MARL_PRESETS: dict[str, MARLPreset] = {
         },
         ddqn={**_VALUE_TINY, "eval_every": 10_000},
     ),
-    "marl": MARLPreset(  # ~40 minutes on 2 cores with --workers 2
+    "marl": MARLPreset(  # 57 minutes on 2 cores with --workers 2 (measured)
         name="marl",
         teams=(
             "5x2/k2/one-per-group",
@@ -650,7 +650,7 @@ class Pooled:
 def pool(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str], Pooled]:
     """(policy, test team, teammates) -> counts pooled over trainings and reps."""
     out: dict[tuple[str, str, str], Pooled] = defaultdict(Pooled)
-    for r in rows:
+    for r in sorted(rows, key=lambda r: (r["repetition"], r["train_team"])):
         c = out[(r["policy"], r["test_team"], r["teammates"])]
         n = int(r["learner_episodes"])
         c.n += n
@@ -672,22 +672,32 @@ def _own_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     ]
 
 
+def _teams(names: Iterable[str]) -> list[str]:
+    """Distinct team names, by groups, robots per group, learners, placement."""
+
+    def key(name: str) -> tuple[int, int, int, str]:
+        t = Team.parse(name)
+        return (t.setup.groups, t.setup.robots, t.learners, t.placement)
+
+    return sorted(set(names), key=key)
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
     """The study's tables: main (per team), ad hoc (teammates), compositions."""
     from baselines.analysis import fisher_p, wilson_interval
 
     cells = pool(_own_rows(rows))
     policies = [p for p in (*ALGOS, *COMPARISONS) if any(k[0] == p for k in cells)]
-    trained_teams = list(
-        dict.fromkeys(r["train_team"] for r in rows if r["policy"] in ALGOS)
-    )
+    trained_teams = _teams(r["train_team"] for r in rows if r["policy"] in ALGOS)
     lines: list[str] = []
 
     def pct(x: float) -> str:
         return "-" if x != x else f"{100 * x:.0f}"
 
     def p_str(p: float) -> str:
-        return "-" if p != p else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
+        if p != p:
+            return "-"
+        return "<1e-300" if p == 0 else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
 
     for team in trained_teams:
         lines += [
@@ -695,8 +705,8 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             "",
             "| policy | success % [99% CI] | vs random p | team success % "
             "| collision % | lost % | captured % | timeout % | segregated % "
-            "| contacts/ep | train s |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+            "| contacts/ep | train s | per rep % |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         rnd = cells.get(("random", team, TRAIN_TEAMMATES))
         for pol in policies:
@@ -714,7 +724,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
                 f"{pct(c.lost / c.n)} | {pct(c.captured / c.n)} | "
                 f"{pct(c.timeout / c.n)} | "
                 f"{pct(float(np.mean(c.segregated)))} | {np.mean(c.contacts):.2f} | "
-                f"{train_s} |"
+                f"{train_s} | {'/'.join(pct(x) for x in c.rep_rates)} |"
             )
         lines.append("")
     mates = list(dict.fromkeys(r["teammates"] for r in rows))
@@ -736,9 +746,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
                     + " |"
                 )
         lines.append("")
-    extras = [
-        t for t in dict.fromkeys(r["test_team"] for r in rows) if t not in trained_teams
-    ]
+    extras = [t for t in _teams(r["test_team"] for r in rows) if t not in trained_teams]
     if extras:
         lines += [
             "### Compositions: trained teams tested on other teams (success %)",
@@ -792,7 +800,7 @@ def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cells = pool(_own_rows(rows))
-    teams = list(dict.fromkeys(r["train_team"] for r in rows if r["policy"] in ALGOS))
+    teams = _teams(r["train_team"] for r in rows if r["policy"] in ALGOS)
     policies = [p for p in (*ALGOS, *COMPARISONS) if any(k[0] == p for k in cells)]
     paths = []
     for mates, fname in (
@@ -807,7 +815,7 @@ def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
         groups = [g for g in groups if any((p, *g) in cells for p in policies)]
         if not groups:
             continue
-        fig, ax = plt.subplots(figsize=(2 + 1.6 * len(groups), 3.4))
+        fig, ax = plt.subplots(figsize=(3 + (1.6 if mates else 1.1) * len(groups), 3.4))
         width = 0.8 / len(policies)
         xs = np.arange(len(groups))
         for j, pol in enumerate(policies):
@@ -832,7 +840,7 @@ def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
         ax.set_xticklabels([t if mates else f"{t}\n{m}" for t, m in groups], fontsize=7)
         ax.set_ylabel("learner success %")
         ax.set_ylim(0, 105)
-        ax.legend(fontsize=6, ncol=3, loc="upper right")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         ax.set_title(
             "k learners per team" if mates else "ad hoc: other teammates", fontsize=9
         )
