@@ -270,3 +270,23 @@ def test_goal_seeking_team_is_scored_per_learner():
     assert s["success_rate"] == pytest.approx(s["success"] / 6)
     assert math.isfinite(s["mean_segregated"])
     assert SUCCESS == 1
+
+
+def test_collision_partners_are_learners_when_learners_charge_each_other():
+    from baselines.marl_collisions import collision_partners
+
+    # Two learners of one group side by side, driving into each other; a mate
+    # nearby so neither is lost first.
+    pos = np.stack([60.0 + 5.0 * np.arange(10), np.full(10, -60.0)], axis=1)
+    pos[0], pos[1], pos[2] = (0.0, 0.0), (0.3, 0.0), (0.0, 0.8)
+
+    def charge(obs):
+        return np.array([4, 0])  # sector 4's centre points to +x, sector 0's to -x
+
+    counts = collision_partners(
+        charge,
+        Team.parse("5x2/k2/one-group"),
+        1,
+        options={"positions": pos, "learner_robots": [0, 1]},
+    )
+    assert counts == {"learner": 2, "scripted": 0, "episodes": 1}
