@@ -1,12 +1,11 @@
-"""Whom do learners collide with? Another learner, or a scripted robot.
+r"""Whom do learners collide with? Another learner, or a scripted robot.
 
 Runs a trained team (any MARL checkpoint) for K seeded episodes and classifies
 every learner whose episode ended in a collision by its nearest robot at that
 step (the one it touched): a learner or a scripted robot. Example::
 
-    python -m baselines.marl_collisions \\
-        --checkpoint results/marl/checkpoints/marl-iql-5x2_k4_one-per-group-r0.pt \\
-        --team 5x2/k4/one-per-group --episodes 30
+    python -m baselines.marl_collisions --team 5x2/k4/one-per-group \
+        --checkpoint results/marl/checkpoints/marl-iql-5x2_k4_one-per-group-r0.pt
 """
 
 from __future__ import annotations
