@@ -88,6 +88,9 @@ class MARLValueConfig:
     hidden: str = field_("64,64", "hidden layer sizes of the Q-network, commas")
     obs_transform: str = field_("symlog", "network input: symlog or none")
     mixing_embed_dim: int = field_(32, "QMIX mixing network width")
+    mixer_state: str = field_(
+        "state", "QMIX mixer input: state, or state+active (learners' active flags)"
+    )
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
     torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
     out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
@@ -103,6 +106,7 @@ class MARLValueConfig:
             "sensing": ("local", "global"),
             "observation": ("paper", "paper+goal"),
             "obs_transform": ("symlog", "none"),
+            "mixer_state": ("state", "state+active"),
         }.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(
@@ -164,8 +168,13 @@ def td_loss(
     mixer: nn.Module | None,
     target_mixer: nn.Module | None,
     gamma: float,
+    with_active: bool = False,
 ) -> torch.Tensor:
-    """The masked Double-DQN TD loss of a batch of team transitions."""
+    """The masked Double-DQN TD loss of a batch of team transitions.
+
+    ``with_active`` appends each learner's flag to the mixer's state: whether it
+    acts (online side) or goes on (target side).
+    """
     obs, act, active = sample["observation"], sample["action"], sample["active"]
     nxt = sample["next"]
     q_all = qnet(obs)  # (B, k, A)
@@ -176,6 +185,9 @@ def td_loss(
         mix_fn = None
         if target_mixer is not None:
             state = nxt["state"]
+            if with_active:
+                go_on = active & ~nxt["terminated"]
+                state = torch.cat([state, go_on.to(state.dtype)], dim=-1)
 
             def mix_fn(values: torch.Tensor) -> torch.Tensor:
                 return target_mixer(values, state)
@@ -187,7 +199,10 @@ def td_loss(
         err = nn.functional.smooth_l1_loss(q_taken, target, reduction="none")
         w = active.to(err.dtype)
         return (err * w).sum() / w.sum().clamp_min(1.0)
-    team_q = mixer(q_taken * active.to(q_taken.dtype), sample["state"])
+    state_now = sample["state"]
+    if with_active:
+        state_now = torch.cat([state_now, active.to(state_now.dtype)], dim=-1)
+    team_q = mixer(q_taken * active.to(q_taken.dtype), state_now)
     return nn.functional.smooth_l1_loss(team_q, target)
 
 
@@ -215,7 +230,8 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     if cfg.algo == "vdn":
         mixer = _SumMixer(k)
     elif cfg.algo == "qmix":
-        mixer = _StateMixer(state_dim, k, cfg.mixing_embed_dim)
+        extra = k if cfg.mixer_state == "state+active" else 0
+        mixer = _StateMixer(state_dim + extra, k, cfg.mixing_embed_dim)
     target_qnet = copy.deepcopy(qnet).requires_grad_(False)
     target_mixer = (
         copy.deepcopy(mixer).requires_grad_(False) if mixer is not None else None
@@ -267,7 +283,13 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
             qnet.train()
             for _ in range(cfg.updates_per_batch):
                 loss = td_loss(
-                    buffer.sample(), qnet, target_qnet, mixer, target_mixer, cfg.gamma
+                    buffer.sample(),
+                    qnet,
+                    target_qnet,
+                    mixer,
+                    target_mixer,
+                    cfg.gamma,
+                    with_active=cfg.mixer_state == "state+active",
                 )
                 optim.zero_grad()
                 loss.backward()

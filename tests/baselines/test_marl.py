@@ -138,7 +138,7 @@ def test_masked_gae_matches_hand_returns_and_does_not_cross_episodes():
     assert adv0[1, 1] == pytest.approx(1.0) and adv0[4, 1] == pytest.approx(6 + g * 10)
 
 
-@pytest.mark.parametrize("algo", ["iql", "vdn", "qmix"])
+@pytest.mark.parametrize("algo", ["iql", "vdn", "qmix", "qmix+active"])
 def test_td_loss_ignores_everything_a_finished_learner_reports(staggered, algo):
     data, _ = staggered
     torch.manual_seed(0)
@@ -152,10 +152,13 @@ def test_td_loss_ignores_everything_a_finished_learner_reports(staggered, algo):
         from baselines.marl_value import _SumMixer
 
         mixer, tmixer = _SumMixer(2), _SumMixer(2)
-    elif algo == "qmix":
-        mixer, tmixer = _StateMixer(s_dim, 2, 8), _StateMixer(s_dim, 2, 8)
+    elif algo.startswith("qmix"):
+        extra = 2 if algo == "qmix+active" else 0
+        mixer = _StateMixer(s_dim + extra, 2, 8)
+        tmixer = _StateMixer(s_dim + extra, 2, 8)
+    flags = algo == "qmix+active"
     batch = data[data["active"].any(-1)]
-    base = td_loss(batch, qnet, tq, mixer, tmixer, 0.99)
+    base = td_loss(batch, qnet, tq, mixer, tmixer, 0.99, with_active=flags)
     junk = batch.clone()
     off = ~junk["active"][:, 0]
     junk["observation"][off, 0] = 50.0
@@ -163,9 +166,8 @@ def test_td_loss_ignores_everything_a_finished_learner_reports(staggered, algo):
     junk["action"][off, 0] = 7
     junk["next", "reward"][off, 0] = 123.0
     assert off.any()
-    assert float(td_loss(junk, qnet, tq, mixer, tmixer, 0.99)) == pytest.approx(
-        float(base)
-    )
+    after = td_loss(junk, qnet, tq, mixer, tmixer, 0.99, with_active=flags)
+    assert float(after) == pytest.approx(float(base))
 
 
 def test_scripted_rules_agree_with_the_env_on_learners():
