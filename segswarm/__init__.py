@@ -13,6 +13,7 @@ from segswarm.config import SegregationConfig
 from segswarm.env import OUTCOMES, SegregationEnv, env, parallel_env
 from segswarm.gym_env import SegregationGymEnv
 from segswarm.registration import ENV_ID, register_envs
+from segswarm.sim.outcomes import Outcome
 
 __version__ = "0.1.0"
 
@@ -21,6 +22,7 @@ register_envs()
 __all__ = [
     "ENV_ID",
     "OUTCOMES",
+    "Outcome",
     "SegregationConfig",
     "SegregationEnv",
     "SegregationGymEnv",

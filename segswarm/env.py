@@ -106,12 +106,13 @@ from segswarm.sim.metrics import (
     is_segregated,
 )
 from segswarm.sim.neighbors import Neighbors, find_neighbors
+from segswarm.sim.outcomes import OUTCOMES, TERMINAL, Outcome, judge
 from segswarm.sim.sensing import learner_sensor, sector_centres
 from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
 from segswarm.sim.world import World
 
-RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = range(6)
-OUTCOMES = ("running", "success", "collision", "lost", "captured", "timeout")
+# Bare names kept for code that imported them from here; use Outcome.
+RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = tuple(Outcome)
 # What step() returns: observations, rewards, terminations, truncations, infos.
 StepResult = tuple[
     dict[str, np.ndarray],
@@ -362,22 +363,22 @@ class SegregationEnv(ParallelEnv):
         r, omega = cfg.reward_scale, cfg.max_steps
         for a in live:
             k = self._agent_index[a]
-            code = int(outcome[k])
-            if code == SUCCESS:
+            code = Outcome(int(outcome[k]))
+            if code == Outcome.SUCCESS:
                 rew = r
-            elif code in (COLLISION, LOST, CAPTURED):
+            elif code.is_failure:
                 rew = -r
             else:
                 delta = dist_now[k] - self._dist_prev[k]
                 rew = r / omega if delta < 0 else (-r / omega if delta > 0 else 0.0)
             rewards[a] = float(rew)
-            terms[a] = code in (SUCCESS, COLLISION, LOST, CAPTURED)
+            terms[a] = code in TERMINAL
             truncs[a] = False
         if self.step_count >= cfg.max_steps:
             for a in live:
                 if not terms[a]:
                     truncs[a] = True
-                    outcome[self._agent_index[a]] = TIMEOUT
+                    outcome[self._agent_index[a]] = Outcome.TIMEOUT
             self._episode_over = True
         obs = self._observe(live)
         infos = self._infos(live, outcome)
@@ -652,8 +653,7 @@ class SegregationEnv(ParallelEnv):
 
     def _outcomes(self, live: list[str], pairs: np.ndarray) -> np.ndarray:
         cfg = self.config
-        k = len(self.possible_agents)
-        outcome = np.zeros(k, dtype=np.int64)
+        outcome = np.zeros(len(self.possible_agents), dtype=np.int64)
         if not live:
             return outcome
         idx = np.array([self._agent_index[a] for a in live], dtype=np.intp)
@@ -661,15 +661,13 @@ class SegregationEnv(ParallelEnv):
         in_contact = np.zeros(cfg.n_robots, dtype=bool)
         in_contact[pairs.ravel()] = True
         _, mate, other_sectors = self._sensor
-        captured = other_sectors[idx] >= math.ceil(cfg.n_sectors / 2)
-        gdist = self._gdist
-        for a_i, r_i, cap in zip(idx, rob, captured, strict=True):
-            if in_contact[r_i]:
-                outcome[a_i] = COLLISION
-            elif not mate[a_i]:
-                outcome[a_i] = CAPTURED if cap else LOST
-            elif gdist[self._groups[r_i]] < cfg.r2:
-                outcome[a_i] = SUCCESS
+        outcome[idx] = judge(
+            in_contact=in_contact[rob],
+            has_mate=mate[idx],
+            other_sectors=other_sectors[idx],
+            group_arrived=self._gdist[self._groups[rob]] < cfg.r2,
+            n_sectors=cfg.n_sectors,
+        )
         return outcome
 
     def _observe(self, agents: list[str]) -> dict[str, np.ndarray]:

@@ -1,0 +1,106 @@
+"""How a learner's episode ends: the outcome codes and the one rule that judges them.
+
+Every part of segswarm that asks "how did this robot's episode end?" - the env,
+the vector env, the baselines' evaluation and the multi-agent study's scoring
+of scripted robots - uses :func:`judge`, so the rule lives in one place:
+
+* **collision**: the robot's disc touched another robot's disc this step;
+* **lost**: no robot of its own group within r2; **captured** is a loss where,
+  at that step, other-group robots lie within r2 in at least half of its q
+  angular sectors (surrounded by robots that are not its group's);
+* **success**: its group's mean distance to the goal (the robot included) < r2.
+
+Priority when several hold in one step: collision > lost/captured > success.
+**timeout** is given by the episode's clock (``max_steps``), not by this rule.
+
+>>> import numpy as np
+>>> judge(
+...     in_contact=np.array([True, False, False, False]),
+...     has_mate=np.array([False, False, False, True]),
+...     other_sectors=np.array([0, 4, 1, 0]),
+...     group_arrived=np.array([True, False, False, True]),
+...     n_sectors=8,
+... ).tolist()
+[2, 4, 3, 1]
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+
+import numpy as np
+
+
+class Outcome(IntEnum):
+    """A learner's outcome code, as reported in ``infos[agent]["outcome"]``."""
+
+    RUNNING = 0
+    SUCCESS = 1
+    COLLISION = 2
+    LOST = 3
+    CAPTURED = 4
+    TIMEOUT = 5
+
+    @property
+    def label(self) -> str:
+        """The lower-case name used in tables and docs (``"captured"``)."""
+        return self.name.lower()
+
+    @property
+    def is_failure(self) -> bool:
+        """True for collision, lost and captured (the terminal failures)."""
+        return self in FAILURES
+
+    @property
+    def terminates(self) -> bool:
+        """True for the outcomes that end the learner's episode by termination."""
+        return self in TERMINAL
+
+
+FAILURES = frozenset({Outcome.COLLISION, Outcome.LOST, Outcome.CAPTURED})
+TERMINAL = frozenset({Outcome.SUCCESS, *FAILURES})
+# Names in code order, for tables: OUTCOMES[code] is the label.
+OUTCOMES = tuple(o.label for o in Outcome)
+
+
+def captured_threshold(n_sectors: int) -> int:
+    """Sectors holding other-group robots that make a loss a capture: ceil(q / 2)."""
+    return math.ceil(n_sectors / 2)
+
+
+def judge(
+    *,
+    in_contact: np.ndarray,
+    has_mate: np.ndarray,
+    other_sectors: np.ndarray,
+    group_arrived: np.ndarray,
+    n_sectors: int,
+) -> np.ndarray:
+    """The outcome of each judged robot at this step (0 while it runs on).
+
+    Args:
+        in_contact: (k,) bool, the robot touched another robot this step.
+        has_mate: (k,) bool, an own-group robot lies within r2.
+        other_sectors: (k,) the number of angular sectors (of q) holding an
+            other-group robot within r2.
+        group_arrived: (k,) bool, the robot's group mean distance to its goal
+            is below r2.
+        n_sectors: q.
+
+    Returns:
+        (k,) int64 :class:`Outcome` codes (RUNNING, SUCCESS, COLLISION, LOST or
+        CAPTURED; never TIMEOUT).
+    """
+    contact = np.asarray(in_contact, dtype=bool)
+    mate = np.asarray(has_mate, dtype=bool)
+    arrived = np.asarray(group_arrived, dtype=bool)
+    captured = np.asarray(other_sectors) >= captured_threshold(n_sectors)
+    lost = np.where(captured, Outcome.CAPTURED, Outcome.LOST)
+    out = np.where(arrived, Outcome.SUCCESS, Outcome.RUNNING)
+    out = np.where(~mate, lost, out)
+    out = np.where(contact, Outcome.COLLISION, out)
+    return out.astype(np.int64)
+
+
+__all__ = ["FAILURES", "OUTCOMES", "TERMINAL", "Outcome", "captured_threshold", "judge"]
