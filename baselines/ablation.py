@@ -22,11 +22,11 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines.analysis import fisher_p, wilson_interval
 from baselines.common import Setup, parse_bool
 from baselines.evaluate import evaluate, summarise
+from baselines.grid import env_version
 from baselines.heuristics import make_heuristic
-from baselines.runner import env_version
+from baselines.stats import fisher_p, wilson_interval
 
 
 def parse_variant(text: str) -> tuple[str, dict[str, Any]]:
@@ -38,6 +38,8 @@ def parse_variant(text: str) -> tuple[str, dict[str, Any]]:
     overrides: dict[str, Any] = {}
     for item in filter(None, spec.split(",")):
         key, _, value = item.partition("=")
+        if key not in kinds:
+            raise ValueError(f"variant {name!r}: DDQNConfig has no field {key!r}")
         kind = kinds[key]
         convs: dict[str, Callable[[str], Any]] = {
             "int": int,
@@ -51,7 +53,8 @@ def parse_variant(text: str) -> tuple[str, dict[str, Any]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: train the variants, test them and the heuristics, print."""
-    from baselines.ddqn import DDQNConfig, GreedyPolicy, policy_from_checkpoint, train
+    from baselines.ddqn import DDQNConfig, train
+    from baselines.nets import GreedyPolicy, policy_from_checkpoint
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--setup", default="5x2")

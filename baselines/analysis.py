@@ -1,14 +1,10 @@
-"""Success rates, confidence intervals, significance tests and figures.
-
-Statistics (stated once, used everywhere):
+"""Tables and figures of the single-learner study, from its ``runs`` rows.
 
 - **Success rate**: successes / episodes, pooled over the repetitions of a
   (training setup, test setup, sensing, policy) combination. The spread of the
   per-repetition rates is reported beside it (``rep_sd``).
-- **99% confidence interval**: the Wilson score interval with z = 2.5758 (the
-  0.995 normal quantile) on the pooled count.
-- **Significance**: Fisher's exact test, two-sided, on the pooled 2x2 table
-  (successes / failures of the two policies); "significant" means p <= 0.01.
+- **99% confidence interval** (Wilson) and **significance** (Fisher's exact
+  test, p <= 0.01) as :mod:`baselines.stats` defines them, on the pooled counts.
   Pairs tested: Fixed vs Extrapolation on each test setup; the learner (Fixed)
   vs each heuristic; local vs global sensing of the same learners.
 
@@ -32,42 +28,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
-from baselines.common import Setup
-from baselines.runner import LEARNER, NO_TRAINING, read_rows
-
-Z99 = 2.5758293035489004  # normal quantile 0.995: a two-sided 99% interval
-ALPHA = 0.01
-FAILURES = ("collision", "lost", "captured", "timeout")
-
-
-def wilson_interval(successes: int, n: int, z: float = Z99) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion (99% by default).
-
-    Args:
-        successes: k.
-        n: Trials (0 gives (0, 1)).
-        z: Normal quantile of the two-sided level.
-
-    Returns:
-        (low, high) in [0, 1].
-    """
-    if n <= 0:
-        return 0.0, 1.0
-    p = successes / n
-    z2 = z * z
-    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = z / (1 + z2 / n) * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
-def fisher_p(k1: int, n1: int, k2: int, n2: int) -> float:
-    """Two-sided Fisher's exact test p-value of k1/n1 vs k2/n2."""
-    if n1 == 0 or n2 == 0:
-        return float("nan")
-    _, p = stats.fisher_exact([[k1, n1 - k1], [k2, n2 - k2]])
-    return float(p)
+from baselines.common import FAILURE_COLUMNS, Setup
+from baselines.grid import read_rows
+from baselines.paper_study import LEARNER, NO_TRAINING, RUNS
+from baselines.stats import ALPHA, fisher_p, wilson_interval
 
 
 @dataclass
@@ -79,7 +44,9 @@ class Cell:
     sensing: str
     policy: str
     episodes: int = 0
-    counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(FAILURES, 0))
+    counts: dict[str, int] = field(
+        default_factory=lambda: dict.fromkeys(FAILURE_COLUMNS, 0)
+    )
     success: int = 0
     rep_rates: list[float] = field(default_factory=list)
     explored: list[int] = field(default_factory=list)
@@ -122,7 +89,7 @@ def aggregate(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str, str],
         c = cells.setdefault(key, Cell(*key))
         c.episodes += r["episodes"]
         c.success += r["success"]
-        for f in FAILURES:
+        for f in FAILURE_COLUMNS:
             c.counts[f] += r[f]
         c.rep_rates.append(r["success"] / r["episodes"])
         c.steps.append(r["mean_steps"])
@@ -237,7 +204,7 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
                 expl = f"{np.mean(c.explored):.0f}" if c.explored else "—"
                 lines.append(
                     f"| {test} | {c.label} | {c.kind} | {_ci(c)} | {_pct(sd)} | "
-                    + " | ".join(_pct(c.failure_rate(f)) for f in FAILURES)
+                    + " | ".join(_pct(c.failure_rate(f)) for f in FAILURE_COLUMNS)
                     + f" | {np.mean(c.steps):.0f} | {seg}"
                     + f" | {expl} | {_p(p)} |"
                 )
@@ -401,11 +368,11 @@ def plot_all(
             for c in learners:
                 v = getattr(Setup.parse(c.test), attr)
                 pooled[v]["episodes"] += c.episodes
-                for f in FAILURES:
+                for f in FAILURE_COLUMNS:
                     pooled[v][f] += c.counts[f]
             xs_v = sorted(pooled)
             xs = np.arange(len(xs_v))
-            for i, f in enumerate(FAILURES):
+            for i, f in enumerate(FAILURE_COLUMNS):
                 rates = [100 * pooled[v][f] / pooled[v]["episodes"] for v in xs_v]
                 ax.bar(xs + (i - 1.5) * 0.2, rates, 0.2, label=f)
             ax.set_xticks(xs, [str(v) for v in xs_v])
@@ -458,7 +425,7 @@ def _rg(name: str) -> str:
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     """Tables (written to ``out/results.md`` and returned) and figures."""
-    rows = read_rows(db, preset)
+    rows = read_rows(db, RUNS, preset)
     if not rows:
         return "no results in the database"
     cells = aggregate(rows)

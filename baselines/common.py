@@ -1,4 +1,4 @@
-"""Helpers shared by the baselines: setups, env factories, config CLI, logging.
+"""Helpers the baselines share: setups, env factories, outcomes, CLI, logging.
 
 Nothing here imports torch at module level, so the heuristics, the evaluation and
 the analysis run without the ``[train]`` extra; torch helpers import it lazily.
@@ -23,6 +23,7 @@ import gymnasium
 import numpy as np
 
 import segswarm  # noqa: F401 - registers segswarm/Segregation-v0
+from segswarm.sim.outcomes import Outcome
 
 ENV_ID = "segswarm/Segregation-v0"
 
@@ -114,6 +115,48 @@ def make_torchrl_env(setup: Setup, info_keys: Iterable[str] = (), **fields: Any)
     if keys:
         base.set_info_dict_reader(default_info_dict_reader(keys))
     return TransformedEnv(base, RewardSum())
+
+
+# -- outcomes -------------------------------------------------------------------
+
+# The results tables' outcome columns, in code order: success, then every way
+# an episode can fail (collision, lost, captured - a loss among other groups -
+# and the timeout).
+OUTCOME_COLUMNS = tuple(o.label for o in Outcome if o is not Outcome.RUNNING)
+FAILURE_COLUMNS = OUTCOME_COLUMNS[1:]
+
+
+def outcome_counts(codes: Iterable[int] | np.ndarray) -> dict[str, int]:
+    """How many of ``codes`` (any shape) end each way, by column name."""
+    arr = np.asarray(codes if isinstance(codes, np.ndarray) else list(codes))
+    arr = arr.astype(np.int64).ravel()
+    return {
+        o.label: int(np.count_nonzero(arr == o))
+        for o in Outcome
+        if o is not Outcome.RUNNING
+    }
+
+
+def outcome_rates(codes: Iterable[int] | np.ndarray) -> dict[str, float]:
+    """Training-log rates of finished episodes: ``success_rate``, ``lost_rate``...
+
+    ``lost_rate`` counts every loss, captured ones included (a captured robot
+    is a lost one that other groups surround); ``captured_rate`` is that part of
+    it. A timeout is neither a loss nor a collision.
+    """
+    counts = outcome_counts(codes)
+    n = sum(counts.values())
+
+    def rate(k: int) -> float:
+        return k / n if n else float("nan")
+
+    return {
+        "success_rate": rate(counts["success"]),
+        "collision_rate": rate(counts["collision"]),
+        "lost_rate": rate(counts["lost"] + counts["captured"]),
+        "captured_rate": rate(counts["captured"]),
+        "timeout_rate": rate(counts["timeout"]),
+    }
 
 
 # -- seeding --------------------------------------------------------------------

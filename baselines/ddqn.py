@@ -15,8 +15,8 @@ Run ``python -m baselines.ddqn --help`` for every hyper-parameter, e.g.::
     python -m baselines.ddqn --setup 5x2 --total-frames 60000 --out runs/5x2
 
 The checkpoint is a plain dict of tensors and primitives: it loads with
-``torch.load(path, weights_only=True)``; :func:`load_policy` turns it into an
-``obs -> action`` callable.
+``torch.load(path, weights_only=True)``; :func:`baselines.nets.load_policy`
+turns it into an ``obs -> action`` callable.
 """
 
 from __future__ import annotations
@@ -44,15 +44,21 @@ from baselines.common import (
     MetricLogger,
     Setup,
     add_dataclass_args,
-    atomic_write,
     dataclass_from_args,
     field_,
     make_torchrl_env,
+    outcome_rates,
     seed_everything,
 )
 from baselines.evaluate import evaluate, summarise
-
-CHECKPOINT_FORMAT = "segswarm-ddqn-v1"
+from baselines.nets import (
+    DDQN_FORMAT,
+    GreedyPolicy,
+    build_qnet,
+    detached,
+    parse_hidden,
+    save_checkpoint,
+)
 
 
 @dataclass
@@ -109,42 +115,7 @@ class DDQNConfig:
                 raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
         if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
             raise ValueError("need 0 <= eps_end <= eps_start <= 1")
-        _hidden(self.hidden)
-
-
-# -- model ---------------------------------------------------------------------
-
-
-class SymLog(nn.Module):
-    """sign(x) * log(1 + |x|): robot counts from 0 to 199 on one scale.
-
-    Counts grow with the swarm (global sensing sees every robot), so a learner
-    trained on 10 robots meets larger inputs when extrapolating; the log keeps
-    them in the range it was trained on without a setup-specific constant.
-    """
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Apply the transform elementwise."""
-        return torch.sign(x) * torch.log1p(torch.abs(x))
-
-
-def build_qnet(
-    obs_size: int, n_actions: int, hidden: Sequence[int], obs_transform: str
-) -> nn.Sequential:
-    """The Q-network: [SymLog] -> Linear/ReLU x len(hidden) -> Linear."""
-    if obs_transform not in ("symlog", "none"):
-        raise ValueError(f"obs_transform must be symlog or none: {obs_transform!r}")
-    layers: list[nn.Module] = [SymLog() if obs_transform == "symlog" else nn.Identity()]
-    width = obs_size
-    for h in hidden:
-        layers += [nn.Linear(width, h), nn.ReLU()]
-        width = h
-    layers.append(nn.Linear(width, n_actions))
-    return nn.Sequential(*layers)
-
-
-def _hidden(text: str) -> list[int]:
-    return [int(h) for h in text.split(",") if h.strip()]
+        parse_hidden(self.hidden)
 
 
 # -- training ------------------------------------------------------------------
@@ -175,7 +146,7 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     n_actions = int(action_spec.shape[-1])
 
     # Model.
-    qnet = build_qnet(obs_size, n_actions, _hidden(cfg.hidden), cfg.obs_transform)
+    qnet = build_qnet(obs_size, n_actions, parse_hidden(cfg.hidden), cfg.obs_transform)
     actor = QValueActor(qnet, in_keys=["observation"], spec=action_spec)
 
     # Exploration.
@@ -275,9 +246,8 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         if losses:
             metrics["train/loss"] = float(torch.stack(losses).mean())
         if len(outcomes) >= 20:
-            codes = np.array(outcomes)
-            metrics["train/success_rate"] = float(np.mean(codes == 1))
-            metrics["train/lost_rate"] = float(np.mean(codes >= 3))
+            rates = outcome_rates(outcomes)
+            metrics.update({f"train/{k}": v for k, v in rates.items()})
             metrics["train/episode_reward"] = float(np.mean(returns))
             pbar.set_postfix(
                 succ=f"{metrics['train/success_rate']:.2f}",
@@ -313,11 +283,11 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
 
     # Checkpoint.
     ckpt = {
-        "format": CHECKPOINT_FORMAT,
+        "format": DDQN_FORMAT,
         "config": dataclasses.asdict(cfg),
         "obs_size": obs_size,
         "n_actions": n_actions,
-        "state_dict": {k: v.detach().clone() for k, v in qnet.state_dict().items()},
+        "state_dict": detached(qnet),
         "explored_states": len(explored),
         "explored_capped": explored.capped,
         "frames": frames,
@@ -340,7 +310,7 @@ def _eval_metrics(
         policy,
         setup,
         cfg.eval_episodes,
-        seed=10_000_000 + cfg.seed,  # kept apart from the runner's test seeds
+        seed=10_000_000 + cfg.seed,  # kept apart from the experiment's test seeds
         sensing=cfg.sensing,
         observation=cfg.observation,
     )
@@ -350,59 +320,6 @@ def _eval_metrics(
         "eval/episode_reward": s["mean_ret"],
         "eval/steps": s["mean_steps"],
     }
-
-
-# -- checkpoints and the trained policy ----------------------------------------
-
-
-def save_checkpoint(ckpt: dict[str, Any], path: str | Path) -> Path:
-    """Write ``ckpt`` to ``path`` atomically (tmp file + ``os.replace``)."""
-    return atomic_write(path, lambda tmp: torch.save(ckpt, tmp))
-
-
-class GreedyPolicy:
-    """``obs -> argmax_a Q(obs, a)`` of a Q-network, on CPU, without gradients.
-
-    Attributes:
-        observation: The env observation the network reads (``paper`` or
-            ``paper+goal``); evaluate with the same.
-    """
-
-    def __init__(self, qnet: nn.Module, observation: str = "paper") -> None:
-        self.qnet = qnet
-        self.observation = observation
-
-    def q_values(self, obs: np.ndarray) -> np.ndarray:
-        """Q(obs, ·) for one observation or a batch."""
-        with torch.no_grad():
-            x = torch.as_tensor(np.asarray(obs, dtype=np.float32))
-            return self.qnet(x).numpy()
-
-    def __call__(self, obs: np.ndarray) -> int:
-        """The greedy action for one observation."""
-        return int(np.argmax(self.q_values(obs)))
-
-
-def policy_from_checkpoint(ckpt: dict[str, Any]) -> GreedyPolicy:
-    """Rebuild the greedy policy from a checkpoint dict."""
-    if ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"not a {CHECKPOINT_FORMAT} checkpoint: {ckpt.get('format')}")
-    cfg = ckpt["config"]
-    qnet = build_qnet(
-        ckpt["obs_size"],
-        ckpt["n_actions"],
-        _hidden(cfg["hidden"]),
-        cfg["obs_transform"],
-    )
-    qnet.load_state_dict(ckpt["state_dict"])
-    qnet.eval()
-    return GreedyPolicy(qnet, cfg["observation"])
-
-
-def load_policy(path: str | Path) -> GreedyPolicy:
-    """Load a checkpoint (``weights_only=True``) as an ``obs -> action`` callable."""
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    return policy_from_checkpoint(ckpt)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,7 +1,7 @@
 r"""Run a policy for K episodes on a setup and record how every episode ended.
 
 A policy is any callable ``obs -> action`` for the learner's seat: a trained
-learner (:func:`baselines.ddqn.load_policy`), or a heuristic
+learner (:func:`baselines.nets.load_policy`), or a heuristic
 (:mod:`baselines.heuristics`). Episodes are seeded ``seed, seed + 1, ...`` so two
 policies evaluated with the same seed face the same initial scenes (common
 random numbers: their difference has less variance than independent runs').
@@ -25,11 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from baselines.common import Setup, make_gym_env
+from baselines.common import Setup, make_gym_env, outcome_counts
 from baselines.heuristics import HEURISTICS, make_heuristic
-from segswarm import OUTCOMES
-
-FAILURES = ("collision", "lost", "captured", "timeout")
+from segswarm.sim.outcomes import Outcome
 
 
 @dataclass(frozen=True)
@@ -38,8 +36,7 @@ class EpisodeRecord:
 
     Attributes:
         seed: The episode's reset seed.
-        outcome: Outcome code (1 success, 2 collision, 3 lost, 4 captured,
-            5 timeout).
+        outcome: The :class:`~segswarm.sim.outcomes.Outcome` code it ended with.
         steps: Control steps until the learner finished.
         ret: Undiscounted return.
         segregated: Fraction of steps the swarm was segregated (all pairs).
@@ -54,7 +51,7 @@ class EpisodeRecord:
     @property
     def outcome_name(self) -> str:
         """The outcome's name (``"success"``, ``"lost"``...)."""
-        return OUTCOMES[self.outcome]
+        return Outcome(self.outcome).label
 
 
 def evaluate(
@@ -112,10 +109,7 @@ def summarise(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
     """Counts per outcome and means of steps, return and segregated fraction."""
     n = len(records)
     out: dict[str, Any] = {"episodes": n}
-    codes = np.array([r.outcome for r in records], dtype=np.int64)
-    for code, name in enumerate(OUTCOMES):
-        if name != "running":
-            out[name] = int(np.count_nonzero(codes == code))
+    out.update(outcome_counts([r.outcome for r in records]))
     out["success_rate"] = out["success"] / n if n else float("nan")
     for key, attr in (("steps", "steps"), ("ret", "ret"), ("segregated", "segregated")):
         vals = [getattr(r, attr) for r in records]

@@ -3,7 +3,7 @@
 :func:`export_npz` turns a Double DQN checkpoint (``.pt``) into an ``.npz`` of the
 network's layers plus its config as JSON; :func:`load_policy` reads either form
 (a ``.pt`` needs torch, an ``.npz`` only numpy) and returns an ``obs -> action``
-callable that gives the same actions as :class:`baselines.ddqn.GreedyPolicy`.
+callable that gives the same actions as :class:`baselines.nets.GreedyPolicy`.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def load_policy(path: str | Path) -> Any:
     """An ``obs -> action`` callable from a ``.npz`` (numpy) or ``.pt`` (torch)."""
     path = Path(path)
     if path.suffix == ".pt":
-        from baselines.ddqn import load_policy as load_pt
+        from baselines.nets import load_policy as load_pt
 
         return load_pt(path)
     return load_npz(path)
@@ -65,13 +65,13 @@ def main(argv: list[str] | None = None) -> int:
     """Command line: export a ``.pt`` checkpoint to ``.npz`` and a config JSON."""
     import argparse
 
-    import torch
+    from baselines.nets import load_checkpoint
 
     parser = argparse.ArgumentParser(description="Export a checkpoint for numpy.")
     parser.add_argument("checkpoint", help="a baselines.ddqn .pt checkpoint")
     parser.add_argument("out", help="the .npz to write (a .json config beside it)")
     args = parser.parse_args(argv)
-    ckpt = torch.load(args.checkpoint, map_location="cpu", weights_only=True)
+    ckpt = load_checkpoint(args.checkpoint)
     out = export_npz(ckpt, args.out)
     meta = {k: v for k, v in ckpt.items() if k != "state_dict"}
     out.with_suffix(".json").write_text(json.dumps(meta, indent=1) + "\n")

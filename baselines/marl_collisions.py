@@ -17,8 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from baselines.marl_common import Team, TeamPolicy, make_team_env
-from segswarm.env import COLLISION
+from baselines.marl_common import Team, make_team_env
+from baselines.marl_evaluate import TeamPolicy
+from segswarm.sim.outcomes import Outcome
 
 
 def collision_partners(
@@ -53,7 +54,7 @@ def collision_partners(
                 )
                 pos = env.positions
                 for a in live:
-                    if info[a]["outcome"] != COLLISION:
+                    if info[a]["outcome"] != Outcome.COLLISION:
                         continue
                     r = info[a]["robot_index"]
                     d = np.linalg.norm(pos - pos[r], axis=1)
@@ -67,7 +68,7 @@ def collision_partners(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: print the counts as JSON."""
-    from baselines.marl_value import load_policy
+    from baselines.nets import load_team_policy
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--checkpoint", required=True, help="a MARL checkpoint .pt")
@@ -75,7 +76,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=30, help="K (default 30)")
     parser.add_argument("--seed", type=int, default=1000, help="first episode seed")
     args = parser.parse_args(argv)
-    policy = load_policy(args.checkpoint)
+    policy = load_team_policy(args.checkpoint)
     print(
         json.dumps(
             collision_partners(

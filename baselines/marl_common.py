@@ -1,4 +1,4 @@
-"""What the multi-agent baselines share: teams, rollouts, masks, targets, evaluation.
+"""What the multi-agent baselines share: teams, rollouts, masks, targets.
 
 A *team* is k learners placed in a setup by a placement rule (``5x2/k2/one-per-group``:
 two groups of five robots, one learner in each). Training runs the native
@@ -7,7 +7,7 @@ a row for every learner - and records for each learner whether it *acted* at tha
 step (``active``). Everything a learner does after it finished (its frozen
 observation, its zero reward) is masked out of every loss, and every target stops
 at its own end: :func:`q_targets` and :func:`masked_gae` are the two places where
-that happens, and ``tests/baselines/test_marl.py`` checks both on a constructed
+that happens, and ``tests/baselines/test_marl_common.py`` checks both on a constructed
 episode.
 
 The rollout loop is ours rather than torchrl's ``Collector`` over
@@ -16,19 +16,13 @@ steps/s against ~2,350 for the bare env (2 cores), and the learners' networks ar
 tiny. The batches are torchrl ``TensorDict``s with the same meaning as the
 wrapper's keys (``tests/test_finished_agents.py`` runs the wrapper on the same env).
 
-Evaluation is decentralised for every algorithm: each learner acts from its own
-observation (``obs (k, d) -> actions (k,)``), so trained teams, the single-learner
-DDQN deployed to k seats, and the heuristics are tested on the same seeded
-episodes. :func:`evaluate_scripted` scores the purely scripted swarm on the same
-scenes by applying the env's termination rules to the robots the learners would
-have been.
+Evaluation lives in :mod:`baselines.marl_evaluate`.
 """
 
 from __future__ import annotations
 
-import math
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,12 +31,7 @@ import numpy as np
 import segswarm
 from baselines.common import Setup
 from segswarm.config import LEARNER_PLACEMENTS
-from segswarm.env import CAPTURED, COLLISION, LOST, SUCCESS, TIMEOUT
 from segswarm.sim.metrics import is_segregated
-from segswarm.sim.sensing import _sector  # the env's sector rule, boundaries included
-
-TeamPolicy = Callable[[np.ndarray], np.ndarray]
-
 
 # -- teams ----------------------------------------------------------------------
 
@@ -302,228 +291,3 @@ def masked_gae(
         adv[t] = last
     ret = np.where(active, adv + value, 0.0)
     return adv.astype(np.float32), ret.astype(np.float32)
-
-
-# -- evaluation ------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class TeamEpisode:
-    """How one evaluation episode went for a team.
-
-    Attributes:
-        seed: The reset seed (the scene and the learners' seats).
-        outcomes: Each learner's outcome code (1 success ... 5 timeout).
-        steps: Control steps until the episode ended.
-        returns: Each learner's undiscounted return.
-        segregated: Fraction of steps the whole swarm was segregated.
-        contacts: Contact onsets among all robots in the episode.
-    """
-
-    seed: int
-    outcomes: tuple[int, ...]
-    steps: int
-    returns: tuple[float, ...]
-    segregated: float
-    contacts: int
-
-
-def evaluate_team(
-    policy: TeamPolicy,
-    team: Team,
-    episodes: int,
-    *,
-    seed: int = 0,
-    **fields: Any,
-) -> list[TeamEpisode]:
-    """Run ``policy(obs (k, d)) -> actions (k,)`` for ``episodes`` seeded episodes.
-
-    Episode i resets with ``seed + i``: every policy faces the same scenes and
-    seats. A stochastic policy with a ``reseed(seed)`` method is reseeded with
-    the episode's seed, so its draws in an episode do not depend on the length
-    of the episodes before. ``fields`` override env config fields (sensing,
-    teammates' policy...).
-    """
-    env = make_team_env(team, **fields)
-    agents = env.possible_agents
-    out = []
-    try:
-        for i in range(episodes):
-            obs, _ = env.reset(seed=seed + i)
-            if hasattr(policy, "reseed"):
-                policy.reseed(seed + i)
-            ret = np.zeros(len(agents))
-            steps = seg = 0
-            info: dict[str, Any] = {}
-            while env.agents:
-                live = env.live_agents
-                act = np.asarray(policy(np.stack([obs[a] for a in agents])))
-                obs, rew, _, _, info = env.step(
-                    {a: int(act[j]) for j, a in enumerate(agents) if a in live}
-                )
-                ret += np.array([rew[a] for a in agents])
-                steps += 1
-                seg += int(
-                    is_segregated(env.positions, env.groups, env.config.n_groups)
-                )
-            out.append(
-                TeamEpisode(
-                    seed=seed + i,
-                    outcomes=tuple(int(info[a]["outcome"]) for a in agents),
-                    steps=steps,
-                    returns=tuple(float(x) for x in ret),
-                    segregated=seg / max(steps, 1),
-                    contacts=int(env.collisions_so_far),
-                )
-            )
-    finally:
-        env.close()
-    return out
-
-
-def scripted_outcomes(
-    env: segswarm.SegregationEnv, robots: np.ndarray, running: np.ndarray
-) -> np.ndarray:
-    """The env's termination rules applied to (scripted) ``robots``, this step.
-
-    Collision (in a contact pair, or centre distance < 2 radius) beats lost (no
-    group-mate within r2; captured if other-group robots lie within r2 in at
-    least half of the q global sectors) beats success (the group's mean distance
-    to its goal < r2). Written from the env card, independently of the env's code.
-    """
-    cfg = env.config
-    pos, groups, goals = env.positions, env.groups, env.goals
-    q = cfg.n_sectors
-    touching = set(env.last_contacts.ravel().tolist())
-    out = np.zeros(len(robots), dtype=np.int64)
-    for j, r in enumerate(robots):
-        if not running[j]:
-            continue
-        d = np.linalg.norm(pos - pos[r], axis=1)
-        d[r] = np.inf
-        near = d < cfg.r2
-        g = groups[r]
-        if r in touching or np.any(d < 2 * cfg.robot_radius):
-            out[j] = COLLISION
-        elif not np.any(near & (groups == g)):
-            rel = pos[near & (groups != g)] - pos[r]
-            sectors = {_sector(float(x), float(y), q) for x, y in rel}
-            out[j] = CAPTURED if len(sectors) >= math.ceil(q / 2) else LOST
-        else:
-            mine = groups == g
-            if np.linalg.norm(pos[mine] - goals[g], axis=1).mean() < cfg.r2:
-                out[j] = SUCCESS
-    return out
-
-
-def evaluate_scripted(
-    team: Team, episodes: int, *, seed: int = 0, **fields: Any
-) -> list[TeamEpisode]:
-    """The purely scripted swarm on the scenes of :func:`evaluate_team`.
-
-    For each seed the team env is reset to draw the scene and the learners'
-    seats; a swarm with no learner then starts from that scene, and the robots
-    in those seats are scored by :func:`scripted_outcomes` each step until each
-    one's first outcome (or the timeout). The swarm's generator starts where
-    the team env's does after its reset, so the scripted robots' noise begins
-    alike. Returns are not defined (0).
-    """
-    seat_env = make_team_env(team, **fields)
-    env = segswarm.parallel_env(
-        **{
-            **team.env_fields(),
-            **fields,
-            "n_learners": 0,
-            "learner_placement": "random",
-        }
-    )
-    out = []
-    try:
-        out = _score_scripted(seat_env, env, episodes, seed)
-    finally:
-        seat_env.close()
-        env.close()
-    return out
-
-
-def _score_scripted(
-    seat_env: segswarm.SegregationEnv,
-    env: segswarm.SegregationEnv,
-    episodes: int,
-    seed: int,
-) -> list[TeamEpisode]:
-    out = []
-    for i in range(episodes):
-        seat_env.reset(seed=seed + i)
-        robots = seat_env.learner_robots
-        env.reset(
-            seed=seed + i,
-            options={
-                "positions": seat_env.positions,
-                "groups": seat_env.groups,
-                "goals": seat_env.goals,
-            },
-        )
-        env.np_random.bit_generator.state = seat_env.np_random.bit_generator.state
-        result = np.zeros(len(robots), dtype=np.int64)
-        running = np.ones(len(robots), dtype=bool)
-        steps = seg = 0
-        while running.any() and steps < env.config.max_steps:
-            env.step({})
-            steps += 1
-            seg += int(is_segregated(env.positions, env.groups, env.config.n_groups))
-            now = scripted_outcomes(env, robots, running)
-            result = np.where(running & (now > 0), now, result)
-            running &= now == 0
-        result[running] = TIMEOUT
-        out.append(
-            TeamEpisode(
-                seed=seed + i,
-                outcomes=tuple(int(x) for x in result),
-                steps=steps,
-                returns=tuple(0.0 for _ in robots),
-                segregated=seg / max(steps, 1),
-                contacts=int(env.collisions_so_far),
-            )
-        )
-    return out
-
-
-def summarise_team(records: Sequence[TeamEpisode]) -> dict[str, Any]:
-    """Outcome counts over learner-episodes, the team success rate, swarm means."""
-    codes = (
-        np.array([r.outcomes for r in records], dtype=np.int64)
-        if records
-        else np.zeros((0, 0), dtype=np.int64)
-    )
-    n = codes.size
-    out: dict[str, Any] = {"episodes": len(records), "learner_episodes": int(n)}
-    for name, code in (
-        ("success", SUCCESS),
-        ("collision", COLLISION),
-        ("lost", LOST),
-        ("captured", CAPTURED),
-        ("timeout", TIMEOUT),
-    ):
-        out[name] = int(np.count_nonzero(codes == code))
-    out["success_rate"] = out["success"] / n if n else float("nan")
-    out["team_success"] = (
-        float(np.mean(np.all(codes == SUCCESS, axis=1)))
-        if len(records)
-        else float("nan")
-    )
-    for key in ("steps", "segregated", "contacts"):
-        vals = [getattr(r, key) for r in records]
-        out[f"mean_{key}"] = float(np.mean(vals)) if vals else float("nan")
-    rets = [x for r in records for x in r.returns]
-    out["mean_return"] = float(np.mean(rets)) if rets else float("nan")
-    return out
-
-
-def per_learner(policy: Callable[[np.ndarray], int]) -> TeamPolicy:
-    """Deploy a single-learner policy ``obs -> action`` to every seat."""
-
-    def team_policy(obs: np.ndarray) -> np.ndarray:
-        return np.array([policy(o) for o in obs], dtype=np.int64)
-
-    return team_policy

@@ -41,18 +41,20 @@ from baselines.common import (
     add_dataclass_args,
     dataclass_from_args,
     field_,
+    outcome_rates,
     seed_everything,
 )
-from baselines.ddqn import SymLog, _hidden, build_qnet, save_checkpoint
-from baselines.marl_common import (
-    Team,
-    TeamRollout,
-    evaluate_team,
-    make_team_env,
-    masked_gae,
-    summarise_team,
+from baselines.marl_common import Team, TeamRollout, make_team_env, masked_gae
+from baselines.marl_evaluate import evaluate_team, summarise_team
+from baselines.nets import (
+    MARL_FORMAT,
+    SymLog,
+    build_qnet,
+    detached,
+    parse_hidden,
+    save_checkpoint,
+    team_policy_from_checkpoint,
 )
-from baselines.marl_value import CHECKPOINT_FORMAT, policy_from_checkpoint
 
 ALGOS = ("mappo", "ippo")
 
@@ -107,7 +109,7 @@ class MARLPPOConfig:
                 raise ValueError(f"{name} must be in [0, 1]: got {getattr(self, name)}")
         if not 0.0 < self.clip_epsilon < 1.0:
             raise ValueError(f"clip_epsilon must be in (0, 1): got {self.clip_epsilon}")
-        _hidden(self.hidden)
+        parse_hidden(self.hidden)
 
 
 class Critic(nn.Module):
@@ -168,7 +170,12 @@ def ppo_loss(
 
 
 def train(cfg: MARLPPOConfig) -> dict[str, Any]:
-    """Train one team; return the checkpoint dict (same format as marl_value's)."""
+    """Train one team; return the checkpoint dict (same format as marl_value's).
+
+    The actor is stored as ``state_dict``, so
+    :func:`baselines.nets.team_policy_from_checkpoint` reads it as it reads a
+    Q-network.
+    """
     t_start = time.perf_counter()
     # Seed.
     seed_everything(cfg.seed)
@@ -185,7 +192,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     state_dim = int(np.prod(env.state_space.shape))
 
     # Model.
-    hidden = _hidden(cfg.hidden)
+    hidden = parse_hidden(cfg.hidden)
     actor = build_qnet(obs_size, n_actions, hidden, cfg.obs_transform)  # logits
     head = actor[-1]
     assert isinstance(head, nn.Linear)
@@ -276,8 +283,8 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         new = rollout.episodes[seen:]
         if new:
             seen = len(rollout.episodes)
-            codes = np.array([e["outcomes"] for e in new])
-            metrics["train/success_rate"] = float(np.mean(codes == 1))
+            rates = outcome_rates([e["outcomes"] for e in new])
+            metrics.update({f"train/{k}": v for k, v in rates.items()})
             metrics["train/episode_reward"] = float(
                 np.mean([e["returns"] for e in new])
             )
@@ -289,7 +296,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     train_seconds = time.perf_counter() - t_start
 
     ckpt = {
-        "format": CHECKPOINT_FORMAT,
+        "format": MARL_FORMAT,
         "algo": cfg.algo,
         "eval_mode": "sample",
         "config": dataclasses.asdict(cfg),
@@ -297,10 +304,8 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         "n_actions": n_actions,
         "hidden": cfg.hidden,
         "obs_transform": cfg.obs_transform,
-        "state_dict": {k: v.detach().clone() for k, v in actor.state_dict().items()},
-        "critic_state_dict": {
-            k: v.detach().clone() for k, v in critic.state_dict().items()
-        },
+        "state_dict": detached(actor),
+        "critic_state_dict": detached(critic),
         "frames": frames,
         "updates": iterations,
         "episodes": len(rollout.episodes),
@@ -313,7 +318,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     if cfg.eval_episodes:
         s = summarise_team(
             evaluate_team(
-                policy_from_checkpoint(ckpt),
+                team_policy_from_checkpoint(ckpt),
                 team,
                 cfg.eval_episodes,
                 seed=10_000_000 + cfg.seed,

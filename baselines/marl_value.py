@@ -47,19 +47,21 @@ from baselines.common import (
     add_dataclass_args,
     dataclass_from_args,
     field_,
+    outcome_rates,
     seed_everything,
 )
-from baselines.ddqn import SymLog, _hidden, build_qnet, save_checkpoint
-from baselines.marl_common import (
-    Team,
-    TeamRollout,
-    evaluate_team,
-    make_team_env,
-    q_targets,
-    summarise_team,
+from baselines.marl_common import Team, TeamRollout, make_team_env, q_targets
+from baselines.marl_evaluate import evaluate_team, summarise_team
+from baselines.nets import (
+    MARL_FORMAT,
+    SymLog,
+    build_qnet,
+    detached,
+    parse_hidden,
+    save_checkpoint,
+    team_policy_from_checkpoint,
 )
 
-CHECKPOINT_FORMAT = "segswarm-marl-v1"
 ALGOS = ("iql", "vdn", "qmix")
 
 
@@ -128,7 +130,7 @@ class MARLValueConfig:
             raise ValueError(f"eps_fraction must be in (0, 1]: got {self.eps_fraction}")
         if not 0.0 < self.gamma <= 1.0:
             raise ValueError(f"gamma must be in (0, 1]: got {self.gamma}")
-        _hidden(self.hidden)
+        parse_hidden(self.hidden)
 
 
 class _StateMixer(nn.Module):
@@ -207,7 +209,11 @@ def td_loss(
 
 
 def train(cfg: MARLValueConfig) -> dict[str, Any]:
-    """Train one team; return its checkpoint (see :func:`policy_from_checkpoint`)."""
+    """Train one team; return its checkpoint.
+
+    :func:`baselines.nets.team_policy_from_checkpoint` turns it into the
+    decentralised team policy.
+    """
     t_start = time.perf_counter()
     # Seed.
     seed_everything(cfg.seed)
@@ -225,7 +231,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     state_dim = int(np.prod(env.state_space.shape))
 
     # Model (one Q-network shared by every learner) and mixer.
-    qnet = build_qnet(obs_size, n_actions, _hidden(cfg.hidden), cfg.obs_transform)
+    qnet = build_qnet(obs_size, n_actions, parse_hidden(cfg.hidden), cfg.obs_transform)
     mixer: nn.Module | None = None
     if cfg.algo == "vdn":
         mixer = _SumMixer(k)
@@ -311,8 +317,8 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         new = rollout.episodes[seen:]
         if len(new) >= 10:
             seen = len(rollout.episodes)
-            codes = np.array([e["outcomes"] for e in new])
-            metrics["train/success_rate"] = float(np.mean(codes == 1))
+            rates = outcome_rates([e["outcomes"] for e in new])
+            metrics.update({f"train/{k}": v for k, v in rates.items()})
             metrics["train/episode_reward"] = float(
                 np.mean([e["returns"] for e in new])
             )
@@ -327,7 +333,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     train_seconds = time.perf_counter() - t_start
 
     ckpt = {
-        "format": CHECKPOINT_FORMAT,
+        "format": MARL_FORMAT,
         "algo": cfg.algo,
         "eval_mode": "greedy",
         "config": dataclasses.asdict(cfg),
@@ -335,12 +341,8 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         "n_actions": n_actions,
         "hidden": cfg.hidden,
         "obs_transform": cfg.obs_transform,
-        "state_dict": {k_: v.detach().clone() for k_, v in qnet.state_dict().items()},
-        "mixer_state_dict": (
-            {k_: v.detach().clone() for k_, v in mixer.state_dict().items()}
-            if mixer
-            else {}
-        ),
+        "state_dict": detached(qnet),
+        "mixer_state_dict": detached(mixer) if mixer else {},
         "frames": frames,
         "updates": updates,
         "episodes": len(rollout.episodes),
@@ -353,7 +355,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     if cfg.eval_episodes:
         s = summarise_team(
             evaluate_team(
-                policy_from_checkpoint(ckpt),
+                team_policy_from_checkpoint(ckpt),
                 team,
                 cfg.eval_episodes,
                 seed=10_000_000 + cfg.seed,
@@ -377,77 +379,6 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     if cfg.out:
         save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
     return ckpt
-
-
-class TeamGreedyPolicy:
-    """``obs (k, d) -> actions (k,)`` from a shared network, one row per learner.
-
-    ``mode="greedy"`` takes the argmax (a Q-network's greedy action, a policy
-    network's mode); ``mode="sample"`` samples the categorical policy of the
-    logits with its own seeded generator (PPO's learners are stochastic: their
-    mode can be much worse than the policy itself). Attributes: ``observation``,
-    the env observation it reads, and ``mode``.
-    """
-
-    def __init__(
-        self,
-        net: nn.Module,
-        observation: str = "paper",
-        mode: str = "greedy",
-        seed: int = 0,
-    ) -> None:
-        if mode not in ("greedy", "sample"):
-            raise ValueError(f"mode must be greedy or sample: {mode!r}")
-        self.net = net.eval()
-        self.observation = observation
-        self.mode = mode
-        self._gen = torch.Generator().manual_seed(seed)
-
-    def reseed(self, seed: int) -> None:
-        """Restart the sampling generator (evaluation calls it per episode)."""
-        self._gen.manual_seed(seed)
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Actions for every row of ``obs``."""
-        with torch.no_grad():
-            out = self.net(torch.as_tensor(np.asarray(obs, dtype=np.float32)))
-            if self.mode == "greedy":
-                return out.argmax(-1).numpy()
-            probs = torch.softmax(out, -1).reshape(-1, out.shape[-1])
-            pick = torch.multinomial(probs, 1, generator=self._gen)
-            return pick.reshape(out.shape[:-1]).numpy()
-
-
-def policy_from_checkpoint(
-    ckpt: dict[str, Any], mode: str | None = None, seed: int = 0
-) -> TeamGreedyPolicy:
-    """The decentralised team policy of a MARL checkpoint (any algorithm).
-
-    ``mode`` defaults to the checkpoint's ``eval_mode`` (``"greedy"`` for IQL,
-    VDN and QMIX, ``"sample"`` for MAPPO and IPPO).
-    """
-    if ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"not a {CHECKPOINT_FORMAT} checkpoint: {ckpt.get('format')}")
-    net = build_qnet(
-        ckpt["obs_size"],
-        ckpt["n_actions"],
-        _hidden(ckpt["hidden"]),
-        ckpt["obs_transform"],
-    )
-    net.load_state_dict(ckpt["state_dict"])
-    return TeamGreedyPolicy(
-        net,
-        ckpt["config"]["observation"],
-        mode or ckpt.get("eval_mode", "greedy"),
-        seed,
-    )
-
-
-def load_policy(path: str | Path) -> TeamGreedyPolicy:
-    """Load a MARL checkpoint (``weights_only=True``) as a team policy."""
-    return policy_from_checkpoint(
-        torch.load(path, map_location="cpu", weights_only=True)
-    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

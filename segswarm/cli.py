@@ -9,7 +9,6 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -92,27 +91,22 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _experiment(argv: list[str]) -> int:
-    """``segswarm experiment ...``: the paper's experiment runner (baselines/).
+    """``segswarm experiment ...``: ``python -m baselines.experiment ...``.
 
-    The baselines are not part of the installed package (they are research
-    scripts with heavy dependencies); they run from a source checkout, which an
-    editable install points at.
+    The baselines are not part of the installed package (research scripts with
+    heavy dependencies): they import only where a source checkout is on the
+    path, e.g. ``python -m`` from the repository root.
     """
-    checkout = Path(__file__).resolve().parent.parent
-    if (checkout / "baselines" / "runner.py").exists() and str(
-        checkout
-    ) not in sys.path:
-        sys.path.insert(0, str(checkout))
     try:
-        from baselines.runner import main as runner_main
+        from baselines.experiment import main as experiment_main
     except ImportError as exc:
         raise SystemExit(
-            "segswarm experiment: the experiment runner lives in the repository's "
-            "baselines/ folder and needs the [train] extra: run it from a clone "
-            "with pip install -e '.[train]' -c .ci/constraints.txt "
-            f"(import failed: {exc})"
+            "segswarm experiment needs the baselines of a source checkout: from "
+            "the repository root, after pip install -e '.[train]', run "
+            "python -m baselines.experiment (the same options), or put the "
+            f"checkout on PYTHONPATH (import failed: {exc})"
         ) from None
-    return int(runner_main(argv))
+    return int(experiment_main(argv))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -176,8 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser(
         "experiment",
-        help="the paper's experiment grid (Double DQN, Fixed vs Extrapolation): "
-        "segswarm experiment --preset quick; see segswarm experiment --help",
+        help="the experiment presets of the baselines (single-learner and MARL "
+        "studies), i.e. python -m baselines.experiment: segswarm experiment "
+        "--preset quick; see segswarm experiment --help",
         add_help=False,
     )
     return p

@@ -1,0 +1,142 @@
+"""The command line over every experiment preset: run it, resume it, report it.
+
+Each preset belongs to one study - the paper's single-learner grid
+(:mod:`baselines.paper_study`: ``tiny``, ``quick``, ``paper-small``, ``paper``) or
+the multi-agent study (:mod:`baselines.marl_study`: ``marl-tiny``, ``marl``) -
+and runs on the one experiment engine (:mod:`baselines.grid`): train, test,
+write ``OUT/segswarm.sqlite``, then print the study's tables and write them
+with the figures into ``OUT``::
+
+    python -m baselines.experiment --preset quick --out results/quick
+    python -m baselines.experiment --preset marl --out results/marl --workers 2
+    python -m baselines.experiment --preset paper --ray auto --out results/paper
+
+``--workers N`` runs N tasks at once on a local process pool (0: in this
+process); ``--ray [ADDRESS]`` sends them to a Ray cluster instead (``pip install
+ray``; every node needs segswarm installed with the ``[train]`` extra). A killed
+run resumes where it stopped when the same command is run again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from baselines import analysis, grid, marl_report, marl_study, paper_study
+
+
+@dataclass(frozen=True)
+class Entry:
+    """A preset, the study it belongs to, and that study's report."""
+
+    study: grid.Study
+    preset: Any
+    report: Callable[..., str]
+
+
+def entries() -> dict[str, Entry]:
+    """Every preset of every study, by name."""
+    out = {
+        name: Entry(paper_study.STUDY, preset, analysis.report)
+        for name, preset in paper_study.PRESETS.items()
+    }
+    out.update(
+        (name, Entry(marl_study.STUDY, preset, marl_report.report))
+        for name, preset in marl_study.MARL_PRESETS.items()
+    )
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``python -m baselines.experiment``."""
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.experiment",
+        description="Run an experiment preset end to end (resumable): train, "
+        "test, store the rows in SQLite, print and write the tables and figures.",
+    )
+    parser.add_argument(
+        "--preset",
+        default="quick",
+        choices=sorted(entries()),
+        help="single-learner grids: "
+        + ", ".join(sorted(paper_study.PRESETS))
+        + "; multi-agent studies: "
+        + ", ".join(sorted(marl_study.MARL_PRESETS))
+        + " (default: quick)",
+    )
+    parser.add_argument("--out", default=None, help="output folder (results/PRESET)")
+    parser.add_argument("--db", default=None, help="SQLite path (OUT/segswarm.sqlite)")
+    parser.add_argument(
+        "--workers", type=int, default=1, help="local processes (0: this process)"
+    )
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const="auto",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a Ray cluster (default address: auto; 'local' starts one)",
+    )
+    parser.add_argument(
+        "--max-tasks", type=int, default=None, help="stop after N tasks (partial run)"
+    )
+    parser.add_argument(
+        "--no-report", action="store_true", help="skip the tables and figures"
+    )
+    return parser
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _require_training_extra() -> None:
+    try:
+        import tensordict  # noqa: F401 - only probing that [train] is installed
+        import torch  # noqa: F401
+        import torchrl  # noqa: F401
+    except ImportError as err:
+        raise SystemExit(
+            f"the experiments train torch learners: pip install -e '.[train]' "
+            f"(import failed: {err})"
+        ) from None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: run a preset end to end and print its tables."""
+    args = build_parser().parse_args(argv)
+    entry = entries()[args.preset]
+    _require_training_extra()
+    out = Path(args.out or f"results/{args.preset}")
+    db = Path(args.db) if args.db else out / grid.DB_NAME
+    t0 = time.perf_counter()
+    # A kill (SIGTERM) stops the workers and keeps every committed row, as Ctrl-C.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        stats = grid.run(
+            entry.study,
+            entry.preset,
+            out,
+            db=db,
+            workers=args.workers,
+            ray_address=args.ray,
+            max_tasks=args.max_tasks,
+        )
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print(
+        f"[{args.preset}] {stats} in {time.perf_counter() - t0:.0f} s", file=sys.stderr
+    )
+    if not args.no_report:
+        print(entry.report(db, out, preset=args.preset))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

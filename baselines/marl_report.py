@@ -1,0 +1,292 @@
+"""Tables and figures of the multi-agent study, from its ``marl_runs`` rows.
+
+Learner-episodes are pooled over repetitions and trainings of one (policy, test
+team, teammates); rates carry 99% Wilson intervals and Fisher's exact test
+against the random policy (:mod:`baselines.stats`). Trained teams appear on
+their own training team in the main tables; the ad-hoc and composition tables
+show them among other teammates and on other teams. Example::
+
+    python -m baselines.marl_report --db results/marl/segswarm.sqlite --out results/marl
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.common import OUTCOME_COLUMNS, atomic_write
+from baselines.grid import read_rows
+from baselines.marl_common import Team
+from baselines.marl_study import (
+    ALGOS,
+    COMPARISONS,
+    MARL_RUNS,
+    TEAMMATES,
+    TRAIN_TEAMMATES,
+)
+from baselines.stats import fisher_p, wilson_interval
+
+
+@dataclass
+class Pooled:
+    """Learner-episodes pooled over repetitions of one (policy, test, teammates)."""
+
+    n: int = 0
+    success: int = 0
+    collision: int = 0
+    lost: int = 0
+    captured: int = 0
+    timeout: int = 0
+    team_success: list[float] = field(default_factory=list)
+    segregated: list[float] = field(default_factory=list)
+    contacts: list[float] = field(default_factory=list)
+    train_seconds: list[float] = field(default_factory=list)
+    rep_rates: list[float] = field(default_factory=list)
+
+    @property
+    def rate(self) -> float:
+        """Pooled success rate."""
+        return self.success / self.n if self.n else float("nan")
+
+
+def pool(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str], Pooled]:
+    """(policy, test team, teammates) -> counts pooled over trainings and reps."""
+    out: dict[tuple[str, str, str], Pooled] = defaultdict(Pooled)
+    for r in sorted(rows, key=lambda r: (r["repetition"], r["train_team"])):
+        c = out[(r["policy"], r["test_team"], r["teammates"])]
+        n = int(r["learner_episodes"])
+        c.n += n
+        for k in OUTCOME_COLUMNS:
+            setattr(c, k, getattr(c, k) + int(r[k]))
+        c.team_success.append(float(r["team_success"]))
+        c.segregated.append(float(r["mean_segregated"]))
+        c.contacts.append(float(r["mean_contacts"]))
+        if r.get("train_seconds") is not None:
+            c.train_seconds.append(float(r["train_seconds"]))
+        c.rep_rates.append(int(r["success"]) / max(n, 1))
+    return dict(out)
+
+
+def _own_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Trained teams on their own training team only; comparison policies everywhere."""
+    return [
+        r for r in rows if r["policy"] not in ALGOS or r["test_team"] == r["train_team"]
+    ]
+
+
+def _teams(names: Iterable[str]) -> list[str]:
+    """Distinct team names, by groups, robots per group, learners, placement."""
+
+    def key(name: str) -> tuple[int, int, int, str]:
+        t = Team.parse(name)
+        return (t.setup.groups, t.setup.robots, t.learners, t.placement)
+
+    return sorted(set(names), key=key)
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    """The study's tables: main (per team), ad hoc (teammates), compositions."""
+    cells = pool(_own_rows(rows))
+    policies = [p for p in (*ALGOS, *COMPARISONS) if any(k[0] == p for k in cells)]
+    trained_teams = _teams(r["train_team"] for r in rows if r["policy"] in ALGOS)
+    lines: list[str] = []
+
+    def pct(x: float) -> str:
+        return "-" if x != x else f"{100 * x:.0f}"
+
+    def p_str(p: float) -> str:
+        if p != p:
+            return "-"
+        return "<1e-300" if p == 0 else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
+
+    for team in trained_teams:
+        lines += [
+            f"### {team} (teammates: {TRAIN_TEAMMATES})",
+            "",
+            "| policy | success % [99% CI] | vs random p | team success % "
+            "| collision % | lost % | captured % | timeout % | segregated % "
+            "| contacts/ep | train s | per rep % |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        rnd = cells.get(("random", team, TRAIN_TEAMMATES))
+        for pol in policies:
+            c = cells.get((pol, team, TRAIN_TEAMMATES))
+            if c is None or not c.n:
+                continue
+            lo, hi = wilson_interval(c.success, c.n)
+            p = float("nan")
+            if rnd is not None and pol != "random":
+                p = fisher_p(c.success, c.n, rnd.success, rnd.n)
+            train_s = f"{np.mean(c.train_seconds):.0f}" if c.train_seconds else "-"
+            lines.append(
+                f"| {pol} | {pct(c.rate)} [{pct(lo)}, {pct(hi)}] | {p_str(p)} | "
+                f"{pct(float(np.mean(c.team_success)))} | {pct(c.collision / c.n)} | "
+                f"{pct(c.lost / c.n)} | {pct(c.captured / c.n)} | "
+                f"{pct(c.timeout / c.n)} | "
+                f"{pct(float(np.mean(c.segregated)))} | {np.mean(c.contacts):.2f} | "
+                f"{train_s} | {'/'.join(pct(x) for x in c.rep_rates)} |"
+            )
+        lines.append("")
+    mates = list(dict.fromkeys(r["teammates"] for r in rows))
+    if len(mates) > 1:
+        lines += [
+            "### Ad hoc: the same teams among other teammates (success %)",
+            "",
+            "| policy | team | " + " | ".join(mates) + " |",
+            "| --- | --- | " + " | ".join("---" for _ in mates) + " |",
+        ]
+        for team in trained_teams:
+            for pol in policies:
+                vals = [cells.get((pol, team, m)) for m in mates]
+                if all(v is None for v in vals):
+                    continue
+                lines.append(
+                    f"| {pol} | {team} | "
+                    + " | ".join(pct(v.rate) if v else "-" for v in vals)
+                    + " |"
+                )
+        lines.append("")
+    extras = [t for t in _teams(r["test_team"] for r in rows) if t not in trained_teams]
+    if extras:
+        lines += [
+            "### Compositions: trained teams tested on other teams (success %)",
+            "",
+            "Rows: the policy and the team it trained on; columns: the test team.",
+            "",
+            "| policy | trained on | " + " | ".join(extras) + " |",
+            "| --- | --- | " + " | ".join("---" for _ in extras) + " |",
+        ]
+        for pol in policies:
+            trains = sorted(
+                {
+                    r["train_team"]
+                    for r in rows
+                    if r["policy"] == pol and r["test_team"] in extras
+                }
+            )
+            for tr in trains:
+                sub = pool(
+                    r
+                    for r in rows
+                    if r["policy"] == pol
+                    and r["train_team"] == tr
+                    and r["test_team"] in extras
+                )
+                lines.append(
+                    f"| {pol} | {tr} | "
+                    + " | ".join(
+                        pct(sub[(pol, t, TRAIN_TEAMMATES)].rate)
+                        if (pol, t, TRAIN_TEAMMATES) in sub
+                        else "-"
+                        for t in extras
+                    )
+                    + " |"
+                )
+        lines.append("")
+    versions = sorted({str(r.get("env_version")) for r in rows})
+    lines.append(f"Rows: {len(rows)}; env version(s): {', '.join(versions)}.")
+    return "\n".join(lines) + "\n"
+
+
+def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
+    """Success per policy on every training team (99% CI), and the ad-hoc bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cells = pool(_own_rows(rows))
+    teams = _teams(r["train_team"] for r in rows if r["policy"] in ALGOS)
+    policies = [p for p in (*ALGOS, *COMPARISONS) if any(k[0] == p for k in cells)]
+    paths = []
+    for mates, fname in (
+        (TRAIN_TEAMMATES, "marl-success.png"),
+        (None, "marl-adhoc.png"),
+    ):
+        groups = (
+            [(t, TRAIN_TEAMMATES) for t in teams]
+            if mates
+            else [(t, m) for t in teams for m in TEAMMATES if m != TRAIN_TEAMMATES]
+        )
+        groups = [g for g in groups if any((p, *g) in cells for p in policies)]
+        if not groups:
+            continue
+        fig, ax = plt.subplots(figsize=(3 + (1.6 if mates else 1.1) * len(groups), 3.4))
+        width = 0.8 / len(policies)
+        xs = np.arange(len(groups))
+        for j, pol in enumerate(policies):
+            cs = [cells.get((pol, *g)) for g in groups]
+            rate = np.array([c.rate if c else np.nan for c in cs])
+            ci = [
+                wilson_interval(c.success, c.n) if c else (np.nan, np.nan) for c in cs
+            ]
+            lo = np.array([x[0] for x in ci])
+            hi = np.array([x[1] for x in ci])
+            ax.bar(xs + j * width, 100 * rate, width, label=pol)
+            ax.errorbar(
+                xs + j * width,
+                100 * rate,
+                yerr=100 * np.clip([rate - lo, hi - rate], 0, None),
+                fmt="none",
+                ecolor="black",
+                capsize=1.5,
+                lw=0.7,
+            )
+        ax.set_xticks(xs + 0.4 - width / 2)
+        ax.set_xticklabels([t if mates else f"{t}\n{m}" for t, m in groups], fontsize=7)
+        ax.set_ylabel("learner success %")
+        ax.set_ylim(0, 105)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+        ax.set_title(
+            "k learners per team" if mates else "ad hoc: other teammates", fontsize=9
+        )
+        fig.tight_layout()
+        path = out / fname
+        atomic_write(path, functools.partial(_savefig, fig))
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def _write_text(text: str, tmp: str) -> None:
+    Path(tmp).write_text(text)
+
+
+def _savefig(fig: Any, tmp: str) -> None:
+    fig.savefig(tmp, dpi=120, format="png")
+
+
+def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
+    """Tables (``out/marl-results.md``, returned) and figures of a MARL study."""
+    rows = read_rows(db, MARL_RUNS, preset)
+    if not rows:
+        return "no MARL results in the database"
+    text = markdown(rows)
+    out = Path(out)
+    atomic_write(out / "marl-results.md", functools.partial(_write_text, text))
+    plot(rows, out)
+    return text
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: tables and figures from a results database."""
+    parser = argparse.ArgumentParser(description="Tables and figures of a MARL study.")
+    parser.add_argument("--db", required=True, help="SQLite results database")
+    parser.add_argument("--out", required=True, help="folder for the tables and PNGs")
+    parser.add_argument("--preset", default=None, help="only this preset's rows")
+    args = parser.parse_args(argv)
+    print(report(args.db, args.out, args.preset))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

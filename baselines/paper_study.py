@@ -1,0 +1,281 @@
+"""The paper's single-learner study: Fixed and Extrapolation, on the experiment grid.
+
+For every training setup S of a preset and every repetition, one Double DQN
+learner is trained on S (local sensing, as in the paper), then tested for K
+episodes on S (*Fixed*) and on every larger setup T of the preset
+(*Extrapolation*: at least as many robots per group and groups), under each
+sensing mode of the preset. The heuristics (:mod:`baselines.heuristics`) are
+tested on the same episodes (the same seeds) of every test setup, so they sit
+in the same tables.
+
+Every run - one (train setup, repetition, test setup, sensing, policy) - is one
+row of the ``runs`` table; :mod:`baselines.grid` runs the tasks, resumes and
+seeds them, and :mod:`baselines.analysis` makes the tables and figures. Run a
+preset end to end with the experiment command line::
+
+    python -m baselines.experiment --preset quick --out results/quick
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from baselines.common import OUTCOME_COLUMNS, Setup, derive_seed
+from baselines.evaluate import evaluate, summarise
+from baselines.grid import Result, Study, Table, Task, env_version, learner_checkpoint
+from baselines.heuristics import make_heuristic
+
+LEARNER = "ddqn"
+NO_TRAINING = "-"  # train_setup of the heuristics' rows
+
+
+# -- presets ---------------------------------------------------------------------
+
+
+def _grid(robots: Iterable[int], groups: Iterable[int]) -> tuple[Setup, ...]:
+    return tuple(Setup(r, g) for r in robots for g in groups)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A grid of experiments.
+
+    Attributes:
+        name: Preset name (part of every row's key).
+        train_setups: Setups a learner is trained on.
+        test_setups: Setups tested; each learner is tested on those at least as
+            large as its training setup.
+        repetitions: Independent trainings per setup (the paper: 30).
+        episodes: Test episodes per run (the paper: 100).
+        sensings: Sensing modes the learners are tested under.
+        heuristic_sensings: Sensing modes the heuristics are tested under.
+        heuristics: Heuristic policies in the tables.
+        ddqn: Overrides of :class:`baselines.ddqn.DDQNConfig` fields.
+        seed: Base seed of the whole grid.
+    """
+
+    name: str
+    train_setups: tuple[Setup, ...]
+    test_setups: tuple[Setup, ...]
+    repetitions: int
+    episodes: int
+    sensings: tuple[str, ...] = ("local", "global")
+    heuristic_sensings: tuple[str, ...] = ("local",)
+    heuristics: tuple[str, ...] = ("random", "goal", "follow")
+    ddqn: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+
+    def tests_for(self, train: Setup) -> list[Setup]:
+        """The test setups of a learner trained on ``train`` (Fixed first)."""
+        larger = [t for t in self.test_setups if t.is_larger_or_equal(train)]
+        return sorted(larger, key=lambda t: (t != train, t.groups, t.robots))
+
+
+PRESETS: dict[str, Preset] = {
+    "tiny": Preset(  # for tests: seconds, not minutes
+        name="tiny",
+        train_setups=(Setup(5, 1),),
+        test_setups=(Setup(5, 1), Setup(5, 2)),
+        repetitions=2,
+        episodes=2,
+        sensings=("local",),
+        heuristics=("random", "goal"),
+        ddqn={
+            "total_frames": 300,
+            "init_random_frames": 100,
+            "frames_per_batch": 50,
+            "updates_per_batch": 2,
+            "batch_size": 32,
+            "eval_episodes": 0,
+        },
+    ),
+    "quick": Preset(  # <= 15 minutes on 2 cores, one worker
+        name="quick",
+        train_setups=(Setup(5, 1), Setup(5, 2)),
+        test_setups=(*_grid((5, 10), (1, 2)), Setup(5, 3)),
+        repetitions=3,
+        episodes=50,
+        ddqn={"total_frames": 30_000, "eval_every": 30_000, "eval_episodes": 0},
+    ),
+    "paper-small": Preset(  # <= 2 hours on 2 cores, one worker
+        name="paper-small",
+        train_setups=_grid((5, 10), (1, 2, 3)),
+        test_setups=_grid((5, 10, 15, 20), (1, 2, 3, 4)),
+        repetitions=3,
+        episodes=50,
+        ddqn={"total_frames": 40_000, "eval_every": 40_000, "eval_episodes": 0},
+    ),
+    "paper": Preset(  # the full protocol, for a cluster
+        name="paper",
+        train_setups=_grid((5, 10, 15, 20, 25), (1, 2, 3, 4, 8)),
+        test_setups=_grid((5, 10, 15, 20, 25), (1, 2, 3, 4, 8)),
+        repetitions=30,
+        episodes=100,
+        heuristic_sensings=("local", "global"),
+        ddqn={"total_frames": 200_000, "eval_every": 50_000},
+    ),
+}
+
+
+# -- the table ---------------------------------------------------------------------
+
+RUNS = Table(
+    name="runs",
+    columns=(
+        ("preset", "TEXT NOT NULL"),
+        ("train_setup", "TEXT NOT NULL"),
+        ("repetition", "INTEGER NOT NULL"),
+        ("test_setup", "TEXT NOT NULL"),
+        ("sensing", "TEXT NOT NULL"),
+        ("policy", "TEXT NOT NULL"),
+        ("episodes", "INTEGER"),
+        *((name, "INTEGER") for name in OUTCOME_COLUMNS),
+        ("mean_steps", "REAL"),
+        ("mean_return", "REAL"),
+        ("mean_segregated", "REAL"),
+        ("explored_states", "INTEGER"),
+        ("train_frames", "INTEGER"),
+        ("train_seconds", "REAL"),
+        ("train_fps", "REAL"),
+        ("eval_seconds", "REAL"),
+        ("eval_seed", "INTEGER"),
+        ("outcomes", "TEXT"),  # JSON list: the outcome code of every episode
+        ("created", "REAL"),
+        ("env_version", "TEXT"),  # segswarm version + hash of its sources
+    ),
+    key=("preset", "train_setup", "repetition", "test_setup", "sensing", "policy"),
+)
+
+
+# -- plan and task -------------------------------------------------------------------
+
+
+def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
+    """The tasks whose rows are not all in ``done``, repetition by repetition.
+
+    Repetition 0 of every setup and policy comes first, so a partial run (a time
+    limit, ``--max-tasks``) covers the whole grid once before it repeats.
+    """
+    tasks = []
+    for rep in range(preset.repetitions):
+        for train in preset.train_setups:
+            tests = tuple(
+                (t.name, s)
+                for t in preset.tests_for(train)
+                for s in preset.sensings
+                if (preset.name, train.name, rep, t.name, s, LEARNER) not in done
+            )
+            if tests:
+                ckpt = out / "checkpoints" / f"{LEARNER}-{train.name}-r{rep}.pt"
+                tasks.append(
+                    Task(
+                        preset=preset.name,
+                        policy=LEARNER,
+                        train=train.name,
+                        repetition=rep,
+                        tests=tests,
+                        episodes=preset.episodes,
+                        seed=derive_seed("train", preset.seed, train.name, rep),
+                        overrides=dict(preset.ddqn),
+                        checkpoint=str(ckpt),
+                    )
+                )
+        for name in preset.heuristics:
+            tests = tuple(
+                (t.name, s)
+                for t in preset.test_setups
+                for s in preset.heuristic_sensings
+                if (preset.name, NO_TRAINING, rep, t.name, s, name) not in done
+            )
+            if tests:
+                tasks.append(
+                    Task(
+                        preset=preset.name,
+                        policy=name,
+                        train=NO_TRAINING,
+                        repetition=rep,
+                        tests=tests,
+                        episodes=preset.episodes,
+                        seed=derive_seed("heuristic", preset.seed, name, rep),
+                    )
+                )
+    return tasks
+
+
+def run_task(task: Task) -> Result:
+    """Train (or load) the learner, or make the heuristic; test it on every test."""
+    ckpt: dict[str, Any] | None = None
+    extra: dict[str, Any] = {}
+    if task.policy == LEARNER:
+        from baselines.nets import policy_from_checkpoint
+
+        settings = {**task.overrides, "setup": task.train, "seed": task.seed}
+        ckpt, for_driver = learner_checkpoint(task, lambda: _train(settings), settings)
+        policy: Any = policy_from_checkpoint(ckpt)
+        observation = ckpt["config"]["observation"]
+        extra = {
+            "explored_states": ckpt["explored_states"],
+            "train_frames": ckpt["frames"],
+            "train_seconds": ckpt["train_seconds"],
+            "train_fps": ckpt["fps"],
+        }
+        if not for_driver:
+            ckpt = None  # already saved: nothing for the driver to write
+    else:
+        policy = make_heuristic(task.policy, seed=task.seed)
+        observation = "paper"
+    rows = []
+    version = env_version()
+    for (test, sensing), seed in zip(task.tests, task.seeds, strict=True):
+        t0 = time.perf_counter()
+        records = evaluate(
+            policy,
+            Setup.parse(test),
+            task.episodes,
+            seed=seed,
+            sensing=sensing,
+            observation=observation,
+        )
+        s = summarise(records)
+        rows.append(
+            {
+                "preset": task.preset,
+                "train_setup": task.train,
+                "repetition": task.repetition,
+                "test_setup": test,
+                "sensing": sensing,
+                "policy": task.policy,
+                "episodes": s["episodes"],
+                **{k: s[k] for k in OUTCOME_COLUMNS},
+                "mean_steps": s["mean_steps"],
+                "mean_return": s["mean_ret"],
+                "mean_segregated": s["mean_segregated"],
+                "eval_seconds": time.perf_counter() - t0,
+                "eval_seed": seed,
+                "outcomes": json.dumps([r.outcome for r in records]),
+                "created": time.time(),
+                "env_version": version,
+                **extra,
+            }
+        )
+    return Result(task=task, rows=rows, checkpoint=ckpt)
+
+
+def _train(settings: dict[str, Any]) -> dict[str, Any]:
+    from baselines.ddqn import DDQNConfig, train
+
+    return train(DDQNConfig(**settings, progress=False))
+
+
+STUDY = Study(
+    name="paper",
+    table=RUNS,
+    plan=plan,
+    run_task=run_task,
+    seed_tag="eval",
+)
