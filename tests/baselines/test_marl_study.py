@@ -1,7 +1,9 @@
-"""The MARL study: its plan, a resumed run with every row exactly once, the report."""
+"""The MARL study: its presets, its plan, a resumed run with every row once, Ray."""
 
 from __future__ import annotations
 
+import dataclasses
+import io
 import json
 
 import pytest
@@ -9,19 +11,19 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from baselines.marl_study import (
+from baselines import grid  # noqa: E402 - after the importorskip
+from baselines.common import OUTCOME_COLUMNS  # noqa: E402
+from baselines.marl_study import (  # noqa: E402
     ALGOS,
-    KEY,
     MARL_PRESETS,
+    MARL_RUNS,
+    STUDY,
     MARLPreset,
-    eval_seed,
     plan,
-    read_rows,
-    report,
-    run_marl_preset,
 )
 
 TINY = MARL_PRESETS["marl-tiny"]
+CKPT = "marl-tiny-iql-5x2_k2_one-per-group-r0.pt"
 
 
 def expected_keys(p):
@@ -40,6 +42,14 @@ def expected_keys(p):
     return keys
 
 
+def rows(db):
+    return grid.read_rows(db, MARL_RUNS)
+
+
+def run(preset, out, **kw):
+    return grid.run(STUDY, preset, out, log=io.StringIO(), **kw)
+
+
 def test_preset_validation_names_the_field():
     with pytest.raises(ValueError, match="algos"):
         MARLPreset(
@@ -56,80 +66,79 @@ def test_preset_validation_names_the_field():
         )
 
 
-def test_every_policy_of_a_test_gets_the_same_episodes():
-    seeds = {eval_seed(TINY, 0, t, c) for t, c in TINY.all_tests()}
-    assert len(seeds) == len(TINY.all_tests())  # different tests: different scenes
-    assert eval_seed(TINY, 0, "5x2/k2/one-per-group", "fl-orca") == eval_seed(
-        TINY, 0, "5x2/k2/one-per-group", "fl-orca"
+def test_the_single_learner_trains_on_the_setup_a_test_team_extends():
+    marl = MARL_PRESETS["marl"]
+    assert marl.ddqn_setup_for("5x2/k1/random").name == "5x2"
+    assert marl.ddqn_setup_for("10x2/k2/one-per-group").name == "5x2"
+    assert marl.ddqn_setup_for("5x3/k3/one-per-group").name == "5x3"
+
+
+def test_plan_trains_each_algorithm_once_per_team_and_repetition(tmp_path):
+    tasks = plan(TINY, set(), tmp_path)
+    trained = [t for t in tasks if t.policy in ALGOS]
+    assert [t.policy for t in trained] == list(TINY.algos)
+    assert trained[0].tests == (
+        ("5x2/k2/one-per-group", "fl-orca"),
+        ("5x2/k2/one-per-group", "goal-orca"),
+        ("5x2/k1/random", "fl-orca"),
     )
+    assert trained[0].checkpoint == str(tmp_path / "checkpoints" / CKPT)
+    assert len({t.ident for t in tasks}) == len(tasks)
+    planned = {
+        (t.preset, t.policy, t.train, t.repetition, *test)
+        for t in tasks
+        for test in t.tests
+    }
+    assert planned == expected_keys(TINY)
 
 
-def test_interrupted_study_resumes_with_every_row_once(tmp_path, capsys):
+def test_interrupted_study_resumes_with_every_row_once(tmp_path):
     db = tmp_path / "s.sqlite"
-    first = run_marl_preset(TINY, tmp_path, db=db, workers=0, max_tasks=2)
+    first = run(TINY, tmp_path, db=db, workers=0, max_tasks=2)
     assert first["tasks"] == 2
-    rows = read_rows(db)
-    assert {r["policy"] for r in rows} == {"iql", "qmix"}
-    assert (
-        tmp_path / "checkpoints" / "marl-tiny-iql-5x2_k2_one-per-group-r0.pt"
-    ).exists()
-    left = plan(TINY, {tuple(r[k] for k in KEY) for r in rows}, tmp_path)
+    assert {r["policy"] for r in rows(db)} == {"iql", "qmix"}
+    assert (tmp_path / "checkpoints" / CKPT).exists()
+    left = plan(TINY, {tuple(r[k] for k in MARL_RUNS.key) for r in rows(db)}, tmp_path)
     assert all(t.policy not in ("iql", "qmix") for t in left)
-    second = run_marl_preset(TINY, tmp_path, db=db, workers=0)
+    second = run(TINY, tmp_path, db=db, workers=0)
     assert second["skipped_duplicates"] == 0
-    keys = [tuple(r[k] for k in KEY) for r in read_rows(db)]
+    keys = [tuple(r[k] for k in MARL_RUNS.key) for r in rows(db)]
     assert len(keys) == len(set(keys))
     assert set(keys) == expected_keys(TINY)
-    again = run_marl_preset(TINY, tmp_path, db=db, workers=0)
+    again = run(TINY, tmp_path, db=db, workers=0)
     assert again["tasks"] == 0
-    for r in read_rows(db):
+    for r in rows(db):
         outcomes = json.loads(r["outcomes"])
         assert len(outcomes) == r["episodes"] == TINY.episodes
         k = len(outcomes[0])
         assert r["learner_episodes"] == k * r["episodes"]
-        total = sum(
-            r[n] for n in ("success", "collision", "lost", "captured", "timeout")
-        )
-        assert total == r["learner_episodes"]
+        assert sum(r[n] for n in OUTCOME_COLUMNS) == r["learner_episodes"]
         assert r["success"] == sum(code == 1 for ep in outcomes for code in ep)
+        assert r["timeout"] == sum(code == 5 for ep in outcomes for code in ep)
+        assert (r["mean_return"] is None) == (r["policy"] == "scripted")
     # The policies of one test saw the same scenes.
-    seeds = {
-        (r["test_team"], r["teammates"], r["repetition"]): set() for r in read_rows(db)
-    }
-    for r in read_rows(db):
-        seeds[(r["test_team"], r["teammates"], r["repetition"])].add(r["eval_seed"])
+    seeds: dict[tuple, set] = {}
+    for r in rows(db):
+        test = (r["repetition"], r["test_team"], r["teammates"])
+        seeds.setdefault(test, set()).add(r["eval_seed"])
+        assert r["eval_seed"] == grid.eval_seed("marl-eval", TINY.seed, *test)
     assert all(len(s) == 1 for s in seeds.values())
-    text = report(db, tmp_path, preset="marl-tiny")
-    assert "5x2/k2/one-per-group" in text and "scripted" in text
-    assert (tmp_path / "marl-results.md").read_text() == text
-    assert (tmp_path / "marl-success.png").stat().st_size > 1000
-    assert set(ALGOS) >= set(TINY.algos)
+    # The database also carries the (empty) single-learner table.
+    assert grid.read_rows(db, STUDY.also_creates[0]) == []
 
 
-def test_ray_path_returns_learners_to_the_driver(tmp_path, monkeypatch):
-    import sys
-
-    import baselines.marl_value  # noqa: F401 - torchrl probes for ray at import
-    from tests.baselines.test_runner import FakeRay
-
-    fake = FakeRay()
-    monkeypatch.setitem(sys.modules, "ray", fake)
+def test_ray_path_returns_learners_to_the_driver(tmp_path, fake_ray):
     db = tmp_path / "s.sqlite"
-    run_marl_preset(TINY, tmp_path, db=db, workers=0, ray_address="auto", max_tasks=1)
-    assert fake.address == "auto" and fake.cpus == 1
+    run(TINY, tmp_path, db=db, ray_address="auto", max_tasks=1)
+    assert fake_ray.address == "auto" and fake_ray.cpus == 1
     # The remote task had no checkpoint path: the driver saved what it returned.
-    assert (
-        tmp_path / "checkpoints" / "marl-tiny-iql-5x2_k2_one-per-group-r0.pt"
-    ).exists()
-    assert {r["policy"] for r in read_rows(db)} == {"iql"}
+    assert fake_ray.shipped[0].checkpoint is None
+    assert (tmp_path / "checkpoints" / CKPT).exists()
+    assert {r["policy"] for r in rows(db)} == {"iql"}
 
 
 def test_a_checkpoint_trained_otherwise_is_not_reused(tmp_path):
-    import dataclasses
-
-    run_marl_preset(TINY, tmp_path, db=tmp_path / "a.sqlite", workers=0, max_tasks=1)
+    run(TINY, tmp_path, db=tmp_path / "a.sqlite", workers=0, max_tasks=1)
     other = dataclasses.replace(TINY, value={**TINY.value, "total_frames": 200})
     with pytest.raises(ValueError, match="total_frames"):
-        run_marl_preset(
-            other, tmp_path, db=tmp_path / "b.sqlite", workers=0, max_tasks=1
-        )
+        run(other, tmp_path, db=tmp_path / "b.sqlite", workers=0, max_tasks=1)

@@ -1,0 +1,83 @@
+"""Fixtures of the baselines' tests: a stand-in for Ray, a staggered team episode."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+
+class Ref:
+    """A hashable stand-in for a Ray ObjectRef."""
+
+    def __init__(self, value):
+        self.value = value
+
+
+class FakeRay:
+    """Just enough of Ray's API, run synchronously, to drive the --ray path."""
+
+    def __init__(self):
+        self.address = None
+        self.cpus = None
+        self.shipped = []  # every task sent to a "remote" worker
+
+    def init(self, address=None, ignore_reinit_error=False):
+        self.address = address
+
+    def remote(self, num_cpus):
+        self.cpus = num_cpus
+        shipped = self.shipped
+
+        def wrap(fn):
+            class Remote:
+                @staticmethod
+                def remote(*args):
+                    shipped.append(args[0])
+                    return Ref(fn(*args))
+
+            return Remote
+
+        return wrap
+
+    def wait(self, refs, num_returns=1):
+        return refs[:num_returns], refs[num_returns:]
+
+    def get(self, ref):
+        return ref.value
+
+    def cancel(self, ref):
+        pass
+
+
+@pytest.fixture
+def fake_ray(monkeypatch):
+    """``import ray`` gives a synchronous stand-in for the test's duration."""
+    try:  # torchrl probes for ray when it is first imported: let it see none
+        import torchrl  # noqa: F401
+    except ImportError:
+        pass
+    fake = FakeRay()
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    return fake
+
+
+def staggered_scene():
+    """learner_0 has no mate within r2 (lost at step 1); learner_1 goes on."""
+    pos = np.stack([60.0 + 5.0 * np.arange(10), np.full(10, -60.0)], axis=1)
+    pos[0] = (0.0, 0.0)
+    pos[5:10] = [(10.0 + 0.4 * i, 0.0) for i in range(5)]  # learner_1's group
+    return {"positions": pos, "learner_robots": [0, 6]}
+
+
+@pytest.fixture(scope="module")
+def staggered():
+    """9 rollout rows of the staggered scene (episodes of 6 steps) and the rollout."""
+    pytest.importorskip("torch")
+    from baselines.marl_common import Team, TeamRollout, make_team_env
+
+    env = make_team_env(Team.parse("5x2/k2/one-per-group"), max_steps=6)
+    roll = TeamRollout(env, seed=0, options=staggered_scene())
+    data = roll.collect(9, lambda obs, state: np.array([3, 8]))
+    return data, roll

@@ -1,0 +1,55 @@
+"""MAPPO, IPPO: smoke runs, determinism, the outcome rates they log."""
+
+from __future__ import annotations
+
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("torchrl")
+
+from baselines.marl_common import Team  # noqa: E402 - after the importorskip
+from baselines.marl_evaluate import evaluate_team, summarise_team  # noqa: E402
+from baselines.marl_ppo import MARLPPOConfig, train  # noqa: E402
+from baselines.nets import load_team_policy  # noqa: E402
+
+
+def test_config_validates_names_the_field():
+    with pytest.raises(ValueError, match="clip_epsilon"):
+        MARLPPOConfig(clip_epsilon=1.5)
+    with pytest.raises(ValueError, match="algo"):
+        MARLPPOConfig(algo="iql")
+
+
+@pytest.mark.parametrize("algo", ["mappo", "ippo"])
+def test_ppo_methods_train_save_and_act(algo, tmp_path):
+    cfg = MARLPPOConfig(
+        algo=algo,
+        total_frames=400,
+        frames_per_batch=200,
+        epochs=2,
+        minibatch_size=64,
+        eval_episodes=1,
+        progress=False,
+        tensorboard=False,
+        seed=1,
+        out=str(tmp_path),
+    )
+    ckpt = train(cfg)
+    assert ckpt["frames"] == 400 and ckpt["updates"] == 2
+    assert ckpt["eval_mode"] == "sample"
+    again = train(MARLPPOConfig(**{**cfg.__dict__, "out": ""}))
+    for k, v in ckpt["state_dict"].items():
+        assert torch.equal(v, again["state_dict"][k])
+    policy = load_team_policy(tmp_path / "checkpoint.pt")
+    assert policy.mode == "sample"
+    s = summarise_team(evaluate_team(policy, Team.parse("5x2/k2"), 2, seed=0))
+    assert s["learner_episodes"] == 4
+    assert (
+        sum(s[k] for k in ("success", "collision", "lost", "captured", "timeout")) == 4
+    )
+    names = {
+        line.split(",")[1]
+        for line in (tmp_path / "metrics.csv").read_text().split()[1:]
+    }
+    rates = {f"train/{o}_rate" for o in ("success", "collision", "lost", "timeout")}
+    assert rates | {"train/policy_loss", "time/fps"} <= names
