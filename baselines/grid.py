@@ -366,7 +366,7 @@ def run(
     workers: int = 1,
     ray_address: str | None = None,
     max_tasks: int | None = None,
-    log: Any = sys.stderr,
+    log: Any = None,
 ) -> dict[str, int]:
     """Run every missing task of ``preset``; write its rows and learners.
 
@@ -378,13 +378,14 @@ def run(
         workers: Local processes; 0 runs tasks in this process.
         ray_address: Run on Ray at this address (``"auto"``, ``"local"``...).
         max_tasks: Stop after this many tasks (a deliberate partial run).
-        log: Where progress lines go.
+        log: Where progress lines go (default: ``sys.stderr`` at call time).
 
     Returns:
         ``{"tasks": ..., "inserted": ..., "skipped_duplicates": ...}``.
     """
     out = Path(out)
     db = Path(db) if db is not None else out / DB_NAME
+    log = log if log is not None else sys.stderr
     con = connect(db, study.tables)
     try:
         planned = study.plan(preset, study.table.done_keys(con, preset.name), out)

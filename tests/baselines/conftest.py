@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 
 import numpy as np
@@ -54,10 +55,9 @@ class FakeRay:
 @pytest.fixture
 def fake_ray(monkeypatch):
     """``import ray`` gives a synchronous stand-in for the test's duration."""
-    try:  # torchrl probes for ray when it is first imported: let it see none
+    # torchrl probes for ray when it is first imported: let it see none.
+    with contextlib.suppress(ImportError):
         import torchrl  # noqa: F401
-    except ImportError:
-        pass
     fake = FakeRay()
     monkeypatch.setitem(sys.modules, "ray", fake)
     return fake

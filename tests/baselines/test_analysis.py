@@ -1,48 +1,20 @@
-"""Wilson intervals against hand-computed values; the tables from known rows."""
+"""The single-learner tables from known rows; the report from a database."""
 
+import hashlib
 import json
-import math
 
 import pytest
 
-from baselines.analysis import aggregate, fisher_p, markdown_tables, wilson_interval
-
-Z = 2.5758293035489004
-
-
-def test_wilson_interval_hand_computed():
-    # k = 8, n = 10, z = 2.5758: centre = (0.8 + z²/20) / (1 + z²/10),
-    # half = z / (1 + z²/10) * sqrt(0.8 * 0.2 / 10 + z² / 400).
-    lo, hi = wilson_interval(8, 10)
-    assert lo == pytest.approx(0.40083, abs=1e-4)
-    assert hi == pytest.approx(0.95988, abs=1e-4)
+from baselines import grid
+from baselines.analysis import aggregate, markdown_tables, report
+from baselines.paper_study import RUNS, STUDY
 
 
-@pytest.mark.parametrize("n", [10, 50, 100])
-def test_wilson_interval_closed_forms_at_zero_and_n(n):
-    z2 = Z * Z
-    assert wilson_interval(0, n) == pytest.approx((0.0, z2 / (n + z2)))
-    assert wilson_interval(n, n) == pytest.approx((n / (n + z2), 1.0))
-
-
-def test_wilson_interval_narrows_with_n_and_is_95_percent_with_z196():
-    assert wilson_interval(50, 100)[1] - wilson_interval(50, 100)[0] < (
-        wilson_interval(5, 10)[1] - wilson_interval(5, 10)[0]
-    )
-    lo, hi = wilson_interval(50, 100, z=1.959964)
-    assert (lo, hi) == pytest.approx((0.4038, 0.5962), abs=1e-4)
-
-
-def test_fisher_p_is_symmetric_and_small_for_big_gaps():
-    assert fisher_p(45, 50, 5, 50) < 1e-10
-    assert fisher_p(25, 50, 25, 50) == pytest.approx(1.0)
-    assert fisher_p(10, 30, 20, 30) == pytest.approx(fisher_p(20, 30, 10, 30))
-    assert math.isnan(fisher_p(1, 0, 1, 2))
-
-
-def row(train, test, policy, success, episodes=50, rep=0, sensing="local"):
-    fail = episodes - success
+def row(train, test, policy, success, episodes=50, rep=0, sensing="local", **fails):
+    counts = {k: fails.get(k, 0) for k in ("collision", "lost", "captured", "timeout")}
+    counts["lost"] += episodes - success - sum(counts.values())
     return {
+        "preset": "p",
         "train_setup": train,
         "test_setup": test,
         "sensing": sensing,
@@ -50,32 +22,67 @@ def row(train, test, policy, success, episodes=50, rep=0, sensing="local"):
         "repetition": rep,
         "episodes": episodes,
         "success": success,
-        "collision": 0,
-        "lost": fail,
-        "captured": 0,
-        "timeout": 0,
+        **counts,
         "mean_steps": 70.0,
         "mean_return": 0.0,
         "mean_segregated": 1.0,
         "explored_states": 100 if policy == "ddqn" else None,
         "train_fps": 400.0 if policy == "ddqn" else None,
         "outcomes": json.dumps([]),
+        "env_version": "v1",
     }
 
 
+ROWS = [
+    row("5x2", "5x2", "ddqn", 40, rep=0),
+    row("5x2", "5x2", "ddqn", 44, rep=1),
+    row("5x1", "5x2", "ddqn", 10, rep=0),
+    row("5x1", "5x2", "ddqn", 12, rep=1),
+    row("-", "5x2", "goal", 41, rep=0),
+]
+
+
 def test_aggregate_pools_repetitions_and_tables_flag_significance():
-    rows = [
-        row("5x2", "5x2", "ddqn", 40, rep=0),
-        row("5x2", "5x2", "ddqn", 44, rep=1),
-        row("5x1", "5x2", "ddqn", 10, rep=0),
-        row("5x1", "5x2", "ddqn", 12, rep=1),
-        row("-", "5x2", "goal", 41, rep=0),
-    ]
-    cells = aggregate(rows)
+    cells = aggregate(ROWS)
     fixed = cells[("5x2", "5x2", "local", "ddqn")]
     assert (fixed.success, fixed.episodes) == (84, 100)
-    assert fixed.kind == "fixed"
+    assert fixed.kind == "fixed" and fixed.label == "ddqn@5x2"
     assert cells[("5x1", "5x2", "local", "ddqn")].kind == "extrapolation"
+    assert cells[("-", "5x2", "local", "goal")].kind == "heuristic"
     text = markdown_tables(cells)
     assert "| 5x1 -> 5x2 | 84 [" in text
     assert "Fixed better" in text
+
+
+def test_each_failure_cause_is_pooled_in_its_own_column():
+    rows = [
+        row("5x1", "5x1", "ddqn", 10, episodes=20, collision=1, captured=2, timeout=3),
+        row("5x1", "5x1", "ddqn", 10, episodes=20, rep=1, collision=1, timeout=1),
+    ]
+    c = aggregate(rows)[("5x1", "5x1", "local", "ddqn")]
+    assert c.counts == {"collision": 2, "lost": 12, "captured": 2, "timeout": 4}
+    assert c.failure_rate("collision") == 2 / 40
+    assert c.failure_rate("lost") == 12 / 40
+    assert c.failure_rate("captured") == c.failure_rate("collision")
+    assert c.failure_rate("timeout") == 4 / 40
+    line = next(
+        s for s in markdown_tables(aggregate(rows)).splitlines() if "| fixed |" in s
+    )
+    assert "| 5 | 30 | 5 | 10 |" in line  # collision, lost, captured, timeout %
+
+
+def test_report_warns_when_rows_come_from_several_env_versions(tmp_path):
+    pytest.importorskip("matplotlib")
+    db = tmp_path / "r.sqlite"
+    con = grid.connect(db, STUDY.tables)
+    for r in [*ROWS, {**row("5x1", "5x1", "ddqn", 45), "env_version": "v2"}]:
+        assert RUNS.insert(con, r)
+    con.close()
+    before = hashlib.sha256(db.read_bytes()).hexdigest()
+    text = report(db, tmp_path / "out", preset="p")
+    assert "2 versions of the env (v1, v2)" in text
+    assert "Training throughput: 400 frames/s" in text
+    assert (tmp_path / "out" / "results.md").read_text() == text
+    assert (tmp_path / "out" / "failures.png").stat().st_size > 1000
+    assert hashlib.sha256(db.read_bytes()).hexdigest() == before
+    assert report(db, tmp_path / "none", preset="q") == "no results in the database"

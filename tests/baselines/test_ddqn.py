@@ -6,8 +6,9 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
 from baselines.common import Setup  # noqa: E402 - after the importorskip
-from baselines.ddqn import DDQNConfig, load_policy, train  # noqa: E402
+from baselines.ddqn import DDQNConfig, train  # noqa: E402
 from baselines.evaluate import evaluate, summarise  # noqa: E402
+from baselines.nets import DDQN_FORMAT, load_policy  # noqa: E402
 
 TINY = dict(
     total_frames=400,
@@ -43,6 +44,7 @@ def test_training_runs_and_logs_train_eval_time_metrics(trained):
 def test_checkpoint_loads_with_weights_only_and_acts(trained):
     cfg, ckpt, out = trained
     raw = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert raw["format"] == DDQN_FORMAT
     assert raw["config"]["setup"] == "5x1"
     assert raw["config"]["total_frames"] == cfg.total_frames
     for k, v in raw["state_dict"].items():
@@ -57,56 +59,11 @@ def test_checkpoint_loads_with_weights_only_and_acts(trained):
     )
 
 
-def test_numpy_export_acts_like_the_torch_policy(trained, tmp_path):
-    import numpy as np
-
-    from baselines.inference import export_npz
-    from baselines.inference import load_policy as load_any
-
-    _, ckpt, out = trained
-    export_npz(ckpt, tmp_path / "p.npz")
-    torch_policy = load_policy(out / "checkpoint.pt")
-    numpy_policy = load_any(tmp_path / "p.npz")
-    obs = np.random.default_rng(0).integers(-4, 5, size=(64, 16)).astype(np.float32)
-    assert np.allclose(
-        torch_policy.q_values(obs), numpy_policy.q_values(obs), atol=1e-5
-    )
-    assert [torch_policy(o) for o in obs] == [numpy_policy(o) for o in obs]
-    assert numpy_policy.config["setup"] == "5x1"
-
-
 def test_same_seed_same_weights():
     a = train(DDQNConfig(setup="5x1", seed=5, **{**TINY, "eval_episodes": 0}))
     b = train(DDQNConfig(setup="5x1", seed=5, **{**TINY, "eval_episodes": 0}))
     for k in a["state_dict"]:
         assert torch.equal(a["state_dict"][k], b["state_dict"][k])
-
-
-def test_shipped_learners_resolve_by_name():
-    from baselines.inference import shipped_checkpoints, shipped_policy
-
-    names = sorted(shipped_checkpoints())
-    if not names:
-        pytest.skip("no shipped checkpoints")
-    assert shipped_policy(names[0])(torch.zeros(16).numpy()) in range(9)
-    with pytest.raises(ValueError, match="no shipped learner"):
-        shipped_policy("ddqn-99x9")
-
-
-def test_shipped_checkpoints_load():
-    from pathlib import Path
-
-    import segswarm
-
-    folder = Path(segswarm.__file__).parent / "checkpoints"
-    paths = sorted(folder.glob("*.pt")) + sorted(folder.glob("*.npz"))
-    if not paths:
-        pytest.skip("no shipped checkpoints")
-    from baselines.inference import load_policy as load_any
-
-    for path in paths:
-        policy = load_any(path)
-        assert policy(torch.zeros(16).numpy()) in range(9)
 
 
 @pytest.mark.parametrize(

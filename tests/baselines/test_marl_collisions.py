@@ -7,8 +7,8 @@ import pytest
 
 pytest.importorskip("torch")
 
-from baselines.marl_collisions import collision_partners  # noqa: E402
-from baselines.marl_common import Team  # noqa: E402
+from baselines.marl_collisions import collision_partners
+from baselines.marl_common import Team
 
 
 def scene():

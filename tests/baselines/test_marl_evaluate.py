@@ -140,7 +140,7 @@ def test_goal_seeking_team_is_scored_per_learner_as_the_env_reports():
         final = {}
         while env.agents:
             live = env.live_agents
-            _, _, term, trunc, info = env.step({a: 8 for a in live})
+            _, _, term, trunc, info = env.step(dict.fromkeys(live, 8))
             final.update({a: info[a]["outcome"] for a in live if term[a] or trunc[a]})
         assert rec.outcomes == tuple(final[a] for a in env.possible_agents)
         assert rec.steps == env.step_count

@@ -11,9 +11,9 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from baselines import grid  # noqa: E402 - after the importorskip
-from baselines.common import OUTCOME_COLUMNS  # noqa: E402
-from baselines.marl_study import (  # noqa: E402
+from baselines import grid
+from baselines.common import OUTCOME_COLUMNS
+from baselines.marl_study import (
     ALGOS,
     MARL_PRESETS,
     MARL_RUNS,

@@ -1,0 +1,77 @@
+"""The one command line: every preset of both studies, a run, segswarm experiment."""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+import pytest
+
+from baselines import analysis, experiment, grid, marl_report, marl_study, paper_study
+
+
+def test_every_preset_of_both_studies_is_a_choice():
+    entries = experiment.entries()
+    assert set(entries) == set(paper_study.PRESETS) | set(marl_study.MARL_PRESETS)
+    assert entries["quick"].study is paper_study.STUDY
+    assert entries["quick"].report is analysis.report
+    assert entries["marl"].study is marl_study.STUDY
+    assert entries["marl"].report is marl_report.report
+    assert not set(paper_study.PRESETS) & set(marl_study.MARL_PRESETS)
+    assert all(name == e.preset.name for name, e in entries.items())
+
+
+def test_bad_preset_is_refused_by_the_parser(capsys):
+    with pytest.raises(SystemExit):
+        experiment.main(["--preset", "nope"])
+    assert "invalid choice" in capsys.readouterr().err
+
+
+def test_a_partial_run_then_the_rest_and_the_report(tmp_path, capsys):
+    pytest.importorskip("torchrl")
+    handler = signal.getsignal(signal.SIGTERM)
+    out = tmp_path / "tiny"
+    args = ["--preset", "tiny", "--out", str(out), "--workers", "0"]
+    assert experiment.main([*args, "--max-tasks", "1", "--no-report"]) == 0
+    assert "1/1 ddqn train=5x1 rep=0" in capsys.readouterr().err
+    assert not (out / "results.md").exists()
+    assert experiment.main(args) == 0
+    captured = capsys.readouterr()
+    assert "'skipped_duplicates': 0" in captured.err
+    assert "ddqn@5x1" in captured.out
+    assert (out / "results.md").read_text().strip() in captured.out
+    rows = grid.read_rows(out / grid.DB_NAME, paper_study.RUNS)
+    assert len(rows) == 12
+    assert signal.getsignal(signal.SIGTERM) == handler  # restored after the run
+
+
+def test_without_the_training_extra_it_says_what_to_install(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "torchrl", None)
+    with pytest.raises(SystemExit, match=r"pip install -e '\.\[train\]'"):
+        experiment.main(["--preset", "tiny", "--out", str(tmp_path)])
+    assert not (tmp_path / grid.DB_NAME).exists()
+
+
+def test_old_runner_command_forwards_here():
+    from baselines import runner
+
+    assert runner.main is experiment.main
+
+
+def test_segswarm_experiment_reaches_this_command_line(capsys):
+    from segswarm.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["experiment", "--help"])
+    assert exit_.value.code == 0
+    assert "--preset" in capsys.readouterr().out
+
+
+def test_segswarm_experiment_without_the_baselines_says_where_to_run(monkeypatch):
+    from segswarm.cli import main
+
+    path = list(sys.path)
+    monkeypatch.setitem(sys.modules, "baselines.experiment", None)
+    with pytest.raises(SystemExit, match=r"python -m baselines\.experiment"):
+        main(["experiment", "--preset", "tiny"])
+    assert sys.path == path  # nothing put on the path

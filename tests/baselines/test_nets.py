@@ -1,0 +1,93 @@
+"""Networks, checkpoint files and the policies rebuilt from them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from baselines import nets  # noqa: E402 - after the importorskip
+
+
+def ddqn_ckpt(seed=0, hidden="8,8"):
+    torch.manual_seed(seed)
+    qnet = nets.build_qnet(16, 9, nets.parse_hidden(hidden), "symlog")
+    cfg = {"hidden": hidden, "obs_transform": "symlog", "observation": "paper"}
+    return {
+        "format": nets.DDQN_FORMAT,
+        "config": cfg,
+        "obs_size": 16,
+        "n_actions": 9,
+        "state_dict": nets.detached(qnet),
+    }, qnet
+
+
+def test_symlog_squashes_counts_symmetrically():
+    x = torch.tensor([-199.0, -1.0, 0.0, 1.0, 199.0])
+    y = nets.SymLog()(x)
+    assert y.tolist() == pytest.approx(
+        [-np.log(200), -np.log(2), 0, np.log(2), np.log(200)]
+    )
+
+
+def test_qnet_layout_follows_the_hidden_sizes():
+    net = nets.build_qnet(16, 9, nets.parse_hidden("32, 8,"), "none")
+    linear = [m for m in net if isinstance(m, torch.nn.Linear)]
+    assert [(m.in_features, m.out_features) for m in linear] == [
+        (16, 32),
+        (32, 8),
+        (8, 9),
+    ]
+    assert isinstance(net[0], torch.nn.Identity)
+    assert isinstance(nets.build_qnet(16, 9, [], "symlog")[0], nets.SymLog)
+    with pytest.raises(ValueError, match="obs_transform"):
+        nets.build_qnet(16, 9, [8], "log")
+
+
+def test_checkpoint_round_trip_and_greedy_policy(tmp_path):
+    ckpt, qnet = ddqn_ckpt()
+    path = nets.save_checkpoint(ckpt, tmp_path / "sub" / "c.pt")
+    assert not list(path.parent.glob("*.tmp"))
+    raw = torch.load(path, weights_only=True)  # plain tensors and primitives
+    assert raw["config"] == ckpt["config"]
+    policy = nets.load_policy(path)
+    obs = np.random.default_rng(0).integers(-4, 5, size=(32, 16)).astype(np.float32)
+    with torch.no_grad():
+        want = qnet(torch.from_numpy(obs)).argmax(-1).tolist()
+    assert [policy(o) for o in obs] == want
+    assert policy.observation == "paper"
+
+
+def test_a_checkpoint_of_the_other_kind_is_refused():
+    ckpt, _ = ddqn_ckpt()
+    with pytest.raises(ValueError, match="segswarm-marl-v1"):
+        nets.team_policy_from_checkpoint(ckpt)
+    with pytest.raises(ValueError, match="segswarm-ddqn-v1"):
+        nets.policy_from_checkpoint({**ckpt, "format": "other"})
+
+
+def team_ckpt(mode):
+    ckpt, _ = ddqn_ckpt(seed=1)
+    return {
+        **ckpt,
+        "format": nets.MARL_FORMAT,
+        "hidden": "8,8",
+        "obs_transform": "symlog",
+        "eval_mode": mode,
+    }
+
+
+def test_team_policy_greedy_or_sampled_with_its_own_seed():
+    obs = np.random.default_rng(1).integers(-3, 4, size=(4, 16)).astype(np.float32)
+    greedy = nets.team_policy_from_checkpoint(team_ckpt("greedy"))
+    assert greedy.mode == "greedy" and greedy(obs).shape == (4,)
+    sample = nets.team_policy_from_checkpoint(team_ckpt("sample"), seed=5)
+    first = [sample(obs).tolist() for _ in range(5)]
+    sample.reseed(5)
+    assert [sample(obs).tolist() for _ in range(5)] == first
+    assert nets.team_policy_from_checkpoint(
+        team_ckpt("sample"), mode="greedy"
+    ).mode == ("greedy")
+    with pytest.raises(ValueError, match="mode"):
+        nets.TeamGreedyPolicy(torch.nn.Identity(), mode="boltzmann")
