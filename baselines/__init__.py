@@ -1,8 +1,18 @@
 """Reinforcement-learning baselines for segswarm (needs the ``[train]`` extra).
 
+Algorithms, one file each, importing only shared modules:
+
 - :mod:`baselines.ddqn`: Double DQN on one learner (torchrl), with its config.
-- :mod:`baselines.heuristics`: scripted comparison policies (random, goal, follow).
-- :mod:`baselines.evaluate`: run any policy for K episodes on any setup.
-- :mod:`baselines.runner`: the paper's Fixed / Extrapolation grid, resumable.
-- :mod:`baselines.analysis`: Wilson intervals, significance tests, figures.
+- :mod:`baselines.marl_value`: IQL, VDN, QMIX; :mod:`baselines.marl_ppo`: MAPPO,
+  IPPO (k learners).
+
+Shared: :mod:`baselines.nets` (networks, checkpoints, trained policies),
+:mod:`baselines.common`, :mod:`baselines.heuristics`, :mod:`baselines.evaluate`,
+:mod:`baselines.marl_common`, :mod:`baselines.marl_evaluate`,
+:mod:`baselines.stats`.
+
+Experiments: :mod:`baselines.grid` (the engine: table, resume, seeds,
+executors), :mod:`baselines.paper_study` and :mod:`baselines.marl_study` (presets
+and task functions), :mod:`baselines.analysis` and :mod:`baselines.marl_report`
+(tables, figures), :mod:`baselines.experiment` (the command line).
 """
