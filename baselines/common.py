@@ -66,11 +66,6 @@ class Setup:
         return {"robots_per_group": self.robots, "n_groups": self.groups}
 
 
-def parse_setups(text: str) -> list[Setup]:
-    """Parse a comma list ``"5x1,5x2"``."""
-    return [Setup.parse(t) for t in text.split(",") if t.strip()]
-
-
 # -- env factories --------------------------------------------------------------
 
 

@@ -33,7 +33,7 @@ class TeamEpisode:
 
     Attributes:
         seed: The reset seed (the scene and the learners' seats).
-        outcomes: Each learner's outcome code (1 success ... 5 timeout).
+        outcomes: Each learner's :class:`~segswarm.sim.outcomes.Outcome` code.
         steps: Control steps until the episode ended.
         returns: Each learner's undiscounted return.
         segregated: Fraction of steps the whole swarm was segregated.

@@ -25,7 +25,6 @@ from baselines.common import (
     outcome_counts,
     outcome_rates,
     parse_bool,
-    parse_setups,
 )
 from segswarm.sim.outcomes import Outcome
 
@@ -34,7 +33,6 @@ def test_setups_parse_name_and_order_by_size():
     assert Setup.parse(" 10 x 3 ") == Setup(10, 3)
     assert Setup(5, 2).name == "5x2"
     assert Setup(5, 2).env_fields() == {"robots_per_group": 5, "n_groups": 2}
-    assert parse_setups("5x1,,10x2") == [Setup(5, 1), Setup(10, 2)]
     assert Setup(10, 2).is_larger_or_equal(Setup(5, 2))
     assert not Setup(10, 1).is_larger_or_equal(Setup(5, 2))
     with pytest.raises(ValueError, match="ROBOTSxGROUPS"):

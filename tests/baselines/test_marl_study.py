@@ -21,6 +21,7 @@ from baselines.marl_study import (
     MARLPreset,
     plan,
 )
+from segswarm.sim.outcomes import Outcome
 
 TINY = MARL_PRESETS["marl-tiny"]
 CKPT = "marl-tiny-iql-5x2_k2_one-per-group-r0.pt"
@@ -113,8 +114,8 @@ def test_interrupted_study_resumes_with_every_row_once(tmp_path):
         k = len(outcomes[0])
         assert r["learner_episodes"] == k * r["episodes"]
         assert sum(r[n] for n in OUTCOME_COLUMNS) == r["learner_episodes"]
-        assert r["success"] == sum(code == 1 for ep in outcomes for code in ep)
-        assert r["timeout"] == sum(code == 5 for ep in outcomes for code in ep)
+        assert r["success"] == sum(c == Outcome.SUCCESS for ep in outcomes for c in ep)
+        assert r["timeout"] == sum(c == Outcome.TIMEOUT for ep in outcomes for c in ep)
         assert (r["mean_return"] is None) == (r["policy"] == "scripted")
     # The policies of one test saw the same scenes.
     seeds: dict[tuple, set] = {}
