@@ -116,7 +116,7 @@ def read_rows(
     """
     if not Path(db).exists():
         return []
-    con = sqlite3.connect(f"file:{Path(db).resolve()}?mode=ro", uri=True)
+    con = sqlite3.connect(Path(db).resolve().as_uri() + "?mode=ro", uri=True)
     con.row_factory = sqlite3.Row
     try:
         sql = f"SELECT * FROM {table.name}" + (" WHERE preset = ?" if preset else "")
