@@ -20,78 +20,25 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Literal
+
+from segswarm._validate import (
+    check_choice,
+    check_float,
+    check_int,
+    check_type,
+    reject_unknown,
+)
+from segswarm.policies import POLICIES
 
 LAYOUTS = ("circle", "line")
 SENSING = ("local", "global")
 OBSERVATIONS = ("paper", "paper+goal")
 LEARNER_PLACEMENTS = ("random", "one-per-group", "one-group")
 FINISHED_AGENTS = ("leave", "stay")
-
-
-def _check_type(name: str, value: Any, kinds: tuple[type, ...], label: str) -> None:
-    # bool is an int subclass: `n_groups=True` is a mistake, not 1.
-    if isinstance(value, bool) and bool not in kinds:
-        raise TypeError(f"{name} must be {label}: got bool {value!r}")
-    if not isinstance(value, kinds):
-        raise TypeError(f"{name} must be {label}: got {type(value).__name__} {value!r}")
-
-
-def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
-    """Validate an integer field in [low, high] and return it."""
-    _check_type(name, value, (int,), "an int")
-    if value < low or (high is not None and value > high):
-        rng = f"[{low}, {high}]" if high is not None else f">= {low}"
-        raise ValueError(f"{name} must be {rng}: got {value}")
-    return int(value)
-
-
-def check_float(
-    name: str,
-    value: Any,
-    low: float | None = None,
-    high: float | None = None,
-    *,
-    low_open: bool = True,
-    high_open: bool = False,
-) -> float:
-    """Validate a finite real field in the given interval and return it as float."""
-    _check_type(name, value, (int, float), "a real number")
-    v = float(value)
-    lo_bad = low is not None and (v <= low if low_open else v < low)
-    hi_bad = high is not None and (v >= high if high_open else v > high)
-    if not math.isfinite(v) or lo_bad or hi_bad:
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        lb = "(" if low_open or low is None else "["
-        hb = ")" if high_open or high is None else "]"
-        raise ValueError(f"{name} must be in {lb}{lo}, {hi}{hb}: got {value!r}")
-    return v
-
-
-def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
-    """Validate a string field against its allowed values."""
-    _check_type(name, value, (str,), "a str")
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {choices}: got {value!r}")
-    return str(value)
-
-
-def reject_unknown(cls: type, kwargs: Mapping[str, Any]) -> None:
-    """Raise a TypeError naming the nearest valid key for any unknown key."""
-    names = [f.name for f in fields(cls) if f.init]
-    for key in kwargs:
-        if key not in names:
-            near = difflib.get_close_matches(key, names, n=1)
-            hint = f"; did you mean {near[0]!r}?" if near else ""
-            raise TypeError(
-                f"unknown {cls.__name__} field {key!r}{hint} "
-                f"(valid: {', '.join(names)})"
-            )
 
 
 @dataclass(frozen=True)
@@ -188,7 +135,7 @@ class SegregationConfig:
             if isinstance(lg, list):
                 lg = tuple(lg)
                 object.__setattr__(self, "learner_groups", lg)
-            _check_type("learner_groups", lg, (tuple,), "a tuple of ints or None")
+            check_type("learner_groups", lg, (tuple,), "a tuple of ints or None")
             if len(lg) != k:
                 raise ValueError(
                     f"learner_groups must have one entry per learner ({k}): "
@@ -203,8 +150,6 @@ class SegregationConfig:
                         f"which has only robots_per_group={self.robots_per_group}"
                     )
         check_choice("learner_placement", self.learner_placement, LEARNER_PLACEMENTS)
-        if self.learner_placement == "one-per-group" and k > n:
-            raise ValueError("learner_placement 'one-per-group' needs n_learners <= n")
         if self.learner_placement == "one-group" and k > self.robots_per_group:
             raise ValueError(
                 f"learner_placement 'one-group' needs n_learners <= robots_per_group"
@@ -247,8 +192,6 @@ class SegregationConfig:
         check_float("reward_scale", self.reward_scale, 0.0, 1e9)
         check_choice("sensing", self.sensing, SENSING)
         check_choice("observation", self.observation, OBSERVATIONS)
-        from segswarm.policies import POLICIES  # late: policies import this module
-
         check_choice("scripted_policy", self.scripted_policy, tuple(sorted(POLICIES)))
         check_int("max_neighbors", self.max_neighbors, 1, 1000)
         check_float(
@@ -259,7 +202,7 @@ class SegregationConfig:
             low_open=False,
         )
         check_int("segregation_sample", self.segregation_sample, 2, 10**7)
-        _check_type("policy_params", self.policy_params, (Mapping,), "a mapping")
+        check_type("policy_params", self.policy_params, (Mapping,), "a mapping")
         # Build the policy config now so a bad policy parameter fails here.
         self.policy_config()
 
@@ -276,8 +219,6 @@ class SegregationConfig:
 
     def policy_config(self) -> Any:
         """The scripted policy's own config, built from ``policy_params``."""
-        from segswarm.policies import POLICIES
-
         return POLICIES[self.scripted_policy].config_cls.from_kwargs(
             **dict(self.policy_params)
         )

@@ -1,0 +1,86 @@
+"""Field validation shared by the task config and the policies' configs.
+
+Each check raises :class:`TypeError` for a wrong type (a bool is never an int)
+and :class:`ValueError`, naming the field and its valid range, for a bad value;
+:func:`reject_unknown` names the nearest valid key of a misspelt one.
+
+>>> check_int("n_groups", 3, 1, 64)
+3
+>>> check_float("speed", 0.0, 0.0, 1e3)
+Traceback (most recent call last):
+...
+ValueError: speed must be in (0, 1000]: got 0.0
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import Any
+
+
+def check_type(name: str, value: Any, kinds: tuple[type, ...], label: str) -> None:
+    """Raise a TypeError unless ``value`` is one of ``kinds`` (``label`` names them)."""
+    # bool is an int subclass: `n_groups=True` is a mistake, not 1.
+    if isinstance(value, bool) and bool not in kinds:
+        raise TypeError(f"{name} must be {label}: got bool {value!r}")
+    if not isinstance(value, kinds):
+        raise TypeError(f"{name} must be {label}: got {type(value).__name__} {value!r}")
+
+
+def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
+    """Validate an integer field in [low, high] and return it."""
+    check_type(name, value, (int,), "an int")
+    if value < low or (high is not None and value > high):
+        rng = f"[{low}, {high}]" if high is not None else f">= {low}"
+        raise ValueError(f"{name} must be {rng}: got {value}")
+    return int(value)
+
+
+def check_float(
+    name: str,
+    value: Any,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_open: bool = True,
+    high_open: bool = False,
+) -> float:
+    """Validate a finite real field in the given interval and return it as float."""
+    check_type(name, value, (int, float), "a real number")
+    v = float(value)
+    lo_bad = low is not None and (v <= low if low_open else v < low)
+    hi_bad = high is not None and (v >= high if high_open else v > high)
+    if not math.isfinite(v) or lo_bad or hi_bad:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        lb = "(" if low_open or low is None else "["
+        hb = ")" if high_open or high is None else "]"
+        raise ValueError(f"{name} must be in {lb}{lo}, {hi}{hb}: got {value!r}")
+    return v
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    """Validate a string field against its allowed values."""
+    check_type(name, value, (str,), "a str")
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {choices}: got {value!r}")
+    return str(value)
+
+
+def reject_unknown(cls: type, kwargs: Mapping[str, Any]) -> None:
+    """Raise a TypeError naming the nearest valid key for any unknown key."""
+    names = [f.name for f in fields(cls) if f.init]
+    for key in kwargs:
+        if key not in names:
+            near = difflib.get_close_matches(key, names, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise TypeError(
+                f"unknown {cls.__name__} field {key!r}{hint} "
+                f"(valid: {', '.join(names)})"
+            )
+
+
+__all__ = ["check_choice", "check_float", "check_int", "check_type", "reject_unknown"]
