@@ -1,8 +1,8 @@
 """Scripted group policies: the robots a learner joins.
 
 ``POLICIES`` maps a ``scripted_policy`` name to its class; every class has a
-``config_cls`` (a frozen dataclass of its parameters), ``reset(n)`` and
-``act(view) -> velocities``. See :mod:`segswarm.policies.base`.
+``config_cls`` (a frozen dataclass of its parameters), ``reset(n)``,
+``preferred(view)`` and ``avoid(view, pref)``. See :mod:`segswarm.policies.base`.
 """
 
 from __future__ import annotations

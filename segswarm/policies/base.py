@@ -15,7 +15,8 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
-from segswarm.config import reject_unknown
+from segswarm._validate import reject_unknown
+from segswarm.policies.orca import orca_velocities
 from segswarm.sim.neighbors import Neighbors
 
 
@@ -70,8 +71,8 @@ class PolicyConfig:
 class ScriptedPolicy(Protocol):
     """What the env needs of a scripted group policy.
 
-    ``act(view)`` must equal ``avoid(view, preferred(view))``; the env calls the two
-    stages separately so that benchmarks can time them.
+    A control step's velocities are ``avoid(view, preferred(view))``: two stages,
+    so that benchmarks can time flocking and collision avoidance apart.
     """
 
     name: ClassVar[str]
@@ -85,11 +86,10 @@ class ScriptedPolicy(Protocol):
         ...
 
     def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
-        """(n, 2) velocities made collision-free (ORCA), or ``pref`` unchanged."""
-        ...
+        """(n, 2) velocities made collision-free (ORCA), or ``pref`` unchanged.
 
-    def act(self, view: SwarmView) -> np.ndarray:
-        """(n, 2) velocities for every robot; only ``view.controlled`` rows are used."""
+        Every row is computed; the env uses only the ``view.controlled`` ones.
+        """
         ...
 
 
@@ -135,3 +135,20 @@ def orca_responsibility(view: SwarmView) -> np.ndarray:
     knn = view.neighbors.knn
     nb_controlled = view.controlled[np.maximum(knn, 0)]
     return np.where(nb_controlled, 0.5, 1.0)
+
+
+def orca_step(
+    view: SwarmView, pref: np.ndarray, tau: float, margin: float
+) -> np.ndarray:
+    """Make preferred velocities collision-free with ORCA (learners as obstacles)."""
+    return orca_velocities(
+        view.positions,
+        view.velocities,
+        pref,
+        view.neighbors.knn,
+        view.robot_radius + margin,
+        view.speed,
+        tau,
+        view.dt,
+        orca_responsibility(view),
+    )

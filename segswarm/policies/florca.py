@@ -66,15 +66,15 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
-from segswarm.config import check_choice, check_float
+from segswarm._validate import check_choice, check_float
 from segswarm.policies.base import (
     PolicyConfig,
     SwarmView,
     arrival_velocity,
     clip_norm,
     goal_directions,
+    orca_step,
 )
-from segswarm.policies.goal import orca_step
 
 VARIANTS = ("segswarm", "paper")
 ORCA_MARGINS = {"segswarm": 0.1, "paper": 0.05}
@@ -494,7 +494,3 @@ class FLOrcaPolicy:
     def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
         """ORCA on the preferred velocities."""
         return orca_step(view, pref, self.config.orca_tau, self.config.margin)
-
-    def act(self, view: SwarmView) -> np.ndarray:
-        """(n, 2) collision-free velocities: FL-ORCA preferences through ORCA."""
-        return self.avoid(view, self.preferred(view))

@@ -13,16 +13,15 @@ from typing import ClassVar
 
 import numpy as np
 
-from segswarm.config import check_float
+from segswarm._validate import check_float
 from segswarm.policies.base import (
     PolicyConfig,
     SwarmView,
     arrival_velocity,
     clip_norm,
     goal_directions,
-    orca_responsibility,
+    orca_step,
 )
-from segswarm.policies.orca import orca_velocities
 
 
 @dataclass(frozen=True)
@@ -63,23 +62,6 @@ def own_group_cohesion(view: SwarmView) -> tuple[np.ndarray, np.ndarray]:
     return c, cnt
 
 
-def orca_step(
-    view: SwarmView, pref: np.ndarray, tau: float, margin: float
-) -> np.ndarray:
-    """Make preferred velocities collision-free with ORCA (learners as obstacles)."""
-    return orca_velocities(
-        view.positions,
-        view.velocities,
-        pref,
-        view.neighbors.knn,
-        view.robot_radius + margin,
-        view.speed,
-        tau,
-        view.dt,
-        orca_responsibility(view),
-    )
-
-
 class GoalOrcaPolicy:
     """Goal-seeking (optionally cohesive) robots made collision-free by ORCA."""
 
@@ -91,10 +73,6 @@ class GoalOrcaPolicy:
 
     def reset(self, n_robots: int) -> None:
         """Stateless: nothing to forget."""
-
-    def act(self, view: SwarmView) -> np.ndarray:
-        """(n, 2) collision-free velocities."""
-        return self.avoid(view, self.preferred(view))
 
     def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
         """ORCA on the preferred velocities."""
