@@ -230,6 +230,12 @@ class SegregationEnv(ParallelEnv):
             self._np_random, self._np_random_seed = seeding.np_random()
         return self._np_random
 
+    @property
+    def np_random_seed(self) -> int:
+        """The seed of ``np_random`` (0 when it was not seeded explicitly)."""
+        self.np_random  # noqa: B018 - creates the generator on first use
+        return self._np_random_seed or 0
+
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:

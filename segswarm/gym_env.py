@@ -49,8 +49,11 @@ class SegregationGymEnv(gymnasium.Env[np.ndarray, np.int64]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset the underlying ParallelEnv; return learner_0's obs and info."""
-        super().reset(seed=seed)
         obs, infos = self.parallel.reset(seed=seed, options=options)
+        # One generator: this view's ``np_random`` is the ParallelEnv's own (a
+        # second one, seeded by ``gymnasium.Env.reset``, would never be used).
+        self._np_random = self.parallel.np_random
+        self._np_random_seed = self.parallel.np_random_seed
         return obs[AGENT], infos[AGENT]
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
