@@ -5,7 +5,9 @@ module runs the identical construction (half-planes with the same conventions,
 incremental 2-D LP, minimax 3-D fallback) one robot at a time in compiled code,
 which at 80 robots is about ten times faster than the vectorised numpy version
 (the LP's inner loops are short and data-dependent, a poor fit for whole-array
-numpy operations). The two are tested to agree.
+numpy operations). The two are tested to agree. The tolerances (when two
+lines are parallel, when two robots coincide) come in as arguments, from
+:mod:`segswarm.policies.orca_common`, so both backends use the same ones.
 """
 
 from __future__ import annotations
@@ -14,11 +16,6 @@ import math
 
 import numpy as np
 from numba import njit
-
-_EPS = 1e-9
-_TINY = 1e-12
-_COINCIDENT_SQ = 1e-24
-_COINCIDENT_SEP = 1e-6
 
 
 @njit(cache=True, inline="always")
@@ -38,6 +35,7 @@ def _lp1(
     opty: float,
     direction_opt: bool,
     res: np.ndarray,
+    parallel_eps: float,
 ) -> bool:
     dot = px[line] * dx[line] + py[line] * dy[line]
     disc = dot * dot + radius * radius - (px[line] * px[line] + py[line] * py[line])
@@ -49,7 +47,7 @@ def _lp1(
     for i in range(line):
         denom = _det(dx[line], dy[line], dx[i], dy[i])
         numer = _det(dx[i], dy[i], px[line] - px[i], py[line] - py[i])
-        if abs(denom) <= _EPS:
+        if abs(denom) <= parallel_eps:
             if numer < 0.0:
                 return False
             continue
@@ -82,6 +80,7 @@ def _lp2(
     opty: float,
     direction_opt: bool,
     res: np.ndarray,
+    parallel_eps: float,
 ) -> int:
     if direction_opt:
         res[0] = optx * radius
@@ -100,7 +99,9 @@ def _lp2(
         if _det(dx[i], dy[i], px[i] - res[0], py[i] - res[1]) > 0.0:
             tmp[0] = res[0]
             tmp[1] = res[1]
-            if not _lp1(px, py, dx, dy, i, radius, optx, opty, direction_opt, res):
+            if not _lp1(
+                px, py, dx, dy, i, radius, optx, opty, direction_opt, res, parallel_eps
+            ):
                 res[0] = tmp[0]
                 res[1] = tmp[1]
                 return i
@@ -117,6 +118,7 @@ def _lp3(
     begin: int,
     radius: float,
     res: np.ndarray,
+    parallel_eps: float,
 ) -> None:
     distance = 0.0
     qpx = np.empty(m)
@@ -129,7 +131,7 @@ def _lp3(
             cnt = 0
             for j in range(i):
                 denom = _det(dx[i], dy[i], dx[j], dy[j])
-                if abs(denom) <= _EPS:
+                if abs(denom) <= parallel_eps:
                     if dx[i] * dx[j] + dy[i] * dy[j] > 0.0:
                         continue
                     ptx = 0.5 * (px[i] + px[j])
@@ -148,7 +150,10 @@ def _lp3(
                 cnt += 1
             tmp[0] = res[0]
             tmp[1] = res[1]
-            if _lp2(qpx, qpy, qdx, qdy, cnt, radius, -dy[i], dx[i], True, res) < cnt:
+            fail = _lp2(
+                qpx, qpy, qdx, qdy, cnt, radius, -dy[i], dx[i], True, res, parallel_eps
+            )
+            if fail < cnt:
                 res[0] = tmp[0]
                 res[1] = tmp[1]
             distance = _det(dx[i], dy[i], px[i] - res[0], py[i] - res[1])
@@ -165,9 +170,17 @@ def orca_kernel(
     time_horizon: float,
     dt: float,
     resp: np.ndarray,
+    parallel_eps: float,
+    coincident_sq: float,
+    coincident_sep: float,
+    tiny: float,
     out: np.ndarray,
 ) -> None:
-    """Fill ``out`` (n, 2) with every robot's ORCA velocity (see ``orca.py``)."""
+    """Fill ``out`` (n, 2) with every robot's ORCA velocity (see ``orca.py``).
+
+    ``parallel_eps``, ``coincident_sq``, ``coincident_sep`` and ``tiny`` are
+    the tolerances of :mod:`segswarm.policies.orca_common`.
+    """
     n, k = nbrs.shape
     px = np.empty(k)
     py = np.empty(k)
@@ -187,8 +200,8 @@ def orca_kernel(
             rvx = vel[i, 0] - vel[j, 0]
             rvy = vel[i, 1] - vel[j, 1]
             dsq = rpx * rpx + rpy * rpy
-            if dsq < _COINCIDENT_SQ:
-                rpx = _COINCIDENT_SEP if j > i else -_COINCIDENT_SEP
+            if dsq < coincident_sq:
+                rpx = coincident_sep if j > i else -coincident_sep
                 rpy = 0.0
                 dsq = rpx * rpx
             comb = radius[i] + radius[j]
@@ -201,13 +214,13 @@ def orca_kernel(
             dot1 = wx * rpx + wy * rpy
             if overlap or (dot1 < 0.0 and dot1 * dot1 > csq * wsq):
                 wl = math.sqrt(wsq)
-                if wl < _TINY:
+                if wl < tiny:
                     dl = math.sqrt(dsq)
-                    wx = -rpx / dl * _TINY
-                    wy = -rpy / dl * _TINY
-                    wl = _TINY
-                uwx = wx / max(wl, _TINY)
-                uwy = wy / max(wl, _TINY)
+                    wx = -rpx / dl * tiny
+                    wy = -rpy / dl * tiny
+                    wl = tiny
+                uwx = wx / max(wl, tiny)
+                uwy = wy / max(wl, tiny)
                 dx[m] = uwy
                 dy[m] = -uwx
                 sc = comb * inv - wl
@@ -227,8 +240,11 @@ def orca_kernel(
             px[m] = vel[i, 0] + resp[i, c] * ux
             py[m] = vel[i, 1] + resp[i, c] * uy
             m += 1
-        fail = _lp2(px, py, dx, dy, m, max_speed[i], pref[i, 0], pref[i, 1], False, res)
+        vi = max_speed[i]
+        fail = _lp2(
+            px, py, dx, dy, m, vi, pref[i, 0], pref[i, 1], False, res, parallel_eps
+        )
         if fail < m:
-            _lp3(px, py, dx, dy, m, fail, max_speed[i], res)
+            _lp3(px, py, dx, dy, m, fail, vi, res, parallel_eps)
         out[i, 0] = res[0]
         out[i, 1] = res[1]

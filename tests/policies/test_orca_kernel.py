@@ -38,13 +38,13 @@ def test_kernel_matches_numpy(seed):
     va = max_violation(a, point, direction, valid)
     vb = max_violation(b, point, direction, valid)
     feasible = vb <= 1e-9
+    # Every scene mixes both cases, so both comparisons below really run.
+    assert feasible.sum() >= 2 and (~feasible).sum() >= 6
     # Feasible LPs have a unique optimum: the same velocity.
     assert np.allclose(a[feasible], b[feasible], atol=1e-8)
     # Infeasible ones: the same minimax violation (the point may differ on ties).
     assert np.allclose(va[~feasible], vb[~feasible], atol=1e-7)
     assert np.all(np.linalg.norm(a, axis=1) <= 1.0 + 1e-9)
-    if seed == 0:
-        assert (~feasible).sum() > 0 or feasible.sum() == len(pos)
 
 
 def test_dense_scene_exercises_fallback():
