@@ -101,6 +101,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from segswarm.config import SegregationConfig
 from segswarm.policies import make_policy
 from segswarm.policies.base import SwarmView
+from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
 from segswarm.sim.metrics import (
     group_goal_distance,
     is_segregated,
@@ -344,20 +345,9 @@ class SegregationEnv(ParallelEnv):
         self._dist_prev = self._dist_now
         self._search()
         t4 = time.perf_counter()
-        # Touching pairs by centre distance: at most a handful per robot, all
-        # among its nearest neighbours.
-        touch = self._neighbors.knn_dist < 2 * cfg.robot_radius
-        rows, cols = np.nonzero(touch)
-        close = np.stack([rows, self._neighbors.knn[rows, cols]], axis=1)
-        close = close[close[:, 0] < close[:, 1]]
-        pairs = (
-            np.unique(np.concatenate([contacts, close]), axis=0)
-            if (contacts.size or close.size)
-            else np.zeros((0, 2), dtype=np.intp)
-        )
-        codes = pairs[:, 0].astype(np.int64) * cfg.n_robots + pairs[:, 1]
+        pairs = touching_pairs(contacts, self._neighbors, cfg.robot_radius)
         # Contact onsets: pairs touching now that did not touch at the last step.
-        now = set(codes.tolist())
+        now = pair_codes(pairs, cfg.n_robots)
         self.collisions_so_far += len(now - self._contact_codes)
         self._contact_codes = now
         self._last_contacts = pairs
@@ -664,11 +654,10 @@ class SegregationEnv(ParallelEnv):
             return outcome
         idx = np.array([self._agent_index[a] for a in live], dtype=np.intp)
         rob = self._robots[idx]
-        in_contact = np.zeros(cfg.n_robots, dtype=bool)
-        in_contact[pairs.ravel()] = True
+        touched = in_contact(pairs, cfg.n_robots)
         _, mate, other_sectors = self._sensor
         outcome[idx] = judge(
-            in_contact=in_contact[rob],
+            in_contact=touched[rob],
             has_mate=mate[idx],
             other_sectors=other_sectors[idx],
             group_arrived=self._gdist[self._groups[rob]] < cfg.r2,

@@ -39,7 +39,7 @@ from segswarm.config import SegregationConfig
 from segswarm.env import STAGES, SegregationEnv
 from segswarm.policies import make_policy
 from segswarm.policies.base import SwarmView
-from segswarm.sim.neighbors import Neighbors
+from segswarm.sim.neighbors import stack_neighbors
 
 AGENT = "learner_0"
 
@@ -176,20 +176,8 @@ class SegregationVectorEnv(VectorEnv):
         n, m = self._n, self.config.n_groups
         envs = self.envs
         views = [env._view() for env in envs]
-        knn = np.concatenate(
-            [
-                np.where(v.neighbors.knn >= 0, v.neighbors.knn + b * n, -1)
-                for b, v in enumerate(views)
-            ]
-        )
-        pos = np.concatenate([v.positions for v in views])
-        nb = Neighbors(
-            positions=pos,
-            radius=self.config.r2,
-            knn=knn,
-            knn_dist=np.concatenate([v.neighbors.knn_dist for v in views]),
-            _grid=(),
-        )
+        nb = stack_neighbors([v.neighbors for v in views])
+        pos = nb.positions
         v0 = views[0]
         return SwarmView(
             positions=pos,
