@@ -20,6 +20,8 @@ from collections.abc import Mapping
 from dataclasses import fields
 from typing import Any
 
+import numpy as np
+
 
 def check_type(name: str, value: Any, kinds: tuple[type, ...], label: str) -> None:
     """Raise a TypeError unless ``value`` is one of ``kinds`` (``label`` names them)."""
@@ -70,6 +72,15 @@ def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
     return str(value)
 
 
+def check_seed(seed: Any) -> int | None:
+    """Validate a ``reset`` seed: a non-negative int (numpy ints too) or None."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative int or None: got {seed!r}")
+    return int(seed)
+
+
 def reject_unknown(cls: type, kwargs: Mapping[str, Any]) -> None:
     """Raise a TypeError naming the nearest valid key for any unknown key."""
     names = [f.name for f in fields(cls) if f.init]
@@ -83,4 +94,11 @@ def reject_unknown(cls: type, kwargs: Mapping[str, Any]) -> None:
             )
 
 
-__all__ = ["check_choice", "check_float", "check_int", "check_type", "reject_unknown"]
+__all__ = [
+    "check_choice",
+    "check_float",
+    "check_int",
+    "check_seed",
+    "check_type",
+    "reject_unknown",
+]

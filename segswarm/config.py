@@ -207,6 +207,18 @@ class SegregationConfig:
         self.policy_config()
 
     @classmethod
+    def resolve(
+        cls, config: SegregationConfig | None, overrides: Mapping[str, Any]
+    ) -> SegregationConfig:
+        """``config`` (default: all defaults) with ``overrides`` applied, validated."""
+        if config is not None and not isinstance(config, SegregationConfig):
+            got = type(config).__name__
+            raise TypeError(f"config must be a SegregationConfig or None: got {got}")
+        if config is None:
+            return cls.from_kwargs(**overrides)
+        return config.replace(**overrides) if overrides else config
+
+    @classmethod
     def from_kwargs(cls, **kwargs: Any) -> SegregationConfig:
         """Build a config, rejecting unknown keys with the nearest valid one."""
         reject_unknown(cls, kwargs)
@@ -232,6 +244,11 @@ class SegregationConfig:
     def num_learners(self) -> int:
         """Number of learning robots (``"all"`` resolved to n)."""
         return self.n_robots if self.n_learners == "all" else int(self.n_learners)
+
+    @property
+    def n_actions(self) -> int:
+        """Size of the learners' Discrete action space: q sectors + the goal."""
+        return self.n_sectors + 1
 
     @property
     def obs_size(self) -> int:

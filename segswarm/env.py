@@ -88,7 +88,6 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -98,18 +97,13 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from segswarm._validate import check_seed
+from segswarm.actions import parse_actions
 from segswarm.config import SegregationConfig
+from segswarm.episode import INFO_KEYS, STAGES, Episode, Transition, initial_scene
 from segswarm.policies import make_policy
-from segswarm.policies.base import SwarmView
-from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
-from segswarm.sim.metrics import (
-    group_goal_distance,
-    is_segregated,
-)
-from segswarm.sim.neighbors import Neighbors, find_neighbors
-from segswarm.sim.outcomes import OUTCOMES, TERMINAL, Outcome, judge
-from segswarm.sim.sensing import learner_sensor, sector_centres
-from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
+from segswarm.sim.neighbors import Neighbors
+from segswarm.sim.outcomes import OUTCOMES, Outcome
 from segswarm.sim.world import World
 
 # Bare names kept for code that imported them from here; use Outcome.
@@ -122,31 +116,15 @@ StepResult = tuple[
     dict[str, bool],
     dict[str, dict[str, Any]],
 ]
-STAGES = ("policy", "orca", "physics", "neighbors", "observations")
-INFO_KEYS = (
-    "outcome",
-    "distance_to_goal",
-    "group_distance_to_goal",
-    "swarm_segregated",
-    "collisions_so_far",
-    "robot_index",
-)
-
-
-def _make_config(
-    config: SegregationConfig | None, overrides: dict[str, Any]
-) -> SegregationConfig:
-    if config is not None and not isinstance(config, SegregationConfig):
-        raise TypeError(
-            f"config must be a SegregationConfig or None: got {type(config).__name__}"
-        )
-    if config is None:
-        return SegregationConfig.from_kwargs(**overrides)
-    return config.replace(**overrides) if overrides else config
 
 
 class SegregationEnv(ParallelEnv):
-    """The segregated-navigation task as a PettingZoo ParallelEnv (see module card)."""
+    """The segregated-navigation task as a PettingZoo ParallelEnv (see module card).
+
+    The episode itself (world, sensing, outcomes, rewards) is an
+    :class:`segswarm.episode.Episode`, read-only as :attr:`episode`; this class
+    adds agent names, spaces, dicts, the finished-agent modes and rendering.
+    """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 - PettingZoo's API: a class attribute
         "name": "segregation_v0",
@@ -162,7 +140,7 @@ class SegregationEnv(ParallelEnv):
         render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
-        self.config = _make_config(config, overrides)
+        self.config = SegregationConfig.resolve(config, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}: "
@@ -173,8 +151,6 @@ class SegregationEnv(ParallelEnv):
         n, q = cfg.n_robots, cfg.n_sectors
         self.possible_agents = [f"learner_{i}" for i in range(cfg.num_learners)]
         self.agents: list[str] = []
-        # Learners still running; `agents` equals it unless finished_agents="stay".
-        self._live: list[str] = []
         self._stay = cfg.finished_agents == "stay"
         self._frozen: dict[str, tuple[np.ndarray, bool, bool, dict[str, Any]]] = {}
         self._agent_index = {a: i for i, a in enumerate(self.possible_agents)}
@@ -184,35 +160,21 @@ class SegregationEnv(ParallelEnv):
             low[2 * q : 2 * q + 2], high[2 * q : 2 * q + 2] = -1.0, 1.0
             low[-1], high[-1] = 0.0, np.inf
         obs_space = gymnasium.spaces.Box(low, high, dtype=np.float32)
-        act_space = gymnasium.spaces.Discrete(q + 1)
+        act_space = gymnasium.spaces.Discrete(cfg.n_actions)
         self.observation_spaces = dict.fromkeys(self.possible_agents, obs_space)
         self.action_spaces = dict.fromkeys(self.possible_agents, act_space)
         s_low = np.full((n, 4 + cfg.n_groups), -np.inf, dtype=np.float32)
         s_high = np.full((n, 4 + cfg.n_groups), np.inf, dtype=np.float32)
         s_low[:, 4:], s_high[:, 4:] = 0.0, 1.0
         self.state_space = gymnasium.spaces.Box(s_low, s_high, dtype=np.float32)
-        alpha = sector_centres(q)
-        self._directions = np.stack([np.cos(alpha), np.sin(alpha)], axis=1)
-        self._policy = make_policy(cfg.scripted_policy, cfg.policy_config())
+        self._episode = Episode(
+            cfg, make_policy(cfg.scripted_policy, cfg.policy_config())
+        )
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
-        self._episode_over = True
-        self._contact_codes: set[int] = set()
-        self._dist_prev = np.zeros(0)
-        self._dist_now = np.zeros(0)
-        self._gdist = np.zeros(0)
-        self._seg_sample: np.ndarray | None = None
-        self._sensor: tuple[np.ndarray, np.ndarray, np.ndarray] = (
-            np.zeros((0, 2 * self.config.n_sectors)),
-            np.zeros(0, dtype=bool),
-            np.zeros(0, dtype=np.int64),
-        )
-        self.collisions_so_far = 0
-        self._world: World | None = None
         self._renderer: Any = None
-        self.step_count = 0
         # Cumulative wall time per stage of step(), for benchmarks (segswarm bench).
-        self.stage_seconds = dict.fromkeys(STAGES, 0.0)
+        self.stage_seconds = self._episode.stage_seconds
 
     # -- PettingZoo API -------------------------------------------------------
 
@@ -249,43 +211,24 @@ class SegregationEnv(ParallelEnv):
         Returns:
             Observations and infos of every learner.
         """
-        cfg = self.config
-        if seed is not None:
-            if (
-                isinstance(seed, bool)
-                or not isinstance(seed, (int, np.integer))
-                or seed < 0
-            ):
-                raise ValueError(
-                    f"seed must be a non-negative int or None: got {seed!r}"
-                )
-            rng, used = seeding.np_random(int(seed))
+        if check_seed(seed) is not None:
+            rng, used = seeding.np_random(int(seed))  # type: ignore[arg-type]
         else:
             rng, used = self.np_random, (self._np_random_seed or 0)
-        if options is not None and not isinstance(options, dict):
-            raise TypeError(
-                f"options must be a dict or None: got {type(options).__name__}"
-            )
-        # Everything is validated into locals first: a bad option leaves the env as it was.
-        state = rng.bit_generator.state
-        try:
-            if options:
-                scene, learners = scene_from_options(cfg, options, rng)
-            else:
-                scene, learners = spawn(cfg, rng), None
-            if learners is None:
-                learners = place_learners(cfg, scene.groups, rng)
-        except (TypeError, ValueError):
-            rng.bit_generator.state = state
-            raise
+        # A bad option raises before anything changes (rng rolled back).
+        scene, learners = initial_scene(self.config, rng, options)
         self._np_random, self._np_random_seed = rng, used
-        self._start(scene, learners)
-        obs = self._observe(self._live)
-        infos = self._infos(
-            self._live, np.zeros(len(self.possible_agents), dtype=np.int64)
+        self._episode.start(scene, learners, rng)
+        self._frozen = {}
+        self.agents = list(self.possible_agents)
+        every = np.arange(len(self.possible_agents))
+        ep = self._episode
+        obs = self._per_agent(self.possible_agents, ep.observe(every))
+        infos = self._per_agent(
+            self.possible_agents, ep.learner_infos(every, np.zeros_like(every))
         )
         if self._stay:
-            for a in self._live:
+            for a in self.possible_agents:
                 infos[a]["active"] = 1
         if self.render_mode == "human":
             self.render()
@@ -299,104 +242,39 @@ class SegregationEnv(ParallelEnv):
         moves, so the env stays usable. With ``finished_agents="stay"`` the dicts
         also hold every finished learner, frozen (see :class:`SegregationConfig`).
         """
-        live, act = self._begin_step(actions)
-        clock = self.stage_seconds
-        t0 = time.perf_counter()
-        if self._controlled.any():
-            view = self._view()
-            pref = self._policy.preferred(view)
-            t1 = time.perf_counter()
-            vel = np.array(self._policy.avoid(view, pref), dtype=np.float64)
-        else:
-            t1 = time.perf_counter()
-            vel = np.zeros((self.config.n_robots, 2))
-        t2 = time.perf_counter()
-        out = self._finish_step(live, act, vel)
-        clock["policy"] += t1 - t0
-        clock["orca"] += t2 - t1
-        return out
-
-    def _begin_step(self, actions: Any) -> tuple[list[str], np.ndarray]:
-        """Validate the actions of the live agents (nothing changes on error)."""
-        if self._world is None:
+        ep = self._episode
+        if not ep.started:
             raise RuntimeError("call reset() before step()")
-        if self._episode_over:
+        if ep.over:
             raise RuntimeError("the episode is over: call reset() before step()")
-        live = list(self._live)
-        return live, self._parse_actions(actions, live)
-
-    def _finish_step(
-        self, live: list[str], act: np.ndarray, vel: np.ndarray
-    ) -> StepResult:
-        """Physics and everything after it, given the scripted robots' velocities."""
-        cfg = self.config
-        world = self._require_world()
-        clock = self.stage_seconds
-        t2 = time.perf_counter()
-        vel[~self._controlled] = 0.0
-        if live:
-            rob = self._robots[[self._agent_index[a] for a in live]]
-            vel[rob] = self._learner_velocity(rob, act)
-        if not np.all(np.isfinite(vel)):
-            raise FloatingPointError("non-finite velocity from the scripted policy")
-        contacts = world.step(vel, cfg.dt, cfg.substeps)
-        t3 = time.perf_counter()
-        self.step_count += 1
-        self._dist_prev = self._dist_now
-        self._search()
-        t4 = time.perf_counter()
-        pairs = touching_pairs(contacts, self._neighbors, cfg.robot_radius)
-        # Contact onsets: pairs touching now that did not touch at the last step.
-        now = pair_codes(pairs, cfg.n_robots)
-        self.collisions_so_far += len(now - self._contact_codes)
-        self._contact_codes = now
-        self._last_contacts = pairs
-        outcome = self._outcomes(live, pairs)
-        rewards: dict[str, float] = {}
-        terms: dict[str, bool] = {}
-        truncs: dict[str, bool] = {}
-        dist_now = self._dist_now
-        r, omega = cfg.reward_scale, cfg.max_steps
-        for a in live:
-            k = self._agent_index[a]
-            code = Outcome(int(outcome[k]))
-            if code == Outcome.SUCCESS:
-                rew = r
-            elif code.is_failure:
-                rew = -r
-            else:
-                delta = dist_now[k] - self._dist_prev[k]
-                rew = r / omega if delta < 0 else (-r / omega if delta > 0 else 0.0)
-            rewards[a] = float(rew)
-            terms[a] = code in TERMINAL
-            truncs[a] = False
-        if self.step_count >= cfg.max_steps:
-            for a in live:
-                if not terms[a]:
-                    truncs[a] = True
-                    outcome[self._agent_index[a]] = Outcome.TIMEOUT
-            self._episode_over = True
-        obs = self._observe(live)
-        infos = self._infos(live, outcome)
-        for a in live:
-            if terms[a] or truncs[a]:
-                self._controlled[self._robots[self._agent_index[a]]] = True
-        self._live = [a for a in live if not (terms[a] or truncs[a])]
-        if live and not self._live:
-            self._episode_over = True
+        live = self.live_agents
+        act = parse_actions(actions, live, self.possible_agents, self.config.n_actions)
+        learners = np.array([self._agent_index[a] for a in live], dtype=np.intp)
+        out = self._dicts(live, ep.step(ep.scripted_velocities(), learners, act))
         if self._stay:
-            obs, rewards, terms, truncs, infos = self._with_frozen(
-                live, obs, rewards, terms, truncs, infos
-            )
+            t0 = time.perf_counter()
+            out = self._with_frozen(live, *out)
+            self.stage_seconds["observations"] += time.perf_counter() - t0
         else:
-            self.agents = list(self._live)
-        t5 = time.perf_counter()
-        clock["physics"] += t3 - t2
-        clock["neighbors"] += t4 - t3
-        clock["observations"] += t5 - t4
+            self.agents = self.live_agents
         if self.render_mode == "human":
             self.render()
-        return obs, rewards, terms, truncs, infos
+        return out
+
+    def _dicts(self, live: list[str], t: Transition) -> StepResult:
+        """A step's arrays as PettingZoo's per-agent dicts (Python numbers)."""
+        v = t.verdict
+        return (
+            self._per_agent(live, t.observations),
+            self._per_agent(live, [float(r) for r in v.rewards]),
+            self._per_agent(live, [bool(x) for x in v.terminated]),
+            self._per_agent(live, [bool(x) for x in v.truncated]),
+            self._per_agent(live, t.infos),
+        )
+
+    @staticmethod
+    def _per_agent(agents: list[str], rows: Any) -> dict[str, Any]:
+        return {a: rows[i] for i, a in enumerate(agents)}
 
     def _with_frozen(
         self,
@@ -417,7 +295,7 @@ class SegregationEnv(ParallelEnv):
         swarm: dict[str, int] = {}
         if len(live) < len(self.possible_agents):
             swarm = {
-                "swarm_segregated": self._swarm_segregated(),
+                "swarm_segregated": self._episode.swarm_segregated(),
                 "collisions_so_far": int(self.collisions_so_far),
             }
         for a in live:
@@ -433,19 +311,14 @@ class SegregationEnv(ParallelEnv):
                 vals = (o.copy(), 0.0, te, tr, {**inf, **swarm, "active": 0})
             for d, v in zip(out, vals, strict=True):
                 d[a] = v  # type: ignore[index]
-        self.agents = [] if self._episode_over else list(self.possible_agents)
+        self.agents = [] if self._episode.over else list(self.possible_agents)
         return out
 
     def state(self) -> np.ndarray:
         """(n, 4 + n_groups) float32: x, y, vx, vy, one-hot group, robot order."""
-        if self._world is None:
+        if not self._episode.started:
             raise RuntimeError("call reset() before state()")
-        cfg = self.config
-        out = np.zeros((cfg.n_robots, 4 + cfg.n_groups), dtype=np.float32)
-        out[:, 0:2] = self._world.positions
-        out[:, 2:4] = self._world.velocities
-        out[np.arange(cfg.n_robots), 4 + self._groups] = 1.0
-        return out
+        return self._episode.state()
 
     def render(self) -> np.ndarray | None:
         """Draw the arena (Figure 2 of the paper); ``rgb_array`` returns pixels."""
@@ -454,7 +327,7 @@ class SegregationEnv(ParallelEnv):
                 "render() called without a render_mode; set render_mode='rgb_array' or 'human'"
             )
             return None
-        if self._world is None:
+        if not self._episode.started:
             raise RuntimeError("call reset() before render()")
         from segswarm.render import Renderer
 
@@ -473,66 +346,78 @@ class SegregationEnv(ParallelEnv):
     # -- read-only views for policies, metrics and rendering --------------------
 
     @property
+    def episode(self) -> Episode:
+        """The step core: this episode's arrays and stages (read, don't modify)."""
+        return self._episode
+
+    @property
     def episode_over(self) -> bool:
         """True once every learner finished, or at ``max_steps``: call reset()."""
-        return bool(self._world is None or self._episode_over)
+        return bool(self._episode.over)
 
     @property
     def live_agents(self) -> list[str]:
         """Learners still acting (``agents`` minus the frozen ones in "stay" mode)."""
-        return list(self._live)
+        return [self.possible_agents[i] for i in np.flatnonzero(self._episode.active)]
+
+    @property
+    def step_count(self) -> int:
+        """Control steps since the last reset."""
+        return self._episode.step_count
+
+    @property
+    def collisions_so_far(self) -> int:
+        """Contact onsets among all robots this episode."""
+        return self._episode.collisions_so_far
 
     @property
     def positions(self) -> np.ndarray:
         """(n, 2) robot positions (a copy)."""
-        return self._require_world().positions.copy()
+        return self._episode.positions.copy()
 
     @property
     def groups(self) -> np.ndarray:
         """(n,) group of each robot (a copy)."""
-        return self._groups.copy()
+        self._require_world()
+        return self._episode.groups.copy()
 
     @property
     def goals(self) -> np.ndarray:
         """(n_groups, 2) goals (a copy)."""
-        return self._goals.copy()
+        self._require_world()
+        return self._episode.goals.copy()
 
     @property
     def learner_robots(self) -> np.ndarray:
         """(k,) robot index of each learner, in agent order (a copy)."""
-        return self._robots.copy()
+        self._require_world()
+        return self._episode.learner_robots.copy()
 
     @property
     def neighbors(self) -> Neighbors:
         """This step's neighbour search (pairs within r2)."""
-        self._require_world()
-        return self._neighbors
+        return self._episode.sensing.neighbors
 
     @property
     def last_contacts(self) -> np.ndarray:
         """(c, 2) robot pairs (i < j) in contact during the last step."""
-        return self._last_contacts.copy()
+        return self._episode.last_contacts.copy()
 
     def snapshot(self) -> dict[str, Any]:
         """Everything a renderer or logger needs about the current step."""
-        w = self._require_world()
-        live = np.array(
-            [self._robots[self._agent_index[a]] for a in self._live], dtype=np.intp
-        )
+        ep = self._episode
         return {
-            "positions": w.positions.copy(),
-            "groups": self._groups.copy(),
-            "goals": self._goals.copy(),
-            "learners": live,
+            "positions": ep.positions.copy(),
+            "groups": ep.groups.copy(),
+            "goals": ep.goals.copy(),
+            "learners": ep.learner_robots[ep.active].astype(np.intp),
             "step": self.step_count,
         }
 
     # -- internals ------------------------------------------------------------
 
     def _require_world(self) -> World:
-        if self._world is None:
-            raise RuntimeError("call reset() first")
-        return self._world
+        return self._episode.world
 
     def _check_agent(self, agent: Any) -> str:
         if agent not in self._agent_index:
@@ -541,212 +426,11 @@ class SegregationEnv(ParallelEnv):
             )
         return str(agent)
 
-    def _start(self, scene: Scene, learners: np.ndarray) -> None:
-        cfg = self.config
-        self._world = World(scene.positions, cfg.robot_radius, cfg.collision_slop)
-        self._groups = scene.groups.astype(np.int64).copy()
-        self._goals = scene.goals.astype(np.float64).copy()
-        self._robots = np.asarray(learners, dtype=np.intp).copy()
-        self._controlled = np.ones(cfg.n_robots, dtype=bool)
-        self._controlled[self._robots] = False
-        self._policy.reset(cfg.n_robots)
-        self._seg_sample = self._segregation_sample()
-        self.agents = list(self.possible_agents)
-        self._live = list(self.possible_agents)
-        self._frozen = {}
-        self.step_count = 0
-        self.collisions_so_far = 0
-        self._contact_codes = set()
-        self._last_contacts = np.zeros((0, 2), dtype=np.intp)
-        self._episode_over = False
-        self._search()
-
-    def _segregation_sample(self) -> np.ndarray | None:
-        """Robots the segregation info uses: all, or a per-group subsample."""
-        cfg = self.config
-        if cfg.robots_per_group <= cfg.segregation_sample or cfg.num_learners == 0:
-            return None
-        rng = self.np_random
-        picks = [
-            np.sort(
-                rng.choice(
-                    np.flatnonzero(self._groups == g),
-                    cfg.segregation_sample,
-                    replace=False,
-                )
-            )
-            for g in range(cfg.n_groups)
-        ]
-        return np.concatenate(picks)
-
-    def _search(self) -> None:
-        """This step's neighbour search, learner sensors and goal distances."""
-        cfg = self.config
-        pos = self._require_world().positions
-        self._gdist = group_goal_distance(pos, self._groups, self._goals)
-        to_goal = pos[self._robots] - self._goals[self._groups[self._robots]]
-        self._dist_now = np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2)
-        self._neighbors = find_neighbors(
-            self._require_world().positions, cfg.r2, cfg.max_neighbors
-        )
-        self._sensor = learner_sensor(
-            self._robots,
-            self._groups,
-            self._neighbors,
-            cfg.r1,
-            cfg.n_sectors,
-            global_sensing=cfg.sensing == "global",
-        )
-
-    def _view(self) -> SwarmView:
-        cfg = self.config
-        w = self._require_world()
-        return SwarmView(
-            positions=w.positions,
-            velocities=w.velocities,
-            groups=self._groups,
-            goals=self._goals,
-            neighbors=self._neighbors,
-            controlled=self._controlled,
-            speed=cfg.speed,
-            robot_radius=cfg.robot_radius,
-            r1=cfg.r1,
-            r2=cfg.r2,
-            dt=cfg.dt,
-            rng=self.np_random,
-        )
-
-    def _parse_actions(self, actions: Any, live: list[str]) -> np.ndarray:
-        if not isinstance(actions, dict):
-            raise TypeError(
-                f"actions must be a dict agent -> int: got {type(actions).__name__}"
-            )
-        for a in actions:
-            if a not in self._agent_index:
-                raise ValueError(
-                    f"unknown agent {a!r} in actions: agents are {self.possible_agents}"
-                )
-        n_act = self.config.n_sectors + 1
-        out = np.zeros(len(live), dtype=np.intp)
-        for idx, a in enumerate(live):
-            if a not in actions:
-                raise ValueError(f"missing action for live agent {a!r} (live: {live})")
-            out[idx] = _parse_action(a, actions[a], n_act)
-        return out
-
-    def _learner_velocity(self, robots: np.ndarray, act: np.ndarray) -> np.ndarray:
-        cfg = self.config
-        # Rows of `_directions` 0..q-1 are sector centres; the goal action's row
-        # is each learner's own unit vector to its goal.
-        vel = self._directions[np.minimum(act, cfg.n_sectors - 1)]
-        is_goal = act == cfg.n_sectors
-        if is_goal.any():
-            r = robots[is_goal]
-            to_goal = self._goals[self._groups[r]] - self._require_world().positions[r]
-            dist = np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2)
-            vel[is_goal] = to_goal / np.maximum(dist, 1e-12)[:, None]
-        return cfg.speed * vel
-
-    def _outcomes(self, live: list[str], pairs: np.ndarray) -> np.ndarray:
-        cfg = self.config
-        outcome = np.zeros(len(self.possible_agents), dtype=np.int64)
-        if not live:
-            return outcome
-        idx = np.array([self._agent_index[a] for a in live], dtype=np.intp)
-        rob = self._robots[idx]
-        touched = in_contact(pairs, cfg.n_robots)
-        _, mate, other_sectors = self._sensor
-        outcome[idx] = judge(
-            in_contact=touched[rob],
-            has_mate=mate[idx],
-            other_sectors=other_sectors[idx],
-            group_arrived=self._gdist[self._groups[rob]] < cfg.r2,
-            n_sectors=cfg.n_sectors,
-        )
-        return outcome
-
-    def _observe(self, agents: list[str]) -> dict[str, np.ndarray]:
-        cfg = self.config
-        if not agents:
-            return {}
-        w = self._require_world()
-        idx = np.array([self._agent_index[a] for a in agents], dtype=np.intp)
-        rob = self._robots[idx]
-        counts = self._sensor[0][idx]
-        if cfg.observation == "paper+goal":
-            to_goal = self._goals[self._groups[rob]] - w.positions[rob]
-            dist = np.linalg.norm(to_goal, axis=1)
-            unit = to_goal / np.maximum(dist, 1e-12)[:, None]
-            counts = np.concatenate([counts, unit, dist[:, None]], axis=1)
-        obs = counts.astype(np.float32)
-        return {a: obs[i] for i, a in enumerate(agents)}
-
-    def _infos(
-        self, agents: list[str], outcome: np.ndarray
-    ) -> dict[str, dict[str, Any]]:
-        if not agents:
-            return {}
-        seg = self._swarm_segregated()
-        gdist = self._gdist
-        out = {}
-        for a in agents:
-            k = self._agent_index[a]
-            r = int(self._robots[k])
-            out[a] = {
-                "outcome": int(outcome[k]),
-                "distance_to_goal": float(self._dist_now[k]),
-                "group_distance_to_goal": float(gdist[self._groups[r]]),
-                "swarm_segregated": seg,
-                "collisions_so_far": int(self.collisions_so_far),
-                "robot_index": r,
-            }
-        return out
-
-    def _swarm_segregated(self) -> int:
-        w = self._require_world()
-        s = self._seg_sample
-        return int(
-            is_segregated(w.positions[s], self._groups[s], self.config.n_groups)
-            if s is not None
-            else is_segregated(w.positions, self._groups, self.config.n_groups)
-        )
-
     def __getstate__(self) -> dict[str, Any]:
         """Pickle everything but the render window."""
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
-
-
-def _parse_action(agent: str, value: Any, n_act: int) -> int:
-    arr = np.asarray(value)
-    if arr.dtype == object or arr.dtype.kind in "USV":
-        raise TypeError(
-            f"action for {agent!r} must be an int in [0, {n_act}): "
-            f"got {type(value).__name__} {value!r}"
-        )
-    if arr.size != 1:
-        raise ValueError(
-            f"action for {agent!r} must be one int in [0, {n_act}): got {value!r}"
-        )
-    if arr.dtype == bool:
-        raise TypeError(
-            f"action for {agent!r} must be an int in [0, {n_act}), not a bool"
-        )
-    item = arr.reshape(()).item()
-    if isinstance(item, float):
-        if not math.isfinite(item) or item != int(item):
-            raise ValueError(
-                f"action for {agent!r} must be an int in [0, {n_act}): got {value!r}"
-            )
-        item = int(item)
-    if not isinstance(item, int):
-        raise TypeError(
-            f"action for {agent!r} must be an int in [0, {n_act}): got {type(value).__name__}"
-        )
-    if not 0 <= item < n_act:
-        raise ValueError(f"action for {agent!r} must be in [0, {n_act}): got {item}")
-    return item
 
 
 def parallel_env(
@@ -780,4 +464,11 @@ def env(
     return parallel_to_aec(par)
 
 
-__all__ = ["INFO_KEYS", "OUTCOMES", "SegregationEnv", "env", "parallel_env"]
+__all__ = [
+    "INFO_KEYS",
+    "OUTCOMES",
+    "STAGES",
+    "SegregationEnv",
+    "env",
+    "parallel_env",
+]

@@ -3,11 +3,14 @@
 :class:`SegregationVectorEnv` is a Gymnasium ``VectorEnv`` of B worlds, each a
 :class:`segswarm.env.SegregationEnv` with one learner. Its hot paths treat all
 B·n robots as one array: one scripted-policy call (FL-ORCA's preferred
-velocities) and one ORCA kernel call cover every world, with neighbour indices
-offset per world and groups renumbered so that worlds never see each other.
-Physics, sensing and rewards stay per world (one pymunk space each), so every
-world is bit-for-bit the trajectory a lone env with the same seed would follow
-(a test checks it).
+velocities) and one ORCA kernel call cover every world, on the worlds' stacked
+neighbour searches (:func:`segswarm.sim.neighbors.stack_neighbors`) with groups
+renumbered, so that worlds never see each other. Each world then runs the rest
+of the step through its own :class:`segswarm.episode.Episode` stages (physics,
+sensing, outcomes, rewards; one pymunk space each), the same stages a lone env
+runs, so every world is bit-for-bit the trajectory a lone env with the same
+seed would follow (a test checks it). ``envs[b]`` resets world b and gives its
+read-only properties.
 
 Seeding: ``reset(seed=s)`` seeds world b with ``s + b`` (or takes a list of
 seeds). Auto-reset is Gymnasium's SAME_STEP mode: a world whose episode ended is
@@ -27,7 +30,6 @@ reset inside the same ``step``; its last observation and info are in
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -35,8 +37,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from segswarm.actions import parse_action
 from segswarm.config import SegregationConfig
-from segswarm.env import STAGES, SegregationEnv
+from segswarm.env import SegregationEnv
+from segswarm.episode import STAGES, scripted_step
 from segswarm.policies import make_policy
 from segswarm.policies.base import SwarmView
 from segswarm.sim.neighbors import stack_neighbors
@@ -103,6 +107,9 @@ class SegregationVectorEnv(VectorEnv):
         self._policy = make_policy(cfg.scripted_policy, cfg.policy_config())
         self._n = cfg.n_robots
         self._policy.reset(self._n * num_envs)
+        # A lone env in "stay" mode marks its acting learner's infos active.
+        self._extra_info = {"active": 1} if cfg.finished_agents == "stay" else {}
+        # Wall time of the batched stages; the per-world ones are in envs[b].
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)
 
     def reset(
@@ -139,48 +146,49 @@ class SegregationVectorEnv(VectorEnv):
                 f"actions must have one entry per world ({self.num_envs}): "
                 f"got shape {acts.shape}"
             )
-        begun = [env._begin_step({AGENT: acts[b]}) for b, env in enumerate(self.envs)]
-        t0 = time.perf_counter()
-        view = self._batched_view()
-        pref = self._policy.preferred(view)
-        t1 = time.perf_counter()
-        vel = np.asarray(self._policy.avoid(view, pref), dtype=np.float64)
-        t2 = time.perf_counter()
-        self.stage_seconds["policy"] += t1 - t0
-        self.stage_seconds["orca"] += t2 - t1
+        episodes = [env.episode for env in self.envs]
+        if not all(ep.started for ep in episodes):
+            raise RuntimeError("call reset() before step()")
+        n_act = self.config.n_actions
+        # Every world's learner acts (a world whose episode ended was reset).
+        learner = np.zeros(1, dtype=np.intp)
+        parsed = [
+            np.array([parse_action(AGENT, acts[b], n_act)], dtype=np.intp)
+            for b in range(self.num_envs)
+        ]
+        vel = scripted_step(self._policy, self._batched_view(), self.stage_seconds)
         n = self._n
         obs = np.empty((self.num_envs, self.config.obs_size), np.float32)
         rew = np.zeros(self.num_envs)
         term = np.zeros(self.num_envs, dtype=bool)
         trunc = np.zeros(self.num_envs, dtype=bool)
         infos: dict[str, Any] = {}
-        for b, env in enumerate(self.envs):
-            live, act = begun[b]
-            o, r, te, tr, info = env._finish_step(
-                live, act, vel[b * n : (b + 1) * n].copy()
-            )
-            obs[b], rew[b], term[b], trunc[b] = o[AGENT], r[AGENT], te[AGENT], tr[AGENT]
+        for b, (env, ep) in enumerate(zip(self.envs, episodes, strict=True)):
+            t = ep.step(vel[b * n : (b + 1) * n], learner, parsed[b])
+            v, info = t.verdict, {**t.infos[0], **self._extra_info}
+            obs[b], rew[b] = t.observations[0], v.rewards[0]
+            term[b], trunc[b] = v.terminated[0], v.truncated[0]
             if term[b] or trunc[b]:
                 infos = self._add_info(
-                    infos, {"final_obs": o[AGENT], "final_info": info[AGENT]}, b
+                    infos, {"final_obs": t.observations[0], "final_info": info}, b
                 )
                 o2, info2 = env.reset()
                 obs[b] = o2[AGENT]
-                self._reset_policy_rows(b)
+                self._policy.reset_rows(np.arange(b * n, (b + 1) * n))
                 infos = self._add_info(infos, info2[AGENT], b)
             else:
-                infos = self._add_info(infos, info[AGENT], b)
+                infos = self._add_info(infos, info, b)
         return obs, rew, term, trunc, infos
 
     def _batched_view(self) -> SwarmView:
+        """Every world's policy view as one, over all B·n robots."""
         n, m = self._n, self.config.n_groups
-        envs = self.envs
-        views = [env._view() for env in envs]
+        episodes = [env.episode for env in self.envs]
+        views = [ep.policy_view() for ep in episodes]
         nb = stack_neighbors([v.neighbors for v in views])
-        pos = nb.positions
         v0 = views[0]
         return SwarmView(
-            positions=pos,
+            positions=nb.positions,
             velocities=np.concatenate([v.velocities for v in views]),
             groups=np.concatenate([v.groups + b * m for b, v in enumerate(views)]),
             goals=np.concatenate([v.goals for v in views]),
@@ -191,21 +199,8 @@ class SegregationVectorEnv(VectorEnv):
             r1=v0.r1,
             r2=v0.r2,
             dt=v0.dt,
-            rng=_SplitRNG([env.np_random for env in envs], n),  # type: ignore[arg-type]
+            rng=_SplitRNG([v.rng for v in views], n),  # type: ignore[arg-type]
         )
-
-    def _reset_policy_rows(self, b: int) -> None:
-        """Give world b's rows of the policy state the values of a fresh reset.
-
-        Policy state is a set of per-robot numpy arrays (the interface's
-        convention), so a fresh policy's arrays are copied into the rows.
-        """
-        fresh = make_policy(self.config.scripted_policy, self.config.policy_config())
-        fresh.reset(self._n)
-        rows = slice(b * self._n, (b + 1) * self._n)
-        for name, value in vars(fresh).items():
-            if isinstance(value, np.ndarray) and value.shape[:1] == (self._n,):
-                getattr(self._policy, name)[rows] = value
 
     def close(self, **kwargs: Any) -> None:
         """Close every world."""

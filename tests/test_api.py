@@ -124,9 +124,9 @@ def test_zero_learners_runs_scripted_swarm():
 def test_segregation_info_subsamples_huge_groups():
     env = segswarm.parallel_env(n_groups=3, robots_per_group=10, segregation_sample=4)
     _, infos = env.reset(seed=0)
-    sample = env._seg_sample
+    sample = env.episode.segregation_sample
     assert np.bincount(env.groups[sample]).tolist() == [4, 4, 4]
     assert infos["learner_0"]["swarm_segregated"] == 1  # spawn is segregated
     exact = segswarm.parallel_env(n_groups=3, robots_per_group=10)
     exact.reset(seed=0)
-    assert exact._seg_sample is None
+    assert exact.episode.segregation_sample is None

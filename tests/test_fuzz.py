@@ -111,6 +111,8 @@ def test_env_fuzz(options, seed, acts, finished):
         # Usable afterwards: a valid step always works.
         if env.episode_over:
             env.reset()
-        env.step(dict.fromkeys(env.agents, 8))
-        for a, o in env._observe(env.agents).items():
+        live = list(env.agents)
+        obs, *_ = env.step(dict.fromkeys(live, 8))
+        assert set(obs) == set(live)
+        for a, o in obs.items():
             assert env.observation_space(a).contains(o)

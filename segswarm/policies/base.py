@@ -4,8 +4,9 @@ A scripted policy drives the robots that are not learners. Once per control step
 the env hands it a :class:`SwarmView` (arrays of all robots, this step's neighbour
 search, which robots it controls) and the policy returns a velocity for every
 robot; the env uses only the rows of the robots the policy controls. Policies may
-keep state between steps (FL-ORCA keeps last step's flags) and are reset with
-every episode.
+keep state between steps (FL-ORCA keeps last step's flags), one row per robot;
+it is reset with every episode (``reset``), or for some robots only
+(``reset_rows``, when one of several batched worlds starts a new episode).
 """
 
 from __future__ import annotations
@@ -79,7 +80,14 @@ class ScriptedPolicy(Protocol):
     config_cls: ClassVar[type[PolicyConfig]]
 
     def reset(self, n_robots: int) -> None:
-        """Forget any state of the previous episode."""
+        """Forget any state of the previous episode (state for ``n_robots`` rows)."""
+
+    def reset_rows(self, rows: np.ndarray) -> None:
+        """Give the state of robots ``rows`` the values a fresh ``reset`` gives.
+
+        One policy can drive several worlds batched together (robot rows world
+        after world); when one world starts a new episode only its rows reset.
+        """
 
     def preferred(self, view: SwarmView) -> np.ndarray:
         """(n, 2) preferred velocities (what the robot would do alone)."""

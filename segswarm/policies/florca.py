@@ -316,6 +316,11 @@ class FLOrcaPolicy:
         self.follower = np.zeros(n_robots, dtype=bool)
         self.conflict = np.zeros(n_robots, dtype=bool)
 
+    def reset_rows(self, rows: np.ndarray) -> None:
+        """Clear the flags of robots ``rows`` only (one batched world restarts)."""
+        for flags in (self.free_view, self.follower, self.conflict):
+            flags[rows] = False
+
     def preferred(self, view: SwarmView) -> np.ndarray:
         """(n, 2) FL-ORCA preferred velocities; updates the flags for next step."""
         if self.config.variant == "paper":

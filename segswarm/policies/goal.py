@@ -74,6 +74,9 @@ class GoalOrcaPolicy:
     def reset(self, n_robots: int) -> None:
         """Stateless: nothing to forget."""
 
+    def reset_rows(self, rows: np.ndarray) -> None:
+        """Stateless: nothing to forget."""
+
     def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
         """ORCA on the preferred velocities."""
         return orca_step(view, pref, self.config.orca_tau, self.config.orca_margin)

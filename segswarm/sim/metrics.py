@@ -47,6 +47,21 @@ def _pair_distance_sums(pos: np.ndarray, grp: np.ndarray, m: int) -> np.ndarray:
     return sums + sums.T
 
 
+def segregation_subsample(
+    groups: np.ndarray, n_groups: int, size: int, rng: np.random.Generator
+) -> np.ndarray:
+    """``size`` random robots of each group, sorted within it, group after group.
+
+    The all-pairs segregation test costs n² distances; a fixed per-group
+    subsample keeps it cheap for huge groups.
+    """
+    picks = [
+        np.sort(rng.choice(np.flatnonzero(groups == g), size, replace=False))
+        for g in range(n_groups)
+    ]
+    return np.concatenate(picks)
+
+
 def segregated_pairs(d: np.ndarray) -> np.ndarray:
     """(m, m) bool: group pair (X, Y) segregated; the diagonal is True."""
     diag = np.diag(d)

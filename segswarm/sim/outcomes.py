@@ -13,6 +13,9 @@ of scripted robots - uses :func:`judge`, so the rule lives in one place:
 Priority when several hold in one step: collision > lost/captured > success.
 **timeout** is given by the episode's clock (``max_steps``), not by this rule.
 
+:func:`reward` is what a learner earns at a step, from its outcome (``+r``
+success, ``-r`` a failure) or else from its progress towards the goal.
+
 >>> import numpy as np
 >>> judge(
 ...     in_contact=np.array([True, False, False, False]),
@@ -103,4 +106,33 @@ def judge(
     return out.astype(np.int64)
 
 
-__all__ = ["FAILURES", "OUTCOMES", "TERMINAL", "Outcome", "captured_threshold", "judge"]
+def reward(
+    outcomes: np.ndarray,
+    distance_change: np.ndarray,
+    reward_scale: float,
+    max_steps: int,
+) -> np.ndarray:
+    """(k,) float64 rewards of a step (the paper's §3.2, r = ``reward_scale``).
+
+    ``+r`` on success, ``-r`` on collision, lost or captured; otherwise ``+r/ω``
+    when the robot's distance to its goal decreased this step
+    (``distance_change < 0``), ``-r/ω`` when it increased and 0 when it did not
+    change (ω = ``max_steps``).
+    """
+    r, omega = reward_scale, max_steps
+    delta = np.asarray(distance_change)
+    shaping = np.where(delta < 0, r / omega, np.where(delta > 0, -r / omega, 0.0))
+    failed = np.isin(outcomes, list(FAILURES))
+    out = np.where(outcomes == Outcome.SUCCESS, r, np.where(failed, -r, shaping))
+    return out.astype(np.float64)
+
+
+__all__ = [
+    "FAILURES",
+    "OUTCOMES",
+    "TERMINAL",
+    "Outcome",
+    "captured_threshold",
+    "judge",
+    "reward",
+]

@@ -12,6 +12,7 @@ and -1 for a robot of another group, so the observation is
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -19,6 +20,22 @@ from numba import njit
 from segswarm.sim.neighbors import Neighbors
 
 _BOUNDARY_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class SensorReading:
+    """What the sensors of k observer robots give at one step.
+
+    Attributes:
+        counts: (k, 2q) signed sector counts (local, or global: every robot).
+        has_mate: (k,) bool, an own-group robot within r2 (always local).
+        other_sectors: (k,) angular sectors holding an other-group robot within
+            r2 (always local; "captured" counts these).
+    """
+
+    counts: np.ndarray
+    has_mate: np.ndarray
+    other_sectors: np.ndarray
 
 
 def sector_centres(q: int) -> np.ndarray:
@@ -89,16 +106,8 @@ def learner_sensor(
     q: int,
     *,
     global_sensing: bool = False,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Everything a learner's sensor gives, for each observer robot.
-
-    Returns:
-        A tuple ``(counts, mate, other_sectors)``: ``counts`` (k, 2q) signed
-        sector counts (local, or global: every robot); ``mate`` (k,) bool, an
-        own-group robot within r2 (always local); ``other_sectors`` (k,) angular
-        sectors holding an other-group robot within r2 (always local; "captured"
-        counts these).
-    """
+) -> SensorReading:
+    """Everything a learner's sensor gives, one row per observer robot."""
     obs = np.ascontiguousarray(observers, dtype=np.int64)
     pairs = neighbors.around(obs)
     # around() groups pairs by query: map each pair back to its observer's row.
@@ -119,4 +128,4 @@ def learner_sensor(
     )
     if global_sensing:
         counts = _global_counts(obs, neighbors.positions, groups, r1, q)
-    return counts, mate, other
+    return SensorReading(counts=counts, has_mate=mate, other_sectors=other)

@@ -1,0 +1,493 @@
+"""One episode of the segregation task as arrays, and the stages of a control step.
+
+:class:`Episode` owns everything an episode is made of: the pymunk world, each
+robot's group, the goals, the robots the learners drive, which robots the
+scripted policy controls, this step's sensing (neighbour search, goal
+distances, the learners' sensors) and the last step's, and the contacts so
+far. It knows nothing of agent names, spaces or dicts: the ParallelEnv
+(:mod:`segswarm.env`) and the batched vector env (:mod:`segswarm.vector`) are
+thin layers that run the same stages, so a world steps identically in both.
+
+One control step, stage by stage (:meth:`Episode.step` runs 2-6 in order):
+
+1. :meth:`~Episode.scripted_velocities`: the scripted policy (on
+   :meth:`~Episode.policy_view`), preferred velocities made collision-free;
+2. :meth:`~Episode.command`: those, and the learners' from their actions;
+3. :meth:`~Episode.advance`: physics, :meth:`~Episode.sense`, contacts;
+4. :meth:`~Episode.judge`: outcomes, rewards, terminated / truncated;
+5. :meth:`~Episode.observe`, :meth:`~Episode.learner_infos`;
+6. :meth:`~Episode.finish`: finished learners' robots go scripted.
+
+Learners are addressed by their index in agent order (``learner_i`` is i).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from segswarm.actions import action_velocities, sector_directions
+from segswarm.config import SegregationConfig
+from segswarm.policies.base import ScriptedPolicy, SwarmView
+from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
+from segswarm.sim.metrics import (
+    group_goal_distance,
+    is_segregated,
+    segregation_subsample,
+)
+from segswarm.sim.neighbors import Neighbors, find_neighbors
+from segswarm.sim.outcomes import TERMINAL, Outcome, judge, reward
+from segswarm.sim.sensing import SensorReading, learner_sensor
+from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
+from segswarm.sim.world import World
+
+# Wall-time stages of a step, accumulated in ``Episode.stage_seconds``.
+STAGES = ("policy", "orca", "physics", "neighbors", "observations")
+# Every learner's info, at reset and at every step, has exactly these keys.
+INFO_KEYS = (
+    "outcome",
+    "distance_to_goal",
+    "group_distance_to_goal",
+    "swarm_segregated",
+    "collisions_so_far",
+    "robot_index",
+)
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """What is sensed at the positions of one step.
+
+    Attributes:
+        neighbors: The neighbour search (pairs within r2), reused by everyone.
+        goal_distance: (k,) each learner's distance to its group's goal, m.
+        group_goal_distance: (n_groups,) each group's mean distance to its goal.
+        sensor: The learners' sensors, one row per learner (agent order).
+    """
+
+    neighbors: Neighbors
+    goal_distance: np.ndarray
+    group_goal_distance: np.ndarray
+    sensor: SensorReading
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """How the learners that acted in a step fared, one row per learner.
+
+    Attributes:
+        learners: (j,) the judged learners' indices, in agent order.
+        outcomes: (j,) :class:`Outcome` codes (TIMEOUT for the truncated).
+        rewards: (j,) rewards.
+        terminated: (j,) bool, success or a failure ended the learner's episode.
+        truncated: (j,) bool, ``max_steps`` cut it short.
+        timed_out: The step reached ``max_steps``.
+    """
+
+    learners: np.ndarray
+    outcomes: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    timed_out: bool
+
+    @property
+    def done(self) -> np.ndarray:
+        """(j,) bool, the learner's episode ended at this step."""
+        return self.terminated | self.truncated
+
+
+@dataclass(frozen=True)
+class Transition:
+    """One step for the learners that acted in it (rows as in ``verdict``).
+
+    Attributes:
+        verdict: Outcomes, rewards and done flags.
+        observations: (j, obs_size) float32 observations after the step.
+        infos: One info record (keys :data:`INFO_KEYS`) per learner.
+    """
+
+    verdict: Verdict
+    observations: np.ndarray
+    infos: list[dict[str, Any]]
+
+
+def scripted_step(
+    policy: ScriptedPolicy, view: SwarmView, clock: dict[str, float]
+) -> np.ndarray:
+    """(n, 2) float64 scripted velocities: ``avoid(view, preferred(view))``.
+
+    The two stages' wall times are added to ``clock["policy"]`` and
+    ``clock["orca"]``.
+    """
+    t0 = time.perf_counter()
+    pref = policy.preferred(view)
+    t1 = time.perf_counter()
+    vel = np.array(policy.avoid(view, pref), dtype=np.float64)
+    clock["policy"] += t1 - t0
+    clock["orca"] += time.perf_counter() - t1
+    return vel
+
+
+def initial_scene(
+    config: SegregationConfig,
+    rng: np.random.Generator,
+    options: dict[str, Any] | None = None,
+) -> tuple[Scene, np.ndarray]:
+    """An episode's start: the scene and the robot each learner drives.
+
+    ``options`` (``positions``, ``groups``, ``goals``, ``learner_robots``) fix
+    parts of it, the rest comes from the layout and ``rng``. A bad option
+    raises (TypeError or ValueError) with ``rng`` rolled back to where it was.
+    """
+    if options is not None and not isinstance(options, dict):
+        raise TypeError(f"options must be a dict or None: got {type(options).__name__}")
+    state = rng.bit_generator.state
+    try:
+        if options:
+            scene, learners = scene_from_options(config, options, rng)
+        else:
+            scene, learners = spawn(config, rng), None
+        if learners is None:
+            learners = place_learners(config, scene.groups, rng)
+    except (TypeError, ValueError):
+        rng.bit_generator.state = state
+        raise
+    return scene, learners
+
+
+class Episode:
+    """An episode's arrays and the stages of its control steps (module doc).
+
+    Args:
+        config: The task config.
+        policy: The scripted policy that drives the non-learning robots (it is
+            reset by :meth:`start`).
+    """
+
+    def __init__(self, config: SegregationConfig, policy: ScriptedPolicy) -> None:
+        self.config = config
+        self.policy = policy
+        k = config.num_learners
+        self._directions = sector_directions(config.n_sectors)
+        self._world: World | None = None
+        self.rng: np.random.Generator | None = None
+        self.groups = np.zeros(0, dtype=np.int64)
+        self.goals = np.zeros((0, 2))
+        self.learner_robots = np.zeros(k, dtype=np.intp)
+        self.controlled = np.zeros(0, dtype=bool)
+        self.active = np.zeros(k, dtype=bool)
+        self.segregation_sample: np.ndarray | None = None
+        self.now: Sensing | None = None
+        self.before: Sensing | None = None
+        self.step_count = 0
+        self.collisions_so_far = 0
+        self.last_contacts = np.zeros((0, 2), dtype=np.intp)
+        self._contact_codes: set[int] = set()
+        self.over = True
+        # Cumulative wall time per stage, for benchmarks (segswarm bench).
+        self.stage_seconds = dict.fromkeys(STAGES, 0.0)
+
+    # -- state ------------------------------------------------------------------
+
+    @property
+    def started(self) -> bool:
+        """True once :meth:`start` has run."""
+        return self._world is not None
+
+    @property
+    def world(self) -> World:
+        """The pymunk world (raises before :meth:`start`)."""
+        if self._world is None:
+            raise RuntimeError("call reset() first")
+        return self._world
+
+    @property
+    def sensing(self) -> Sensing:
+        """This step's :class:`Sensing` (raises before :meth:`start`)."""
+        if self.now is None:
+            raise RuntimeError("call reset() first")
+        return self.now
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(n, 2) robot positions (the world's array: do not modify)."""
+        return self.world.positions
+
+    # -- stages -----------------------------------------------------------------
+
+    def start(
+        self, scene: Scene, learners: np.ndarray, rng: np.random.Generator
+    ) -> None:
+        """Begin an episode from ``scene`` with learner i driving ``learners[i]``.
+
+        ``rng`` is the env's generator: the segregation subsample is drawn from
+        it here, and the scripted policy draws from it at every step.
+        """
+        cfg = self.config
+        self.rng = rng
+        self._world = World(scene.positions, cfg.robot_radius, cfg.collision_slop)
+        self.groups = scene.groups.astype(np.int64).copy()
+        self.goals = scene.goals.astype(np.float64).copy()
+        self.learner_robots = np.asarray(learners, dtype=np.intp).copy()
+        self.controlled = np.ones(cfg.n_robots, dtype=bool)
+        self.controlled[self.learner_robots] = False
+        self.active = np.ones(cfg.num_learners, dtype=bool)
+        self.policy.reset(cfg.n_robots)
+        # Robots the segregation info uses: all (None), or a per-group subsample.
+        self.segregation_sample = None
+        if cfg.num_learners and cfg.robots_per_group > cfg.segregation_sample:
+            self.segregation_sample = segregation_subsample(
+                self.groups, cfg.n_groups, cfg.segregation_sample, rng
+            )
+        self.step_count = 0
+        self.collisions_so_far = 0
+        self._contact_codes = set()
+        self.last_contacts = np.zeros((0, 2), dtype=np.intp)
+        self.over = False
+        self.before = None
+        self.now = self.sense()
+
+    def sense(self) -> Sensing:
+        """Neighbour search, goal distances and learner sensors at the positions."""
+        cfg = self.config
+        pos = self.world.positions
+        robots = self.learner_robots
+        to_goal = pos[robots] - self.goals[self.groups[robots]]
+        neighbors = find_neighbors(pos, cfg.r2, cfg.max_neighbors)
+        return Sensing(
+            neighbors=neighbors,
+            goal_distance=np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2),
+            group_goal_distance=group_goal_distance(pos, self.groups, self.goals),
+            sensor=learner_sensor(
+                robots,
+                self.groups,
+                neighbors,
+                cfg.r1,
+                cfg.n_sectors,
+                global_sensing=cfg.sensing == "global",
+            ),
+        )
+
+    def policy_view(self) -> SwarmView:
+        """The scripted policy's inputs at this step."""
+        cfg = self.config
+        w = self.world
+        assert self.rng is not None  # set with the world, by start()
+        return SwarmView(
+            positions=w.positions,
+            velocities=w.velocities,
+            groups=self.groups,
+            goals=self.goals,
+            neighbors=self.sensing.neighbors,
+            controlled=self.controlled,
+            speed=cfg.speed,
+            robot_radius=cfg.robot_radius,
+            r1=cfg.r1,
+            r2=cfg.r2,
+            dt=cfg.dt,
+            rng=self.rng,
+        )
+
+    def scripted_velocities(self) -> np.ndarray:
+        """(n, 2) the scripted policy's velocities (zeros when it drives nobody)."""
+        if not self.controlled.any():
+            return np.zeros((self.config.n_robots, 2))
+        return scripted_step(self.policy, self.policy_view(), self.stage_seconds)
+
+    def learner_velocities(
+        self, learners: np.ndarray, actions: np.ndarray
+    ) -> np.ndarray:
+        """(j, 2) velocities of the given learners under their actions."""
+        robots = self.learner_robots[learners]
+        to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
+        return action_velocities(actions, to_goal, self._directions, self.config.speed)
+
+    def command(
+        self, scripted: np.ndarray, learners: np.ndarray, actions: np.ndarray
+    ) -> np.ndarray:
+        """(n, 2) every robot's commanded velocity for this step.
+
+        Scripted robots take their rows of ``scripted``, the given learners'
+        robots their actions' velocities; any other learner's robot stands
+        still.
+
+        Raises:
+            FloatingPointError: if a velocity is not finite.
+        """
+        vel = np.array(scripted, dtype=np.float64)
+        vel[~self.controlled] = 0.0
+        if learners.size:
+            vel[self.learner_robots[learners]] = self.learner_velocities(
+                learners, actions
+            )
+        if not np.all(np.isfinite(vel)):
+            raise FloatingPointError("non-finite velocity from the scripted policy")
+        return vel
+
+    def advance(self, velocities: np.ndarray) -> np.ndarray:
+        """Physics for one control step, then sensing and contacts.
+
+        Returns:
+            (c, 2) robot pairs (i < j) that touched in the step (also kept as
+            ``last_contacts``; new ones are counted in ``collisions_so_far``).
+        """
+        cfg = self.config
+        clock = self.stage_seconds
+        t0 = time.perf_counter()
+        physics_pairs = self.world.step(velocities, cfg.dt, cfg.substeps)
+        t1 = time.perf_counter()
+        self.step_count += 1
+        self.before, self.now = self.now, self.sense()
+        t2 = time.perf_counter()
+        pairs = touching_pairs(physics_pairs, self.now.neighbors, cfg.robot_radius)
+        # Contact onsets: pairs touching now that did not touch at the last step.
+        codes = pair_codes(pairs, cfg.n_robots)
+        self.collisions_so_far += len(codes - self._contact_codes)
+        self._contact_codes = codes
+        self.last_contacts = pairs
+        clock["physics"] += t1 - t0
+        clock["neighbors"] += t2 - t1
+        return pairs
+
+    def judge(self, learners: np.ndarray) -> Verdict:
+        """Outcomes and rewards of the given learners after :meth:`advance`.
+
+        The rules are :func:`segswarm.sim.outcomes.judge` and
+        :func:`~segswarm.sim.outcomes.reward`; at ``max_steps`` every learner
+        still running is truncated with outcome TIMEOUT.
+        """
+        cfg = self.config
+        now, before = self.sensing, self.before
+        if before is None:
+            raise RuntimeError("judge() needs a step: call advance() first")
+        robots = self.learner_robots[learners]
+        sensor = now.sensor
+        outcomes = judge(
+            in_contact=in_contact(self.last_contacts, cfg.n_robots)[robots],
+            has_mate=sensor.has_mate[learners],
+            other_sectors=sensor.other_sectors[learners],
+            group_arrived=now.group_goal_distance[self.groups[robots]] < cfg.r2,
+            n_sectors=cfg.n_sectors,
+        )
+        rewards = reward(
+            outcomes,
+            now.goal_distance[learners] - before.goal_distance[learners],
+            cfg.reward_scale,
+            cfg.max_steps,
+        )
+        terminated = np.isin(outcomes, list(TERMINAL))
+        timed_out = self.step_count >= cfg.max_steps
+        truncated = ~terminated if timed_out else np.zeros(len(learners), dtype=bool)
+        outcomes = np.where(truncated, Outcome.TIMEOUT, outcomes).astype(np.int64)
+        return Verdict(
+            learners=np.asarray(learners, dtype=np.intp),
+            outcomes=outcomes,
+            rewards=rewards,
+            terminated=terminated,
+            truncated=truncated,
+            timed_out=timed_out,
+        )
+
+    def observe(self, learners: np.ndarray) -> np.ndarray:
+        """(j, obs_size) float32 observations of the given learners."""
+        cfg = self.config
+        counts = self.sensing.sensor.counts[learners]
+        if cfg.observation == "paper+goal":
+            robots = self.learner_robots[learners]
+            to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
+            dist = np.linalg.norm(to_goal, axis=1)
+            unit = to_goal / np.maximum(dist, 1e-12)[:, None]
+            counts = np.concatenate([counts, unit, dist[:, None]], axis=1)
+        return counts.astype(np.float32)
+
+    def learner_infos(
+        self, learners: np.ndarray, outcomes: np.ndarray
+    ) -> list[dict[str, Any]]:
+        """One info record per given learner: :data:`INFO_KEYS`, Python numbers."""
+        if not len(learners):
+            return []
+        seg = self.swarm_segregated()
+        now = self.sensing
+        out = []
+        for k, code in zip(learners, outcomes, strict=True):
+            r = int(self.learner_robots[k])
+            out.append(
+                {
+                    "outcome": int(code),
+                    "distance_to_goal": float(now.goal_distance[k]),
+                    "group_distance_to_goal": float(
+                        now.group_goal_distance[self.groups[r]]
+                    ),
+                    "swarm_segregated": seg,
+                    "collisions_so_far": int(self.collisions_so_far),
+                    "robot_index": r,
+                }
+            )
+        return out
+
+    def finish(self, verdict: Verdict) -> None:
+        """Hand the finished learners' robots to the scripted policy; end if due."""
+        done = verdict.learners[verdict.done]
+        self.controlled[self.learner_robots[done]] = True
+        self.active[done] = False
+        if verdict.timed_out or (verdict.learners.size and not self.active.any()):
+            self.over = True
+
+    def step(
+        self, scripted: np.ndarray, learners: np.ndarray, actions: np.ndarray
+    ) -> Transition:
+        """Stages 2-6 of a control step, given the scripted robots' velocities.
+
+        Args:
+            scripted: (n, 2) :meth:`scripted_velocities` (only the scripted
+                robots' rows are used).
+            learners: (j,) indices of the learners that act (agent order).
+            actions: (j,) their actions.
+        """
+        if self.over:
+            raise RuntimeError("the episode is over: call reset() before step()")
+        self.advance(self.command(scripted, learners, actions))
+        t0 = time.perf_counter()
+        verdict = self.judge(learners)
+        out = Transition(
+            verdict=verdict,
+            observations=self.observe(learners),
+            infos=self.learner_infos(learners, verdict.outcomes),
+        )
+        self.finish(verdict)
+        self.stage_seconds["observations"] += time.perf_counter() - t0
+        return out
+
+    # -- metrics ----------------------------------------------------------------
+
+    def state(self) -> np.ndarray:
+        """(n, 4 + n_groups) float32: x, y, vx, vy, one-hot group, robot order."""
+        cfg, w = self.config, self.world
+        out = np.zeros((cfg.n_robots, 4 + cfg.n_groups), dtype=np.float32)
+        out[:, 0:2] = w.positions
+        out[:, 2:4] = w.velocities
+        out[np.arange(cfg.n_robots), 4 + self.groups] = 1.0
+        return out
+
+    def swarm_segregated(self) -> int:
+        """1 if every pair of groups is segregated (on the subsample), else 0."""
+        pos, s = self.world.positions, self.segregation_sample
+        if s is None:
+            return int(is_segregated(pos, self.groups, self.config.n_groups))
+        return int(is_segregated(pos[s], self.groups[s], self.config.n_groups))
+
+
+__all__ = [
+    "INFO_KEYS",
+    "STAGES",
+    "Episode",
+    "Sensing",
+    "Transition",
+    "Verdict",
+    "initial_scene",
+    "scripted_step",
+]
