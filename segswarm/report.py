@@ -1,7 +1,8 @@
 """Scripted-swarm quality report: arrival, segregation, mixing, integrity, contacts.
 
 Runs the purely scripted swarm (``n_learners=0``) over a grid of setups and
-summarises, per setup and policy, the swarm-quality metrics of SPEC §5. An episode
+summarises, per setup and policy, the swarm-quality metrics (all-pairs and
+pairwise segregation, mixing, integrity, contacts: ``docs/policies.md``). An episode
 ends when every group has arrived (group mean distance to its goal < r2) or at
 ``max_steps``; the per-step metrics are averaged over those steps.
 

@@ -4,7 +4,9 @@ The paper's scripted swarm, in two variants (``FLOrcaConfig.variant``); both han
 their preferred velocities to the same ORCA stage. See ``docs/policies.md`` for
 the rules, every field and the measurements that chose the defaults.
 
-``variant="paper"``: the rules exactly as SPEC §4 writes them. For scripted
+``variant="paper"``: the paper's FL-ORCA as segswarm reads it (the paper gives
+the rules in prose without constants; the weights below are the ones chosen
+for it, see ``docs/paper-vs-segswarm.md``). For scripted
 robot i of group k, with neighbours the nearest ``max_neighbors`` robots within
 r2, ĝ the unit vector to the goal and u_j = p_j - p_i ("ahead within θ":
 angle(u_j, ĝ) < θ):
@@ -75,6 +77,7 @@ from segswarm.policies.base import (
     goal_directions,
     orca_step,
 )
+from segswarm.policies.florca_paper import paper_preferred
 
 VARIANTS = ("segswarm", "paper")
 ORCA_MARGINS = {"segswarm": 0.1, "paper": 0.05}
@@ -84,12 +87,13 @@ ORCA_MARGINS = {"segswarm": 0.1, "paper": 0.05}
 class FLOrcaConfig(PolicyConfig):
     """Every weight, radius and angle of FL-ORCA.
 
-    The paper variant's defaults are SPEC §4's; the segswarm variant's were chosen
-    by the swarm-quality report (``docs/policies.md``).
+    The paper variant's defaults are the constants segswarm fixed for the paper's
+    rules (``docs/paper-vs-segswarm.md``); the segswarm variant's were chosen by
+    the swarm-quality report (``docs/policies.md``).
 
     Attributes:
         variant: ``"segswarm"`` (default: group steering with a right-hand rule)
-            or ``"paper"`` (SPEC §4's rules, bit for bit as first implemented).
+            or ``"paper"`` (the paper's rules, bit for bit as first implemented).
         d_sep: Paper: separation radius from other-group robots ahead, m.
         d_ahead: Paper: radius of the ``other_ahead`` flag, m.
         d_view: Paper: radius of the ``free_view`` test, m; ``None`` uses r2.
@@ -133,7 +137,7 @@ class FLOrcaConfig(PolicyConfig):
             (proportionally less below it).
         orca_tau: ORCA time horizon, s.
         orca_margin: Safety margin added to the robot radius in ORCA, m; ``None``
-            uses the variant's: 0.05 (paper, SPEC §4) or 0.1 (segswarm: no
+            uses the variant's: 0.05 (paper) or 0.1 (segswarm: no
             contacts over the paper grid with it; its faster groups touch a few
             times at 4 and 8 groups with 0.05-0.08).
         arrival_radius: Distance to the goal under which robots slow to a stop, m;
@@ -387,114 +391,14 @@ class FLOrcaPolicy:
         return arrival_velocity(direction, ghat, gdist, view.speed, arrive)
 
     def _paper(self, view: SwarmView) -> np.ndarray:
-        """SPEC §4's rules (``variant="paper"``); updates last step's flags."""
-        cfg = self.config
+        """The paper's rules (``variant="paper"``); updates last step's flags."""
         n = view.positions.shape[0]
         if self.free_view.shape[0] != n:
             self.reset(n)
-        knn = view.neighbors.knn
-        valid = knn >= 0
-        nb = np.maximum(knn, 0)
-        ghat, gdist = goal_directions(view)
-        u = view.positions[nb] - view.positions[:, None, :]
-        ud = np.sqrt(u[..., 0] ** 2 + u[..., 1] ** 2)
-        cos = (u[..., 0] * ghat[:, None, 0] + u[..., 1] * ghat[:, None, 1]) / (
-            np.maximum(ud, 1e-12)
+        pref, self.free_view, self.follower = paper_preferred(
+            view, self.config, self.free_view, self.follower
         )
-        own = valid & (view.groups[nb] == view.groups[:, None])
-        other = valid & ~own
-        n_own = own.sum(axis=1)
-
-        def ahead(deg: float) -> np.ndarray:
-            return cos > math.cos(math.radians(deg))
-
-        c = clip_norm((u * own[..., None]).sum(1) / np.maximum(n_own, 1)[:, None])
-        a = clip_norm(
-            (view.velocities[nb] * own[..., None]).sum(1)
-            / np.maximum(n_own, 1)[:, None]
-        )
-        sep = other & ahead(cfg.sep_angle) & (ud < cfg.d_sep)
-        s = -(u * sep[..., None]).sum(1) / (sep.sum(1) + 1)[:, None]
-        noise = 1.0 + cfg.sep_noise * view.rng.uniform(size=n)
-        s = clip_norm(s * np.asarray(noise)[:, None])
-        g = clip_norm(ghat)
-        gperp = np.stack([g[:, 1], -g[:, 0]], axis=1)
-
-        other_ahead = (other & ahead(cfg.ahead_angle) & (ud < cfg.d_ahead)).any(1)
-        d_view = cfg.d_view if cfg.d_view is not None else view.r2
-        free_view = ~(valid & ahead(cfg.view_angle) & (ud < d_view)).any(1)
-        # Followable mates: own-group neighbours that led or followed last step.
-        lead_ok = own & (self.free_view[nb] | self.follower[nb])
-        follower = ~free_view & lead_ok.any(1)
-        mate_goal_dist = np.where(
-            lead_ok,
-            np.linalg.norm(
-                view.positions[nb] - view.goals[view.groups][:, None], axis=-1
-            ),
-            np.inf,
-        )
-        leader = nb[np.arange(n), np.argmin(mate_goal_dist, axis=1)]
-        to_leader = view.positions[leader] - view.positions
-        other_near = other.any(1)
-        turn_right = ~free_view & ~follower & other_near
-
-        def mix(*terms: tuple[float, np.ndarray]) -> np.ndarray:
-            out = np.zeros((n, 2))
-            for w, t in terms:
-                if w:
-                    out = out + w * t
-            return out
-
-        k = cfg
-        cases = [
-            (
-                other_ahead & free_view,
-                mix(
-                    (k.oa_free_c, c),
-                    (k.oa_free_s, s),
-                    (k.oa_free_a, a),
-                    (k.oa_free_g, g),
-                ),
-            ),
-            (
-                other_ahead & follower,
-                mix((k.oa_follow_c, c), (k.oa_follow_s, s), (k.oa_follow_l, to_leader)),
-            ),
-            (
-                other_ahead & turn_right,
-                mix(
-                    (k.oa_right_c, c),
-                    (k.oa_right_s, s),
-                    (k.oa_right_a, a),
-                    (k.oa_right_r, gperp),
-                ),
-            ),
-            (other_ahead, mix((k.oa_else_c, c), (k.oa_else_s, s), (k.oa_else_a, a))),
-            (
-                turn_right,
-                mix(
-                    (k.cl_right_g, g),
-                    (k.cl_right_c, c),
-                    (k.cl_right_a, a),
-                    (k.cl_right_r, gperp),
-                ),
-            ),
-            (
-                follower,
-                mix((k.cl_follow_g, g), (k.cl_follow_c, c), (k.cl_follow_l, to_leader)),
-            ),
-            (
-                np.ones(n, dtype=bool),
-                mix((k.cl_else_g, g), (k.cl_else_c, c), (k.cl_else_a, a)),
-            ),
-        ]
-        conds = [cond for cond, _ in cases]
-        choices = [val for _, val in cases]
-        idx = np.argmax(np.stack(conds, axis=0), axis=0)
-        direction = np.stack(choices, axis=0)[idx, np.arange(n)]
-        self.free_view, self.follower = free_view, follower
-        arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
-        return arrival_velocity(direction, ghat, gdist, view.speed, arrive)
+        return pref
 
     def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
         """ORCA on the preferred velocities."""

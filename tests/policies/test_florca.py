@@ -101,7 +101,7 @@ def test_config_rejects_bad_values(kwargs):
 
 
 # --------------------------------------------------------------------------
-# paper variant: SPEC §4 on hand-built neighbourhoods
+# paper variant: its rules (segswarm/policies/florca.py) on hand-built neighbourhoods
 # --------------------------------------------------------------------------
 
 
