@@ -46,16 +46,21 @@ def test_pickle_round_trip_rolls_out_identically():
     env.reset(seed=3)
     for _ in range(25):
         env.step(dict.fromkeys(env.agents, 8))
+    assert env.agents == ["learner_0", "learner_1"]  # mid-episode, both acting
     clone = pickle.loads(pickle.dumps(env))
+    assert clone.step_count == 25 and np.array_equal(clone.state(), env.state())
     rng1, rng2 = np.random.default_rng(5), np.random.default_rng(5)
-    for _ in range(80):
-        if env.episode_over:
-            break
+    compared = 0
+    while not env.episode_over and compared < 80:
         o1 = env.step({a: int(rng1.integers(9)) for a in env.agents})
         o2 = clone.step({a: int(rng2.integers(9)) for a in clone.agents})
         assert _equal(o1, o2)
         assert np.array_equal(env.positions, clone.positions)
         assert np.array_equal(env.state(), clone.state())
+        compared += 1
+    # This seed's episode runs on for 40 more steps, all compared.
+    assert compared == 40
+    assert env.episode_over and clone.episode_over
 
 
 def _equal(x, y):
