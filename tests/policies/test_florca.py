@@ -346,3 +346,26 @@ def test_four_groups_mix_less_than_paper_rules():
     assert seg["all_arrived"]
     assert seg["contacts"] == 0
     assert seg["mixing"] < 0.10 < paper["mixing"]
+
+
+# --------------------------------------------------------------------------
+# state rows (one of several batched worlds restarting)
+# --------------------------------------------------------------------------
+
+
+def test_reset_rows_clears_only_the_given_robots():
+    # Two robots alone on their way (nobody ahead): both get free_view, and
+    # the segswarm variant's conflict flag is raised by the head-on pair.
+    view = make_view([[0.0, 0.0], [0.0, 5.0]], [0, 0], [[0.0, 50.0]])
+    paper = paper_policy(2)
+    paper.preferred(view)
+    assert paper.free_view.tolist() == [True, True]
+    paper.reset_rows(np.array([1]))
+    assert paper.free_view.tolist() == [True, False]
+    assert paper.follower.tolist() == [False, False]
+    head_on = make_view([[0.0, 0.0], [0.0, 1.0]], [0, 1], [[0.0, 50.0], [0.0, -50.0]])
+    seg = segswarm_policy(2)
+    seg.preferred(head_on)
+    assert seg.conflict.tolist() == [True, True]
+    seg.reset_rows(np.array([0]))
+    assert seg.conflict.tolist() == [False, True]

@@ -1,0 +1,75 @@
+"""The learners' actions (segswarm.actions): what each does, and checking them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from segswarm.actions import (
+    action_velocities,
+    parse_action,
+    parse_actions,
+    sector_directions,
+)
+
+
+def test_sector_directions_are_the_sector_centres():
+    d = sector_directions(8)
+    angles = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+    np.testing.assert_allclose(angles, -157.5 + 45 * np.arange(8), atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+
+
+def test_action_velocities():
+    d = sector_directions(4)  # -135, -45, 45, 135 degrees
+    to_goal = np.array([[3.0, 4.0], [3.0, 4.0], [0.0, 0.0]])
+    v = action_velocities(np.array([1, 4, 4]), to_goal, d, 2.0)
+    s = math.sqrt(0.5)
+    # sector 1 at speed 2; the goal at (3, 4): 2 * (0.6, 0.8); on the goal: 0.
+    np.testing.assert_allclose(v, [[2 * s, -2 * s], [1.2, 1.6], [0.0, 0.0]], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("value", "want"),
+    [(3, 3), (np.int64(8), 8), (np.array([2]), 2), (4.0, 4), (np.float32(0.0), 0)],
+)
+def test_parse_action_accepts_ints(value, want):
+    got = parse_action("learner_0", value, 9)
+    assert got == want and type(got) is int
+
+
+@pytest.mark.parametrize(
+    ("value", "error", "match"),
+    [
+        (9, ValueError, r"must be in \[0, 9\): got 9"),
+        (-1, ValueError, r"must be in \[0, 9\)"),
+        (2.5, ValueError, "must be an int"),
+        (float("nan"), ValueError, "must be an int"),
+        (True, TypeError, "not a bool"),
+        ("3", TypeError, "got str"),
+        (None, TypeError, "got NoneType"),
+        ([1, 2], ValueError, "one int"),
+    ],
+)
+def test_parse_action_refuses(value, error, match):
+    with pytest.raises(error, match=match):
+        parse_action("learner_0", value, 9)
+
+
+def test_parse_actions_dict():
+    agents = ["learner_0", "learner_1", "learner_2"]
+    got = parse_actions(
+        {"learner_0": 1, "learner_2": 5, "learner_1": 0},
+        ["learner_2", "learner_0"],
+        agents,
+        9,
+    )
+    assert got.tolist() == [5, 1]  # live order; learner_1 (not live) ignored
+    with pytest.raises(ValueError, match="missing action for live agent 'learner_0'"):
+        parse_actions({"learner_2": 1}, ["learner_0"], agents, 9)
+    with pytest.raises(ValueError, match="unknown agent 'bob'"):
+        parse_actions({"bob": 1}, [], agents, 9)
+    with pytest.raises(TypeError, match="actions must be a dict"):
+        parse_actions([1], [], agents, 9)
