@@ -72,3 +72,56 @@ def test_bad_inputs():
         venv.step([1, 99])
     obs, *_ = venv.step([1, 2])  # still usable
     assert obs.shape == (2, 16)
+
+
+class _PairsPolicy:
+    """A test policy that reads every part of the Neighbors contract."""
+
+    name = "pairs-test"
+    config_cls = segswarm.policies.GoalOrcaConfig
+
+    def __init__(self, config=None):
+        self.config = config
+
+    def reset(self, n_robots):
+        pass
+
+    def reset_rows(self, rows):
+        pass
+
+    def preferred(self, view):
+        from segswarm.policies.base import clip_norm, goal_directions
+
+        n = view.positions.shape[0]
+        pairs = view.neighbors.pairs
+        push = np.zeros((n, 2))
+        np.add.at(push, pairs.i, -pairs.offset)
+        # around() queried in reverse order must give the same counts.
+        around = view.neighbors.around(np.arange(n)[::-1])
+        count = np.bincount(around.i, minlength=n)
+        assert count.tolist() == np.bincount(pairs.i, minlength=n).tolist()
+        unit, _ = goal_directions(view)
+        return view.speed * clip_norm(unit + 0.3 * push / np.maximum(count, 1)[:, None])
+
+    def avoid(self, view, pref):
+        return pref
+
+
+def test_batched_neighbours_answer_pairs_and_around_per_world(monkeypatch):
+    # Worlds overlap in space: a policy reading pairs across worlds would
+    # move them differently from lone envs.
+    monkeypatch.setitem(segswarm.policies.POLICIES, "pairs-test", _PairsPolicy)
+    kw = dict(scripted_policy="pairs-test", n_groups=2, robots_per_group=4)
+    venv = SegregationVectorEnv(3, **kw)
+    solo = [segswarm.parallel_env(**kw) for _ in range(3)]
+    venv.reset(seed=5)
+    for i, e in enumerate(solo):
+        e.reset(seed=5 + i)
+    for _ in range(20):
+        venv.step(np.full(3, 8))
+        for e in solo:
+            e.step({"learner_0": 8})
+            if e.episode_over:  # the vector env resets in the same step
+                e.reset()
+        for i, e in enumerate(solo):
+            np.testing.assert_array_equal(venv.envs[i].positions, e.positions)
