@@ -173,8 +173,6 @@ class SegregationEnv(ParallelEnv):
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
         self._renderer: Any = None
-        # Cumulative wall time per stage of step(), for benchmarks (segswarm bench).
-        self.stage_seconds = self._episode.stage_seconds
 
     # -- PettingZoo API -------------------------------------------------------
 
@@ -359,6 +357,16 @@ class SegregationEnv(ParallelEnv):
     def live_agents(self) -> list[str]:
         """Learners still acting (``agents`` minus the frozen ones in "stay" mode)."""
         return [self.possible_agents[i] for i in np.flatnonzero(self._episode.active)]
+
+    @property
+    def stage_seconds(self) -> dict[str, float]:
+        """Cumulative wall time per stage of step() (:data:`STAGES`), s."""
+        return self._episode.stage_seconds
+
+    @stage_seconds.setter
+    def stage_seconds(self, value: dict[str, float]) -> None:
+        # Benchmarks zero the counters by assigning a fresh dict.
+        self._episode.stage_seconds = dict(value)
 
     @property
     def step_count(self) -> int:

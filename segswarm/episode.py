@@ -39,7 +39,7 @@ from segswarm.sim.metrics import (
     segregation_subsample,
 )
 from segswarm.sim.neighbors import Neighbors, find_neighbors
-from segswarm.sim.outcomes import TERMINAL, Outcome, judge, reward
+from segswarm.sim.outcomes import Outcome, is_terminal, judge, reward
 from segswarm.sim.sensing import SensorReading, learner_sensor
 from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
 from segswarm.sim.world import World
@@ -379,10 +379,10 @@ class Episode:
             cfg.reward_scale,
             cfg.max_steps,
         )
-        terminated = np.isin(outcomes, list(TERMINAL))
+        terminated = is_terminal(outcomes)
         timed_out = self.step_count >= cfg.max_steps
         truncated = ~terminated if timed_out else np.zeros(len(learners), dtype=bool)
-        outcomes = np.where(truncated, Outcome.TIMEOUT, outcomes).astype(np.int64)
+        outcomes = np.where(truncated, int(Outcome.TIMEOUT), outcomes).astype(np.int64)
         return Verdict(
             learners=np.asarray(learners, dtype=np.intp),
             outcomes=outcomes,

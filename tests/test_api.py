@@ -130,3 +130,17 @@ def test_segregation_info_subsamples_huge_groups():
     exact = segswarm.parallel_env(n_groups=3, robots_per_group=10)
     exact.reset(seed=0)
     assert exact.episode.segregation_sample is None
+
+
+def test_stage_seconds_accumulate_and_can_be_zeroed():
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step({"learner_0": 8})
+    stages = segswarm.env.__globals__["STAGES"]
+    assert tuple(env.stage_seconds) == stages
+    assert all(v > 0 for v in env.stage_seconds.values())
+    env.stage_seconds = dict.fromkeys(stages, 0.0)
+    assert set(env.stage_seconds.values()) == {0.0}
+    env.step({"learner_0": 8})
+    assert all(v > 0 for v in env.stage_seconds.values())

@@ -63,6 +63,11 @@ class Outcome(IntEnum):
 
 FAILURES = frozenset({Outcome.COLLISION, Outcome.LOST, Outcome.CAPTURED})
 TERMINAL = frozenset({Outcome.SUCCESS, *FAILURES})
+# Plain-int codes for array work (numpy converts an enum member on every use).
+_RUNNING, _SUCCESS, _COLLISION, _LOST, _CAPTURED = (int(o) for o in tuple(Outcome)[:5])
+# Lookup tables indexed by code: whether it is a failure / ends the episode.
+_FAILURE_TABLE = np.array([o in FAILURES for o in Outcome])
+_TERMINAL_TABLE = np.array([o in TERMINAL for o in Outcome])
 # Names in code order, for tables: OUTCOMES[code] is the label.
 OUTCOMES = tuple(o.label for o in Outcome)
 
@@ -99,11 +104,21 @@ def judge(
     mate = np.asarray(has_mate, dtype=bool)
     arrived = np.asarray(group_arrived, dtype=bool)
     captured = np.asarray(other_sectors) >= captured_threshold(n_sectors)
-    lost = np.where(captured, Outcome.CAPTURED, Outcome.LOST)
-    out = np.where(arrived, Outcome.SUCCESS, Outcome.RUNNING)
+    lost = np.where(captured, _CAPTURED, _LOST)
+    out = np.where(arrived, _SUCCESS, _RUNNING)
     out = np.where(~mate, lost, out)
-    out = np.where(contact, Outcome.COLLISION, out)
+    out = np.where(contact, _COLLISION, out)
     return out.astype(np.int64)
+
+
+def is_failure(outcomes: np.ndarray) -> np.ndarray:
+    """Elementwise: the code is collision, lost or captured."""
+    return _FAILURE_TABLE[np.asarray(outcomes)]
+
+
+def is_terminal(outcomes: np.ndarray) -> np.ndarray:
+    """Elementwise: the code ends the robot's episode (success or a failure)."""
+    return _TERMINAL_TABLE[np.asarray(outcomes)]
 
 
 def reward(
@@ -122,8 +137,8 @@ def reward(
     r, omega = reward_scale, max_steps
     delta = np.asarray(distance_change)
     shaping = np.where(delta < 0, r / omega, np.where(delta > 0, -r / omega, 0.0))
-    failed = np.isin(outcomes, list(FAILURES))
-    out = np.where(outcomes == Outcome.SUCCESS, r, np.where(failed, -r, shaping))
+    codes = np.asarray(outcomes)
+    out = np.where(codes == _SUCCESS, r, np.where(is_failure(codes), -r, shaping))
     return out.astype(np.float64)
 
 
@@ -133,6 +148,8 @@ __all__ = [
     "TERMINAL",
     "Outcome",
     "captured_threshold",
+    "is_failure",
+    "is_terminal",
     "judge",
     "reward",
 ]

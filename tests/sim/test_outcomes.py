@@ -21,6 +21,8 @@ from segswarm.sim.outcomes import (
     TERMINAL,
     Outcome,
     captured_threshold,
+    is_failure,
+    is_terminal,
     judge,
     reward,
 )
@@ -195,3 +197,6 @@ def test_outcome_codes_and_sets():
     assert {Outcome.SUCCESS} | FAILURES == TERMINAL
     assert Outcome.CAPTURED.is_failure and not Outcome.TIMEOUT.terminates
     assert Outcome.SUCCESS.label == "success"
+    codes = np.arange(6)
+    assert is_failure(codes).tolist() == [False, False, True, True, True, False]
+    assert is_terminal(codes).tolist() == [False, True, True, True, True, False]
