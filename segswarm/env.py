@@ -209,10 +209,12 @@ class SegregationEnv(ParallelEnv):
         Returns:
             Observations and infos of every learner.
         """
-        if check_seed(seed) is not None:
-            rng, used = seeding.np_random(int(seed))  # type: ignore[arg-type]
-        else:
-            rng, used = self.np_random, (self._np_random_seed or 0)
+        seed = check_seed(seed)
+        rng, used = (
+            seeding.np_random(seed)
+            if seed is not None
+            else (self.np_random, self._np_random_seed or 0)
+        )
         # A bad option raises before anything changes (rng rolled back).
         scene, learners = initial_scene(self.config, rng, options)
         self._np_random, self._np_random_seed = rng, used
@@ -251,7 +253,7 @@ class SegregationEnv(ParallelEnv):
         out = self._dicts(live, ep.step(ep.scripted_velocities(), learners, act))
         if self._stay:
             t0 = time.perf_counter()
-            out = self._with_frozen(live, *out)
+            out = self._with_frozen(live, out)
             self.stage_seconds["observations"] += time.perf_counter() - t0
         else:
             self.agents = self.live_agents
@@ -274,15 +276,7 @@ class SegregationEnv(ParallelEnv):
     def _per_agent(agents: list[str], rows: Any) -> dict[str, Any]:
         return {a: rows[i] for i, a in enumerate(agents)}
 
-    def _with_frozen(
-        self,
-        live: list[str],
-        obs: dict[str, np.ndarray],
-        rewards: dict[str, float],
-        terms: dict[str, bool],
-        truncs: dict[str, bool],
-        infos: dict[str, dict[str, Any]],
-    ) -> StepResult:
+    def _with_frozen(self, live: list[str], step: StepResult) -> StepResult:
         """``finished_agents="stay"``: every learner in every dict, in agent order.
 
         A learner that finished at this step reports as usual (``active`` 1) and
@@ -290,6 +284,7 @@ class SegregationEnv(ParallelEnv):
         flags and own info (outcome, distances, robot) with reward 0 and
         ``active`` 0; the swarm-wide info keys are this step's.
         """
+        obs, rewards, terms, truncs, infos = step
         swarm: dict[str, int] = {}
         if len(live) < len(self.possible_agents):
             swarm = {
