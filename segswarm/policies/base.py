@@ -4,8 +4,9 @@ A scripted policy drives the robots that are not learners. Once per control step
 the env hands it a :class:`SwarmView` (arrays of all robots, this step's neighbour
 search, which robots it controls) and the policy returns a velocity for every
 robot; the env uses only the rows of the robots the policy controls. Policies may
-keep state between steps (FL-ORCA keeps last step's flags) and are reset with
-every episode.
+keep state between steps (FL-ORCA keeps last step's flags), one row per robot;
+it is reset with every episode (``reset``), or for some robots only
+(``reset_rows``, when one of several batched worlds starts a new episode).
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
-from segswarm.config import reject_unknown
+from segswarm._validate import reject_unknown
+from segswarm.policies.orca import orca_velocities
 from segswarm.sim.neighbors import Neighbors
 
 
@@ -70,26 +72,32 @@ class PolicyConfig:
 class ScriptedPolicy(Protocol):
     """What the env needs of a scripted group policy.
 
-    ``act(view)`` must equal ``avoid(view, preferred(view))``; the env calls the two
-    stages separately so that benchmarks can time them.
+    A control step's velocities are ``avoid(view, preferred(view))``: two stages,
+    so that benchmarks can time flocking and collision avoidance apart.
     """
 
     name: ClassVar[str]
     config_cls: ClassVar[type[PolicyConfig]]
 
     def reset(self, n_robots: int) -> None:
-        """Forget any state of the previous episode."""
+        """Forget any state of the previous episode (state for ``n_robots`` rows)."""
+
+    def reset_rows(self, rows: np.ndarray) -> None:
+        """Give the state of robots ``rows`` the values a fresh ``reset`` gives.
+
+        One policy can drive several worlds batched together (robot rows world
+        after world); when one world starts a new episode only its rows reset.
+        """
 
     def preferred(self, view: SwarmView) -> np.ndarray:
         """(n, 2) preferred velocities (what the robot would do alone)."""
         ...
 
     def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:
-        """(n, 2) velocities made collision-free (ORCA), or ``pref`` unchanged."""
-        ...
+        """(n, 2) velocities made collision-free (ORCA), or ``pref`` unchanged.
 
-    def act(self, view: SwarmView) -> np.ndarray:
-        """(n, 2) velocities for every robot; only ``view.controlled`` rows are used."""
+        Every row is computed; the env uses only the ``view.controlled`` ones.
+        """
         ...
 
 
@@ -135,3 +143,20 @@ def orca_responsibility(view: SwarmView) -> np.ndarray:
     knn = view.neighbors.knn
     nb_controlled = view.controlled[np.maximum(knn, 0)]
     return np.where(nb_controlled, 0.5, 1.0)
+
+
+def orca_step(
+    view: SwarmView, pref: np.ndarray, tau: float, margin: float
+) -> np.ndarray:
+    """Make preferred velocities collision-free with ORCA (learners as obstacles)."""
+    return orca_velocities(
+        view.positions,
+        view.velocities,
+        pref,
+        view.neighbors.knn,
+        view.robot_radius + margin,
+        view.speed,
+        tau,
+        view.dt,
+        orca_responsibility(view),
+    )
