@@ -117,14 +117,12 @@ def scripted_outcomes(
     groups = env.groups
     in_contact = np.zeros(cfg.n_robots, dtype=bool)
     in_contact[env.last_contacts.ravel()] = True
-    _, mate, other_sectors = learner_sensor(
-        robots, groups, env.neighbors, cfg.r1, cfg.n_sectors
-    )
+    sensed = learner_sensor(robots, groups, env.neighbors, cfg.r1, cfg.n_sectors)
     gdist = group_goal_distance(env.positions, groups, env.goals)
     out = judge(
         in_contact=in_contact[robots],
-        has_mate=mate,
-        other_sectors=other_sectors,
+        has_mate=sensed.has_mate,
+        other_sectors=sensed.other_sectors,
         group_arrived=gdist[groups[robots]] < cfg.r2,
         n_sectors=cfg.n_sectors,
     )

@@ -71,7 +71,7 @@ def _follow_group(env: object, i: int, alpha: np.ndarray) -> int:
 
 
 def make_sensor(out: Path, q: int = 8, r1: float = 0.5, r2: float = 1.5) -> None:
-    """σ1 (disc, radius r1) and σ2 (ring r1..r2), q sectors, indices as on the env card."""
+    """σ1 (disc, radius r1) and σ2 (ring r1..r2), q sectors, numbered as on the card."""
     import matplotlib
 
     matplotlib.use("Agg")
