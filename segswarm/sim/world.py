@@ -1,22 +1,73 @@
 """The pymunk world: robot bodies, commanded velocities, substeps, contacts.
 
 This is the only module of segswarm that calls pymunk. Robots are dynamic circle
-bodies with infinite moment, no gravity, friction or elasticity. Their velocity is
-*commanded*: it is written before every substep, so pymunk only resolves contacts
-(kinematics q' = u). Bulk reads and writes go through :mod:`pymunk.batch`.
+bodies of unit mass with infinite moment, no gravity, friction or elasticity.
+
+One control step of period dt, in ``substeps`` pymunk steps of h = dt/substeps:
+
+1. Every robot's velocity is set to its command, once per control step. A robot
+   that touches nothing keeps it: it moves exactly ``v * dt`` (q' = u).
+2. Before each substep, a *speculative contact* pass (compiled, below) takes
+   from every pair of robots the closing speed that would make them overlap by
+   more than half the collision slop at the end of the substep, with equal and
+   opposite impulses along the line of centres (a perfectly inelastic,
+   frictionless contact), solved for all pairs at once. Robots that already
+   touch may not close at all, so a command never pushes them into each other.
+3. pymunk steps: it moves the bodies, finds the contacts, stops any closing
+   speed still left between touching robots, pushes overlaps beyond the slop
+   apart and reports which robots touch.
+
+A velocity keeps what contacts left of it until the next command.
+
+Why the speculative pass: pymunk (Chipmunk2D) finds a contact only once two
+circles overlap, after it has moved them, so robots meeting at closing speed u
+sink up to ``u * h`` into each other before its solver can act (a whole radius at
+the fastest speed the config accepts); and a command written into robots that
+already touch drives them into each other again at every control step. Driving
+the bodies through pivot joints of bounded force (pymunk's top-down examples)
+lets the solver win against the drive, but not against that first-contact
+overlap; measured, both leave overlaps of 40-100 % of a radius in crowds, while
+with this pass they stay within about 2 %.
+
+Bulk reads and writes go through :mod:`pymunk.batch`, with buffers reused per
+thread because a ``pymunk.batch.Buffer`` never frees its native arrays.
 
 The space is built fresh by every :class:`World` (one per episode), because pymunk
 caches contact state between steps. Static obstacles (segments, polygons) can be
-added to the same space later without touching the robot code.
+added to the same space later: pymunk collides robots with them and
+:meth:`World.step` ignores contacts with bodies that are not robots. The
+speculative pass covers robot pairs only, so a robot meeting an obstacle would
+sink in by up to one substep of motion before pymunk pushes it out, unless the
+pass learns about obstacles too.
 """
 
 from __future__ import annotations
 
+import math
+import threading
+
 import numpy as np
 import pymunk
 import pymunk.batch as pb
+from numba import njit
 
+MAX_COORDINATE = 1e6
+"""Largest |x| or |y| of a robot, m, that the world is made for.
+
+Far beyond it, float64 positions lose the resolution the slop needs (1e-7 m at
+1e9 m) and the integer cell keys of the pair search overflow.
+"""
+
+# Positional correction: pymunk leaves this fraction of an overlap after one
+# second (60 % is removed in a substep of 0.05 s). The speculative pass keeps
+# overlaps within the slop, so it rarely acts; pymunk advises against 0.
 _COLLISION_BIAS = 1e-8
+# The speculative pass stops once no pair closes faster than allowed by more
+# than a fifth of its allowed overlap per substep. Free space needs no sweep,
+# a crowd squeezed from all sides tens; the cap bounds a pathological step
+# (what is left over, pymunk's own solver and correction handle).
+_MAX_SWEEPS = 200
+
 _POS_VEL = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
 _VEL = pb.BodyFields.VELOCITY
 _ARB = (
@@ -26,6 +77,182 @@ _ARB = (
 )
 
 
+class _Buffers(threading.local):
+    """pymunk batch buffers, one reusable pair per thread.
+
+    ``pymunk.batch.Buffer`` allocates native arrays that it never frees (pymunk
+    7.4), so a Buffer per World leaked with every episode. Reused, they stay the
+    size of the largest world seen. One pair per thread, because pymunk's native
+    calls may release the GIL while they fill a buffer.
+    """
+
+    def __init__(self) -> None:
+        self.read = pb.Buffer()
+        self.write = pb.Buffer()
+
+
+_BUFFERS = _Buffers()
+
+
+@njit(cache=True)
+def _speculate(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    pi: np.ndarray,
+    pj: np.ndarray,
+    diameter: float,
+    overlap: float,
+    h: float,
+    tol: float,
+    max_sweeps: int,
+) -> int:
+    """Limit closing speeds so that no pair overlaps by more than ``overlap``.
+
+    Projected Gauss-Seidel on unit masses over the candidate pairs (pi, pj):
+    pair k may close at most at ``(gap_k + overlap) / h`` over the coming
+    substep h (not at all once it overlaps that much: pulling apart is left to
+    pymunk's positional correction), and its accumulated impulse stays >= 0
+    (contacts push, never pull). ``vel`` is changed in place.
+
+    Returns:
+        The number of sweeps that changed a velocity (0: nothing to do).
+    """
+    vmax = 0.0
+    for i in range(vel.shape[0]):
+        vmax = max(vmax, math.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2))
+    # Only pairs allowed to close slower than two robots can: a compact list.
+    m = pi.shape[0]
+    act = np.empty(m, dtype=np.int64)
+    nx = np.empty(m)
+    ny = np.empty(m)
+    allow = np.empty(m)
+    na = 0
+    for k in range(m):
+        i, j = pi[k], pj[k]
+        dx = pos[j, 0] - pos[i, 0]
+        dy = pos[j, 1] - pos[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        a = max(0.0, (d - diameter + overlap) / h)
+        if a >= 2.0 * vmax:
+            continue
+        act[na] = k
+        if d > 0.0:
+            nx[na] = dx / d
+            ny[na] = dy / d
+        else:  # coincident centres: any direction separates them
+            nx[na] = 1.0
+            ny[na] = 0.0
+        allow[na] = a
+        na += 1
+    lam = np.zeros(na)
+    sweeps = 0
+    for _ in range(max_sweeps):
+        worst = 0.0
+        for q in range(na):
+            i, j = pi[act[q]], pj[act[q]]
+            close = (vel[i, 0] - vel[j, 0]) * nx[q] + (vel[i, 1] - vel[j, 1]) * ny[q]
+            excess = close - allow[q]
+            new = max(lam[q] + 0.5 * excess, 0.0)
+            dl = new - lam[q]
+            if dl == 0.0:
+                continue
+            worst = max(worst, abs(excess))
+            lam[q] = new
+            vel[i, 0] -= dl * nx[q]
+            vel[i, 1] -= dl * ny[q]
+            vel[j, 0] += dl * nx[q]
+            vel[j, 1] += dl * ny[q]
+        if worst == 0.0:
+            break
+        sweeps += 1
+        if worst <= tol:
+            break
+    return sweeps
+
+
+@njit(cache=True, inline="always")
+def _cells(
+    skey: np.ndarray, starts: np.ndarray, dense: bool, first: int, stop: int
+) -> tuple[int, int]:
+    """Slice of the cell-sorted robots whose cell keys are in [first, stop)."""
+    if dense:
+        return starts[first], starts[stop]
+    return np.searchsorted(skey, first), np.searchsorted(skey, stop)
+
+
+@njit(cache=True)
+def _near_pairs(pos: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair (i < j) of robots closer than ``reach``, from a cell list.
+
+    Cells of side ``reach``, so a robot's partners lie in the 3 x 3 cells around
+    it. Robots are counting-sorted into a dense table of cells when their
+    bounding box holds few enough cells (the usual case: O(n), no searching);
+    robots spread far apart fall back to binary search in the sorted keys.
+    """
+    n = pos.shape[0]
+    if n < 2:
+        empty = np.empty(0, dtype=np.int64)
+        return empty, empty
+    inv = 1.0 / reach
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        cx[i] = math.floor(pos[i, 0] * inv)
+        cy[i] = math.floor(pos[i, 1] * inv)
+    x0 = cx.min() - 1
+    y0 = cy.min() - 1
+    height = cy.max() - y0 + 2
+    width = cx.max() - x0 + 2
+    key = (cx - x0) * height + (cy - y0)
+    dense = width * height <= 4 * n + 4096
+    if dense:
+        starts = np.zeros(width * height + 1, dtype=np.int64)
+        for i in range(n):
+            starts[key[i] + 1] += 1
+        for c in range(width * height):
+            starts[c + 1] += starts[c]
+        fill = starts[:-1].copy()
+        order = np.empty(n, dtype=np.int64)
+        for i in range(n):
+            order[fill[key[i]]] = i
+            fill[key[i]] += 1
+    else:
+        starts = np.empty(0, dtype=np.int64)
+        order = np.argsort(key, kind="mergesort")
+    skey = key[order]
+    xs = pos[order, 0].copy()
+    ys = pos[order, 1].copy()
+    r2 = reach * reach
+    out_i = np.empty(8 * n, dtype=np.int64)
+    out_j = np.empty(8 * n, dtype=np.int64)
+    w = 0
+    # Robots in cell order; each pair is met once: the later robots of the same
+    # cell, then the cells (x, y + 1) and (x + 1, y - 1 .. y + 1).
+    for t in range(n):
+        k = skey[t]
+        xi, yi, i = xs[t], ys[t], order[t]
+        for part in range(3):
+            if part == 0:
+                lo, hi = _cells(skey, starts, dense, k, k + 1)
+                lo = t + 1
+            elif part == 1:
+                lo, hi = _cells(skey, starts, dense, k + 1, k + 2)
+            else:
+                lo, hi = _cells(skey, starts, dense, k + height - 1, k + height + 2)
+            if w + hi - lo > out_i.shape[0]:
+                grow = max(out_i.shape[0], hi - lo)
+                out_i = np.concatenate((out_i, np.empty(grow, dtype=np.int64)))
+                out_j = np.concatenate((out_j, np.empty(grow, dtype=np.int64)))
+            for u in range(lo, hi):
+                dx = xs[u] - xi
+                dy = ys[u] - yi
+                out_i[w] = i
+                out_j[w] = order[u]
+                w += dx * dx + dy * dy < r2  # no branch: most candidates fail
+    a, b = out_i[:w], out_j[:w]
+    return np.minimum(a, b), np.maximum(a, b)
+
+
 class World:
     """A pymunk space of n disc robots whose velocities are commanded.
 
@@ -33,6 +260,12 @@ class World:
         positions: (n, 2) initial positions, m.
         radius: Robot disc radius, m.
         collision_slop: pymunk's allowed overlap, m.
+
+    Attributes:
+        positions: (n, 2) positions after the last step, m.
+        velocities: (n, 2) velocities after the last step (the commands, less
+            what contacts took), m/s.
+        sweeps: Sweeps of the speculative pass in the last step (solver effort).
     """
 
     def __init__(
@@ -42,12 +275,8 @@ class World:
         self.radius = float(radius)
         self.space = pymunk.Space()
         self.space.collision_slop = float(collision_slop)
-        self.space.gravity = (0.0, 0.0)
-        # Commanded velocities are rewritten every substep, so pymunk's contact
-        # impulses never act on motion; overlaps are undone only by its positional
-        # bias. pymunk's default bias leaves 0.18% of an overlap after a second;
-        # 1e-8 closes most of it within two substeps of 0.05 s.
         self.space.collision_bias = _COLLISION_BIAS
+        self.space.gravity = (0.0, 0.0)
         self._bodies: list[pymunk.Body] = []
         for x, y in positions:
             body = pymunk.Body(1.0, float("inf"))
@@ -58,13 +287,14 @@ class World:
             self.space.add(body, shape)
             self._bodies.append(body)
         self._index_bodies()
-        self._vel_native = np.zeros((self.n, 2), dtype=np.float64)
         self.positions = np.array(positions, dtype=np.float64)
         self.velocities = np.zeros((self.n, 2), dtype=np.float64)
+        self.sweeps = 0
 
     def _index_bodies(self) -> None:
         # pymunk.batch reads bodies in its native order; map it to robot index.
-        buf = pb.Buffer()
+        buf = _BUFFERS.read
+        buf.clear()
         pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, buf)
         native_ids = np.frombuffer(buf.int_buf(), dtype=np.uintp).copy()
         robot_of_id = {b.id: i for i, b in enumerate(self._bodies)}
@@ -72,26 +302,16 @@ class World:
             [robot_of_id[int(i)] for i in native_ids], dtype=np.intp
         )
         self._robot_to_native = np.argsort(self._native_to_robot)
-        self._sorted_ids = np.sort(native_ids)
-        self._robot_of_sorted = np.array(
-            [robot_of_id[int(i)] for i in self._sorted_ids], dtype=np.intp
-        )
-        # Separate buffers: one that pymunk fills on reads, one that wraps our
-        # velocity array for writes (a Buffer given set_float_buf keeps it).
-        self._buf = pb.Buffer()
-        self._wbuf = pb.Buffer()
+        # Bodies are added in robot order and never removed, so the native order
+        # is the robot order and reads need no gather (checked, not assumed).
+        self._in_order = bool(np.all(self._native_to_robot == np.arange(self.n)))
+        ids = np.array([b.id for b in self._bodies], dtype=np.uintp)
+        self._robot_of_sorted = np.argsort(ids).astype(np.intp)
+        self._sorted_ids = ids[self._robot_of_sorted]
 
     def __getstate__(self) -> dict[str, object]:
-        # cffi buffers and body-pointer maps don't pickle; rebuilt on load.
-        keep = (
-            "n",
-            "radius",
-            "space",
-            "_bodies",
-            "_vel_native",
-            "positions",
-            "velocities",
-        )
+        # Index maps hold body ids, which change on load: rebuilt there.
+        keep = ("n", "radius", "space", "_bodies", "positions", "velocities", "sweeps")
         return {k: self.__dict__[k] for k in keep}
 
     def __setstate__(self, state: dict[str, object]) -> None:
@@ -99,22 +319,47 @@ class World:
         self._index_bodies()
 
     def _read(self) -> None:
-        self._buf.clear()
-        pb.get_space_bodies(self.space, _POS_VEL, self._buf)
-        data = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(self.n, 4)
-        self.positions = data[self._robot_to_native, 0:2].copy()
-        self.velocities = data[self._robot_to_native, 2:4].copy()
+        buf = _BUFFERS.read
+        buf.clear()
+        pb.get_space_bodies(self.space, _POS_VEL, buf)
+        data = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self.n, 4)
+        if not self._in_order:
+            data = data[self._robot_to_native]
+        self.positions = np.ascontiguousarray(data[:, 0:2])
+        self.velocities = np.ascontiguousarray(data[:, 2:4])
+
+    def _write_velocities(self, vel: np.ndarray) -> None:
+        native = vel if self._in_order else vel[self._native_to_robot]
+        buf = _BUFFERS.write
+        buf.set_float_buf(np.ascontiguousarray(native))
+        pb.set_space_bodies(self.space, _VEL, buf)
 
     def _contacts(self) -> np.ndarray:
-        self._buf.clear()
-        pb.get_space_arbiters(self.space, _ARB, self._buf)
-        ints = np.frombuffer(self._buf.int_buf(), dtype=np.uintp).reshape(-1, 3)
+        buf = _BUFFERS.read
+        buf.clear()
+        pb.get_space_arbiters(self.space, _ARB, buf)
+        ints = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, 3)
+        # pymunk keeps recently separated pairs cached with no contact points.
         ints = ints[ints[:, 2] > 0]
         if ints.shape[0] == 0:
             return np.zeros((0, 2), dtype=np.intp)
-        a = self._robot_of_sorted[np.searchsorted(self._sorted_ids, ints[:, 0])]
-        b = self._robot_of_sorted[np.searchsorted(self._sorted_ids, ints[:, 1])]
+        a = np.minimum(np.searchsorted(self._sorted_ids, ints[:, 0]), self.n - 1)
+        b = np.minimum(np.searchsorted(self._sorted_ids, ints[:, 1]), self.n - 1)
+        # Contacts with bodies that are not robots (obstacles) are not reported.
+        robots = (self._sorted_ids[a] == ints[:, 0]) & (
+            self._sorted_ids[b] == ints[:, 1]
+        )
+        a = self._robot_of_sorted[a[robots]]
+        b = self._robot_of_sorted[b[robots]]
         return np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+
+    def _candidates(self, vmax: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Robot pairs (i < j) that could touch during the coming control step."""
+        # Nobody moves faster than vmax within the step (contacts only share out
+        # closing speeds); twice the slop covers pymunk's positional correction.
+        slop = self.space.collision_slop
+        reach = 2.0 * self.radius + 2.0 * vmax * dt + 2.0 * slop
+        return _near_pairs(np.ascontiguousarray(self.positions), reach)
 
     def step(self, velocities: np.ndarray, dt: float, substeps: int) -> np.ndarray:
         """Advance one control step under commanded velocities.
@@ -128,16 +373,31 @@ class World:
             (c, 2) sorted unique robot index pairs (i < j) that were in contact in
             any substep.
         """
-        self._vel_native[:] = velocities[self._native_to_robot]
-        self._wbuf.set_float_buf(self._vel_native)
         h = dt / substeps
-        pairs = []
-        for _ in range(substeps):
-            pb.set_space_bodies(self.space, _VEL, self._wbuf)
+        vel = np.array(velocities, dtype=np.float64).reshape(self.n, 2)
+        vmax = float(np.sqrt(vel[:, 0] ** 2 + vel[:, 1] ** 2).max(initial=0.0))
+        pi, pj = self._candidates(vmax, dt)
+        # Pairs may end a substep overlapping by half the slop: enough for pymunk
+        # to see the contact, too little for its positional correction to act.
+        overlap = 0.5 * self.space.collision_slop + 1e-6 * self.radius
+        tol = 0.2 * overlap / h
+        pos = self.positions
+        found = []
+        self.sweeps = 0
+        for s in range(substeps):
+            if s:
+                self._read()
+                pos, vel = self.positions, self.velocities
+            sweeps = _speculate(
+                pos, vel, pi, pj, 2.0 * self.radius, overlap, h, tol, _MAX_SWEEPS
+            )
+            self.sweeps += sweeps
+            if s == 0 or sweeps:
+                self._write_velocities(vel)
             self.space.step(h)
-            pairs.append(self._contacts())
+            found.append(self._contacts())
         self._read()
-        allp = np.concatenate(pairs, axis=0)
-        if allp.shape[0] == 0:
-            return allp
-        return np.unique(allp, axis=0)
+        pairs = np.concatenate(found, axis=0)
+        if pairs.shape[0] == 0:
+            return pairs
+        return np.unique(pairs, axis=0)
