@@ -70,6 +70,7 @@ _MAX_SWEEPS = 200
 
 _POS_VEL = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
 _VEL = pb.BodyFields.VELOCITY
+_ID_VEL = pb.BodyFields.BODY_ID | pb.BodyFields.VELOCITY
 _ARB = (
     pb.ArbiterFields.BODY_A_ID
     | pb.ArbiterFields.BODY_B_ID
@@ -105,6 +106,7 @@ def _speculate(
     h: float,
     tol: float,
     max_sweeps: int,
+    hit: np.ndarray,
 ) -> int:
     """Limit closing speeds so that no pair overlaps by more than ``overlap``.
 
@@ -112,7 +114,10 @@ def _speculate(
     pair k may close at most at ``(gap_k + overlap) / h`` over the coming
     substep h (not at all once it overlaps that much: pulling apart is left to
     pymunk's positional correction), and its accumulated impulse stays >= 0
-    (contacts push, never pull). ``vel`` is changed in place.
+    (contacts push, never pull). ``vel`` is changed in place; ``hit[k]`` is set
+    where pair k exchanged an impulse: it collided in this substep, even where
+    the impulse leaves the two a hair apart (motion across the line of centres
+    widens the gap the pass allowed for).
 
     Returns:
         The number of sweeps that changed a velocity (0: nothing to do).
@@ -167,6 +172,9 @@ def _speculate(
         sweeps += 1
         if worst <= tol:
             break
+    for q in range(na):
+        if lam[q] > 0.0:
+            hit[act[q]] = True
     return sweeps
 
 
@@ -277,6 +285,9 @@ class World:
         self.space.collision_slop = float(collision_slop)
         self.space.collision_bias = _COLLISION_BIAS
         self.space.gravity = (0.0, 0.0)
+        # Created now (pymunk makes it on first use), so that the space's bodies
+        # are always the listed ones plus this one.
+        _ = self.space.static_body
         self._bodies: list[pymunk.Body] = []
         for x, y in positions:
             body = pymunk.Body(1.0, float("inf"))
@@ -292,19 +303,24 @@ class World:
         self.sweeps = 0
 
     def _index_bodies(self) -> None:
-        # pymunk.batch reads bodies in its native order; map it to robot index.
+        # pymunk.batch walks every body of the space (the static body and any
+        # obstacle too) in its native order; map robots to their records there.
         buf = _BUFFERS.read
         buf.clear()
-        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, buf)
-        native_ids = np.frombuffer(buf.int_buf(), dtype=np.uintp).copy()
+        pb.get_space_bodies(self.space, _ID_VEL, buf)
+        native_ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
         robot_of_id = {b.id: i for i, b in enumerate(self._bodies)}
-        self._native_to_robot = np.array(
-            [robot_of_id[int(i)] for i in native_ids], dtype=np.intp
-        )
-        self._robot_to_native = np.argsort(self._native_to_robot)
-        # Bodies are added in robot order and never removed, so the native order
-        # is the robot order and reads need no gather (checked, not assumed).
-        self._in_order = bool(np.all(self._native_to_robot == np.arange(self.n)))
+        self._records = int(native_ids.shape[0])
+        self._rows = np.empty(self.n, dtype=np.intp)
+        for row, body_id in enumerate(native_ids.tolist()):
+            if body_id in robot_of_id:
+                self._rows[robot_of_id[body_id]] = row
+        # Robots are added first, in order, and never removed: their records
+        # come first, in robot order (checked, not assumed), so reads slice.
+        self._in_order = bool(np.array_equal(self._rows, np.arange(self.n)))
+        # What a velocity write gives the bodies that are not robots: their own.
+        vel = np.frombuffer(buf.float_buf(), dtype=np.float64)
+        self._native_vel = vel.reshape(self._records, 2).copy()
         ids = np.array([b.id for b in self._bodies], dtype=np.uintp)
         self._robot_of_sorted = np.argsort(ids).astype(np.intp)
         self._sorted_ids = ids[self._robot_of_sorted]
@@ -316,22 +332,32 @@ class World:
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
+        _ = self.space.static_body
         self._index_bodies()
+
+    def _check_index(self) -> None:
+        # Bodies added since the last step (obstacles): index them anew. The
+        # static body is created in __init__, so it is always one record.
+        if len(self.space.bodies) + 1 != self._records:
+            self._index_bodies()
 
     def _read(self) -> None:
         buf = _BUFFERS.read
         buf.clear()
         pb.get_space_bodies(self.space, _POS_VEL, buf)
-        data = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self.n, 4)
-        if not self._in_order:
-            data = data[self._robot_to_native]
-        self.positions = np.ascontiguousarray(data[:, 0:2])
-        self.velocities = np.ascontiguousarray(data[:, 2:4])
+        data = np.frombuffer(buf.float_buf(), dtype=np.float64)
+        data = data.reshape(self._records, 4)
+        robots = data[: self.n] if self._in_order else data[self._rows]
+        self.positions = np.ascontiguousarray(robots[:, 0:2])
+        self.velocities = np.ascontiguousarray(robots[:, 2:4])
 
     def _write_velocities(self, vel: np.ndarray) -> None:
-        native = vel if self._in_order else vel[self._native_to_robot]
+        if self._in_order:
+            self._native_vel[: self.n] = vel
+        else:
+            self._native_vel[self._rows] = vel
         buf = _BUFFERS.write
-        buf.set_float_buf(np.ascontiguousarray(native))
+        buf.set_float_buf(self._native_vel)
         pb.set_space_bodies(self.space, _VEL, buf)
 
     def _contacts(self) -> np.ndarray:
@@ -371,8 +397,10 @@ class World:
 
         Returns:
             (c, 2) sorted unique robot index pairs (i < j) that were in contact in
-            any substep.
+            any substep: touching in pymunk, or stopped from overlapping by the
+            speculative pass.
         """
+        self._check_index()
         h = dt / substeps
         vel = np.array(velocities, dtype=np.float64).reshape(self.n, 2)
         vmax = float(np.sqrt(vel[:, 0] ** 2 + vel[:, 1] ** 2).max(initial=0.0))
@@ -383,13 +411,14 @@ class World:
         tol = 0.2 * overlap / h
         pos = self.positions
         found = []
+        hit = np.zeros(pi.shape[0], dtype=np.bool_)
         self.sweeps = 0
         for s in range(substeps):
             if s:
                 self._read()
                 pos, vel = self.positions, self.velocities
             sweeps = _speculate(
-                pos, vel, pi, pj, 2.0 * self.radius, overlap, h, tol, _MAX_SWEEPS
+                pos, vel, pi, pj, 2.0 * self.radius, overlap, h, tol, _MAX_SWEEPS, hit
             )
             self.sweeps += sweeps
             if s == 0 or sweeps:
@@ -397,6 +426,7 @@ class World:
             self.space.step(h)
             found.append(self._contacts())
         self._read()
+        found.append(np.stack([pi[hit], pj[hit]], axis=1).astype(np.intp))
         pairs = np.concatenate(found, axis=0)
         if pairs.shape[0] == 0:
             return pairs
