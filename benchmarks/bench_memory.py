@@ -2,14 +2,20 @@
 
     python -m benchmarks.bench_memory --size 8x10 --steps 100000 --every 10000
     python -m benchmarks.bench_memory --size 8x1250 --steps 5000 --every 500
+    python -m benchmarks.bench_memory --size 8x10 --resets 10000 --every 1000
+    python -m benchmarks.bench_memory --size 8x1250 --resets 200 --every 20
 
 Prints resident set size (RSS, from /proc/self/statm) every ``--every`` steps,
-with episodes reset whenever they end (and at least every 1,000 steps).
+with episodes reset whenever they end (and at least every 1,000 steps). With
+``--resets N`` it runs N short episodes instead (reset, then
+``--episode-steps`` steps each), samples every ``--every`` resets and prints the
+drift after the first sample (the warm-up: numba kernels, pymunk, caches).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import time
 
@@ -25,6 +31,39 @@ def rss_mb() -> float:
     return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
+def resets(
+    env: segswarm.SegregationEnv, count: int, steps: int, every: int
+) -> list[tuple[int, float]]:
+    """RSS every ``every`` of ``count`` short episodes (reset + ``steps`` steps)."""
+    rng = np.random.default_rng(0)
+    samples = [(0, rss_mb())]
+    print(f"start RSS {samples[0][1]:.1f} MB")
+    t0 = time.perf_counter()
+    for k in range(1, count + 1):
+        env.reset(seed=k)
+        for _ in range(steps):
+            if env.episode_over:
+                break
+            env.step({a: int(rng.integers(9)) for a in env.agents})
+        if k % every == 0:
+            # Old worlds are freed by the cycle collector (pymunk bodies and
+            # shapes refer to each other): collect, so RSS shows what is kept.
+            gc.collect()
+            samples.append((k, rss_mb()))
+            print(
+                f"reset {k:>7}: RSS {samples[-1][1]:8.2f} MB  "
+                f"({k / (time.perf_counter() - t0):.0f} resets/s)",
+                flush=True,
+            )
+    if len(samples) > 2:
+        (k1, m1), (k2, m2) = samples[1], samples[-1]
+        print(
+            f"drift after reset {k1}: {m2 - m1:+.2f} MB over {k2 - k1} resets "
+            f"({1024 * (m2 - m1) / (k2 - k1):+.2f} KB per reset)"
+        )
+    return samples
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -32,10 +71,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--size", default="8x10", help="GROUPSxROBOTS")
     p.add_argument("--steps", type=int, default=100_000, help="steps in all")
     p.add_argument("--every", type=int, default=10_000, help="report interval")
+    p.add_argument("--resets", type=int, default=0, help="short episodes instead")
+    p.add_argument(
+        "--episode-steps", type=int, default=2, help="steps per short episode"
+    )
     p.add_argument("--json", default=None, help="write the samples to this file")
     args = p.parse_args(argv)
     g, r = (int(x) for x in args.size.lower().split("x"))
     env = segswarm.parallel_env(n_groups=g, robots_per_group=r, max_steps=1000)
+    if args.resets:
+        samples = resets(env, args.resets, args.episode_steps, args.every)
+        if args.json:
+            atomic_write_json(args.json, {"size": args.size, "samples": samples})
+        return 0
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     samples = [(0, rss_mb())]

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -57,7 +58,15 @@ def headon_table() -> float:
         for speed in speeds:
             h = DT / substeps
             # Gaps that put first contact at ten phases of a substep, 3 substeps in.
-            gaps = 2 * speed * h * (np.arange(2 * substeps, 3 * substeps)[:, None] + np.linspace(0.01, 0.99, 7)).ravel()
+            gaps = (
+                2
+                * speed
+                * h
+                * (
+                    np.arange(2 * substeps, 3 * substeps)[:, None]
+                    + np.linspace(0.01, 0.99, 7)
+                ).ravel()
+            )
             steps = int(np.ceil(gaps.max() / (2 * speed * DT))) + 20
             runs = [headon(speed, substeps, g, steps) for g in gaps]
             deepest = max(r[0] for r in runs)
@@ -82,7 +91,7 @@ def deepest_overlap(pos: np.ndarray, radius: float) -> float:
 
 
 def crowd(
-    groups: int, robots: int, steps: int, seed: int, **overrides: object
+    groups: int, robots: int, steps: int, seed: int, **overrides: Any
 ) -> dict[str, float]:
     """Deepest overlap and contact statistics of one goal-seeking ORCA episode."""
     env = segswarm.parallel_env(
@@ -127,10 +136,11 @@ def main(argv: list[str] | None = None) -> int:
         headon_table()
     for size in filter(None, args.crowd.split(",")):
         g, r = (int(x) for x in size.lower().split("x"))
-        for label, over in (
+        rows: tuple[tuple[str, dict[str, Any]], ...] = (
             ("default speed", {}),
             ("speed limit", {"speed": 2.5, "substeps": 5}),
-        ):
+        )
+        for label, over in rows:
             for seed in range(args.seeds):
                 row = crowd(g, r, args.steps, seed, **over)
                 print(

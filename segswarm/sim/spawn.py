@@ -8,7 +8,18 @@ Layouts:
       (parallel lanes, no crossing).
 
 Robots of a group sit on a randomly shifted and rotated hexagonal lattice around
-the centre, with jitter, so that no two robots are closer than ``spawn_spacing``.
+the centre, with jitter, so that no two robots of a group are closer than
+``spawn_spacing``; each group stays inside a disc of radius
+:func:`group_disc_radius` around its centre, and the layouts keep these discs at
+least ``spawn_spacing`` apart, so no two robots at all are closer than that. A
+``spawn_radius`` too small for that (circle layout) is an error, raised by
+:func:`spawn` before anything is drawn: moving the groups silently would change
+the layout asked for. :func:`min_spawn_radius` is the smallest valid value.
+
+Custom scenes (``reset`` options) are validated by :func:`scene_from_options`:
+positions within ``MAX_COORDINATE`` of the origin (the world's working range)
+and no two robots closer than ``2 * robot_radius``, checked with a KD-tree in
+O(n log n).
 """
 
 from __future__ import annotations
@@ -19,8 +30,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from segswarm.config import SegregationConfig
+from segswarm.sim.world import MAX_COORDINATE
 
 # Lattice pitch and jitter, in units of spawn_spacing: pitch - 2*jitter = 1, so no
 # two robots are ever closer than spawn_spacing.
@@ -51,13 +64,46 @@ def group_disc_radius(robots_per_group: int, spacing: float) -> float:
     return pitch * (math.sqrt(robots_per_group * math.sqrt(3) / (2 * math.pi)) + 1.0)
 
 
+def min_spawn_radius(cfg: SegregationConfig) -> float:
+    """Smallest ``spawn_radius`` that keeps group discs ``spawn_spacing`` apart, m.
+
+    Circle layout: neighbouring centres are ``2 R sin(pi / n_groups)`` apart and
+    must be at least two disc radii plus the spacing. With one group, or in the
+    line layout (groups stacked a disc apart whatever R), any R > 0 is valid: 0.
+    """
+    if cfg.layout == "line" or cfg.n_groups == 1:
+        return 0.0
+    rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
+    return (rho + cfg.spawn_spacing / 2) / math.sin(math.pi / cfg.n_groups)
+
+
 def default_spawn_radius(cfg: SegregationConfig) -> float:
     """R: just large enough that neighbouring group discs don't touch, >= 4 m."""
     rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
-    gap = cfg.spawn_spacing
     if cfg.layout == "line" or cfg.n_groups == 1:
-        return max(4.0, rho + gap)
-    return max(4.0, (rho + gap / 2) / math.sin(math.pi / cfg.n_groups))
+        return max(4.0, rho + cfg.spawn_spacing)
+    return max(4.0, min_spawn_radius(cfg))
+
+
+def _round_up(x: float, digits: int = 6) -> float:
+    """``x`` rounded up to ``digits`` significant digits (safe to copy back)."""
+    if x <= 0.0:
+        return x
+    scale = 10.0 ** (digits - 1 - math.floor(math.log10(x)))
+    return math.ceil(x * scale) / scale
+
+
+def check_spawn_radius(cfg: SegregationConfig) -> None:
+    """Raise ValueError if ``spawn_radius`` would make groups spawn overlapping."""
+    low = min_spawn_radius(cfg)
+    if cfg.spawn_radius is not None and cfg.spawn_radius < low:
+        raise ValueError(
+            f"spawn_radius={cfg.spawn_radius:g} m is too small for {cfg.n_groups} "
+            f"groups of robots_per_group={cfg.robots_per_group} at spawn_spacing="
+            f"{cfg.spawn_spacing:g}: neighbouring groups would spawn overlapping. "
+            f"The smallest valid spawn_radius is {_round_up(low):g} m (None "
+            f"picks {_round_up(default_spawn_radius(cfg)):g} m)"
+        )
 
 
 def _lattice(count: int, spacing: float, rng: np.random.Generator) -> np.ndarray:
@@ -95,7 +141,19 @@ def layout_centres(cfg: SegregationConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 def spawn(cfg: SegregationConfig, rng: np.random.Generator) -> Scene:
-    """Random initial condition of the configured layout; robot i in group i // r."""
+    """Random initial condition of the configured layout; robot i in group i // r.
+
+    No two robots are closer than ``spawn_spacing``.
+
+    Raises:
+        ValueError: ``spawn_radius`` is below :func:`min_spawn_radius` (nothing
+            is drawn from ``rng`` then).
+    """
+    check_spawn_radius(cfg)
+    return _spawn(cfg, rng)
+
+
+def _spawn(cfg: SegregationConfig, rng: np.random.Generator) -> Scene:
     centres, goals = layout_centres(cfg)
     r = cfg.robots_per_group
     pos = np.concatenate(
@@ -126,11 +184,33 @@ def _as_array(name: str, value: Any, shape: tuple[int, ...], kind: str) -> np.nd
         arr = arr.astype(np.float64)
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"options[{name!r}] must be finite (no NaN or inf)")
+        if arr.size and np.abs(arr).max() > MAX_COORDINATE:
+            raise ValueError(
+                f"options[{name!r}] must lie within [-{MAX_COORDINATE:g}, "
+                f"{MAX_COORDINATE:g}] m on both axes (the world's range): got "
+                f"{arr.flat[np.argmax(np.abs(arr))]:g}"
+            )
     else:
         if not np.issubdtype(arr.dtype, np.integer) or arr.dtype == bool:
             raise TypeError(f"options[{name!r}] must hold ints: got {arr.dtype}")
         arr = arr.astype(np.int64)
     return arr
+
+
+def _check_apart(pos: np.ndarray, limit: float) -> None:
+    """Raise ValueError naming the closest pair if two robots are < ``limit`` apart."""
+    if pos.shape[0] < 2:
+        return
+    dist, idx = cKDTree(pos).query(pos, k=2)
+    i = int(np.argmin(dist[:, 1]))
+    if dist[i, 1] >= limit:
+        return
+    # Coincident robots may list each other first: the partner is the one not i.
+    j = int(idx[i, 1] if idx[i, 1] != i else idx[i, 0])
+    raise ValueError(
+        f"options['positions']: robots {min(i, j)} and {max(i, j)} overlap "
+        f"(distance {dist[i, 1]:.4g} < 2*robot_radius={limit:g})"
+    )
 
 
 RESET_OPTIONS = ("positions", "groups", "goals", "learner_robots")
@@ -163,18 +243,15 @@ def scene_from_options(
                 stacklevel=3,
             )
     n, m = cfg.n_robots, cfg.n_groups
-    base = spawn(cfg, rng)
+    given = options.get("positions") is not None
+    # The layout is drawn even under custom positions (its goals may be used,
+    # and the draws keep the generator's sequence the same either way); its
+    # spawn_radius only has to be valid when its positions are.
+    base = _spawn(cfg, rng) if given else spawn(cfg, rng)
     pos, groups, goals = base.positions, base.groups, base.goals
-    if options.get("positions") is not None:
+    if given:
         pos = _as_array("positions", options["positions"], (n, 2), "float")
-        d = np.sqrt(((pos[:, None] - pos[None]) ** 2).sum(-1))
-        np.fill_diagonal(d, np.inf)
-        if d.min() < 2 * cfg.robot_radius:
-            i, j = np.unravel_index(np.argmin(d), d.shape)
-            raise ValueError(
-                f"options['positions']: robots {i} and {j} overlap (distance "
-                f"{d[i, j]:.4g} < 2*robot_radius={2 * cfg.robot_radius:g})"
-            )
+        _check_apart(pos, 2 * cfg.robot_radius)
     if options.get("groups") is not None:
         groups = _as_array("groups", options["groups"], (n,), "int")
         if groups.min() < 0 or groups.max() >= m:

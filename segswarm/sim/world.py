@@ -185,7 +185,7 @@ def _cells(
     """Slice of the cell-sorted robots whose cell keys are in [first, stop)."""
     if dense:
         return starts[first], starts[stop]
-    return np.searchsorted(skey, first), np.searchsorted(skey, stop)
+    return int(np.searchsorted(skey, first)), int(np.searchsorted(skey, stop))
 
 
 @njit(cache=True)

@@ -129,7 +129,9 @@ def test_robot_driven_into_a_crowd_does_not_tunnel():
     # A hexagonal block of resting robots, 0.25 m apart, and one robot driven
     # at the fastest accepted speed into the middle of its face.
     i, j = np.meshgrid(np.arange(6), np.arange(-3, 4))
-    block = np.stack([(i + 0.5 * (j % 2)).ravel(), j.ravel() * np.sqrt(3) / 2], 1) * 0.25
+    block = (
+        np.stack([(i + 0.5 * (j % 2)).ravel(), j.ravel() * np.sqrt(3) / 2], 1) * 0.25
+    )
     pos = np.concatenate([[[-0.5, 0.0]], block])
     front = int(np.flatnonzero((block[:, 1] == 0) & (block[:, 0] == 0))[0]) + 1
     w = World(pos, R, SLOP)
@@ -215,7 +217,10 @@ def test_near_pairs_match_brute_force(spread):
 
 
 def test_worlds_of_zero_and_one_robot_step():
-    assert World(np.zeros((0, 2)), R, SLOP).step(np.zeros((0, 2)), DT, 2).shape == (0, 2)
+    assert World(np.zeros((0, 2)), R, SLOP).step(np.zeros((0, 2)), DT, 2).shape == (
+        0,
+        2,
+    )
     w = World(np.zeros((1, 2)), R, SLOP)
     assert w.step(np.ones((1, 2)), DT, 2).shape == (0, 2)
     np.testing.assert_allclose(w.positions, [[0.1, 0.1]], atol=1e-15)
