@@ -27,13 +27,71 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from segswarm.config import SegregationConfig
 from segswarm.sim.world import MAX_COORDINATE
+
+
+class SpawnConfig(Protocol):
+    """The fields of the task config that spawning reads.
+
+    :class:`segswarm.SegregationConfig` has them all; the simulation core names
+    them here instead of importing the config, so it depends on nothing above it.
+    """
+
+    @property
+    def n_groups(self) -> int:
+        """Groups m."""
+        ...
+
+    @property
+    def robots_per_group(self) -> int:
+        """Robots in each group."""
+        ...
+
+    @property
+    def n_robots(self) -> int:
+        """Robots in all."""
+        ...
+
+    @property
+    def num_learners(self) -> int:
+        """Learning robots k."""
+        ...
+
+    @property
+    def learner_groups(self) -> tuple[int, ...] | None:
+        """Groups the learners are pinned to, if any."""
+        ...
+
+    @property
+    def learner_placement(self) -> str:
+        """How learners are spread over groups."""
+        ...
+
+    @property
+    def layout(self) -> str:
+        """``"circle"`` or ``"line"``."""
+        ...
+
+    @property
+    def spawn_radius(self) -> float | None:
+        """Layout radius, m (None: derived)."""
+        ...
+
+    @property
+    def spawn_spacing(self) -> float:
+        """Least distance between robots at t = 0, m."""
+        ...
+
+    @property
+    def robot_radius(self) -> float:
+        """Disc radius, m."""
+        ...
+
 
 # Lattice pitch and jitter, in units of spawn_spacing: pitch - 2*jitter = 1, so no
 # two robots are ever closer than spawn_spacing.
@@ -64,7 +122,7 @@ def group_disc_radius(robots_per_group: int, spacing: float) -> float:
     return pitch * (math.sqrt(robots_per_group * math.sqrt(3) / (2 * math.pi)) + 1.0)
 
 
-def min_spawn_radius(cfg: SegregationConfig) -> float:
+def min_spawn_radius(cfg: SpawnConfig) -> float:
     """Smallest ``spawn_radius`` that keeps group discs ``spawn_spacing`` apart, m.
 
     Circle layout: neighbouring centres are ``2 R sin(pi / n_groups)`` apart and
@@ -77,7 +135,7 @@ def min_spawn_radius(cfg: SegregationConfig) -> float:
     return (rho + cfg.spawn_spacing / 2) / math.sin(math.pi / cfg.n_groups)
 
 
-def default_spawn_radius(cfg: SegregationConfig) -> float:
+def default_spawn_radius(cfg: SpawnConfig) -> float:
     """R: just large enough that neighbouring group discs don't touch, >= 4 m."""
     rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
     if cfg.layout == "line" or cfg.n_groups == 1:
@@ -93,7 +151,7 @@ def _round_up(x: float, digits: int = 6) -> float:
     return math.ceil(x * scale) / scale
 
 
-def check_spawn_radius(cfg: SegregationConfig) -> None:
+def check_spawn_radius(cfg: SpawnConfig) -> None:
     """Raise ValueError if ``spawn_radius`` would make groups spawn overlapping."""
     low = min_spawn_radius(cfg)
     if cfg.spawn_radius is not None and cfg.spawn_radius < low:
@@ -122,7 +180,7 @@ def _lattice(count: int, spacing: float, rng: np.random.Generator) -> np.ndarray
     return chosen + np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=1)
 
 
-def layout_centres(cfg: SegregationConfig) -> tuple[np.ndarray, np.ndarray]:
+def layout_centres(cfg: SpawnConfig) -> tuple[np.ndarray, np.ndarray]:
     """Group centres and goals, each (n_groups, 2), of the configured layout."""
     radius = (
         cfg.spawn_radius if cfg.spawn_radius is not None else default_spawn_radius(cfg)
@@ -140,7 +198,7 @@ def layout_centres(cfg: SegregationConfig) -> tuple[np.ndarray, np.ndarray]:
     return centres, goals
 
 
-def spawn(cfg: SegregationConfig, rng: np.random.Generator) -> Scene:
+def spawn(cfg: SpawnConfig, rng: np.random.Generator) -> Scene:
     """Random initial condition of the configured layout; robot i in group i // r.
 
     No two robots are closer than ``spawn_spacing``.
@@ -153,7 +211,7 @@ def spawn(cfg: SegregationConfig, rng: np.random.Generator) -> Scene:
     return _spawn(cfg, rng)
 
 
-def _spawn(cfg: SegregationConfig, rng: np.random.Generator) -> Scene:
+def _spawn(cfg: SpawnConfig, rng: np.random.Generator) -> Scene:
     centres, goals = layout_centres(cfg)
     r = cfg.robots_per_group
     pos = np.concatenate(
@@ -221,7 +279,7 @@ class UnknownOptionWarning(UserWarning):
 
 
 def scene_from_options(
-    cfg: SegregationConfig, options: dict[str, Any], rng: np.random.Generator
+    cfg: SpawnConfig, options: dict[str, Any], rng: np.random.Generator
 ) -> tuple[Scene, np.ndarray | None]:
     """Build a scene from ``reset`` options, filling gaps from the layout.
 
@@ -279,7 +337,7 @@ def scene_from_options(
 
 
 def place_learners(
-    cfg: SegregationConfig, groups: np.ndarray, rng: np.random.Generator
+    cfg: SpawnConfig, groups: np.ndarray, rng: np.random.Generator
 ) -> np.ndarray:
     """Robots the learners take: a group per learner, then a robot of that group."""
     k, m = cfg.num_learners, cfg.n_groups
