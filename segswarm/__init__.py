@@ -10,10 +10,11 @@
 """
 
 from segswarm.config import SegregationConfig
-from segswarm.env import OUTCOMES, SegregationEnv, env, parallel_env
+from segswarm.env import OUTCOMES, SegregationEnv, env, make_task, parallel_env
 from segswarm.gym_env import SegregationGymEnv
 from segswarm.registration import ENV_ID, register_envs
 from segswarm.sim.outcomes import Outcome
+from segswarm.tasks import TASKS, Task, get_task
 
 __version__ = "0.1.0"
 
@@ -26,7 +27,11 @@ __all__ = [
     "SegregationConfig",
     "SegregationEnv",
     "SegregationGymEnv",
+    "TASKS",
+    "Task",
     "__version__",
     "env",
+    "get_task",
+    "make_task",
     "parallel_env",
 ]

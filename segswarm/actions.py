@@ -1,8 +1,12 @@
 """The learners' actions: checking them, and what each one does.
 
-The action space is Discrete(q + 1). Action a < q sets the learner's velocity
-to w (cos α_a, sin α_a), α_a = π/q + a·2π/q − π the centre of sector a (the
-paper's eq. 3); action q heads straight to the learner's goal at speed w.
+Action a < q sets the learner's velocity to w (cos α_a, sin α_a), α_a = π/q +
+a·2π/q − π the centre of sector a (the paper's eq. 3). The paper lists q + 1
+actions but its eq. 3 gives only these q directions; ``action_set`` says what,
+if anything, the extra one is: ``"sectors+goal"`` (the default: Discrete(q + 1),
+action q heads straight to the learner's goal at speed w), ``"sectors"``
+(Discrete(q), eq. 3 alone) or ``"sectors+stay"`` (Discrete(q + 1), action q
+stands still).
 
 >>> import numpy as np
 >>> directions = sector_directions(4)  # centres at -135, -45, 45, 135 degrees
@@ -22,6 +26,15 @@ import numpy as np
 
 from segswarm.sim.sensing import sector_centres
 
+#: What the learners' actions are: ``"sectors+goal"``, ``"sectors"``,
+#: ``"sectors+stay"`` (module doc).
+ACTION_SETS = ("sectors+goal", "sectors", "sectors+stay")
+
+
+def action_count(q: int, action_set: str = "sectors+goal") -> int:
+    """The size of the Discrete action space: q, plus one unless ``"sectors"``."""
+    return q if action_set == "sectors" else q + 1
+
 
 def sector_directions(q: int) -> np.ndarray:
     """(q, 2) unit vectors along the sector centres: action a's direction."""
@@ -30,22 +43,29 @@ def sector_directions(q: int) -> np.ndarray:
 
 
 def action_velocities(
-    actions: np.ndarray, to_goal: np.ndarray, directions: np.ndarray, speed: float
+    actions: np.ndarray,
+    to_goal: np.ndarray,
+    directions: np.ndarray,
+    speed: float,
+    action_set: str = "sectors+goal",
 ) -> np.ndarray:
     """(j, 2) velocities of learners taking ``actions``.
 
     Args:
-        actions: (j,) ints in [0, q].
+        actions: (j,) ints in [0, q] ([0, q) for ``"sectors"``).
         to_goal: (j, 2) each learner's offset to its goal (used by action q).
         directions: (q, 2) :func:`sector_directions`.
         speed: w, m/s.
+        action_set: What action q is (:data:`ACTION_SETS`).
     """
     q = directions.shape[0]
-    # Rows 0..q-1 are sector centres; the goal action's row is replaced by the
-    # learner's own unit vector to its goal.
+    # Rows 0..q-1 are sector centres; action q's row is replaced by the
+    # learner's own unit vector to its goal, or by zero (stay).
     vel = directions[np.minimum(actions, q - 1)]
     is_goal = actions == q
-    if is_goal.any():
+    if is_goal.any() and action_set == "sectors+stay":
+        vel[is_goal] = 0.0
+    elif is_goal.any():
         off = to_goal[is_goal]
         dist = np.sqrt(off[:, 0] ** 2 + off[:, 1] ** 2)
         vel[is_goal] = off / np.maximum(dist, 1e-12)[:, None]
@@ -116,4 +136,11 @@ def parse_action(agent: str, value: Any, n_act: int) -> int:
     return item
 
 
-__all__ = ["action_velocities", "parse_action", "parse_actions", "sector_directions"]
+__all__ = [
+    "ACTION_SETS",
+    "action_count",
+    "action_velocities",
+    "parse_action",
+    "parse_actions",
+    "sector_directions",
+]

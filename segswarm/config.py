@@ -32,7 +32,13 @@ from segswarm._validate import (
     check_type,
     reject_unknown,
 )
+from segswarm.actions import ACTION_SETS, action_count
 from segswarm.policies import POLICIES
+from segswarm.policies.base import (
+    LEARNER_AVOIDANCE,
+    LEARNER_IN_GROUP,
+    LEARNER_IN_OTHERS,
+)
 
 LAYOUTS = ("circle", "line")
 SENSING = ("local", "global")
@@ -89,6 +95,30 @@ class SegregationConfig:
             every paper setup, which has at most 25 robots per group).
         policy_params: Parameters of the scripted policy's own config (e.g.
             ``{"orca_tau": 2.0}`` for FL-ORCA); unknown keys are an error.
+        learner_avoidance: The share of ORCA avoidance scripted robots take
+            against a learner's robot: ``"full"`` (all of it: the learner is an
+            obstacle that does not react), ``"reciprocal"`` (half, as between
+            scripted robots) or ``"none"`` (they leave it out of ORCA: only
+            the physics stops them).
+        learner_in_group: How the learner's own group counts it in its
+            flocking: ``"local"`` (in its mates' neighbour terms -- cohesion,
+            alignment, leaders, free view -- but not in the group's shared
+            quantities: the segswarm variant's centroid, mean repulsion and
+            veer decision), ``"full"`` (in both: the group waits for it) or
+            ``"none"`` (in neither: its mates flock as if it were not there).
+        learner_in_others: How other groups count the learner in their
+            flocking: ``"member"`` (as a robot of its group: repulsion,
+            separation, conflict and other-ahead flags) or ``"none"`` (not at
+            all; ORCA still avoids it as ``learner_avoidance`` says).
+        action_set: The learners' actions: ``"sectors+goal"`` (q sector
+            directions and action q straight to the goal), ``"sectors"`` (the
+            q directions of the paper's eq. 3 only) or ``"sectors+stay"`` (the
+            q directions and action q: stand still).
+        teammates: Registered scripted-policy names; when given, each episode's
+            scripted robots run one of them, drawn uniformly by the env's
+            generator at reset after the scene (``scripted_policy`` and
+            ``policy_params`` must then keep their defaults). Empty: every
+            episode runs ``scripted_policy``.
     """
 
     n_groups: int = 2
@@ -116,6 +146,11 @@ class SegregationConfig:
     collision_slop: float = 1e-3
     segregation_sample: int = 64
     policy_params: Mapping[str, Any] = field(default_factory=dict)
+    learner_avoidance: str = "full"
+    learner_in_group: str = "local"
+    learner_in_others: str = "member"
+    action_set: str = "sectors+goal"
+    teammates: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         """Validate every field; raise naming the field and its valid range."""
@@ -203,8 +238,32 @@ class SegregationConfig:
         )
         check_int("segregation_sample", self.segregation_sample, 2, 10**7)
         check_type("policy_params", self.policy_params, (Mapping,), "a mapping")
+        check_choice(
+            "learner_avoidance", self.learner_avoidance, tuple(LEARNER_AVOIDANCE)
+        )
+        check_choice("learner_in_group", self.learner_in_group, LEARNER_IN_GROUP)
+        check_choice("learner_in_others", self.learner_in_others, LEARNER_IN_OTHERS)
+        check_choice("action_set", self.action_set, ACTION_SETS)
+        self._check_teammates()
         # Build the policy config now so a bad policy parameter fails here.
         self.policy_config()
+
+    def _check_teammates(self) -> None:
+        mates = self.teammates
+        if isinstance(mates, list):
+            mates = tuple(mates)
+            object.__setattr__(self, "teammates", mates)
+        check_type("teammates", mates, (tuple,), "a tuple of policy names")
+        for name in mates:
+            check_choice("teammates[i]", name, tuple(sorted(POLICIES)))
+        if len(set(mates)) != len(mates):
+            raise ValueError(f"teammates must not repeat a name: got {mates}")
+        if mates and (self.scripted_policy != "fl-orca" or self.policy_params):
+            raise ValueError(
+                "teammates draws each episode's scripted policy: leave "
+                "scripted_policy and policy_params at their defaults "
+                f"(got {self.scripted_policy!r}, {dict(self.policy_params)!r})"
+            )
 
     @classmethod
     def resolve(
@@ -247,8 +306,8 @@ class SegregationConfig:
 
     @property
     def n_actions(self) -> int:
-        """Size of the learners' Discrete action space: q sectors + the goal."""
-        return self.n_sectors + 1
+        """Size of the learners' Discrete action space (``action_set``)."""
+        return action_count(self.n_sectors, self.action_set)
 
     @property
     def obs_size(self) -> int:

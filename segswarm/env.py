@@ -105,6 +105,7 @@ from segswarm.policies import make_policy
 from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.outcomes import OUTCOMES, Outcome
 from segswarm.sim.world import World
+from segswarm.tasks import task_config
 
 # Bare names kept for code that imported them from here; use Outcome.
 RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = tuple(Outcome)
@@ -138,8 +139,16 @@ class SegregationEnv(ParallelEnv):
         config: SegregationConfig | None = None,
         *,
         render_mode: str | None = None,
+        task: str | None = None,
+        split: str = "train",
         **overrides: Any,
     ) -> None:
+        if task is not None:
+            if config is not None:
+                raise TypeError("pass a config or a task, not both")
+            config = task_config(task, split)
+        elif split != "train":
+            raise ValueError(f"split={split!r} needs a task: pass task=NAME too")
         self.config = SegregationConfig.resolve(config, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -167,9 +176,13 @@ class SegregationEnv(ParallelEnv):
         s_high = np.full((n, 4 + cfg.n_groups), np.inf, dtype=np.float32)
         s_low[:, 4:], s_high[:, 4:] = 0.0, 1.0
         self.state_space = gymnasium.spaces.Box(s_low, s_high, dtype=np.float32)
-        self._episode = Episode(
-            cfg, make_policy(cfg.scripted_policy, cfg.policy_config())
+        # One policy, or the teammates an episode's scripted policy is drawn from.
+        self._teammates = (
+            [make_policy(name) for name in cfg.teammates]
+            if cfg.teammates
+            else [make_policy(cfg.scripted_policy, cfg.policy_config())]
         )
+        self._episode = Episode(cfg, self._teammates[0])
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
         self._renderer: Any = None
@@ -217,6 +230,9 @@ class SegregationEnv(ParallelEnv):
         )
         # A bad option raises before anything changes (rng rolled back).
         scene, learners = initial_scene(self.config, rng, options)
+        if len(self._teammates) > 1:
+            pick = int(rng.integers(len(self._teammates)))
+            self._episode.policy = self._teammates[pick]
         self._np_random, self._np_random_seed = rng, used
         self._episode.start(scene, learners, rng)
         self._frozen = {}
@@ -349,6 +365,11 @@ class SegregationEnv(ParallelEnv):
         return bool(self._episode.over)
 
     @property
+    def teammate(self) -> str:
+        """The name of the scripted policy this episode's scripted robots run."""
+        return str(self._episode.policy.name)
+
+    @property
     def live_agents(self) -> list[str]:
         """Learners still acting (``agents`` minus the frozen ones in "stay" mode)."""
         return [self.possible_agents[i] for i in np.flatnonzero(self._episode.active)]
@@ -442,8 +463,20 @@ def parallel_env(
     render_mode: str | None = None,
     **fields: Any,
 ) -> SegregationEnv:
-    """The native ParallelEnv (``**fields``: any :class:`SegregationConfig` field)."""
+    """The native ParallelEnv.
+
+    ``**fields``: any :class:`SegregationConfig` field, and ``task=NAME`` (a
+    task of :mod:`segswarm.tasks`, whose config the fields then override) with
+    its ``split`` (``"train"`` or ``"test"``).
+    """
     return SegregationEnv(config, render_mode=render_mode, **fields)
+
+
+def make_task(
+    name: str, *, split: str = "train", render_mode: str | None = None, **fields: Any
+) -> SegregationEnv:
+    """The ParallelEnv of task ``name`` (:mod:`segswarm.tasks`), ``fields`` on top."""
+    return SegregationEnv(render_mode=render_mode, task=name, split=split, **fields)
 
 
 def env(
@@ -473,5 +506,6 @@ __all__ = [
     "STAGES",
     "SegregationEnv",
     "env",
+    "make_task",
     "parallel_env",
 ]

@@ -31,7 +31,7 @@ import numpy as np
 
 from segswarm.actions import action_velocities, sector_directions
 from segswarm.config import SegregationConfig
-from segswarm.policies.base import ScriptedPolicy, SwarmView
+from segswarm.policies.base import ScriptedPolicy, SwarmView, learner_terms
 from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
 from segswarm.sim.metrics import (
     group_goal_distance,
@@ -290,6 +290,12 @@ class Episode:
             r2=cfg.r2,
             dt=cfg.dt,
             rng=self.rng,
+            **learner_terms(
+                self.controlled,
+                cfg.learner_avoidance,
+                cfg.learner_in_group,
+                cfg.learner_in_others,
+            ),
         )
 
     def scripted_velocities(self) -> np.ndarray:
@@ -302,9 +308,12 @@ class Episode:
         self, learners: np.ndarray, actions: np.ndarray
     ) -> np.ndarray:
         """(j, 2) velocities of the given learners under their actions."""
+        cfg = self.config
         robots = self.learner_robots[learners]
         to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
-        return action_velocities(actions, to_goal, self._directions, self.config.speed)
+        return action_velocities(
+            actions, to_goal, self._directions, cfg.speed, cfg.action_set
+        )
 
     def command(
         self, scripted: np.ndarray, learners: np.ndarray, actions: np.ndarray

@@ -1,6 +1,9 @@
-"""Registers ``segswarm/Segregation-v0`` with PettingZoo's and Gymnasium's registries.
+"""Registers the env ids with PettingZoo's and Gymnasium's registries.
 
-Called once by ``import segswarm``; registering again is a no-op.
+``segswarm/Segregation-v0`` is the default config; every task of
+:mod:`segswarm.tasks` has its own id, ``segswarm/Segregation-<Title>-v0`` (its
+training split; ``split="test"`` as a keyword gives the scoring one). Called
+once by ``import segswarm``; registering again is a no-op.
 """
 
 from __future__ import annotations
@@ -8,22 +11,33 @@ from __future__ import annotations
 import gymnasium
 from pettingzoo.env_registry import registration as pz_registration
 
+from segswarm.tasks import TASKS
+
 ENV_ID = "segswarm/Segregation-v0"
 
 
 def register_envs() -> None:
     """Register the ParallelEnv (PettingZoo) and single-learner view (Gymnasium)."""
-    if ENV_ID not in pz_registration.parallel_registry:
+    _register(ENV_ID, {})
+    for task in TASKS.values():
+        _register(task.id, {"task": task.name})
+
+
+def _register(env_id: str, kwargs: dict[str, str]) -> None:
+    if env_id not in pz_registration.parallel_registry:
         pz_registration.register(
-            "parallel", ENV_ID, entry_point="segswarm.env:parallel_env"
+            "parallel", env_id, entry_point="segswarm.env:parallel_env", kwargs=kwargs
         )
-    if ENV_ID not in pz_registration.aec_registry:
-        pz_registration.register("aec", ENV_ID, entry_point="segswarm.env:env")
-    if ENV_ID not in gymnasium.registry:
+    if env_id not in pz_registration.aec_registry:
+        pz_registration.register(
+            "aec", env_id, entry_point="segswarm.env:env", kwargs=kwargs
+        )
+    if env_id not in gymnasium.registry:
         gymnasium.register(
-            id=ENV_ID,
+            id=env_id,
             entry_point="segswarm.gym_env:SegregationGymEnv",
             vector_entry_point="segswarm.vector:make_vector_env",
             max_episode_steps=None,
             disable_env_checker=False,
+            kwargs=kwargs,
         )

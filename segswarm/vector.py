@@ -99,6 +99,11 @@ class SegregationVectorEnv(VectorEnv):
         self.config = cfg = self.envs[0].config
         if cfg.num_learners != 1:
             raise ValueError("n_learners must be 1 in the vector env (one per world)")
+        if cfg.teammates:
+            raise ValueError(
+                "teammates (a scripted policy drawn per episode) is not batched: "
+                "use gymnasium.vector.SyncVectorEnv over single envs"
+            )
         self.num_envs = num_envs
         self.single_observation_space = self.envs[0].observation_space(AGENT)
         self.single_action_space = self.envs[0].action_space(AGENT)
@@ -188,6 +193,7 @@ class SegregationVectorEnv(VectorEnv):
         nb = stack_neighbors([v.neighbors for v in views])
         v0 = views[0]
         return SwarmView(
+            **_stacked_learner_terms(views),
             positions=nb.positions,
             velocities=np.concatenate([v.velocities for v in views]),
             groups=np.concatenate([v.groups + b * m for b, v in enumerate(views)]),
@@ -206,6 +212,20 @@ class SegregationVectorEnv(VectorEnv):
         """Close every world."""
         for env in self.envs:
             env.close()
+
+
+def _stacked_learner_terms(views: Sequence[SwarmView]) -> dict[str, np.ndarray]:
+    """The worlds' learner-treatment arrays, stacked.
+
+    The worlds share one config, so they set the same fields (the others stay
+    ``None``).
+    """
+    names = ("flock_mate", "flock_rival", "group_member", "avoidance")
+    return {
+        name: np.concatenate([getattr(v, name) for v in views])
+        for name in names
+        if getattr(views[0], name) is not None
+    }
 
 
 def make_vector_env(num_envs: int, **fields: Any) -> SegregationVectorEnv:

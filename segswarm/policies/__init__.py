@@ -12,10 +12,14 @@ from typing import Any
 from segswarm.policies.base import PolicyConfig, ScriptedPolicy, SwarmView
 from segswarm.policies.florca import FLOrcaConfig, FLOrcaPolicy
 from segswarm.policies.goal import GoalOrcaConfig, GoalOrcaPolicy
+from segswarm.policies.potential import PotentialConfig, PotentialPolicy
+from segswarm.policies.zoo import MEMBERS
 
 POLICIES: dict[str, Any] = {
     FLOrcaPolicy.name: FLOrcaPolicy,
     GoalOrcaPolicy.name: GoalOrcaPolicy,
+    # The teammate zoo (segswarm.policies.zoo), potential field included.
+    **{cls.name: cls for cls in MEMBERS},
 }
 
 
@@ -36,6 +40,8 @@ __all__ = [
     "GoalOrcaConfig",
     "GoalOrcaPolicy",
     "PolicyConfig",
+    "PotentialConfig",
+    "PotentialPolicy",
     "ScriptedPolicy",
     "SwarmView",
     "make_policy",

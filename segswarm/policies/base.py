@@ -7,6 +7,13 @@ robot; the env uses only the rows of the robots the policy controls. Policies ma
 keep state between steps (FL-ORCA keeps last step's flags), one row per robot;
 it is reset with every episode (``reset``), or for some robots only
 (``reset_rows``, when one of several batched worlds starts a new episode).
+
+How the scripted robots treat the learners' robots is data of the view, not
+knowledge of the policy: four per-robot arrays (:func:`learner_terms` builds
+them from the env's switches) say whether a robot counts in its own group's
+neighbour terms, in other groups' terms, in its group's shared quantities,
+and how much of the ORCA avoidance the scripted robots take against it.
+Policies read them through :func:`flock_neighbors` and :func:`orca_step`.
 """
 
 from __future__ import annotations
@@ -39,6 +46,17 @@ class SwarmView:
         r2: Outer sensing radius, m.
         dt: Control period, s.
         rng: The env's generator, for any randomness the policy needs.
+        flock_mate: (n,) bool, the robot counts in its own group's neighbour
+            terms (cohesion, alignment, leaders, view); ``None``: every robot.
+        flock_rival: (n,) bool, the robot counts in other groups' neighbour
+            terms (separation, repulsion, conflict flags); ``None``: every robot.
+        group_member: (n,) bool, the robot counts in its group's shared
+            quantities (centroid, mean repulsion, veer decision); ``None``:
+            the controlled robots.
+        avoidance: (n,) share of ORCA avoidance a scripted robot takes against
+            the robot (0.5: it reciprocates, 1: it does not react, 0: it is
+            left out of ORCA); ``None``: 0.5 for controlled robots, 1 for
+            learners.
     """
 
     positions: np.ndarray
@@ -53,6 +71,78 @@ class SwarmView:
     r2: float
     dt: float
     rng: np.random.Generator
+    flock_mate: np.ndarray | None = None
+    flock_rival: np.ndarray | None = None
+    group_member: np.ndarray | None = None
+    avoidance: np.ndarray | None = None
+
+
+# How the scripted robots treat a learner's robot (``SegregationConfig`` fields).
+#: ``learner_avoidance``: the share of ORCA avoidance scripted robots take
+#: against a learner: all of it, half (as between scripted robots), none.
+LEARNER_AVOIDANCE = {"full": 1.0, "reciprocal": 0.5, "none": 0.0}
+#: ``learner_in_group``: "local" (in its mates' neighbour terms, not in the
+#: group's shared quantities), "full" (in both), "none" (in neither).
+LEARNER_IN_GROUP = ("local", "full", "none")
+#: ``learner_in_others``: other groups count it as a member of its group
+#: ("member") or leave it out of their flocking terms ("none").
+LEARNER_IN_OTHERS = ("member", "none")
+
+
+def learner_terms(
+    controlled: np.ndarray,
+    avoidance: str = "full",
+    in_group: str = "local",
+    in_others: str = "member",
+) -> dict[str, np.ndarray]:
+    """:class:`SwarmView` fields for the learners' treatment (module doc).
+
+    The robots not ``controlled`` are the learners'. Only fields that differ
+    from what the view's ``None`` stands for are returned, so the defaults
+    return ``{}`` and the policies run exactly as before the switches existed.
+    """
+    out: dict[str, np.ndarray] = {}
+    if in_group == "none":
+        out["flock_mate"] = controlled.copy()
+    if in_group == "full":
+        out["group_member"] = np.ones_like(controlled)
+    if in_others == "none":
+        out["flock_rival"] = controlled.copy()
+    if avoidance != "full":
+        out["avoidance"] = np.where(controlled, 0.5, LEARNER_AVOIDANCE[avoidance])
+    return out
+
+
+def _avoidance(view: SwarmView) -> np.ndarray:
+    if view.avoidance is not None:
+        return view.avoidance
+    return np.where(view.controlled, 0.5, 1.0)
+
+
+def flock_neighbors(view: SwarmView) -> np.ndarray:
+    """(n, k) the knn lists with the robots a policy's flocking ignores as -1.
+
+    Entry j of robot i is kept if j is i's group-mate counted by mates
+    (``flock_mate``) or another group's robot counted by others
+    (``flock_rival``); with both ``None`` this is ``view.neighbors.knn`` itself.
+    """
+    knn = view.neighbors.knn
+    if view.flock_mate is None and view.flock_rival is None:
+        return knn
+    n = view.groups.shape[0]
+    mate = view.flock_mate if view.flock_mate is not None else np.ones(n, bool)
+    rival = view.flock_rival if view.flock_rival is not None else np.ones(n, bool)
+    nb = np.maximum(knn, 0)
+    same = view.groups[nb] == view.groups[:, None]
+    seen = np.where(same, mate[nb], rival[nb])
+    return np.where((knn >= 0) & seen, knn, -1)
+
+
+def group_members(view: SwarmView) -> np.ndarray:
+    """(n,) bool, the robots in their group's shared quantities (``group_member``)."""
+    if view.group_member is not None:
+        return view.group_member
+    return view.controlled
 
 
 class PolicyConfig:
@@ -137,12 +227,33 @@ def arrival_velocity(
 def orca_responsibility(view: SwarmView) -> np.ndarray:
     """(n, k) share of avoidance each robot takes against each knn neighbour.
 
-    Half against scripted robots (they reciprocate), all of it against learners
-    (which follow their own policy and do not avoid).
+    A scripted robot takes ``avoidance[j]`` against neighbour j: by default
+    half against scripted robots (they reciprocate) and all of it against
+    learners (which follow their own policy and do not avoid). The rows of the
+    learners' robots (used only where a scripted policy drives a learner's
+    seat, as the ceiling does) take against scripted robots what those leave
+    to them, at least half, and all of it against other learners.
     """
     knn = view.neighbors.knn
-    nb_controlled = view.controlled[np.maximum(knn, 0)]
-    return np.where(nb_controlled, 0.5, 1.0)
+    nb = np.maximum(knn, 0)
+    share = _avoidance(view)
+    nb_controlled = view.controlled[nb]
+    seat = np.where(nb_controlled, np.maximum(0.5, 1.0 - share)[:, None], 1.0)
+    return np.where(view.controlled[:, None], share[nb], seat)
+
+
+def orca_neighbors(view: SwarmView) -> np.ndarray:
+    """(n, k) the knn lists without the robots scripted robots leave out of ORCA.
+
+    A scripted robot drops neighbour j when ``avoidance[j]`` is 0; without
+    such robots this is ``view.neighbors.knn`` itself.
+    """
+    knn = view.neighbors.knn
+    share = _avoidance(view)
+    if not (share == 0.0).any():
+        return knn
+    drop = view.controlled[:, None] & (share[np.maximum(knn, 0)] == 0.0)
+    return np.where(drop, -1, knn)
 
 
 def orca_step(
@@ -153,7 +264,7 @@ def orca_step(
         view.positions,
         view.velocities,
         pref,
-        view.neighbors.knn,
+        orca_neighbors(view),
         view.robot_radius + margin,
         view.speed,
         tau,

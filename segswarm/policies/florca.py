@@ -74,7 +74,9 @@ from segswarm.policies.base import (
     SwarmView,
     arrival_velocity,
     clip_norm,
+    flock_neighbors,
     goal_directions,
+    group_members,
     orca_step,
 )
 from segswarm.policies.florca_paper import paper_preferred
@@ -142,6 +144,8 @@ class FLOrcaConfig(PolicyConfig):
             times at 4 and 8 groups with 0.05-0.08).
         arrival_radius: Distance to the goal under which robots slow to a stop, m;
             ``None`` uses r1.
+        speed_factor: Preferred speed as a fraction of w, in (0, 1] (ORCA may
+            still use up to w to avoid a collision): a slower swarm.
     """
 
     variant: str = "segswarm"
@@ -192,6 +196,7 @@ class FLOrcaConfig(PolicyConfig):
     orca_tau: float = 3.0
     orca_margin: float | None = None
     arrival_radius: float | None = None
+    speed_factor: float = 1.0
 
     def __post_init__(self) -> None:
         """Validate: radii > 0, angles in (0, 180], weights >= 0."""
@@ -203,7 +208,7 @@ class FLOrcaConfig(PolicyConfig):
                 check_float(f.name, v, -1.0, 1.0, low_open=False)
             elif f.name == "veer_angle":
                 check_float(f.name, v, 0.0, 180.0, low_open=False)
-            elif f.name == "veer_full":
+            elif f.name in ("veer_full", "speed_factor"):
                 check_float(f.name, v, 0.0, 1.0)
             elif f.name.endswith("_angle"):
                 check_float(f.name, v, 0.0, 180.0)
@@ -344,17 +349,18 @@ class FLOrcaPolicy:
             pos,
             np.ascontiguousarray(view.velocities),
             grp,
-            view.neighbors.knn,
+            flock_neighbors(view),
             ghat,
             cfg.repulsion_radius,
             cfg.conflict_radius,
             math.cos(math.radians(cfg.conflict_angle)),
             cfg.conflict_speed * view.speed,
         )
-        # Group-level quantities are shared among the group's scripted robots:
-        # a learner neither reports to its group nor is waited for. A group
-        # without scripted robots (every robot a learner) averages all of them.
-        scripted = view.controlled.astype(np.float64)
+        # Group-level quantities are shared among the group's members: by
+        # default its scripted robots (a learner neither reports to its group
+        # nor is waited for). A group without members (every robot a learner)
+        # averages all of them.
+        scripted = group_members(view).astype(np.float64)
         share = np.where((np.bincount(grp, scripted, m) > 0)[grp], scripted, 1.0)
         totals = np.maximum(np.bincount(grp, share, m), 1e-12)
 
@@ -388,7 +394,9 @@ class FLOrcaPolicy:
         )
         self.conflict = conflict
         arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
-        return arrival_velocity(direction, ghat, gdist, view.speed, arrive)
+        return arrival_velocity(
+            direction, ghat, gdist, view.speed * cfg.speed_factor, arrive
+        )
 
     def _paper(self, view: SwarmView) -> np.ndarray:
         """The paper's rules (``variant="paper"``); updates last step's flags."""

@@ -18,6 +18,7 @@ from segswarm.policies.base import (
     SwarmView,
     arrival_velocity,
     clip_norm,
+    flock_neighbors,
     goal_directions,
 )
 
@@ -40,7 +41,7 @@ def paper_preferred(
         last_follower: (n,) bool, each robot's ``follower`` flag last step.
     """
     n = view.positions.shape[0]
-    knn = view.neighbors.knn
+    knn = flock_neighbors(view)
     valid = knn >= 0
     nb = np.maximum(knn, 0)
     ghat, gdist = goal_directions(view)
@@ -138,5 +139,7 @@ def paper_preferred(
     idx = np.argmax(np.stack(conds, axis=0), axis=0)
     direction = np.stack(choices, axis=0)[idx, np.arange(n)]
     arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
-    pref = arrival_velocity(direction, ghat, gdist, view.speed, arrive)
+    pref = arrival_velocity(
+        direction, ghat, gdist, view.speed * cfg.speed_factor, arrive
+    )
     return pref, free_view, follower

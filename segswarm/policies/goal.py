@@ -19,6 +19,7 @@ from segswarm.policies.base import (
     SwarmView,
     arrival_velocity,
     clip_norm,
+    flock_neighbors,
     goal_directions,
     orca_step,
 )
@@ -34,16 +35,19 @@ class GoalOrcaConfig(PolicyConfig):
         orca_margin: Safety margin added to the robot radius in ORCA, m.
         arrival_radius: Distance to the goal under which robots slow to a stop, m;
             ``None`` uses the env's r1.
+        speed_factor: Preferred speed as a fraction of w, in (0, 1].
     """
 
     cohesion: float = 0.0
     orca_tau: float = 3.0
     orca_margin: float = 0.05
     arrival_radius: float | None = None
+    speed_factor: float = 1.0
 
     def __post_init__(self) -> None:
         """Validate the fields."""
         check_float("cohesion", self.cohesion, 0.0, 1e3, low_open=False)
+        check_float("speed_factor", self.speed_factor, 0.0, 1.0)
         check_float("orca_tau", self.orca_tau, 0.0, 1e3)
         check_float("orca_margin", self.orca_margin, 0.0, 1.0, low_open=False)
         if self.arrival_radius is not None:
@@ -52,7 +56,7 @@ class GoalOrcaConfig(PolicyConfig):
 
 def own_group_cohesion(view: SwarmView) -> tuple[np.ndarray, np.ndarray]:
     """Per robot: offset to own-group knn mean (n, 2) and own-group count (n,)."""
-    knn = view.neighbors.knn
+    knn = flock_neighbors(view)
     valid = knn >= 0
     nb = np.maximum(knn, 0)
     own = valid & (view.groups[nb] == view.groups[:, None])
@@ -90,4 +94,6 @@ class GoalOrcaPolicy:
             c, _ = own_group_cohesion(view)
             direction = unit + cfg.cohesion * clip_norm(c)
         arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
-        return arrival_velocity(direction, unit, dist, view.speed, arrive)
+        return arrival_velocity(
+            direction, unit, dist, view.speed * cfg.speed_factor, arrive
+        )
