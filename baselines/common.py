@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import json
 import os
 import random
 import re
@@ -17,13 +18,15 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar, get_type_hints
+from typing import Any, TypeVar, get_origin, get_type_hints
 
 import gymnasium
 import numpy as np
 
 import segswarm  # noqa: F401 - registers segswarm/Segregation-v0
+from segswarm.config import SegregationConfig
 from segswarm.sim.outcomes import Outcome
+from segswarm.tasks import task_config
 
 ENV_ID = "segswarm/Segregation-v0"
 
@@ -183,6 +186,44 @@ def field_(default: Any, help: str) -> Any:
     return dataclasses.field(default=default, metadata={"help": help})
 
 
+def field_env(help: str) -> Any:
+    """A dataclass field holding env config fields (``--option`` takes JSON)."""
+    return dataclasses.field(default_factory=dict, metadata={"help": help})
+
+
+def parse_json_object(text: str) -> dict[str, Any]:
+    """A JSON object from the command line (``'{"learner_avoidance": "none"}'``)."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise argparse.ArgumentTypeError(f"expected a JSON object: {err}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"expected a JSON object: got {text!r}")
+    return value
+
+
+def world_fields(task: str, env: Mapping[str, Any], **fields: Any) -> dict[str, Any]:
+    """The env fields of a training world: ``task`` (if any), ``fields``, ``env``.
+
+    Later entries win: the task's config, then ``fields`` (the algorithm's own
+    options such as ``sensing``), then the ``env`` overrides. The result
+    validates (a bad task name or field raises here, before any training).
+    """
+    out: dict[str, Any] = {"task": task} if task else {}
+    out.update(fields)
+    out.update(env)
+    world_config(out)
+    return out
+
+
+def world_config(fields: Mapping[str, Any]) -> SegregationConfig:
+    """The config env ``fields`` describe (``task`` and ``split`` included)."""
+    rest = {k: v for k, v in fields.items() if k not in ("task", "split")}
+    if fields.get("task"):
+        return task_config(str(fields["task"]), fields.get("split", "train"), **rest)
+    return SegregationConfig.from_kwargs(**rest)
+
+
 def parse_bool(text: str) -> bool:
     """``true/false``, ``1/0``, ``yes/no``, ``on/off`` (argparse's ``bool`` is not)."""
     low = text.lower()
@@ -199,9 +240,13 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type) -> None:
     for f in dataclasses.fields(cls):
         kind = hints[f.name]
         default = f.default
+        if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
         conv: Callable[[str], Any]
         if kind is bool:
             conv = parse_bool
+        elif kind is dict or get_origin(kind) is dict:
+            conv = parse_json_object
         elif kind in (int, float, str):
             conv = kind
         else:

@@ -46,9 +46,11 @@ from baselines.common import (
     add_dataclass_args,
     dataclass_from_args,
     field_,
+    field_env,
     make_torchrl_env,
     outcome_rates,
     seed_everything,
+    world_fields,
 )
 from baselines.evaluate import evaluate, summarise
 from baselines.nets import (
@@ -66,6 +68,10 @@ class DDQNConfig:
     """Every hyper-parameter of a Double DQN run (each one a ``--option``)."""
 
     setup: str = field_("5x1", "training setup ROBOTSxGROUPS (robots per group)")
+    task: str = field_("", "task of segswarm.tasks ('': the default world)")
+    env: dict[str, Any] = field_env(
+        "more env config fields as JSON, over the task's, sensing and observation"
+    )
     sensing: str = field_("local", "sensing while training: local or global")
     observation: str = field_("paper", "observation: paper or paper+goal")
     seed: int = field_(0, "seeds torch, numpy, random and the env")
@@ -116,6 +122,13 @@ class DDQNConfig:
         if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
             raise ValueError("need 0 <= eps_end <= eps_start <= 1")
         parse_hidden(self.hidden)
+        self.env_fields()
+
+    def env_fields(self) -> dict[str, Any]:
+        """The world's env fields (all but the size): task, options, ``env``."""
+        return world_fields(
+            self.task, self.env, sensing=self.sensing, observation=self.observation
+        )
 
 
 # -- training ------------------------------------------------------------------
@@ -138,7 +151,7 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     setup = Setup.parse(cfg.setup)
 
     # Env factories.
-    env_fields = {"sensing": cfg.sensing, "observation": cfg.observation}
+    env_fields = cfg.env_fields()
     train_env = make_torchrl_env(setup, info_keys=("outcome",), **env_fields)
     train_env.set_seed(cfg.seed)
     obs_size = int(train_env.observation_spec["observation"].shape[-1])
@@ -311,8 +324,7 @@ def _eval_metrics(
         setup,
         cfg.eval_episodes,
         seed=10_000_000 + cfg.seed,  # kept apart from the experiment's test seeds
-        sensing=cfg.sensing,
-        observation=cfg.observation,
+        **cfg.env_fields(),
     )
     s = summarise(records)
     return {

@@ -41,8 +41,10 @@ from baselines.common import (
     add_dataclass_args,
     dataclass_from_args,
     field_,
+    field_env,
     outcome_rates,
     seed_everything,
+    world_fields,
 )
 from baselines.marl_common import Team, TeamRollout, make_team_env, masked_gae
 from baselines.marl_evaluate import evaluate_team, summarise_team
@@ -65,6 +67,10 @@ class MARLPPOConfig:
 
     algo: str = field_("mappo", "mappo (centralised critic) or ippo")
     team: str = field_("5x2/k2/one-per-group", "SETUP/kLEARNERS/PLACEMENT")
+    task: str = field_("", "task of segswarm.tasks ('': the default world)")
+    env: dict[str, Any] = field_env(
+        "more env config fields as JSON, over the task's, sensing and observation"
+    )
     sensing: str = field_("local", "sensing while training: local or global")
     observation: str = field_("paper", "observation: paper or paper+goal")
     seed: int = field_(0, "seeds torch, numpy, random and the env")
@@ -110,6 +116,9 @@ class MARLPPOConfig:
         if not 0.0 < self.clip_epsilon < 1.0:
             raise ValueError(f"clip_epsilon must be in (0, 1): got {self.clip_epsilon}")
         parse_hidden(self.hidden)
+        world_fields(
+            self.task, self.env, sensing=self.sensing, observation=self.observation
+        )
 
 
 class Critic(nn.Module):
@@ -184,11 +193,13 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     gen = torch.Generator().manual_seed(cfg.seed)
 
     # Env.
-    env_fields = {"sensing": cfg.sensing, "observation": cfg.observation}
+    env_fields = world_fields(
+        cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
+    )
     env = make_team_env(team, **env_fields)
     rollout = TeamRollout(env, seed=cfg.seed)
     obs_size = env.config.obs_size
-    n_actions = env.config.n_sectors + 1
+    n_actions = env.config.n_actions
     state_dim = int(np.prod(env.state_space.shape))
 
     # Model.

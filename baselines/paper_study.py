@@ -25,7 +25,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from baselines.common import OUTCOME_COLUMNS, Setup, derive_seed
+from baselines.common import (
+    OUTCOME_COLUMNS,
+    Setup,
+    derive_seed,
+    world_config,
+    world_fields,
+)
 from baselines.evaluate import evaluate, summarise
 from baselines.grid import Result, Study, Table, Task, env_version, learner_checkpoint
 from baselines.heuristics import make_heuristic
@@ -57,6 +63,9 @@ class Preset:
         heuristics: Heuristic policies in the tables.
         ddqn: Overrides of :class:`baselines.ddqn.DDQNConfig` fields.
         seed: Base seed of the whole grid.
+        task: The world, a task of :mod:`segswarm.tasks` ('': the default);
+            learners train in it and every policy is tested in it.
+        env: More env config fields of the world, over the task's.
     """
 
     name: str
@@ -69,6 +78,15 @@ class Preset:
     heuristics: tuple[str, ...] = ("random", "goal", "follow")
     ddqn: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
+    task: str = ""
+    env: dict[str, Any] = field(default_factory=dict)
+
+    def world(self) -> dict[str, Any]:
+        """The world's DDQNConfig fields (``task``, ``env``); empty by default."""
+        out: dict[str, Any] = {"task": self.task} if self.task else {}
+        if self.env:
+            out["env"] = dict(self.env)
+        return out
 
     def tests_for(self, train: Setup) -> list[Setup]:
         """The test setups of a learner trained on ``train`` (Fixed first)."""
@@ -181,7 +199,7 @@ def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
                         tests=tests,
                         episodes=preset.episodes,
                         seed=derive_seed("train", preset.seed, train.name, rep),
-                        overrides=dict(preset.ddqn),
+                        overrides={**preset.ddqn, **preset.world()},
                         checkpoint=str(ckpt),
                     )
                 )
@@ -202,6 +220,7 @@ def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
                         tests=tests,
                         episodes=preset.episodes,
                         seed=derive_seed("heuristic", preset.seed, name, rep),
+                        overrides=preset.world(),
                     )
                 )
     return tasks
@@ -218,6 +237,9 @@ def run_task(task: Task) -> Result:
         ckpt, for_driver = learner_checkpoint(task, lambda: _train(settings), settings)
         policy: Any = policy_from_checkpoint(ckpt)
         observation = ckpt["config"]["observation"]
+        world = world_fields(
+            ckpt["config"].get("task", ""), ckpt["config"].get("env", {})
+        )
         extra = {
             "explored_states": ckpt["explored_states"],
             "train_frames": ckpt["frames"],
@@ -227,8 +249,20 @@ def run_task(task: Task) -> Result:
         if not for_driver:
             ckpt = None  # already saved: nothing for the driver to write
     else:
-        policy = make_heuristic(task.policy, seed=task.seed)
         observation = "paper"
+        world = world_fields(
+            task.overrides.get("task", ""),
+            task.overrides.get("env", {}),
+            observation=observation,
+        )
+        cfg = world_config(world)
+        policy = make_heuristic(
+            task.policy,
+            cfg.n_sectors,
+            task.seed,
+            action_set=cfg.action_set,
+            observation=observation,
+        )
     rows = []
     version = env_version()
     for (test, sensing), seed in zip(task.tests, task.seeds, strict=True):
@@ -238,8 +272,7 @@ def run_task(task: Task) -> Result:
             Setup.parse(test),
             task.episodes,
             seed=seed,
-            sensing=sensing,
-            observation=observation,
+            **{**world, "sensing": sensing, "observation": observation},
         )
         s = summarise(records)
         rows.append(

@@ -222,18 +222,20 @@ _DEFINITIONS: tuple[Task, ...] = (
         name="no-goal",
         title="NoGoal",
         rung=4,
-        summary="Reciprocal avoidance and only the paper's eq. 3 directions.",
+        summary="The paper's rules and only the q directions of its eq. 3.",
         tests=(
-            "The reciprocal world without the goal action: the q sector "
-            "directions of the paper's eq. 3 and the paper's observation (no "
-            "goal in it), so the learner can reach its goal only by moving "
-            "with its group."
+            "The paper task without the goal action: the q sector directions "
+            "of the paper's eq. 3 (its q + 1 actions have no formula for the "
+            "extra one) and the paper's observation, which holds no goal. "
+            "Going straight to the goal, which solves the paper task's small "
+            "setups, is impossible: the learner reaches its goal only by moving "
+            "with its group, in a swarm whose groups stretch and interleave."
         ),
         cite_for=(
             "Learning to follow a group from local sector counts alone, the "
-            "paper's literal MDP (q directions)."
+            "paper's literal MDP (q directions, no goal in the state)."
         ),
-        fields={"learner_avoidance": "reciprocal", "action_set": "sectors"},
+        fields={**_PAPER, "action_set": "sectors"},
         setups=("5x2", "10x3", "10x8"),
         train_frames=200_000,
     ),
@@ -265,14 +267,19 @@ _DEFINITIONS: tuple[Task, ...] = (
         name="crowded",
         title="Crowded",
         rung=6,
-        summary="200 robots: 8 groups of 25, reciprocal avoidance.",
+        summary="200 robots, the paper's rules: 8 groups of 25.",
         tests=(
-            "The reciprocal world at the largest setup of the paper's grid, "
-            "where the paper reports capture growing: dense groups crossing "
-            "at the centre."
+            "The paper task at the largest setup of the paper's grid, where "
+            "the paper reports capture growing with the number of robots: "
+            "dense groups stretched into lines crossing at the centre (the "
+            "scripted robots themselves touch there)."
         ),
-        cite_for="Scaling claims and capture at high density.",
-        fields={"learner_avoidance": "reciprocal"},
+        cite_for=(
+            "Scaling claims and capture at high density (the paper's Fig. 8a "
+            "regime); Extrapolation tests of learners trained on smaller "
+            "setups."
+        ),
+        fields=_PAPER,
         setups=("25x8",),
         train_frames=300_000,
     ),

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from segswarm.actions import (
+    action_count,
     action_velocities,
     parse_action,
     parse_actions,
@@ -73,3 +74,45 @@ def test_parse_actions_dict():
         parse_actions({"bob": 1}, [], agents, 9)
     with pytest.raises(TypeError, match="actions must be a dict"):
         parse_actions([1], [], agents, 9)
+
+
+# -- action sets -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("action_set", "n"), [("sectors+goal", 9), ("sectors", 8), ("sectors+stay", 9)]
+)
+def test_action_set_sizes_the_env_action_space(action_set, n):
+    import segswarm
+
+    env = segswarm.parallel_env(action_set=action_set)
+    assert action_count(8, action_set) == n == env.config.n_actions
+    assert env.action_space("learner_0").n == n
+
+
+def test_stay_action_stands_still_and_sectors_keep_their_directions():
+    d = sector_directions(4)
+    to_goal = np.array([[3.0, 4.0], [3.0, 4.0]])
+    v = action_velocities(np.array([4, 2]), to_goal, d, 2.0, "sectors+stay")
+    s = math.sqrt(0.5)
+    np.testing.assert_allclose(v, [[0.0, 0.0], [2 * s, 2 * s]], atol=1e-12)
+
+
+def test_without_the_goal_action_action_q_is_refused_and_q_minus_1_moves():
+    import segswarm
+
+    env = segswarm.parallel_env(n_groups=1, robots_per_group=2, action_set="sectors")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"in \[0, 8\)"):
+        env.step({"learner_0": 8})
+    before = env.positions[env.learner_robots[0]]
+    env.step({"learner_0": 7})  # sector 7: centre at 157.5 degrees
+    step = env.positions[env.learner_robots[0]] - before
+    assert step[0] < 0 < step[1]
+
+
+def test_unknown_action_set_is_an_error():
+    import segswarm
+
+    with pytest.raises(ValueError, match="action_set"):
+        segswarm.parallel_env(action_set="goal-only")

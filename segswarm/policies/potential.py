@@ -15,10 +15,11 @@ e_j = u_j / |u_j| and ĝ the unit vector to the goal:
 * other groups: repulsion only (no attraction across groups, which would pull a
   group into the one it crosses), longer-ranged and stronger,
   f_o = -Σ_j (1 - |u_j| / ``other_distance``) e_j over |u_j| < other_distance,
-  turned by ``swirl`` degrees to the right: a head-on pair of groups would
+  turned counterclockwise by ``swirl`` degrees, so that a robot pushed back by
+  one ahead of it sidesteps to its right: a head-on pair of groups would
   otherwise balance repulsion against goal attraction and stall (the local
-  minimum of potential fields); the turn makes them pass right side to right
-  side, our adaptation to crossing traffic;
+  minimum of potential fields); with the turn both keep right, as FL-ORCA's
+  veer does -- our adaptation to crossing traffic;
 * direction = ``goal_gain`` ĝ + ``same_gain`` clip(f_s) + ``other_gain``
   clip(f_o), clipped to norm 1 and scaled to ``speed_factor`` w, with arrival,
   then ORCA for safety.
@@ -56,7 +57,8 @@ class PotentialConfig(PolicyConfig):
         same_distance: Rest distance of the own-group spring, m.
         other_gain: Weight of the repulsion from other groups.
         other_distance: Range of the repulsion from other groups, m.
-        swirl: Right turn of the other-group repulsion, degrees in [0, 90].
+        swirl: Counterclockwise turn of the other-group repulsion (a robot
+            pushed back sidesteps to its right), degrees in [0, 90].
         speed_factor: Preferred speed as a fraction of w, in (0, 1].
         orca_tau: ORCA time horizon, s.
         orca_margin: Safety margin added to the robot radius in ORCA, m.
@@ -121,10 +123,11 @@ class PotentialPolicy:
         fall = (1.0 - d / cfg.other_distance) * other
         push = -(fall[..., None] * e).sum(1)
         c, s = math.cos(math.radians(cfg.swirl)), math.sin(math.radians(cfg.swirl))
-        # Rotate by -swirl (clockwise): to the right of the push.
+        # Rotate counterclockwise by swirl: a push straight back from a robot
+        # ahead turns to the pushed robot's right.
         f_other = clip_norm(
             np.stack(
-                [c * push[:, 0] + s * push[:, 1], -s * push[:, 0] + c * push[:, 1]],
+                [c * push[:, 0] - s * push[:, 1], s * push[:, 0] + c * push[:, 1]],
                 axis=1,
             )
         )

@@ -7,6 +7,7 @@ from baselines.heuristics import (
     FollowGroupPolicy,
     GoalPolicy,
     RandomPolicy,
+    applicable,
     make_heuristic,
 )
 
@@ -60,3 +61,90 @@ def test_random_policy_is_seeded_and_covers_every_action():
 def test_make_heuristic_rejects_unknown_names():
     with pytest.raises(ValueError, match="unknown heuristic"):
         make_heuristic("greedy")
+
+
+# -- the floor family beyond follow ------------------------------------------------
+
+
+def goal_obs(s, direction):
+    """``s`` with a paper+goal tail: unit vector towards ``direction`` degrees."""
+    a = np.radians(direction)
+    return np.concatenate([s, [np.cos(a), np.sin(a), 5.0]]).astype(np.float32)
+
+
+def test_follow_goal_follows_only_two_or_more_mates():
+    blend = make_heuristic("follow-goal")
+    assert blend(obs({}, {3: 1})) == Q  # one mate: not enough, the goal action
+    assert blend(obs({}, {3: 2})) == 3
+    assert make_heuristic("follow")(obs({}, {3: 1})) == 3
+
+
+@pytest.mark.parametrize(
+    ("action_set", "observation", "want"),
+    [
+        ("sectors+goal", "paper", Q),
+        ("sectors", "paper+goal", 6),  # goal at 100 deg: sector 6 is 112.5
+        ("sectors+stay", "paper+goal", 6),
+    ],
+)
+def test_goal_move_without_the_goal_action_heads_for_the_goal_sector(
+    action_set, observation, want
+):
+    o = goal_obs(obs(), 100.0) if observation == "paper+goal" else obs()
+    policy = make_heuristic("goal", action_set=action_set, observation=observation)
+    assert policy(o) == want
+
+
+def test_goal_is_not_applicable_without_goal_knowledge():
+    assert applicable("goal", "sectors+goal", "paper")
+    assert not applicable("goal", "sectors", "paper")
+    assert applicable("keeper", "sectors", "paper")
+    with pytest.raises(ValueError, match="goal heuristic needs"):
+        make_heuristic("goal", action_set="sectors")
+
+
+def test_follow_falls_back_to_stay_or_to_the_least_hostile_sector():
+    nobody_own = obs({2: -1}, {5: -3})
+    assert make_heuristic("follow", action_set="sectors+stay")(nobody_own) == Q
+    # No goal, no stay: the best sector all the same (score 0 beats -1, -3).
+    assert make_heuristic("follow", action_set="sectors")(nobody_own) == 0
+
+
+def test_random_covers_the_action_set():
+    p = RandomPolicy(Q, seed=0, action_set="sectors")
+    assert {p(obs()) for _ in range(300)} == set(range(Q))
+
+
+@pytest.mark.parametrize(
+    ("ring1", "ring2", "kwargs", "expected"),
+    [
+        # 1. dodge: another group's robot in sector 4 of the disc (centre
+        # 22.5 deg): away is sector 0 (-157.5), the best of the sectors within
+        # 90 deg of away, unless a mate makes a neighbour of it better.
+        ({4: -1}, {}, {}, 0),
+        ({4: -1}, {1: 2}, {}, 1),
+        # 2. inside the group, nothing hostile near: the goal action ...
+        ({2: 1}, {5: 3}, {}, Q),
+        # ... without one, the best ring sector whose disc is free of mates.
+        ({2: 1}, {2: 4, 5: 3}, {"action_set": "sectors"}, 5),
+        # 3. mates only in the ring: rejoin the best of them.
+        ({}, {1: 1, 6: 2}, {}, 6),
+        # 4. nobody: the goal action (or stay, without one).
+        ({}, {}, {}, Q),
+        ({}, {}, {"action_set": "sectors+stay"}, Q),
+    ],
+)
+def test_keeper_rule_by_case(ring1, ring2, kwargs, expected):
+    assert make_heuristic("keeper", **kwargs)(obs(ring1, ring2)) == expected
+
+
+def test_keeper_prefers_mates_towards_the_goal_when_it_sees_the_goal():
+    # Two ring sectors with one mate each; the goal at 112.5 deg (sector 6).
+    o = goal_obs(obs({}, {1: 1, 6: 1}), 112.5)
+    assert make_heuristic("keeper", observation="paper+goal")(o) == 6
+    assert make_heuristic("keeper")(obs({}, {1: 1, 6: 1})) == 1
+
+
+def test_keeper_surrounded_stays_if_it_can():
+    everywhere = obs(dict.fromkeys(range(Q), -1))
+    assert make_heuristic("keeper", action_set="sectors+stay")(everywhere) == Q

@@ -1,0 +1,314 @@
+r"""Floors and ceilings of the task suite (:mod:`segswarm.tasks`), per task and setup.
+
+For every (task, setup) *cell* the same seeded episodes (seed, seed + 1, ...)
+are given to
+
+* each heuristic of the floor family (:data:`baselines.heuristics.HEURISTICS`,
+  those applicable to the task's action set and observation): the **floor** is
+  the best of them;
+* the scripted policy driving the learner's seat (:mod:`baselines.ceiling`):
+  the **ceiling**, commanded directly, and ``ceiling_discrete``, snapped to the
+  task's actions.
+
+Scores are measured on the task's scoring split (``split="test"``). A
+learner's normalised score is (success - floor) / (ceiling - floor)
+(:func:`segswarm.tasks.normalised_score`).
+
+Commands::
+
+    python -m baselines.suite floors --task all --episodes 30 --out results/suite
+    python -m baselines.suite table --results results/suite/floors.json
+    python -m baselines.suite store --results results/suite/floors.json
+
+``floors`` writes ``DIR/floors.json`` after every cell and skips cells already
+there (so it resumes); ``store`` writes the floors and ceilings into the
+package's ``segswarm/task_scores.json``, which :data:`segswarm.tasks.TASKS`
+reads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from baselines.ceiling import evaluate_ceiling
+from baselines.common import Setup, atomic_write, derive_seed, outcome_counts
+from baselines.evaluate import EpisodeRecord, evaluate
+from baselines.grid import env_version
+from baselines.heuristics import HEURISTICS, applicable, make_heuristic
+from segswarm.tasks import (
+    SCORES_FILE,
+    TASKS,
+    Task,
+    get_task,
+    normalised_score,
+    parse_setup,
+)
+
+CEILINGS = ("ceiling", "ceiling_discrete")
+FIRST_SEED = 1000
+
+
+def _summary(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
+    codes = [r.outcome for r in records]
+    counts = outcome_counts(codes)
+    n = len(records)
+    return {
+        "success": counts["success"] / n if n else float("nan"),
+        "outcomes": counts,
+        "mean_steps": sum(r.steps for r in records) / max(n, 1),
+        "codes": codes,
+    }
+
+
+def measure_cell(
+    task: str | Task,
+    setup: str,
+    episodes: int,
+    seed: int = FIRST_SEED,
+    policies: Iterable[str] = (*HEURISTICS, *CEILINGS),
+) -> dict[str, Any]:
+    """Every floor heuristic and the ceilings on one task's setup, paired seeds.
+
+    ``task`` is a registered name or a :class:`~segswarm.tasks.Task` (one being
+    designed, say); its scoring split's fields make the env.
+    """
+    if isinstance(task, str):
+        task = get_task(task)
+    task_name = task.name
+    cfg = task.config("test", setup)
+    env = task.env_fields("test", setup)
+    size = Setup.parse(setup)
+    out: dict[str, Any] = {
+        "task": task_name,
+        "setup": setup,
+        "episodes": episodes,
+        "seed": seed,
+        "policies": {},
+    }
+    t0 = time.perf_counter()
+    for name in policies:
+        if name in CEILINGS:
+            records = evaluate_ceiling(
+                size,
+                episodes,
+                seed=seed,
+                discrete=name == "ceiling_discrete",
+                **env,
+            )
+        elif applicable(name, cfg.action_set, cfg.observation):
+            policy = make_heuristic(
+                name,
+                cfg.n_sectors,
+                derive_seed("suite", task_name, setup, name),
+                action_set=cfg.action_set,
+                observation=cfg.observation,
+            )
+            records = evaluate(
+                policy,
+                size,
+                episodes,
+                seed=seed,
+                sensing=cfg.sensing,
+                observation=cfg.observation,
+                **env,
+            )
+        else:
+            continue
+        out["policies"][name] = _summary(records)
+    out["seconds"] = time.perf_counter() - t0
+    out["env_version"] = env_version()
+    return out
+
+
+def score(cell: dict[str, Any]) -> dict[str, Any]:
+    """A cell's floor (best heuristic), ceilings and every heuristic's success."""
+    pol = cell["policies"]
+    heur = {k: v["success"] for k, v in pol.items() if k not in CEILINGS}
+    best = max(heur, key=lambda k: heur[k]) if heur else ""
+    return {
+        "floor": heur.get(best, float("nan")),
+        "floor_policy": best,
+        "ceiling": pol.get("ceiling", {}).get("success", float("nan")),
+        "ceiling_discrete": pol.get("ceiling_discrete", {}).get(
+            "success", float("nan")
+        ),
+        "episodes": cell["episodes"],
+        "heuristics": heur,
+    }
+
+
+def load_results(path: Path) -> dict[str, Any]:
+    """A ``floors.json`` (``{"cells": [...]}``), or an empty one."""
+    if not path.is_file():
+        return {"cells": []}
+    data: dict[str, Any] = json.loads(path.read_text())
+    return data
+
+
+def _write(path: Path, data: dict[str, Any]) -> None:
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=1)))
+
+
+def _cells(tasks: Sequence[str], setups: Sequence[str] | None) -> list[tuple[str, str]]:
+    names = list(TASKS) if list(tasks) == ["all"] else list(tasks)
+    return [(t, s) for t in names for s in (setups or get_task(t).setups)]
+
+
+def cmd_floors(args: argparse.Namespace) -> int:
+    """Measure every missing cell, writing ``DIR/floors.json`` after each."""
+    path = Path(args.out) / "floors.json"
+    data = load_results(path)
+    done = {(c["task"], c["setup"]) for c in data["cells"]}
+    setups = args.setups.split(",") if args.setups else None
+    todo = [c for c in _cells(args.task.split(","), setups) if c not in done]
+    jobs = [(t, s, args.episodes, args.seed) for t, s in todo]
+    if args.workers > 1:
+        with ProcessPoolExecutor(args.workers) as pool:
+            for cell in pool.map(_measure, jobs):
+                _add(path, data, cell)
+    else:
+        for job in jobs:
+            _add(path, data, _measure(job))
+    print(format_table(data["cells"]))
+    return 0
+
+
+def _measure(job: tuple[str, str, int, int]) -> dict[str, Any]:
+    return measure_cell(*job)
+
+
+def _add(path: Path, data: dict[str, Any], cell: dict[str, Any]) -> None:
+    data["cells"].append(cell)
+    _write(path, data)
+    s = score(cell)
+    print(
+        f"{cell['task']:>11} {cell['setup']:>5}: floor {s['floor']:.2f} "
+        f"({s['floor_policy']}), ceiling {s['ceiling']:.2f} / "
+        f"{s['ceiling_discrete']:.2f}, {cell['seconds']:.0f} s",
+        flush=True,
+    )
+
+
+def format_table(cells: Sequence[dict[str, Any]]) -> str:
+    """Markdown: one row per cell, every policy's success, floor and ceiling."""
+    order = {name: i for i, name in enumerate(TASKS)}
+
+    def key(cell: dict[str, Any]) -> tuple[int, int, int]:
+        robots, groups = parse_setup(cell["setup"])
+        return (order.get(cell["task"], len(order)), groups, robots)
+
+    rows = sorted(cells, key=key)
+    cols = [*HEURISTICS, *CEILINGS]
+    head = ["task", "setup", *cols, "floor", "gap"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for cell in rows:
+        s = score(cell)
+        vals = [
+            f"{cell['policies'][c]['success']:.2f}" if c in cell["policies"] else "—"
+            for c in cols
+        ]
+        gap = s["ceiling"] - s["floor"]
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    cell["task"],
+                    cell["setup"],
+                    *vals,
+                    f"{s['floor']:.2f} ({s['floor_policy']})",
+                    f"{gap:+.2f}",
+                ]
+            )
+            + " |"
+        )
+    return "\n".join(lines)
+
+
+def stored_scores(data: dict[str, Any], note: str) -> dict[str, Any]:
+    """The package's ``task_scores.json`` content from a ``floors.json``."""
+    import segswarm
+
+    cells = data["cells"]
+    tasks: dict[str, dict[str, Any]] = {}
+    for cell in cells:
+        tasks.setdefault(cell["task"], {})[cell["setup"]] = score(cell)
+    episodes = sorted({c["episodes"] for c in cells})
+    seeds = sorted({c["seed"] for c in cells})
+    versions = sorted({c["env_version"] for c in cells})
+    return {
+        "meta": {
+            "episodes": episodes[0] if len(episodes) == 1 else episodes,
+            "seed": seeds[0] if len(seeds) == 1 else seeds,
+            "version": segswarm.__version__,
+            "env_version": versions,
+            "note": note,
+        },
+        "tasks": tasks,
+    }
+
+
+def cmd_store(args: argparse.Namespace) -> int:
+    """Write the floors and ceilings of a ``floors.json`` into the package."""
+    import segswarm
+
+    data = load_results(Path(args.results))
+    target = Path(args.to or Path(segswarm.__file__).parent / SCORES_FILE)
+    content = stored_scores(data, args.note)
+    atomic_write(
+        target, lambda tmp: Path(tmp).write_text(json.dumps(content, indent=1) + "\n")
+    )
+    print(f"wrote {target}: {len(data['cells'])} cells")
+    return 0
+
+
+def cmd_table(args: argparse.Namespace) -> int:
+    """Print the Markdown table of a ``floors.json``."""
+    print(format_table(load_results(Path(args.results))["cells"]))
+    return 0
+
+
+def normalise(task: str, setup: str, success: float) -> float:
+    """A learner's normalised score on ``task`` at ``setup`` (stored scores)."""
+    s = get_task(task).scores.get(setup)
+    if s is None:
+        raise ValueError(f"no stored floor/ceiling for {task} at {setup}")
+    return normalised_score(success, s.floor, s.ceiling)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m baselines.suite`` argument parser."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    f = sub.add_parser("floors", help="measure floors and ceilings")
+    f.add_argument("--task", default="all", help="task names, commas, or all")
+    f.add_argument("--setups", default="", help="setups, commas (default: the task's)")
+    f.add_argument("--episodes", type=int, default=30, help="episodes per cell")
+    f.add_argument("--seed", type=int, default=FIRST_SEED, help="first episode seed")
+    f.add_argument("--out", required=True, help="output folder (floors.json)")
+    f.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    f.set_defaults(func=cmd_floors)
+    t = sub.add_parser("table", help="print the table of a floors.json")
+    t.add_argument("--results", required=True, help="a floors.json")
+    t.set_defaults(func=cmd_table)
+    s = sub.add_parser("store", help="store floors and ceilings in the package")
+    s.add_argument("--results", required=True, help="a floors.json")
+    s.add_argument("--to", default=None, help="target (default: the package's)")
+    s.add_argument("--note", default="", help="provenance note stored with them")
+    s.set_defaults(func=cmd_store)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line (module doc)."""
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
