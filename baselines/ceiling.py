@@ -54,12 +54,19 @@ def nearest_actions(
 
 
 def run_seat_episode(
-    env: segswarm.SegregationEnv, seed: int, *, discrete: bool = False
+    env: segswarm.SegregationEnv,
+    seed: int,
+    *,
+    discrete: bool = False,
+    options: dict[str, Any] | None = None,
 ) -> EpisodeRecord:
-    """One episode of ``env`` (one learner) with the scripted policy in the seat."""
+    """One episode of ``env`` (one learner) with the scripted policy in the seat.
+
+    ``options`` are ``reset`` options (a constructed scene).
+    """
     if env.config.num_learners != 1:
         raise ValueError("the ceiling evaluator drives exactly one learner's seat")
-    env.reset(seed=seed)
+    env.reset(seed=seed, options=options)
     ep = env.episode
     ret, steps, seg = 0.0, 0, 0
     outcome = 0

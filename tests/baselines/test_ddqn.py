@@ -73,3 +73,44 @@ def test_same_seed_same_weights():
 def test_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):
         DDQNConfig(**bad)
+
+
+# -- the world: task and env overrides ---------------------------------------------
+
+
+def test_config_passes_task_and_env_to_the_env():
+    cfg = DDQNConfig(task="no-goal", env={"max_steps": 50}, sensing="global")
+    assert cfg.env_fields() == {
+        "task": "no-goal",
+        "sensing": "global",
+        "observation": "paper",
+        "max_steps": 50,
+    }
+    assert DDQNConfig().env_fields() == {"sensing": "local", "observation": "paper"}
+
+
+@pytest.mark.parametrize("bad", [{"task": "easy"}, {"env": {"n_group": 2}}])
+def test_config_rejects_a_bad_world(bad):
+    with pytest.raises((ValueError, TypeError)):
+        DDQNConfig(**bad)
+
+
+def test_env_option_takes_json():
+    import argparse
+
+    from baselines.common import add_dataclass_args, dataclass_from_args
+
+    parser = argparse.ArgumentParser()
+    add_dataclass_args(parser, DDQNConfig)
+    ns = parser.parse_args(["--task", "paper", "--env", '{"learner_avoidance": "none"}'])
+    cfg = dataclass_from_args(DDQNConfig, ns)
+    assert cfg.env == {"learner_avoidance": "none"} and cfg.task == "paper"
+    assert dataclass_from_args(DDQNConfig, parser.parse_args([])).env == {}
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--env", "[1, 2]"])
+
+
+def test_training_in_a_task_world_uses_its_action_set():
+    cfg = DDQNConfig(setup="5x1", task="no-goal", **{**TINY, "eval_episodes": 1})
+    ckpt = train(cfg)
+    assert ckpt["n_actions"] == 8 and ckpt["config"]["task"] == "no-goal"

@@ -142,3 +142,26 @@ def test_ray_path_writes_rows_and_ships_saved_learners(tmp_path, torchrl, fake_r
     assert relearn[0].preloaded is not None
     assert ckpt.stat().st_mtime_ns == mtime
     assert sorted(keys_in(db)) == sorted(expected_keys(TINY))
+
+
+def test_a_preset_world_reaches_training_and_every_test(tmp_path):
+    from baselines.paper_study import run_task
+
+    preset = dataclasses.replace(
+        TINY,
+        name="tiny-world",
+        task="no-goal",
+        env={"max_steps": 30},
+        heuristics=("follow",),
+        repetitions=1,
+    )
+    tasks = plan(preset, set(), tmp_path)
+    world = {"task": "no-goal", "env": {"max_steps": 30}}
+    learner = next(t for t in tasks if t.policy == "ddqn")
+    assert {k: learner.overrides[k] for k in world} == world
+    heuristic = next(t for t in tasks if t.policy == "follow")
+    assert heuristic.overrides == world
+    result = run_task(dataclasses.replace(heuristic, seeds=(0,) * len(heuristic.tests)))
+    # 30-step episodes: every one ends by step 30 (a timeout at the latest).
+    assert all(row["mean_steps"] <= 30 for row in result.rows)
+    assert PRESETS["tiny"].world() == {}

@@ -1,0 +1,78 @@
+"""The suite's floors and ceilings (baselines.suite) at a tiny size."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import pytest
+
+from baselines import suite
+from baselines.heuristics import HEURISTICS
+from segswarm.tasks import TASKS, Score
+
+# Short episodes on a small world: seconds, not minutes.
+TINY = dataclasses.replace(
+    TASKS["no-goal"],
+    name="tiny-no-goal",
+    fields={**TASKS["no-goal"].fields, "max_steps": 40},
+    setups=("3x2",),
+)
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return suite.measure_cell(TINY, "3x2", 3)
+
+
+def test_a_cell_pairs_every_applicable_heuristic_and_both_ceilings(cell):
+    # No goal action and no goal in the observation: "goal" cannot act.
+    assert set(cell["policies"]) == (set(HEURISTICS) - {"goal"}) | set(suite.CEILINGS)
+    for result in cell["policies"].values():
+        assert len(result["codes"]) == 3
+        assert sum(result["outcomes"].values()) == 3
+
+
+def test_score_is_the_best_heuristic_and_the_ceilings(cell):
+    s = suite.score(cell)
+    heur = {k: v["success"] for k, v in cell["policies"].items() if "ceiling" not in k}
+    assert s["floor"] == max(heur.values()) and s["heuristics"] == heur
+    assert s["ceiling"] == cell["policies"]["ceiling"]["success"]
+    Score(**s)  # the stored form loads as the tasks' Score
+
+
+def test_stored_scores_and_table(cell, tmp_path):
+    content = suite.stored_scores({"cells": [cell]}, "test")
+    assert content["meta"]["episodes"] == 3 and content["meta"]["note"] == "test"
+    assert set(content["tasks"]["tiny-no-goal"]) == {"3x2"}
+    table = suite.format_table([cell])
+    assert "tiny-no-goal" in table and "—" in table  # goal column empty
+
+
+def test_floors_command_resumes_and_store_writes_the_scores(tmp_path, monkeypatch):
+    monkeypatch.setitem(suite.TASKS, TINY.name, TINY)
+    args = ["floors", "--task", TINY.name, "--episodes", "2", "--out", str(tmp_path)]
+    assert suite.main(args) == 0
+    path = tmp_path / "floors.json"
+    first = json.loads(path.read_text())
+    assert suite.main(args) == 0  # nothing left to do
+    assert json.loads(path.read_text()) == first
+    target = tmp_path / "scores.json"
+    suite.main(["store", "--results", str(path), "--to", str(target)])
+    stored = json.loads(target.read_text())
+    assert Score(**stored["tasks"][TINY.name]["3x2"]).episodes == 2
+
+
+def test_normalise_uses_the_stored_scores():
+    measured = [t for t in TASKS.values() if t.scores]
+    if not measured:
+        pytest.skip("no stored scores")
+    task = measured[0]
+    setup, s = next(iter(task.scores.items()))
+    if s.ceiling - s.floor < 0.05:
+        assert math.isnan(suite.normalise(task.name, setup, 1.0))
+    else:
+        assert suite.normalise(task.name, setup, s.ceiling) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="no stored"):
+        suite.normalise(task.name, "99x9", 0.5)
