@@ -186,11 +186,6 @@ def field_(default: Any, help: str) -> Any:
     return dataclasses.field(default=default, metadata={"help": help})
 
 
-def field_env(help: str) -> Any:
-    """A dataclass field holding env config fields (``--option`` takes JSON)."""
-    return dataclasses.field(default_factory=dict, metadata={"help": help})
-
-
 def parse_json_object(text: str) -> dict[str, Any]:
     """A JSON object from the command line (``'{"learner_avoidance": "none"}'``)."""
     try:
@@ -240,7 +235,10 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type) -> None:
     for f in dataclasses.fields(cls):
         kind = hints[f.name]
         default = f.default
-        if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
+        if (
+            default is dataclasses.MISSING
+            and f.default_factory is not dataclasses.MISSING
+        ):
             default = f.default_factory()
         conv: Callable[[str], Any]
         if kind is bool:

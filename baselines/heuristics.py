@@ -226,7 +226,9 @@ class KeeperPolicy(FollowGroupPolicy):
 HEURISTICS = ("random", "goal", "follow", "follow-goal", "keeper")
 
 
-def applicable(name: str, action_set: str = "sectors+goal", observation: str = "paper") -> bool:
+def applicable(
+    name: str, action_set: str = "sectors+goal", observation: str = "paper"
+) -> bool:
     """Whether heuristic ``name`` can act under this action set and observation."""
     if name not in HEURISTICS:
         raise ValueError(f"unknown heuristic {name!r}: choose from {HEURISTICS}")

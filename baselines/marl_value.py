@@ -47,7 +47,6 @@ from baselines.common import (
     add_dataclass_args,
     dataclass_from_args,
     field_,
-    field_env,
     outcome_rates,
     seed_everything,
     world_fields,
@@ -74,8 +73,9 @@ class MARLValueConfig:
     algo: str = field_("iql", "iql, vdn or qmix")
     team: str = field_("5x2/k2/one-per-group", "SETUP/kLEARNERS/PLACEMENT")
     task: str = field_("", "task of segswarm.tasks ('': the default world)")
-    env: dict[str, Any] = field_env(
-        "more env config fields as JSON, over the task's, sensing and observation"
+    env: dict[str, Any] = dataclasses.field(
+        default_factory=dict,
+        metadata={"help": "more env config fields (JSON), over task and options"},
     )
     sensing: str = field_("local", "sensing while training: local or global")
     observation: str = field_("paper", "observation: paper or paper+goal")

@@ -152,7 +152,12 @@ def load_results(path: Path) -> dict[str, Any]:
 
 
 def _write(path: Path, data: dict[str, Any]) -> None:
-    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=1)))
+    text = json.dumps(data, indent=1) + "\n"
+
+    def write(tmp: str) -> None:
+        Path(tmp).write_text(text)
+
+    atomic_write(path, write)
 
 
 def _cells(tasks: Sequence[str], setups: Sequence[str] | None) -> list[tuple[str, str]]:
@@ -259,10 +264,7 @@ def cmd_store(args: argparse.Namespace) -> int:
 
     data = load_results(Path(args.results))
     target = Path(args.to or Path(segswarm.__file__).parent / SCORES_FILE)
-    content = stored_scores(data, args.note)
-    atomic_write(
-        target, lambda tmp: Path(tmp).write_text(json.dumps(content, indent=1) + "\n")
-    )
+    _write(target, stored_scores(data, args.note))
     print(f"wrote {target}: {len(data['cells'])} cells")
     return 0
 

@@ -23,11 +23,11 @@ register_envs()
 __all__ = [
     "ENV_ID",
     "OUTCOMES",
+    "TASKS",
     "Outcome",
     "SegregationConfig",
     "SegregationEnv",
     "SegregationGymEnv",
-    "TASKS",
     "Task",
     "__version__",
     "env",

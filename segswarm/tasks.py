@@ -112,7 +112,9 @@ class Task:
         """The registered id, ``segswarm/Segregation-<title>-v0``."""
         return f"segswarm/Segregation-{self.title}-v0"
 
-    def env_fields(self, split: str = "train", setup: str | None = None) -> dict[str, Any]:
+    def env_fields(
+        self, split: str = "train", setup: str | None = None
+    ) -> dict[str, Any]:
         """The config fields of ``split`` at ``setup`` (default: the first setup)."""
         if split not in SPLITS:
             raise ValueError(f"split must be one of {SPLITS}: got {split!r}")
@@ -349,9 +351,7 @@ def get_task(name: str) -> Task:
     return TASKS[name]
 
 
-def task_config(
-    name: str, split: str = "train", **overrides: Any
-) -> SegregationConfig:
+def task_config(name: str, split: str = "train", **overrides: Any) -> SegregationConfig:
     """The config of task ``name`` (its first setup), with ``overrides``."""
     return get_task(name).config(split, **overrides)
 

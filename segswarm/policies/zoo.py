@@ -15,7 +15,7 @@ parameters can still be changed through ``policy_params``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from segswarm.policies.base import PolicyConfig
 from segswarm.policies.florca import FLOrcaConfig, FLOrcaPolicy
@@ -134,7 +134,7 @@ class GoalOrcaFlockPolicy(GoalOrcaPolicy):
 
 
 #: Zoo member classes, by registered name (the default ``fl-orca`` is one too).
-MEMBERS: tuple[type, ...] = (
+MEMBERS: tuple[Any, ...] = (
     FLOrcaPaperPolicy,
     FLOrcaTightPolicy,
     FLOrcaSlowPolicy,

@@ -102,7 +102,9 @@ def test_env_option_takes_json():
 
     parser = argparse.ArgumentParser()
     add_dataclass_args(parser, DDQNConfig)
-    ns = parser.parse_args(["--task", "paper", "--env", '{"learner_avoidance": "none"}'])
+    ns = parser.parse_args(
+        ["--task", "paper", "--env", '{"learner_avoidance": "none"}']
+    )
     cfg = dataclass_from_args(DDQNConfig, ns)
     assert cfg.env == {"learner_avoidance": "none"} and cfg.task == "paper"
     assert dataclass_from_args(DDQNConfig, parser.parse_args([])).env == {}

@@ -1,4 +1,4 @@
-"""The teammate zoo: registered, deterministic, drawn per episode; the potential field."""
+"""The teammate zoo: registered, deterministic, drawn per episode; potentials."""
 
 from __future__ import annotations
 
