@@ -130,10 +130,12 @@ def score(cell: dict[str, Any]) -> dict[str, Any]:
     """A cell's floor (best heuristic), ceilings and every heuristic's success."""
     pol = cell["policies"]
     heur = {k: v["success"] for k, v in pol.items() if k not in CEILINGS}
-    best = max(heur, key=lambda k: heur[k]) if heur else ""
+    floor = max(heur.values()) if heur else float("nan")
+    best = [k for k, v in heur.items() if v == floor]
     return {
-        "floor": heur.get(best, float("nan")),
-        "floor_policy": best,
+        "floor": floor,
+        # Every heuristic that reaches the floor ("all" when they tie).
+        "floor_policy": "all" if len(best) == len(heur) > 1 else "+".join(best),
         "ceiling": pol.get("ceiling", {}).get("success", float("nan")),
         "ceiling_discrete": pol.get("ceiling_discrete", {}).get(
             "success", float("nan")
@@ -235,6 +237,39 @@ def format_table(cells: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def format_outcomes(cells: Sequence[dict[str, Any]]) -> str:
+    """Markdown: how the floor heuristic's and the ceiling's episodes ended."""
+    order = {name: i for i, name in enumerate(TASKS)}
+    labels = ("success", "collision", "lost", "captured", "timeout")
+    head = ["task", "setup", "policy", *labels]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for cell in sorted(
+        cells,
+        key=lambda c: (
+            order.get(c["task"], len(order)),
+            *parse_setup(c["setup"])[::-1],
+        ),
+    ):
+        s = score(cell)
+        heur = {k: v for k, v in s["heuristics"].items() if v == s["floor"]}
+        names = [*list(heur)[:1], *CEILINGS]
+        for name in names:
+            counts = cell["policies"][name]["outcomes"]
+            lines.append(
+                "| "
+                + " | ".join(
+                    [
+                        cell["task"],
+                        cell["setup"],
+                        name,
+                        *(str(counts[k]) for k in labels),
+                    ]
+                )
+                + " |"
+            )
+    return "\n".join(lines)
+
+
 def stored_scores(data: dict[str, Any], note: str) -> dict[str, Any]:
     """The package's ``task_scores.json`` content from a ``floors.json``."""
     import segswarm
@@ -270,8 +305,12 @@ def cmd_store(args: argparse.Namespace) -> int:
 
 
 def cmd_table(args: argparse.Namespace) -> int:
-    """Print the Markdown table of a ``floors.json``."""
-    print(format_table(load_results(Path(args.results))["cells"]))
+    """Print the Markdown table of a ``floors.json`` (and how episodes ended)."""
+    cells = load_results(Path(args.results))["cells"]
+    print(format_table(cells))
+    if args.outcomes:
+        print()
+        print(format_outcomes(cells))
     return 0
 
 
@@ -297,6 +336,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.set_defaults(func=cmd_floors)
     t = sub.add_parser("table", help="print the table of a floors.json")
     t.add_argument("--results", required=True, help="a floors.json")
+    t.add_argument(
+        "--outcomes", action="store_true", help="also how the episodes ended"
+    )
     t.set_defaults(func=cmd_table)
     s = sub.add_parser("store", help="store floors and ceilings in the package")
     s.add_argument("--results", required=True, help="a floors.json")

@@ -4,12 +4,12 @@
 | | |
 | --- | --- |
 | Import | `import segswarm; env = segswarm.parallel_env()` |
-| Registered id | `segswarm/Segregation-v0` (PettingZoo parallel registry and Gymnasium) |
+| Registered id | `segswarm/Segregation-v0` (PettingZoo parallel registry and Gymnasium); one per task: `segswarm/Segregation-<Task>-v0` |
 | Actions | Discrete |
 | Parallel API | Yes (native ParallelEnv; AEC via `segswarm.env()` = `parallel_to_aec`) |
 | Agents | `agents = ['learner_0', ..., 'learner_{k-1}']`, k = `n_learners` (default 1) |
 | Action shape | `()` |
-| Action values | `Discrete(q + 1)`: 0..q-1 sector directions, q = straight to the goal |
+| Action values | `Discrete(q + 1)`: 0..q-1 sector directions, q = straight to the goal (`action_set`: `Discrete(q)` without it, or q = stay) |
 | Observation shape | `(2q,)` (`"paper"`), `(2q + 3,)` (`"paper+goal"`); q = `n_sectors` = 8 |
 | Observation values | sector counts in [-(n-1), n-1]; goal unit vector in [-1, 1]; distance >= 0 |
 | State shape | `(n, 4 + n_groups)`: x, y, vx, vy, one-hot group, per robot |
@@ -39,6 +39,20 @@ the unit vector to the goal and the distance to it.
 Action `a < q` sets the learner's velocity to `w·(cos α_a, sin α_a)` with
 α_a = π/q + a·2π/q − π (the centre of sector a, paper eq. 3); action `q` moves
 straight to the goal at speed w. Velocities are commanded; pymunk resolves contacts.
+The paper lists q + 1 actions but its eq. 3 gives only q directions: the goal
+action is segswarm's reading of the extra one. `action_set="sectors"` keeps
+eq. 3 alone (`Discrete(q)`), `"sectors+stay"` makes action `q` stand still.
+
+### How the swarm treats the learner
+
+By default the scripted robots take all of the ORCA avoidance towards a
+learner (`learner_avoidance="full"`; `"reciprocal"`: half, `"none"`: they
+leave it out of ORCA), count it in their group-mates' neighbour terms but not
+in the group's shared quantities (`learner_in_group="local"`; `"full"`,
+`"none"`), and other groups count it as a robot of its group
+(`learner_in_others="member"`; `"none"`). The named tasks of
+`segswarm.tasks` fix these switches, the action set and the teammates
+(`teammates`: a scripted policy drawn per episode); see the docs' task suite.
 
 ### Rewards
 
@@ -80,10 +94,14 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 `sensing="local"`, `observation="paper"`, `scripted_policy="fl-orca"`, ...).
 `reset(seed=None, options=None)` options: `positions` (n×2), `groups` (n),
 `goals` (n_groups×2), `learner_robots` (k robot indices, in agent order).
+`task="NAME"` starts from a task's config (the fields then override it) and
+`split="test"` gives its scoring world; `segswarm.make_task(NAME)` is the same.
 
 ### Version History
 
-* v0: initial release.
+* v0: initial release. The fields added since (`learner_avoidance`,
+  `learner_in_group`, `learner_in_others`, `action_set`, `teammates`) default
+  to v0's behaviour, which the recorded golden trajectories pin.
 """
 
 from __future__ import annotations

@@ -56,7 +56,8 @@ class Score:
 
     Attributes:
         floor: Success rate of the best heuristic of the floor family.
-        floor_policy: Which heuristic that was.
+        floor_policy: Which heuristics reach it (``+``-joined; ``all`` if
+            every one does).
         ceiling: Success rate of the scripted policy in the learner's seat.
         ceiling_discrete: The same, snapped to the task's actions.
         episodes: Episodes per measurement.
@@ -182,30 +183,9 @@ _DEFINITIONS: tuple[Task, ...] = (
         train_frames=60_000,
     ),
     Task(
-        name="paper",
-        title="Paper",
-        rung=2,
-        summary="The paper's FL-ORCA rules, read literally.",
-        tests=(
-            "The swarm of 'Stand by me' as segswarm reads it: FL-ORCA's "
-            "paper rules (every robot decides from what is ahead of it; groups "
-            "stretch and interleave at the centre), scripted robots avoiding "
-            "the learner as an obstacle, the goal action available. Going "
-            "straight to the goal works on small setups, and every heuristic "
-            "gets caught at the crossing of many groups."
-        ),
-        cite_for=(
-            "Comparisons with the paper (Fixed and Extrapolation on the paper "
-            "grid): the closest reading of its setting."
-        ),
-        fields=_PAPER,
-        setups=("5x2", "10x3", "10x8"),
-        train_frames=200_000,
-    ),
-    Task(
         name="reciprocal",
         title="Reciprocal",
-        rung=3,
+        rung=2,
         summary="Scripted robots share collision avoidance with the learner.",
         tests=(
             "The default swarm, but scripted robots take half of the ORCA "
@@ -221,9 +201,53 @@ _DEFINITIONS: tuple[Task, ...] = (
         train_frames=200_000,
     ),
     Task(
+        name="ad-hoc",
+        title="AdHoc",
+        rung=3,
+        summary="Trained among some teammate behaviours, scored among others.",
+        tests=(
+            "Reciprocal avoidance; each episode's scripted robots run a "
+            "behaviour drawn from the teammate zoo: training among "
+            "segswarm.policies.zoo.TRAIN, scoring among the held-out "
+            "segswarm.policies.zoo.TEST (the paper's rules, a differential-"
+            "potential swarm, FL-ORCA variants never seen in training)."
+        ),
+        cite_for=(
+            "Ad-hoc teamwork proper: generalisation to unseen teammates (train "
+            "with split='train', report split='test')."
+        ),
+        fields={"learner_avoidance": "reciprocal", "teammates": zoo.TRAIN},
+        test_fields={"teammates": zoo.TEST},
+        setups=("5x2", "10x3", "10x8"),
+        train_frames=300_000,
+    ),
+    Task(
+        name="paper",
+        title="Paper",
+        rung=4,
+        summary="The paper's FL-ORCA rules, read literally.",
+        tests=(
+            "The swarm of 'Stand by me' as segswarm reads it: FL-ORCA's "
+            "paper rules (every robot decides from what is ahead of it; groups "
+            "stretch and interleave at the centre), scripted robots avoiding "
+            "the learner as an obstacle, the goal action available. Going "
+            "straight to the goal works on small setups; beyond them the "
+            "heuristics mostly end in collisions (the paper's groups bunch "
+            "and slow down where they cross, a learner always moves at full "
+            "speed)."
+        ),
+        cite_for=(
+            "Comparisons with the paper (Fixed and Extrapolation on the paper "
+            "grid): the closest reading of its setting."
+        ),
+        fields=_PAPER,
+        setups=("5x2", "10x3", "10x8"),
+        train_frames=200_000,
+    ),
+    Task(
         name="no-goal",
         title="NoGoal",
-        rung=4,
+        rung=5,
         summary="The paper's rules and only the q directions of its eq. 3.",
         tests=(
             "The paper task without the goal action: the q sector directions "
@@ -244,7 +268,7 @@ _DEFINITIONS: tuple[Task, ...] = (
     Task(
         name="unassisted",
         title="Unassisted",
-        rung=5,
+        rung=6,
         summary="The swarm ignores the learner: only physics stops it.",
         tests=(
             "Scripted robots leave the learner out of ORCA and out of every "
@@ -268,7 +292,7 @@ _DEFINITIONS: tuple[Task, ...] = (
     Task(
         name="crowded",
         title="Crowded",
-        rung=6,
+        rung=7,
         summary="200 robots, the paper's rules: 8 groups of 25.",
         tests=(
             "The paper task at the largest setup of the paper's grid, where "
@@ -283,27 +307,6 @@ _DEFINITIONS: tuple[Task, ...] = (
         ),
         fields=_PAPER,
         setups=("25x8",),
-        train_frames=300_000,
-    ),
-    Task(
-        name="ad-hoc",
-        title="AdHoc",
-        rung=7,
-        summary="Trained among some teammate behaviours, scored among others.",
-        tests=(
-            "Reciprocal avoidance; each episode's scripted robots run a "
-            "behaviour drawn from the teammate zoo: training among "
-            "segswarm.policies.zoo.TRAIN, scoring among the held-out "
-            "segswarm.policies.zoo.TEST (the paper's rules, a differential-"
-            "potential swarm, FL-ORCA variants never seen in training)."
-        ),
-        cite_for=(
-            "Ad-hoc teamwork proper: generalisation to unseen teammates (train "
-            "with split='train', report split='test')."
-        ),
-        fields={"learner_avoidance": "reciprocal", "teammates": zoo.TRAIN},
-        test_fields={"teammates": zoo.TEST},
-        setups=("5x2", "10x3", "10x8"),
         train_frames=300_000,
     ),
 )

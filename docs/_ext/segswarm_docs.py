@@ -13,6 +13,8 @@ error under ``-W``). Kinds:
 * ``fields CLASS``: a table of every field of a dataclass (name, type, default)
   with its description from the class's google-style ``Attributes:`` section.
 * ``cli``: ``segswarm --help`` and every subcommand's ``--help``, from the parser.
+* ``tasks``: the task suite of :mod:`segswarm.tasks`: the ladder (one row per
+  task with its floors and ceilings) and every task's card.
 * ``ifexists PAGE``: ``PAGE`` (a line for a toctree) if ``PAGE.md`` exists, else
   nothing: for pages other people write, that may not exist yet.
 * ``glob PATTERN``: every page matching ``PATTERN.md``, one a line (sorted), for a
@@ -140,6 +142,69 @@ def cli_help() -> str:
     )
 
 
+def _value(v: Any) -> str:
+    return f"{v:.2f}" if isinstance(v, float) else str(v)
+
+
+def tasks_markdown() -> str:
+    """The ladder table and one card per task, from ``segswarm.tasks.TASKS``."""
+    from segswarm.tasks import TASKS
+
+    def cells(task: Any, attr: str) -> str:
+        return " / ".join(
+            _value(getattr(task.scores[s], attr)) if s in task.scores else "—"
+            for s in task.setups
+        )
+
+    out = [
+        "| rung | task | id | setups | floor | ceiling | summary |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for t in TASKS.values():
+        out.append(
+            f"| {t.rung} | [`{t.name}`](#task-{t.name}) | `{t.id}` | "
+            f"{' / '.join(t.setups)} | {cells(t, 'floor')} | "
+            f"{cells(t, 'ceiling')} | {_cell(t.summary)} |"
+        )
+    out.append("")
+    for t in TASKS.values():
+        fields = ", ".join(f"`{k}={v!r}`" for k, v in t.fields.items()) or "none"
+        out += [
+            f"(task-{t.name})=",
+            f"### `{t.name}`: {t.summary}",
+            "",
+            f"`segswarm.make_task({t.name!r})`, id `{t.id}`, rung {t.rung}.",
+            "",
+            f"- **Tests:** {t.tests}",
+            f"- **Cite it for:** {t.cite_for}",
+            f"- **Fields:** {_cell(fields)}",
+        ]
+        if t.test_fields:
+            test = ", ".join(f"`{k}={v!r}`" for k, v in t.test_fields.items())
+            out.append(f"- **Scoring split** (`split='test'`): {_cell(test)}")
+        out.append(
+            f"- **Setups** (robots per group x groups): {', '.join(t.setups)}; "
+            f"training budget {t.train_frames:,} frames."
+        )
+        if t.scores:
+            out += [
+                "",
+                "| setup | floor (best heuristic) | ceiling | ceiling, snapped "
+                "to actions | every heuristic |",
+                "| --- | --- | --- | --- | --- |",
+            ]
+            for setup in t.setups:
+                sc = t.scores[setup]
+                heur = ", ".join(f"{k} {v:.2f}" for k, v in sc.heuristics.items())
+                out.append(
+                    f"| {setup} | {sc.floor:.2f} ({sc.floor_policy}) | "
+                    f"{sc.ceiling:.2f} | {sc.ceiling_discrete:.2f} | {heur} |"
+                )
+            out += ["", f"Measured: {t.measured}"]
+        out.append("")
+    return "\n".join(out) + "\n"
+
+
 def expand(kind: str, arg: str, docname: str) -> str:
     """The Markdown one marker stands for (a warning and '' if it is unknown)."""
     if kind == "docstring":
@@ -156,6 +221,8 @@ def expand(kind: str, arg: str, docname: str) -> str:
         return table
     if kind == "cli":
         return cli_help()
+    if kind == "tasks":
+        return tasks_markdown()
     if kind == "ifexists":
         return arg if (DOCS / f"{arg}.md").is_file() else ""
     if kind == "glob":

@@ -35,7 +35,8 @@ angle(u_j, ĝ) < θ):
 ``variant="segswarm"`` (default): groups that steer as one body and pass each
 other on the right. With G_k the centroid of group k's scripted robots
 (group-level information, a deliberate choice: a group's scripted robots share
-their centroid, mean repulsion and one "veer" decision; learners take no part),
+their centroid, mean repulsion and one "veer" decision; learners take no part
+unless ``learner_in_group="full"``, the view's ``group_member``),
 ĥ_k the unit vector from G_k to the goal and e_ij = u_j / ‖u_j‖:
 
 * group cohesion g = clip(o_i / ``cohesion_scale``, ``cohesion_max``), where
