@@ -16,9 +16,13 @@ ext = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(ext)
 
 from segswarm.config import SegregationConfig  # noqa: E402
-from segswarm.policies import FLOrcaConfig, GoalOrcaConfig  # noqa: E402
+from segswarm.policies import (  # noqa: E402
+    FLOrcaConfig,
+    GoalOrcaConfig,
+    PotentialConfig,
+)
 
-CONFIGS = [SegregationConfig, FLOrcaConfig, GoalOrcaConfig]
+CONFIGS = [SegregationConfig, FLOrcaConfig, GoalOrcaConfig, PotentialConfig]
 
 
 @pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)
@@ -104,3 +108,17 @@ def test_named_results_become_a_list():
     norm = ["the norm |u_j| of u_j"]
     ext.plain_text_docstring(norm)
     assert norm == [r"the norm \|u_j\| of u_j"]
+
+
+def test_tasks_markdown_has_the_ladder_and_a_card_per_task():
+    from segswarm.tasks import TASKS
+
+    text = ext.tasks_markdown()
+    for task in TASKS.values():
+        assert f"`{task.id}`" in text and f"(task-{task.name})=" in text
+    rows = [
+        line for line in text.splitlines() if line.startswith("| ") and "[`" in line
+    ]
+    assert [r.split("|")[1].strip() for r in rows] == [
+        str(t.rung) for t in TASKS.values()
+    ]

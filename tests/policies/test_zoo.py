@@ -130,3 +130,15 @@ def test_potential_repels_other_groups_turned_to_the_right():
     np.testing.assert_allclose(out[0], [math.cos(a), math.sin(a)], atol=1e-12)
     # Robot 1, facing -x, is pushed to its own right too (+y).
     assert out[1, 1] > 0
+
+
+def test_an_env_with_teammates_pickles_with_its_draw_state():
+    import pickle
+
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=3, teammates=zoo.TEST)
+    env.reset(seed=2)
+    twin = pickle.loads(pickle.dumps(env))
+    env.reset()
+    twin.reset()
+    assert env.teammate == twin.teammate
+    assert np.array_equal(env.positions, twin.positions)
