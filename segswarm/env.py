@@ -4,12 +4,12 @@
 | | |
 | --- | --- |
 | Import | `import segswarm; env = segswarm.parallel_env()` |
-| Registered id | `segswarm/Segregation-v0` (PettingZoo parallel registry and Gymnasium) |
+| Registered id | `segswarm/Segregation-v0` (PettingZoo parallel registry and Gymnasium); one per task: `segswarm/Segregation-<Task>-v0` |
 | Actions | Discrete |
 | Parallel API | Yes (native ParallelEnv; AEC via `segswarm.env()` = `parallel_to_aec`) |
 | Agents | `agents = ['learner_0', ..., 'learner_{k-1}']`, k = `n_learners` (default 1) |
 | Action shape | `()` |
-| Action values | `Discrete(q + 1)`: 0..q-1 sector directions, q = straight to the goal |
+| Action values | `Discrete(q + 1)`: 0..q-1 sector directions, q = straight to the goal (`action_set`: `Discrete(q)` without it, or q = stay) |
 | Observation shape | `(2q,)` (`"paper"`), `(2q + 3,)` (`"paper+goal"`); q = `n_sectors` = 8 |
 | Observation values | sector counts in [-(n-1), n-1]; goal unit vector in [-1, 1]; distance >= 0 |
 | State shape | `(n, 4 + n_groups)`: x, y, vx, vy, one-hot group, per robot |
@@ -39,6 +39,20 @@ the unit vector to the goal and the distance to it.
 Action `a < q` sets the learner's velocity to `w·(cos α_a, sin α_a)` with
 α_a = π/q + a·2π/q − π (the centre of sector a, paper eq. 3); action `q` moves
 straight to the goal at speed w. Velocities are commanded; pymunk resolves contacts.
+The paper lists q + 1 actions but its eq. 3 gives only q directions: the goal
+action is segswarm's reading of the extra one. `action_set="sectors"` keeps
+eq. 3 alone (`Discrete(q)`), `"sectors+stay"` makes action `q` stand still.
+
+### How the swarm treats the learner
+
+By default the scripted robots take all of the ORCA avoidance towards a
+learner (`learner_avoidance="full"`; `"reciprocal"`: half, `"none"`: they
+leave it out of ORCA), count it in their group-mates' neighbour terms but not
+in the group's shared quantities (`learner_in_group="local"`; `"full"`,
+`"none"`), and other groups count it as a robot of its group
+(`learner_in_others="member"`; `"none"`). The named tasks of
+`segswarm.tasks` fix these switches, the action set and the teammates
+(`teammates`: a scripted policy drawn per episode); see the docs' task suite.
 
 ### Rewards
 
@@ -80,10 +94,14 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 `sensing="local"`, `observation="paper"`, `scripted_policy="fl-orca"`, ...).
 `reset(seed=None, options=None)` options: `positions` (n×2), `groups` (n),
 `goals` (n_groups×2), `learner_robots` (k robot indices, in agent order).
+`task="NAME"` starts from a task's config (the fields then override it) and
+`split="test"` gives its scoring world; `segswarm.make_task(NAME)` is the same.
 
 ### Version History
 
-* v0: initial release.
+* v0: initial release. The fields added since (`learner_avoidance`,
+  `learner_in_group`, `learner_in_others`, `action_set`, `teammates`) default
+  to v0's behaviour, which the recorded golden trajectories pin.
 """
 
 from __future__ import annotations
@@ -105,6 +123,7 @@ from segswarm.policies import make_policy
 from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.outcomes import OUTCOMES, Outcome
 from segswarm.sim.world import World
+from segswarm.tasks import task_config
 
 # Bare names kept for code that imported them from here; use Outcome.
 RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = tuple(Outcome)
@@ -138,8 +157,16 @@ class SegregationEnv(ParallelEnv):
         config: SegregationConfig | None = None,
         *,
         render_mode: str | None = None,
+        task: str | None = None,
+        split: str = "train",
         **overrides: Any,
     ) -> None:
+        if task is not None:
+            if config is not None:
+                raise TypeError("pass a config or a task, not both")
+            config = task_config(task, split)
+        elif split != "train":
+            raise ValueError(f"split={split!r} needs a task: pass task=NAME too")
         self.config = SegregationConfig.resolve(config, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -167,9 +194,13 @@ class SegregationEnv(ParallelEnv):
         s_high = np.full((n, 4 + cfg.n_groups), np.inf, dtype=np.float32)
         s_low[:, 4:], s_high[:, 4:] = 0.0, 1.0
         self.state_space = gymnasium.spaces.Box(s_low, s_high, dtype=np.float32)
-        self._episode = Episode(
-            cfg, make_policy(cfg.scripted_policy, cfg.policy_config())
+        # One policy, or the teammates an episode's scripted policy is drawn from.
+        self._teammates = (
+            [make_policy(name) for name in cfg.teammates]
+            if cfg.teammates
+            else [make_policy(cfg.scripted_policy, cfg.policy_config())]
         )
+        self._episode = Episode(cfg, self._teammates[0])
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
         self._renderer: Any = None
@@ -217,6 +248,9 @@ class SegregationEnv(ParallelEnv):
         )
         # A bad option raises before anything changes (rng rolled back).
         scene, learners = initial_scene(self.config, rng, options)
+        if len(self._teammates) > 1:
+            pick = int(rng.integers(len(self._teammates)))
+            self._episode.policy = self._teammates[pick]
         self._np_random, self._np_random_seed = rng, used
         self._episode.start(scene, learners, rng)
         self._frozen = {}
@@ -349,6 +383,11 @@ class SegregationEnv(ParallelEnv):
         return bool(self._episode.over)
 
     @property
+    def teammate(self) -> str:
+        """The name of the scripted policy this episode's scripted robots run."""
+        return str(self._episode.policy.name)
+
+    @property
     def live_agents(self) -> list[str]:
         """Learners still acting (``agents`` minus the frozen ones in "stay" mode)."""
         return [self.possible_agents[i] for i in np.flatnonzero(self._episode.active)]
@@ -442,8 +481,20 @@ def parallel_env(
     render_mode: str | None = None,
     **fields: Any,
 ) -> SegregationEnv:
-    """The native ParallelEnv (``**fields``: any :class:`SegregationConfig` field)."""
+    """The native ParallelEnv.
+
+    ``**fields``: any :class:`SegregationConfig` field, and ``task=NAME`` (a
+    task of :mod:`segswarm.tasks`, whose config the fields then override) with
+    its ``split`` (``"train"`` or ``"test"``).
+    """
     return SegregationEnv(config, render_mode=render_mode, **fields)
+
+
+def make_task(
+    name: str, *, split: str = "train", render_mode: str | None = None, **fields: Any
+) -> SegregationEnv:
+    """The ParallelEnv of task ``name`` (:mod:`segswarm.tasks`), ``fields`` on top."""
+    return SegregationEnv(render_mode=render_mode, task=name, split=split, **fields)
 
 
 def env(
@@ -473,5 +524,6 @@ __all__ = [
     "STAGES",
     "SegregationEnv",
     "env",
+    "make_task",
     "parallel_env",
 ]
