@@ -2,10 +2,15 @@
 
 Each check raises :class:`TypeError` for a wrong type (a bool is never an int)
 and :class:`ValueError`, naming the field and its valid range, for a bad value;
-:func:`reject_unknown` names the nearest valid key of a misspelt one.
+:func:`reject_unknown` names the nearest valid key of a misspelt one. numpy
+integer and floating scalars pass where a Python int or float does (never
+``np.bool_``), and the checks return plain Python values, which is what the
+configs store.
 
 >>> check_int("n_groups", 3, 1, 64)
 3
+>>> check_float("speed", np.float32(0.5), 0.0, 1e3)
+0.5
 >>> check_float("speed", 0.0, 0.0, 1e3)
 Traceback (most recent call last):
 ...
@@ -23,13 +28,30 @@ from typing import Any
 import numpy as np
 
 
+def shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for error messages."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def check_type(name: str, value: Any, kinds: tuple[type, ...], label: str) -> None:
-    """Raise a TypeError unless ``value`` is one of ``kinds`` (``label`` names them)."""
+    """Raise a TypeError unless ``value`` is one of ``kinds`` (``label`` names them).
+
+    ``int`` in ``kinds`` also admits numpy integers, ``float`` numpy floating
+    scalars; a bool (Python or numpy) passes only if ``bool`` is in ``kinds``.
+    """
     # bool is an int subclass: `n_groups=True` is a mistake, not 1.
-    if isinstance(value, bool) and bool not in kinds:
-        raise TypeError(f"{name} must be {label}: got bool {value!r}")
-    if not isinstance(value, kinds):
-        raise TypeError(f"{name} must be {label}: got {type(value).__name__} {value!r}")
+    if isinstance(value, (bool, np.bool_)) and bool not in kinds:
+        raise TypeError(f"{name} must be {label}: got bool {shown(value)}")
+    extra: tuple[type, ...] = ()
+    if int in kinds:
+        extra += (np.integer,)
+    if float in kinds:
+        extra += (np.floating,)
+    if not isinstance(value, kinds + extra):
+        raise TypeError(
+            f"{name} must be {label}: got {type(value).__name__} {shown(value)}"
+        )
 
 
 def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
@@ -37,7 +59,7 @@ def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
     check_type(name, value, (int,), "an int")
     if value < low or (high is not None and value > high):
         rng = f"[{low}, {high}]" if high is not None else f">= {low}"
-        raise ValueError(f"{name} must be {rng}: got {value}")
+        raise ValueError(f"{name} must be {rng}: got {shown(int(value))}")
     return int(value)
 
 
@@ -52,7 +74,10 @@ def check_float(
 ) -> float:
     """Validate a finite real field in the given interval and return it as float."""
     check_type(name, value, (int, float), "a real number")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond float's range: out of any interval
+        v = math.inf
     lo_bad = low is not None and (v <= low if low_open else v < low)
     hi_bad = high is not None and (v >= high if high_open else v > high)
     if not math.isfinite(v) or lo_bad or hi_bad:
@@ -60,7 +85,7 @@ def check_float(
         hi = "inf" if high is None else f"{high:g}"
         lb = "(" if low_open or low is None else "["
         hb = ")" if high_open or high is None else "]"
-        raise ValueError(f"{name} must be in {lb}{lo}, {hi}{hb}: got {value!r}")
+        raise ValueError(f"{name} must be in {lb}{lo}, {hi}{hb}: got {shown(value)}")
     return v
 
 
@@ -68,16 +93,25 @@ def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
     """Validate a string field against its allowed values."""
     check_type(name, value, (str,), "a str")
     if value not in choices:
-        raise ValueError(f"{name} must be one of {choices}: got {value!r}")
+        raise ValueError(f"{name} must be one of {choices}: got {shown(value)}")
     return str(value)
 
 
-def check_seed(seed: Any) -> int | None:
-    """Validate a ``reset`` seed: a non-negative int (numpy ints too) or None."""
+def check_seed(seed: Any, name: str = "seed") -> int | None:
+    """Validate a ``reset`` seed: a non-negative int (numpy ints too) or None.
+
+    Always a ValueError, a wrong type included: callers have long matched it.
+    """
     if seed is None:
         return None
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative int or None: got {seed!r}")
+    if (
+        isinstance(seed, (bool, np.bool_))
+        or not isinstance(seed, (int, np.integer))
+        or seed < 0
+    ):
+        raise ValueError(
+            f"{name} must be a non-negative int or None: got {shown(seed)}"
+        )
     return int(seed)
 
 
@@ -101,4 +135,5 @@ __all__ = [
     "check_seed",
     "check_type",
     "reject_unknown",
+    "shown",
 ]

@@ -25,6 +25,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+import numpy as np
+
 from segswarm._validate import (
     check_choice,
     check_float,
@@ -118,47 +120,44 @@ class SegregationConfig:
     policy_params: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        """Validate every field; raise naming the field and its valid range."""
-        check_int("n_groups", self.n_groups, 1, 64)
-        check_int("robots_per_group", self.robots_per_group, 2, 100_000)
-        n = self.n_groups * self.robots_per_group
-        if self.n_learners != "all":
-            if isinstance(self.n_learners, str):
-                raise ValueError(
-                    f"n_learners must be an int in [0, {n}] or 'all': "
-                    f"got {self.n_learners!r}"
-                )
-            check_int("n_learners", self.n_learners, 0, n)
+        """Validate every field; raise naming the field and its valid range.
+
+        numpy integer and floating scalars are accepted where an int or a float
+        is, and every field is stored as a plain Python value (so equality,
+        hashing, ``repr`` and JSON do not depend on how a value was spelt).
+        """
+
+        def put(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        put("n_groups", check_int("n_groups", self.n_groups, 1, 64))
+        put(
+            "robots_per_group",
+            check_int("robots_per_group", self.robots_per_group, 2, 100_000),
+        )
+        n = self.n_robots
+        put("n_learners", self._checked_n_learners(n))
         k = self.num_learners
         if self.learner_groups is not None:
-            lg = self.learner_groups
-            if isinstance(lg, list):
-                lg = tuple(lg)
-                object.__setattr__(self, "learner_groups", lg)
-            check_type("learner_groups", lg, (tuple,), "a tuple of ints or None")
-            if len(lg) != k:
-                raise ValueError(
-                    f"learner_groups must have one entry per learner ({k}): "
-                    f"got {len(lg)}"
-                )
-            for g in lg:
-                check_int("learner_groups[i]", g, 0, self.n_groups - 1)
-            for g in set(lg):
-                if lg.count(g) > self.robots_per_group:
-                    raise ValueError(
-                        f"learner_groups pins {lg.count(g)} learners to group {g}, "
-                        f"which has only robots_per_group={self.robots_per_group}"
-                    )
-        check_choice("learner_placement", self.learner_placement, LEARNER_PLACEMENTS)
+            put("learner_groups", self._checked_learner_groups(k))
+        put(
+            "learner_placement",
+            check_choice(
+                "learner_placement", self.learner_placement, LEARNER_PLACEMENTS
+            ),
+        )
         if self.learner_placement == "one-group" and k > self.robots_per_group:
             raise ValueError(
                 f"learner_placement 'one-group' needs n_learners <= robots_per_group"
                 f"={self.robots_per_group}: got {k}"
             )
-        check_choice("finished_agents", self.finished_agents, FINISHED_AGENTS)
-        check_float("robot_radius", self.robot_radius, 0.0, 10.0)
-        check_float("r2", self.r2, 0.0, 1e4)
-        check_float("r1", self.r1, 0.0, None)
+        put(
+            "finished_agents",
+            check_choice("finished_agents", self.finished_agents, FINISHED_AGENTS),
+        )
+        put("robot_radius", check_float("robot_radius", self.robot_radius, 0.0, 10.0))
+        put("r2", check_float("r2", self.r2, 0.0, 1e4))
+        put("r1", check_float("r1", self.r1, 0.0, None))
         if self.r1 >= self.r2:
             raise ValueError(f"r1 must be in (0, r2={self.r2}): got {self.r1}")
         if self.r1 <= 2 * self.robot_radius:
@@ -166,10 +165,10 @@ class SegregationConfig:
                 f"r1 must be > 2*robot_radius={2 * self.robot_radius:g} (a touching "
                 f"neighbour must be sensed in sigma_1): got {self.r1}"
             )
-        check_int("n_sectors", self.n_sectors, 1, 360)
-        check_float("speed", self.speed, 0.0, 1e3)
-        check_float("dt", self.dt, 0.0, 10.0)
-        check_int("substeps", self.substeps, 1, 1000)
+        put("n_sectors", check_int("n_sectors", self.n_sectors, 1, 360))
+        put("speed", check_float("speed", self.speed, 0.0, 1e3))
+        put("dt", check_float("dt", self.dt, 0.0, 10.0))
+        put("substeps", check_int("substeps", self.substeps, 1, 1000))
         if self.speed * self.dt / self.substeps > 0.5 * self.robot_radius + 1e-12:
             raise ValueError(
                 "substeps must make speed*dt/substeps <= robot_radius/2 "
@@ -178,33 +177,116 @@ class SegregationConfig:
                 f"{0.5 * self.robot_radius:g}; raise substeps to at least "
                 f"{math.ceil(self.speed * self.dt / (0.5 * self.robot_radius))}"
             )
-        check_choice("layout", self.layout, LAYOUTS)
+        put("layout", check_choice("layout", self.layout, LAYOUTS))
         if self.spawn_radius is not None:
-            check_float("spawn_radius", self.spawn_radius, 0.0, 1e5)
-        check_float(
+            put(
+                "spawn_radius",
+                check_float("spawn_radius", self.spawn_radius, 0.0, 1e5),
+            )
+        put(
             "spawn_spacing",
-            self.spawn_spacing,
-            2 * self.robot_radius,
-            1e3,
-            low_open=False,
+            check_float(
+                "spawn_spacing",
+                self.spawn_spacing,
+                2 * self.robot_radius,
+                1e3,
+                low_open=False,
+            ),
         )
-        check_int("max_steps", self.max_steps, 1, 10_000_000)
-        check_float("reward_scale", self.reward_scale, 0.0, 1e9)
-        check_choice("sensing", self.sensing, SENSING)
-        check_choice("observation", self.observation, OBSERVATIONS)
-        check_choice("scripted_policy", self.scripted_policy, tuple(sorted(POLICIES)))
-        check_int("max_neighbors", self.max_neighbors, 1, 1000)
-        check_float(
+        put("max_steps", check_int("max_steps", self.max_steps, 1, 10_000_000))
+        put("reward_scale", check_float("reward_scale", self.reward_scale, 0.0, 1e9))
+        put("sensing", check_choice("sensing", self.sensing, SENSING))
+        put("observation", check_choice("observation", self.observation, OBSERVATIONS))
+        put(
+            "scripted_policy",
+            check_choice(
+                "scripted_policy", self.scripted_policy, tuple(sorted(POLICIES))
+            ),
+        )
+        put("max_neighbors", check_int("max_neighbors", self.max_neighbors, 1, 1000))
+        put(
             "collision_slop",
-            self.collision_slop,
-            0.0,
-            self.robot_radius,
-            low_open=False,
+            check_float(
+                "collision_slop",
+                self.collision_slop,
+                0.0,
+                self.robot_radius,
+                low_open=False,
+            ),
         )
-        check_int("segregation_sample", self.segregation_sample, 2, 10**7)
-        check_type("policy_params", self.policy_params, (Mapping,), "a mapping")
+        put(
+            "segregation_sample",
+            check_int("segregation_sample", self.segregation_sample, 2, 10**7),
+        )
+        put("policy_params", self._checked_policy_params())
+
+    def _checked_n_learners(self, n: int) -> int | Literal["all"]:
+        valid = f"an int in [0, {n}] or 'all'"
+        if isinstance(self.n_learners, str):
+            if self.n_learners != "all":
+                raise ValueError(f"n_learners must be {valid}: got {self.n_learners!r}")
+            return "all"
+        check_type("n_learners", self.n_learners, (int,), valid)
+        return check_int("n_learners", self.n_learners, 0, n)
+
+    def _checked_learner_groups(self, k: int) -> tuple[int, ...]:
+        lg: Any = self.learner_groups
+        if isinstance(lg, np.ndarray):
+            lg = lg.tolist() if lg.ndim == 1 else lg
+        # A list or tuple (an empty one when there are no learners); a string
+        # is a sequence too, but never of groups.
+        check_type(
+            "learner_groups",
+            lg,
+            (tuple, list),
+            "a tuple of ints (one group per learner) or None",
+        )
+        if len(lg) != k:
+            raise ValueError(
+                f"learner_groups must have one entry per learner ({k}): got {len(lg)}"
+            )
+        out = tuple(
+            check_int(f"learner_groups[{i}]", g, 0, self.n_groups - 1)
+            for i, g in enumerate(lg)
+        )
+        for g in sorted(set(out)):
+            if out.count(g) > self.robots_per_group:
+                raise ValueError(
+                    f"learner_groups pins {out.count(g)} learners to group {g}, "
+                    f"which has only robots_per_group={self.robots_per_group}"
+                )
+        return out
+
+    def _checked_policy_params(self) -> dict[str, Any]:
+        params = self.policy_params
+        check_type(
+            "policy_params",
+            params,
+            (Mapping,),
+            "a mapping of parameter names to values",
+        )
+        for key in params:
+            if not isinstance(key, str):
+                raise TypeError(f"policy_params keys must be str: got {key!r}")
         # Build the policy config now so a bad policy parameter fails here.
-        self.policy_config()
+        try:
+            policy = self.policy_config()
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(
+                f"policy_params of {self.scripted_policy!r}: {exc}"
+            ) from None
+        # The policy config's own validated (plain Python) values, in a dict of
+        # our own: mutating the caller's mapping later changes nothing here.
+        return {key: getattr(policy, key) for key in params}
+
+    def __hash__(self) -> int:
+        """Hash of every field (``policy_params`` by its sorted items)."""
+        return hash(
+            tuple(
+                tuple(sorted(v.items())) if isinstance(v, Mapping) else v
+                for v in (getattr(self, f.name) for f in dataclasses.fields(self))
+            )
+        )
 
     @classmethod
     def resolve(

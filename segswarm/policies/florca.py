@@ -194,19 +194,22 @@ class FLOrcaConfig(PolicyConfig):
     arrival_radius: float | None = None
 
     def __post_init__(self) -> None:
-        """Validate: radii > 0, angles in (0, 180], weights >= 0."""
+        """Validate: radii > 0, angles in (0, 180], weights >= 0.
+
+        Values are stored as plain Python floats (numpy scalars are accepted).
+        """
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name == "variant":
-                check_choice(f.name, v, VARIANTS)
+                v = check_choice(f.name, v, VARIANTS)
             elif f.name == "conflict_speed":
-                check_float(f.name, v, -1.0, 1.0, low_open=False)
+                v = check_float(f.name, v, -1.0, 1.0, low_open=False)
             elif f.name == "veer_angle":
-                check_float(f.name, v, 0.0, 180.0, low_open=False)
+                v = check_float(f.name, v, 0.0, 180.0, low_open=False)
             elif f.name == "veer_full":
-                check_float(f.name, v, 0.0, 1.0)
+                v = check_float(f.name, v, 0.0, 1.0)
             elif f.name.endswith("_angle"):
-                check_float(f.name, v, 0.0, 180.0)
+                v = check_float(f.name, v, 0.0, 180.0)
             elif f.name in (
                 "d_sep",
                 "d_ahead",
@@ -216,15 +219,16 @@ class FLOrcaConfig(PolicyConfig):
                 "repulsion_radius",
                 "conflict_radius",
             ):
-                check_float(f.name, v, 0.0, 1e3)
+                v = check_float(f.name, v, 0.0, 1e3)
             elif f.name in ("d_view", "arrival_radius"):
                 if v is not None:
-                    check_float(f.name, v, 0.0, 1e3)
+                    v = check_float(f.name, v, 0.0, 1e3)
             elif f.name == "orca_margin":
                 if v is not None:
-                    check_float(f.name, v, 0.0, 1.0, low_open=False)
+                    v = check_float(f.name, v, 0.0, 1.0, low_open=False)
             else:
-                check_float(f.name, v, 0.0, 1e3, low_open=False)
+                v = check_float(f.name, v, 0.0, 1e3, low_open=False)
+            object.__setattr__(self, f.name, v)
 
     @property
     def margin(self) -> float:

@@ -43,11 +43,25 @@ class GoalOrcaConfig(PolicyConfig):
 
     def __post_init__(self) -> None:
         """Validate the fields."""
-        check_float("cohesion", self.cohesion, 0.0, 1e3, low_open=False)
-        check_float("orca_tau", self.orca_tau, 0.0, 1e3)
-        check_float("orca_margin", self.orca_margin, 0.0, 1.0, low_open=False)
+        # Stored as plain Python floats (numpy scalars are accepted).
+        put = object.__setattr__
+        put(
+            self,
+            "cohesion",
+            check_float("cohesion", self.cohesion, 0.0, 1e3, low_open=False),
+        )
+        put(self, "orca_tau", check_float("orca_tau", self.orca_tau, 0.0, 1e3))
+        put(
+            self,
+            "orca_margin",
+            check_float("orca_margin", self.orca_margin, 0.0, 1.0, low_open=False),
+        )
         if self.arrival_radius is not None:
-            check_float("arrival_radius", self.arrival_radius, 0.0, 1e3)
+            put(
+                self,
+                "arrival_radius",
+                check_float("arrival_radius", self.arrival_radius, 0.0, 1e3),
+            )
 
 
 def own_group_cohesion(view: SwarmView) -> tuple[np.ndarray, np.ndarray]:
