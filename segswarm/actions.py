@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from segswarm._validate import shown
 from segswarm.sim.sensing import sector_centres
 
 
@@ -79,41 +80,42 @@ def parse_actions(
     return out
 
 
-def parse_action(agent: str, value: Any, n_act: int) -> int:
+def parse_action(agent: str, value: Any, n_act: int, *, label: str = "") -> int:
     """One agent's action as an int in [0, n_act), or a TypeError/ValueError.
 
     Accepts Python and numpy ints, one-element arrays and integral floats;
-    refuses bools, strings, non-integral or out-of-range values.
+    refuses bools, strings, non-integral or out-of-range values. Messages name
+    ``label`` (default: "action for 'learner_0'") and the valid range.
     """
-    arr = np.asarray(value)
-    if arr.dtype == object or arr.dtype.kind in "USV":
+    what = label or f"action for {agent!r}"
+    valid = f"an int in [0, {n_act})"
+    if isinstance(value, int) and not isinstance(value, bool):
+        # Python ints beyond int64 would make an object array below.
+        if not 0 <= value < n_act:
+            raise ValueError(f"{what} must be in [0, {n_act}): got {shown(value)}")
+        return int(value)
+    if isinstance(value, (str, bytes, dict, set)):
         raise TypeError(
-            f"action for {agent!r} must be an int in [0, {n_act}): "
-            f"got {type(value).__name__} {value!r}"
+            f"{what} must be {valid}: got {type(value).__name__} {shown(value)}"
+        )
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested lists and the like
+        raise TypeError(f"{what} must be {valid}: got {shown(value)}") from None
+    if arr.dtype == bool:
+        raise TypeError(f"{what} must be {valid}, not a bool")
+    if arr.dtype.kind not in "iuf":
+        raise TypeError(
+            f"{what} must be {valid}: got {type(value).__name__} {shown(value)}"
         )
     if arr.size != 1:
-        raise ValueError(
-            f"action for {agent!r} must be one int in [0, {n_act}): got {value!r}"
-        )
-    if arr.dtype == bool:
-        raise TypeError(
-            f"action for {agent!r} must be an int in [0, {n_act}), not a bool"
-        )
+        raise ValueError(f"{what} must be one int in [0, {n_act}): got {shown(value)}")
     item = arr.reshape(()).item()
-    if isinstance(item, float):
-        if not math.isfinite(item) or item != int(item):
-            raise ValueError(
-                f"action for {agent!r} must be an int in [0, {n_act}): got {value!r}"
-            )
-        item = int(item)
-    if not isinstance(item, int):
-        raise TypeError(
-            f"action for {agent!r} must be an int in [0, {n_act}): "
-            f"got {type(value).__name__}"
-        )
+    if isinstance(item, float) and (not math.isfinite(item) or item != int(item)):
+        raise ValueError(f"{what} must be {valid}: got {shown(value)}")
     if not 0 <= item < n_act:
-        raise ValueError(f"action for {agent!r} must be in [0, {n_act}): got {item}")
-    return item
+        raise ValueError(f"{what} must be in [0, {n_act}): got {shown(item)}")
+    return int(item)
 
 
 __all__ = ["action_velocities", "parse_action", "parse_actions", "sector_directions"]

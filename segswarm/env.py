@@ -89,7 +89,7 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium
 import numpy as np
@@ -104,10 +104,23 @@ from segswarm.episode import INFO_KEYS, STAGES, Episode, Transition, initial_sce
 from segswarm.policies import make_policy
 from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.outcomes import OUTCOMES, Outcome
+from segswarm.sim.spawn import Scene
 from segswarm.sim.world import World
 
 # Bare names kept for code that imported them from here; use Outcome.
 RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = tuple(Outcome)
+
+
+class _Start(NamedTuple):
+    """A checked reset, ready to begin (see ``SegregationEnv._prepare_reset``)."""
+
+    rng: np.random.Generator
+    seed: int
+    scene: Scene
+    learners: np.ndarray
+    undo: dict[str, Any] | None  # the live generator's state before the draw
+
+
 # What step() returns: observations, rewards, terminations, truncations, infos.
 StepResult = tuple[
     dict[str, np.ndarray],
@@ -209,16 +222,39 @@ class SegregationEnv(ParallelEnv):
         Returns:
             Observations and infos of every learner.
         """
+        return self._begin(self._prepare_reset(seed, options))
+
+    def _prepare_reset(self, seed: Any, options: Any) -> _Start:
+        """Check ``seed`` and ``options`` and draw the scene; begin nothing.
+
+        A bad seed or option raises with the env unchanged. Without a seed the
+        scene is drawn from ``np_random`` itself (the stream goes on as before);
+        :meth:`_cancel` undoes that draw, for a vector env whose later world's
+        reset raised.
+        """
         seed = check_seed(seed)
-        rng, used = (
-            seeding.np_random(seed)
-            if seed is not None
-            else (self.np_random, self._np_random_seed or 0)
-        )
-        # A bad option raises before anything changes (rng rolled back).
+        undo = None
+        if seed is not None:
+            rng, used = seeding.np_random(seed)
+        elif self._np_random is None:
+            rng, used = seeding.np_random()
+        else:
+            rng, used = self._np_random, self._np_random_seed or 0
+            undo = rng.bit_generator.state
         scene, learners = initial_scene(self.config, rng, options)
-        self._np_random, self._np_random_seed = rng, used
-        self._episode.start(scene, learners, rng)
+        return _Start(rng, used, scene, learners, undo)
+
+    def _cancel(self, start: _Start) -> None:
+        """Undo a :meth:`_prepare_reset` that will not be started."""
+        if start.undo is not None:
+            start.rng.bit_generator.state = start.undo
+
+    def _begin(
+        self, start: _Start
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        """Begin the episode :meth:`_prepare_reset` drew: reset's second half."""
+        self._np_random, self._np_random_seed = start.rng, start.seed
+        self._episode.start(start.scene, start.learners, start.rng)
         self._frozen = {}
         self.agents = list(self.possible_agents)
         every = np.arange(len(self.possible_agents))
@@ -455,9 +491,17 @@ def env(
     """The AEC form, ``parallel_to_aec(parallel_env(...))``.
 
     ``finished_agents="stay"`` is parallel-only: PettingZoo's AEC conversion
-    expects done agents to leave ``agents``.
+    expects done agents to leave ``agents``; and it needs ``n_learners >= 1``.
     """
     par = parallel_env(config, render_mode=render_mode, **fields)
+    if par.config.num_learners == 0:
+        # PettingZoo's AEC conversion selects the next agent modulo the agent
+        # count: with no agent there is no turn to take.
+        raise ValueError(
+            "n_learners must be >= 1 for the AEC form (an AEC game needs an agent "
+            "to act): use segswarm.parallel_env(n_learners=0, ...) for a purely "
+            "scripted swarm"
+        )
     if par.config.finished_agents == "stay":
         raise ValueError(
             "finished_agents='stay' is for the parallel API only (PettingZoo's AEC "

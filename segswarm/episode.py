@@ -31,6 +31,7 @@ import numpy as np
 
 from segswarm.actions import action_velocities, sector_directions
 from segswarm.config import SegregationConfig
+from segswarm.options import check_options
 from segswarm.policies.base import ScriptedPolicy, SwarmView
 from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
 from segswarm.sim.metrics import (
@@ -143,8 +144,8 @@ def initial_scene(
     parts of it, the rest comes from the layout and ``rng``. A bad option
     raises (TypeError or ValueError) with ``rng`` rolled back to where it was.
     """
-    if options is not None and not isinstance(options, dict):
-        raise TypeError(f"options must be a dict or None: got {type(options).__name__}")
+    # Checked before the generator is touched; positions where the scene is built.
+    options = check_options(config, options)
     state = rng.bit_generator.state
     try:
         if options:

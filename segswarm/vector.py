@@ -37,6 +37,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from segswarm._validate import check_int, check_seed, shown
 from segswarm.actions import parse_action
 from segswarm.config import SegregationConfig
 from segswarm.env import SegregationEnv
@@ -93,8 +94,7 @@ class SegregationVectorEnv(VectorEnv):
     def __init__(
         self, num_envs: int, config: SegregationConfig | None = None, **overrides: Any
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs must be an int >= 1: got {num_envs!r}")
+        num_envs = check_int("num_envs", num_envs, 1)
         self.envs = [SegregationEnv(config, **overrides) for _ in range(num_envs)]
         self.config = cfg = self.envs[0].config
         if cfg.num_learners != 1:
@@ -118,44 +118,58 @@ class SegregationVectorEnv(VectorEnv):
         seed: int | Sequence[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset every world (world b gets ``seed + b``, or ``seed[b]``)."""
-        if seed is None or isinstance(seed, (int, np.integer)):
-            seeds = [
-                None if seed is None else int(seed) + b for b in range(self.num_envs)
-            ]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"seed must be an int or {self.num_envs} seeds")
+        """Reset every world (world b gets ``seed + b``, or ``seed[b]``).
+
+        A bad seed or option raises before any world is reset.
+        """
+        seeds = self._seeds(seed)
+        starts = []
+        try:
+            for env, s in zip(self.envs, seeds, strict=True):
+                starts.append(env._prepare_reset(s, options))
+        except (TypeError, ValueError):
+            for env, start in zip(self.envs, starts, strict=False):
+                env._cancel(start)
+            raise
         obs: list[np.ndarray] = []
         infos: dict[str, Any] = {}
-        for b, (env, s) in enumerate(zip(self.envs, seeds, strict=True)):
-            o, info = env.reset(seed=s, options=options)
+        for b, (env, start) in enumerate(zip(self.envs, starts, strict=True)):
+            o, info = env._begin(start)
             obs.append(o[AGENT])
             infos = self._add_info(infos, info[AGENT], b)
         self._policy.reset(self._n * self.num_envs)
         return np.stack(obs), infos
 
+    def _seeds(self, seed: Any) -> list[int | None]:
+        """One seed per world, each checked as a lone env's ``reset`` seed."""
+        b_ = self.num_envs
+        valid = f"a non-negative int, None, or a sequence of {b_} of them"
+        if seed is None:
+            return [None] * b_
+        if isinstance(seed, (int, np.integer, bool, np.bool_)):
+            first = check_seed(seed)
+            assert first is not None
+            return [first + b for b in range(b_)]
+        if isinstance(seed, np.ndarray) and seed.ndim == 1:
+            seed = seed.tolist()
+        if not isinstance(seed, (list, tuple, range)):
+            raise ValueError(
+                f"seed must be {valid}: got {type(seed).__name__} {shown(seed)}"
+            )
+        if len(seed) != b_:
+            raise ValueError(f"seed must be {valid}: got {len(seed)} seeds")
+        return [check_seed(s, name=f"seed[{b}]") for b, s in enumerate(seed)]
+
     def step(
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step every world; worlds whose episode ended are reset (SAME_STEP)."""
-        acts = np.asarray(actions)
-        if acts.shape[:1] != (self.num_envs,):
-            raise ValueError(
-                f"actions must have one entry per world ({self.num_envs}): "
-                f"got shape {acts.shape}"
-            )
         episodes = [env.episode for env in self.envs]
         if not all(ep.started for ep in episodes):
             raise RuntimeError("call reset() before step()")
-        n_act = self.config.n_actions
+        parsed = self._actions(actions)
         # Every world's learner acts (a world whose episode ended was reset).
         learner = np.zeros(1, dtype=np.intp)
-        parsed = [
-            np.array([parse_action(AGENT, acts[b], n_act)], dtype=np.intp)
-            for b in range(self.num_envs)
-        ]
         vel = scripted_step(self._policy, self._batched_view(), self.stage_seconds)
         n = self._n
         obs = np.empty((self.num_envs, self.config.obs_size), np.float32)
@@ -164,7 +178,7 @@ class SegregationVectorEnv(VectorEnv):
         trunc = np.zeros(self.num_envs, dtype=bool)
         infos: dict[str, Any] = {}
         for b, (env, ep) in enumerate(zip(self.envs, episodes, strict=True)):
-            t = ep.step(vel[b * n : (b + 1) * n], learner, parsed[b])
+            t = ep.step(vel[b * n : (b + 1) * n], learner, parsed[b : b + 1])
             v, info = t.verdict, {**t.infos[0], **self._extra_info}
             obs[b], rew[b] = t.observations[0], v.rewards[0]
             term[b], trunc[b] = v.terminated[0], v.truncated[0]
@@ -179,6 +193,32 @@ class SegregationVectorEnv(VectorEnv):
             else:
                 infos = self._add_info(infos, info, b)
         return obs, rew, term, trunc, infos
+
+    def _actions(self, actions: Any) -> np.ndarray:
+        """(B,) the worlds' actions, checked as the action space's (B,) ints."""
+        b_, n_act = self.num_envs, self.config.n_actions
+        valid = f"an array of shape ({b_},) of ints in [0, {n_act})"
+        if isinstance(actions, (str, bytes, dict, set)):
+            raise TypeError(
+                f"actions must be {valid}: got {type(actions).__name__} "
+                f"{shown(actions)}"
+            )
+        try:
+            acts = np.asarray(actions)
+        except (TypeError, ValueError):  # ragged nested lists and the like
+            raise TypeError(f"actions must be {valid}: got {shown(actions)}") from None
+        if acts.shape != (b_,):
+            raise ValueError(
+                f"actions must have one entry per world: {valid}, got shape "
+                f"{acts.shape}"
+            )
+        return np.array(
+            [
+                parse_action(AGENT, acts[b], n_act, label=f"actions[{b}]")
+                for b in range(b_)
+            ],
+            dtype=np.intp,
+        )
 
     def _batched_view(self) -> SwarmView:
         """Every world's policy view as one, over all B·n robots."""

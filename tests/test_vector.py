@@ -68,7 +68,7 @@ def test_bad_inputs():
     venv.reset(seed=1)
     with pytest.raises(ValueError, match="one entry per world"):
         venv.step([1, 2, 3])
-    with pytest.raises(ValueError, match="learner_0"):
+    with pytest.raises(ValueError, match=r"actions\[1\] must be in \[0, 9\): got 99"):
         venv.step([1, 99])
     obs, *_ = venv.step([1, 2])  # still usable
     assert obs.shape == (2, 16)
