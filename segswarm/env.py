@@ -89,6 +89,7 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 import gymnasium
@@ -118,7 +119,7 @@ class _Start(NamedTuple):
     seed: int
     scene: Scene
     learners: np.ndarray
-    undo: dict[str, Any] | None  # the live generator's state before the draw
+    undo: Mapping[str, Any] | None  # the live generator's state before the draw
 
 
 # What step() returns: observations, rewards, terminations, truncations, infos.
