@@ -6,6 +6,7 @@ Run ``segswarm --help`` or ``segswarm <command> --help``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -16,16 +17,101 @@ import numpy as np
 from segswarm._io import atomic_write_json, atomic_write_text
 
 
-def _positive_int(text: str) -> int:
+def _int_in(low: int, high: int | None = None) -> Any:
+    """An argparse type: an int in [low, high]."""
+    valid = f"an int >= {low}" if high is None else f"an int in [{low}, {high}]"
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected {valid}, got {text!r}"
+            ) from None
+        if v < low or (high is not None and v > high):
+            raise argparse.ArgumentTypeError(f"expected {valid}, got {v}")
+        return v
+
+    return parse
+
+
+_positive_int = _int_in(1)
+_non_negative_int = _int_in(0)
+# A GIF's frame delays are in 1/100 s: faster than 100 fps cannot be stored.
+_gif_fps = _int_in(1, 100)
+
+
+def _positive_int_list(text: str) -> list[int]:
+    """An argparse type: a comma list of positive ints (``5,10,15``)."""
+    parts = text.split(",")
     try:
-        v = int(text)
+        values = [int(p) for p in parts]
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected a positive int, got {text!r}"
+            f"expected a comma list of positive ints like 5,10, got {text!r}"
         ) from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive int, got {v}")
-    return v
+    if any(v < 1 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"expected a comma list of positive ints like 5,10, got {text!r}"
+        )
+    return values
+
+
+def _name_list(text: str) -> list[str]:
+    """An argparse type: a comma list of non-empty names."""
+    names = [p.strip() for p in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(
+            f"expected a comma list of names like fl-orca,goal-orca, got {text!r}"
+        )
+    return names
+
+
+def _sizes(text: str) -> list[tuple[int, int]]:
+    """An argparse type: a comma list of GROUPSxROBOTS sizes (``8x10,8x25``)."""
+    out = []
+    for part in text.split(","):
+        try:
+            g, r = (int(x) for x in part.lower().split("x"))
+        except ValueError:
+            g = r = 0
+        if g < 1 or r < 1:
+            raise argparse.ArgumentTypeError(
+                f"expected GROUPSxROBOTS items of positive ints like 8x10, got {part!r}"
+            )
+        out.append((g, r))
+    return out
+
+
+def _file_out(text: str) -> str:
+    """An argparse type: a file to write (refused now if it is a directory)."""
+    if os.path.isdir(text):
+        raise argparse.ArgumentTypeError(
+            f"expected a file path, got the directory {text!r}"
+        )
+    return text
+
+
+def _gif_out(text: str) -> str:
+    """An argparse type: the path of the GIF to write."""
+    from segswarm.render import check_gif_path
+
+    try:
+        return check_gif_path(text, "the output")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _learner_policy(text: str) -> str:
+    """An argparse type: goal, random or a shipped learner's name."""
+    from segswarm.policies.learned import shipped_checkpoints
+
+    names = ["goal", "random", *sorted(shipped_checkpoints())]
+    if text not in names:
+        raise argparse.ArgumentTypeError(
+            f"expected one of {', '.join(names)}, got {text!r}"
+        )
+    return text
 
 
 def _progress(done: int, total: int, label: str) -> None:
@@ -122,9 +208,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=10,
         help="robots in each group (>= 2)",
     )
-    d.add_argument("--learners", type=int, default=1, help="learning robots (0: none)")
+    d.add_argument(
+        "--learners",
+        type=_non_negative_int,
+        default=1,
+        help="learning robots (0: none)",
+    )
     d.add_argument(
         "--learner-policy",
+        type=_learner_policy,
         default="goal",
         help="what the learners do: goal, random, or a shipped trained learner "
         "(ddqn-5x1, ddqn-5x2; numpy only)",
@@ -134,19 +226,29 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument(
         "--every", type=_positive_int, default=2, help="keep every k-th frame"
     )
-    d.add_argument("--fps", type=_positive_int, default=15, help="GIF frame rate")
-    d.add_argument("--seed", type=int, default=0, help="episode seed")
-    d.add_argument("--out", default="demo.gif", help="output GIF path")
+    d.add_argument("--fps", type=_gif_fps, default=15, help="GIF frame rate (1 to 100)")
+    d.add_argument("--seed", type=_non_negative_int, default=0, help="episode seed")
+    d.add_argument(
+        "--out", type=_gif_out, default="demo.gif", help="output path (a .gif)"
+    )
     d.set_defaults(func=cmd_demo)
 
     b = sub.add_parser("bench", help="time full env steps (steps/s) at several sizes")
-    b.add_argument("--sizes", default="8x10,8x25", help="comma list of GROUPSxROBOTS")
+    b.add_argument(
+        "--sizes",
+        type=_sizes,
+        default="8x10,8x25",
+        help="comma list of GROUPSxROBOTS",
+    )
     b.add_argument(
         "--steps", type=_positive_int, default=300, help="timed steps per size"
     )
     b.add_argument("--policy", default="fl-orca", help="scripted policy name")
     b.add_argument(
-        "--json", default=None, help="also write the results to this JSON file"
+        "--json",
+        type=_file_out,
+        default=None,
+        help="also write the results to this JSON file",
     )
     b.set_defaults(func=cmd_bench_inline)
 
@@ -154,18 +256,39 @@ def build_parser() -> argparse.ArgumentParser:
         "swarm-report", help="quality of the scripted swarm over the paper grid"
     )
     r.add_argument(
-        "--robots", default="5,10,15,20,25", help="robots per group, comma list"
+        "--robots",
+        type=_positive_int_list,
+        default="5,10,15,20,25",
+        help="robots per group, comma list",
     )
-    r.add_argument("--groups", default="1,2,3,4,8", help="groups, comma list")
+    r.add_argument(
+        "--groups",
+        type=_positive_int_list,
+        default="1,2,3,4,8",
+        help="groups, comma list",
+    )
     r.add_argument("--seeds", type=_positive_int, default=10, help="episodes per setup")
     r.add_argument(
-        "--policies", default="fl-orca,goal-orca", help="policies to compare"
+        "--policies",
+        type=_name_list,
+        default="fl-orca,goal-orca",
+        help="policies to compare, comma list",
     )
     r.add_argument(
         "--max-steps", type=_positive_int, default=1000, help="episode length"
     )
-    r.add_argument("--json", default=None, help="also write the rows to this JSON file")
-    r.add_argument("--markdown", default=None, help="also write the table to this file")
+    r.add_argument(
+        "--json",
+        type=_file_out,
+        default=None,
+        help="also write the rows to this JSON file",
+    )
+    r.add_argument(
+        "--markdown",
+        type=_file_out,
+        default=None,
+        help="also write the table to this file",
+    )
     r.set_defaults(func=cmd_swarm_report)
 
     sub.add_parser(
@@ -176,19 +299,6 @@ def build_parser() -> argparse.ArgumentParser:
         add_help=False,
     )
     return p
-
-
-def _parse_sizes(text: str) -> list[tuple[int, int]]:
-    out = []
-    for part in text.split(","):
-        try:
-            g, r = part.lower().split("x")
-            out.append((int(g), int(r)))
-        except ValueError:
-            raise SystemExit(
-                f"--sizes: expected GROUPSxROBOTS items like 8x10, got {part!r}"
-            ) from None
-    return out
 
 
 def bench_steps(
@@ -228,7 +338,7 @@ def bench_steps(
 def cmd_bench_inline(args: argparse.Namespace) -> int:
     """``segswarm bench``: print steps/s per size (and write JSON)."""
     rows = []
-    for g, r in _parse_sizes(args.sizes):
+    for g, r in args.sizes:
         row = bench_steps(g, r, args.steps, args.policy)
         rows.append(row)
         print(
@@ -245,11 +355,13 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
     """``segswarm swarm-report``: scripted-swarm quality table over a grid."""
     from segswarm.report import format_table, swarm_report
 
-    robots = [int(x) for x in args.robots.split(",")]
-    groups = [int(x) for x in args.groups.split(",")]
-    policies = args.policies.split(",")
     rows = swarm_report(
-        robots, groups, policies, args.seeds, args.max_steps, progress=_progress
+        args.robots,
+        args.groups,
+        args.policies,
+        args.seeds,
+        args.max_steps,
+        progress=_progress,
     )
     table = format_table(rows)
     print(table)
@@ -269,7 +381,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, OSError) as exc:
+        # Bad values the parser cannot see (a config field out of range, an
+        # unwritable output): one line, no traceback.
         parser.exit(2, f"segswarm {args.command}: error: {exc}\n")
     return 2
 

@@ -15,8 +15,12 @@ from typing import Any
 
 import numpy as np
 
+from segswarm._validate import check_float
 from segswarm.config import SegregationConfig
 from segswarm.sim.spawn import group_disc_radius, layout_centres
+
+# What write_gif writes, and so what ``segswarm demo --out`` must end in.
+GIF_SUFFIX = ".gif"
 
 PALETTE = (
     (46, 160, 67),  # green
@@ -139,8 +143,38 @@ class Renderer:
             self.window = None
 
 
-def write_gif(frames: Sequence[np.ndarray], path: str, fps: int = 10) -> None:
-    """Write frames to an animated GIF atomically (imageio, ``segswarm[render]``)."""
+def check_gif_path(path: str | os.PathLike[str], name: str = "path") -> str:
+    """``path`` as a str if it names a ``.gif`` file (not a directory)."""
+    text = os.fspath(path)
+    if not isinstance(text, str) or not text.lower().endswith(GIF_SUFFIX):
+        raise ValueError(
+            f"{name} must end in {GIF_SUFFIX} (segswarm writes animated GIFs; for "
+            f"an MP4 convert it, e.g. ffmpeg -i demo.gif demo.mp4): got {text!r}"
+        )
+    if os.path.isdir(text):
+        raise ValueError(f"{name} must be a file path, not a directory: got {text!r}")
+    return text
+
+
+def write_gif(
+    frames: Sequence[np.ndarray], path: str | os.PathLike[str], fps: float = 10
+) -> None:
+    """Write frames to an animated GIF atomically (imageio, ``segswarm[render]``).
+
+    Args:
+        frames: At least one (H, W, 3) uint8 frame, all of one shape.
+        path: The GIF to write (it must end in ``.gif``).
+        fps: Frame rate in (0, 100]: a GIF's frame delays are in 1/100 s.
+    """
+    path = check_gif_path(path)
+    fps = check_float("fps", fps, 0.0, 100.0)
+    if len(frames) == 0:
+        raise ValueError("frames must hold at least one frame: got none")
+    shapes = {np.shape(f) for f in frames}
+    if len(shapes) != 1 or len(next(iter(shapes))) != 3:
+        raise ValueError(
+            f"frames must be (H, W, 3) arrays of one shape: got shapes {sorted(shapes)}"
+        )
     try:
         import imageio.v3 as iio
     except ImportError as exc:  # pragma: no cover - depends on the install
