@@ -71,8 +71,14 @@ def check_float(
     *,
     low_open: bool = True,
     high_open: bool = False,
+    low_name: str = "",
+    high_name: str = "",
 ) -> float:
-    """Validate a finite real field in the given interval and return it as float."""
+    """Validate a finite real field in the given interval and return it as float.
+
+    ``low_name`` / ``high_name`` name a bound that comes from another field
+    (``"2*robot_radius"``), so that the message names that field too.
+    """
     check_type(name, value, (int, float), "a real number")
     try:
         v = float(value)
@@ -83,6 +89,8 @@ def check_float(
     if not math.isfinite(v) or lo_bad or hi_bad:
         lo = "-inf" if low is None else f"{low:g}"
         hi = "inf" if high is None else f"{high:g}"
+        lo = f"{low_name}={lo}" if low_name else lo
+        hi = f"{high_name}={hi}" if high_name else hi
         lb = "(" if low_open or low is None else "["
         hb = ")" if high_open or high is None else "]"
         raise ValueError(f"{name} must be in {lb}{lo}, {hi}{hb}: got {shown(value)}")

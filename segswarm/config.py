@@ -191,6 +191,7 @@ class SegregationConfig:
                 2 * self.robot_radius,
                 1e3,
                 low_open=False,
+                low_name="2*robot_radius",
             ),
         )
         put("max_steps", check_int("max_steps", self.max_steps, 1, 10_000_000))
@@ -212,6 +213,7 @@ class SegregationConfig:
                 0.0,
                 self.robot_radius,
                 low_open=False,
+                high_name="robot_radius",
             ),
         )
         put(

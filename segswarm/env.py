@@ -96,10 +96,11 @@ import gymnasium
 import numpy as np
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
 from segswarm._validate import check_seed
-from segswarm.actions import parse_actions
+from segswarm.actions import parse_action, parse_actions
 from segswarm.config import SegregationConfig
 from segswarm.episode import INFO_KEYS, STAGES, Episode, Transition, initial_scene
 from segswarm.policies import make_policy
@@ -509,7 +510,23 @@ def env(
             "conversion needs done agents to leave env.agents): use "
             "segswarm.parallel_env(...), or finished_agents='leave'"
         )
-    return parallel_to_aec(par)
+    return OrderEnforcingWrapper(_CheckedAEC(par))
+
+
+class _CheckedAEC(parallel_to_aec_wrapper):
+    """PettingZoo's ``parallel_to_aec`` wrapper, checking each action as given.
+
+    The wrapper hands the actions to the ParallelEnv only once every agent has
+    acted: an invalid action of an earlier agent would raise at the last one's
+    turn and stay stored, so that every later step raised as well.
+    """
+
+    def step(self, action: Any) -> None:
+        """Check the selected live agent's action, then take it."""
+        agent = self.agent_selection
+        if not (self.terminations[agent] or self.truncations[agent]):
+            parse_action(agent, action, self.env.config.n_actions)
+        super().step(action)
 
 
 __all__ = [
