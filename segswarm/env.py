@@ -99,7 +99,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from segswarm._validate import check_seed
+from segswarm._validate import check_seed, check_type, shown
 from segswarm.actions import parse_action, parse_actions
 from segswarm.config import SegregationConfig
 from segswarm.episode import INFO_KEYS, STAGES, Episode, Transition, initial_scene
@@ -156,11 +156,16 @@ class SegregationEnv(ParallelEnv):
         **overrides: Any,
     ) -> None:
         self.config = SegregationConfig.resolve(config, overrides)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}: "
-                f"got {render_mode!r}"
-            )
+        modes = self.metadata["render_modes"]
+        if render_mode is not None:
+            # A str first: `in` on an array would compare element-wise.
+            check_type("render_mode", render_mode, (str,), f"None or one of {modes}")
+            if render_mode not in modes:
+                raise ValueError(
+                    f"render_mode must be None or one of {modes}: "
+                    f"got {shown(render_mode)}"
+                )
+            render_mode = str(render_mode)
         self.render_mode = render_mode
         cfg = self.config
         n, q = cfg.n_robots, cfg.n_sectors

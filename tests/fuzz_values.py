@@ -12,16 +12,19 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 import numpy as np
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, event, settings
 from hypothesis import strategies as st
 
 # Fast enough for the whole fuzz suite to stay well under a minute on 2 cores;
 # SEGSWARM_FUZZ_EXAMPLES=5000 fuzzes for longer.
+EXAMPLES = int(os.environ.get("SEGSWARM_FUZZ_EXAMPLES", "150"))
 FUZZ = settings(
-    max_examples=int(os.environ.get("SEGSWARM_FUZZ_EXAMPLES", "150")),
+    max_examples=EXAMPLES,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
+# For properties that step several worlds per example.
+FUZZ_SLOW = settings(FUZZ, max_examples=max(1, EXAMPLES // 2))
 
 numpy_scalars = st.one_of(
     st.integers(-(2**63), 2**63 - 1).map(np.int64),
@@ -48,7 +51,7 @@ scalars = st.one_of(
 )
 
 # Anything a caller might pass: scalars, containers of them, arrays.
-anything = st.one_of(
+_anything = st.one_of(
     scalars,
     st.lists(scalars, max_size=3),
     st.tuples(scalars, scalars),
@@ -61,9 +64,45 @@ anything = st.one_of(
 )
 
 
-def some(near: st.SearchStrategy[Any]) -> st.SearchStrategy[Any]:
-    """Mostly values near the valid ones, sometimes anything at all."""
-    return st.one_of(near, near, near, anything)
+def pick(*choices: st.SearchStrategy[Any]) -> st.SearchStrategy[Any]:
+    """One of ``choices``, each as likely (a repeated one is likelier).
+
+    Unlike st.one_of, which flattens nested one_ofs into one list of
+    branches (and drops repeats), so that one_of(valid, anything) would
+    mostly draw from anything's dozens of branches.
+    """
+    return st.sampled_from(choices).flatmap(lambda strategy: strategy)
+
+
+anything = pick(_anything)
+
+
+def some(
+    near: st.SearchStrategy[Any], valid: st.SearchStrategy[Any] | None = None
+) -> st.SearchStrategy[Any]:
+    """Valid values (if given), values near the valid ones, or anything at all.
+
+    Roughly: half valid, a quarter near, a quarter anything (without ``valid``:
+    three quarters near).
+    """
+    first = near if valid is None else valid
+    return pick(first, first, near, anything)
+
+
+def near_int_list(lo, hi, size):
+    """Lists of ints close to a valid (size,) array in [lo, hi]."""
+    ints = st.integers(lo - 1, hi + 1)
+    return st.one_of(
+        st.lists(ints, min_size=size - 1, max_size=size + 1),
+        st.lists(ints, min_size=size, max_size=size).map(np.array),
+        st.lists(ints, min_size=size, max_size=size).map(
+            lambda v: np.array(v, dtype=float)
+        ),
+        st.lists(st.integers(0, hi), min_size=size, max_size=size).map(
+            lambda v: np.array(v, dtype=np.uint8)
+        ),
+        st.lists(st.booleans(), min_size=size, max_size=size),
+    )
 
 
 def succeeds_or_names(
@@ -75,11 +114,14 @@ def succeeds_or_names(
         (True, its result), or (False, the exception).
     """
     try:
-        return True, call()
+        out = call()
     except (ValueError, TypeError) as exc:
         msg = str(exc)
         assert any(n in msg for n in names), f"{msg!r} names none of {list(names)}"
+        event(f"raised {type(exc).__name__}")  # --hypothesis-show-statistics
         return False, exc
+    event("worked")
+    return True, out
 
 
 def plain(value: Any) -> bool:
