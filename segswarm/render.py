@@ -164,10 +164,11 @@ def write_gif(
     Args:
         frames: At least one (H, W, 3) uint8 frame, all of one shape.
         path: The GIF to write (it must end in ``.gif``).
-        fps: Frame rate in (0, 100]: a GIF's frame delays are in 1/100 s.
+        fps: Frame rate in [0.01, 100]: a GIF's frame delays are whole 1/100 s,
+            at most 655.35 s.
     """
     path = check_gif_path(path)
-    fps = check_float("fps", fps, 0.0, 100.0)
+    fps = check_float("fps", fps, 0.01, 100.0, low_open=False)
     if len(frames) == 0:
         raise ValueError("frames must hold at least one frame: got none")
     shapes = {np.shape(f) for f in frames}

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from segswarm.config import SegregationConfig
 from segswarm.env import SegregationEnv
 from segswarm.sim.metrics import (
     group_goal_distance,
@@ -101,20 +102,27 @@ def swarm_report(
     progress: Callable[[int, int, str], None] | None = None,
 ) -> list[dict[str, Any]]:
     """One summary row per (policy, groups, robots per group), ``seeds`` episodes."""
+    # Every setup's config first: a bad one fails before any episode runs.
+    configs = {
+        (policy, m, r): SegregationConfig(
+            n_groups=m,
+            robots_per_group=r,
+            n_learners=0,
+            max_steps=max_steps,
+            scripted_policy=policy,
+            policy_params=(policy_params or {}).get(policy, {}),
+        )
+        for policy in policies
+        for m in groups
+        for r in robots
+    }
     rows = []
-    total = len(robots) * len(groups) * len(policies) * seeds
+    total = len(configs) * seeds
     done = 0
     for policy in policies:
         for m in groups:
             for r in robots:
-                env = SegregationEnv(
-                    n_groups=m,
-                    robots_per_group=r,
-                    n_learners=0,
-                    max_steps=max_steps,
-                    scripted_policy=policy,
-                    policy_params=(policy_params or {}).get(policy, {}),
-                )
+                env = SegregationEnv(configs[policy, m, r])
                 eps = []
                 for s in range(seeds):
                     eps.append(run_episode(env, s))

@@ -73,3 +73,26 @@ def test_parse_actions_dict():
         parse_actions({"bob": 1}, [], agents, 9)
     with pytest.raises(TypeError, match="actions must be a dict"):
         parse_actions([1], [], agents, 9)
+
+
+@pytest.mark.parametrize(
+    ("value", "error", "match"),
+    [
+        (2**70, ValueError, r"must be in \[0, 9\): got 1180591620717411303424"),
+        (1e300, ValueError, r"must be in \[0, 9\): got 1e\+300$"),
+        (np.uint64(2**63), ValueError, r"must be in \[0, 9\)"),
+        (np.bool_(True), TypeError, "not a bool"),
+        (1 + 0j, TypeError, "got complex"),
+        (b"1", TypeError, "got bytes"),
+        ([[1], [1, 2]], TypeError, "must be an int"),
+        (np.array([], dtype=int), ValueError, "one int"),
+    ],
+)
+def test_parse_action_refuses_edge_values(value, error, match):
+    with pytest.raises(error, match=match):
+        parse_action("learner_0", value, 9)
+
+
+def test_parse_action_label_names_the_caller_s_argument():
+    with pytest.raises(ValueError, match=r"^actions\[2\] must be in \[0, 9\): got 9$"):
+        parse_action("learner_0", 9, 9, label="actions[2]")

@@ -144,3 +144,20 @@ def test_stage_seconds_accumulate_and_can_be_zeroed():
     assert set(env.stage_seconds.values()) == {0.0}
     env.step({"learner_0": 8})
     assert all(v > 0 for v in env.stage_seconds.values())
+
+
+def test_aec_form_needs_a_learner():
+    with pytest.raises(ValueError, match=r"n_learners must be >= 1 for the AEC form"):
+        segswarm.env(n_learners=0)
+
+
+def test_aec_invalid_action_is_refused_at_its_turn_and_not_kept():
+    aec = segswarm.env(n_learners=2)
+    aec.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action for 'learner_0' must be in \[0, 9\)"):
+        aec.step(99)
+    # Nothing was stored: learner_0 is still to act, and a valid turn works.
+    assert aec.agent_selection == "learner_0"
+    aec.step(8)
+    aec.step(8)
+    assert aec.unwrapped.step_count == 1

@@ -162,3 +162,137 @@ def test_custom_scene_is_used():
     assert env.learner_robots.tolist() == [2]
     st = env.state()
     assert st[2, 4 + 1] == 1.0 and st[1, 4 + 0] == 1.0
+
+
+NUMPY_SCALARS = [
+    ("n_groups", np.int64(3), 3),
+    ("robots_per_group", np.uint8(4), 4),
+    ("n_learners", np.int32(2), 2),
+    ("r1", np.float32(0.75), 0.75),
+    ("speed", np.float64(0.5), 0.5),
+    ("max_steps", np.int16(7), 7),
+    ("spawn_radius", np.float16(6.0), 6.0),
+]
+
+
+@pytest.mark.parametrize(("name", "value", "plain"), NUMPY_SCALARS)
+def test_numpy_scalars_are_stored_as_python_values(name, value, plain):
+    cfg = SegregationConfig(**{name: value})
+    stored = getattr(cfg, name)
+    assert stored == plain and type(stored) is type(plain)
+    assert cfg == SegregationConfig(**{name: plain})
+    assert hash(cfg) == hash(SegregationConfig(**{name: plain}))
+    assert "np." not in repr(cfg)
+
+
+def test_numpy_bools_are_not_ints():
+    with pytest.raises(TypeError, match="n_groups must be an int: got bool"):
+        SegregationConfig(n_groups=np.bool_(True))
+    with pytest.raises(TypeError, match="r1 must be a real number: got bool"):
+        SegregationConfig(r1=np.bool_(False))
+
+
+def test_learner_groups_from_any_list_tuple_or_array():
+    want = SegregationConfig(n_learners=2, learner_groups=(1, 0))
+    for spelt in ([1, 0], np.array([1, 0]), (np.int64(1), 0)):
+        cfg = SegregationConfig(n_learners=2, learner_groups=spelt)
+        assert cfg == want and type(cfg.learner_groups[0]) is int
+    # No learners: an empty list is the one right answer.
+    assert SegregationConfig(n_learners=0, learner_groups=[]).learner_groups == ()
+    with pytest.raises(ValueError, match=r"one entry per learner \(1\): got 0"):
+        SegregationConfig(learner_groups=())
+    with pytest.raises(TypeError, match="learner_groups must be a tuple of ints"):
+        SegregationConfig(learner_groups="0")
+    with pytest.raises(ValueError, match=r"learner_groups\[1\] must be \[0, 1\]"):
+        SegregationConfig(n_learners=2, learner_groups=[0, 2])
+
+
+def test_policy_params_are_checked_copied_and_plain():
+    params = {"orca_tau": np.float32(2.0)}
+    cfg = SegregationConfig(policy_params=params)
+    params["orca_tau"] = -1.0  # the caller's dict is not the config's
+    assert cfg.policy_params == {"orca_tau": 2.0}
+    assert type(cfg.policy_params["orca_tau"]) is float
+    assert cfg.policy_config().orca_tau == 2.0
+    with pytest.raises(TypeError, match="policy_params keys must be str: got 1"):
+        SegregationConfig(policy_params={1: 2.0})
+    with pytest.raises(ValueError, match="policy_params of 'fl-orca': orca_tau"):
+        SegregationConfig(policy_params={"orca_tau": 0.0})
+    with pytest.raises(TypeError, match="policy_params must be a mapping"):
+        SegregationConfig(policy_params=None)
+
+
+def test_config_is_hashable_and_json_clean():
+    import dataclasses
+    import json
+
+    a = SegregationConfig(policy_params={"orca_tau": 2.0})
+    b = SegregationConfig(policy_params={"orca_tau": 2.0})
+    assert a == b and hash(a) == hash(b) and len({a, b}) == 1
+    assert json.loads(json.dumps(dataclasses.asdict(a)))["policy_params"] == {
+        "orca_tau": 2.0
+    }
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        (dict(r1=10**400), r"r1 must be in \(0, inf\): got 1000.*\.\.\.$"),
+        (dict(robot_radius=0.19), r"spawn_spacing must be in \[2\*robot_radius=0\.38"),
+        (
+            dict(collision_slop=0.5),
+            r"collision_slop must be in \[0, robot_radius=0\.1\]",
+        ),
+        (dict(n_learners=None), r"n_learners must be an int in \[0, 10\] or 'all'"),
+    ],
+)
+def test_messages_name_every_field_involved(kw, match):
+    with pytest.raises((TypeError, ValueError), match=match):
+        SegregationConfig(**kw)
+
+
+def test_empty_learner_robots_with_no_learners():
+    env = segswarm.parallel_env(n_learners=0)
+    obs, _ = env.reset(seed=0, options={"learner_robots": []})
+    assert obs == {} and env.learner_robots.tolist() == []
+
+
+MORE_BAD_OPTIONS = [
+    ({"goals": [[np.nan, 0.0], [0.0, 0.0]]}, ValueError, r"goals'\] must be finite"),
+    ({"goals": "ab"}, TypeError, r"goals'\] must be an array of reals"),
+    ({"goals": [[1 + 1j, 0], [0, 0]]}, TypeError, r"goals'\] must hold reals"),
+    ({"groups": [0] * 5 + [1.0] * 5}, TypeError, r"groups'\] must hold ints"),
+    ({"groups": [[0, 1], [0]]}, TypeError, r"groups'\] must be an array of ints"),
+    (
+        {"learner_robots": np.array([2**63, 1], dtype=np.uint64)},
+        ValueError,
+        r"learner_robots'\] must be ints in \[0, 10\): got min 1, "
+        r"max 9223372036854775808",
+    ),
+    (
+        {"learner_robots": [3, 3]},
+        ValueError,
+        r"must be 2 distinct robots: got \[3, 3\]",
+    ),
+    ({"learner_robots": [True, False]}, TypeError, r"learner_robots'\] must hold ints"),
+]
+
+
+@pytest.mark.parametrize(
+    ("opts", "exc", "match"),
+    MORE_BAD_OPTIONS,
+    ids=[m[2][:24] for m in MORE_BAD_OPTIONS],
+)
+def test_more_bad_reset_options(env, opts, exc, match):
+    env.step({"learner_0": 0, "learner_1": 0})
+    state, rng = env.state(), env.np_random.bit_generator.state
+    with pytest.raises(exc, match=match):
+        env.reset(options=opts)
+    np.testing.assert_array_equal(env.state(), state)
+    assert env.np_random.bit_generator.state == rng and env.step_count == 1
+    env.step({"learner_0": 0, "learner_1": 0})
+
+
+def test_options_must_be_a_dict(env):
+    with pytest.raises(TypeError, match="options must be a dict or None: got list"):
+        env.reset(options=[("groups", None)])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -134,3 +135,44 @@ def test_shipped_learner_acts_on_observations():
     assert q.shape == (9,) and policy(obs) == int(np.argmax(q))
     with pytest.raises(ValueError, match="ddqn-5x1"):
         shipped_policy("ddqn-9x9")
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["demo", "--out", "x.mp4"], "--out: the output must end in .gif"),
+        (["demo", "--out", "."], "--out: the output must end in .gif"),
+        (["demo", "--fps", "0"], r"--fps: expected an int in \[1, 100\], got 0"),
+        (["demo", "--learners", "-1"], "--learners: expected an int >= 0, got -1"),
+        (["demo", "--seed", "-2"], "--seed: expected an int >= 0, got -2"),
+        (["demo", "--learner-policy", "x"], "--learner-policy: expected one of goal"),
+        (["bench", "--sizes", "8x"], "--sizes: expected GROUPSxROBOTS"),
+        (["bench", "--json", "."], "--json: expected a file path"),
+        (["swarm-report", "--robots", "5,,6"], "--robots: expected a comma list"),
+        (["swarm-report", "--policies", ","], "--policies: expected a comma list"),
+    ],
+)
+def test_cli_refuses_bad_arguments_before_running(
+    argv, match, capsys, tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)  # where demo.gif would go
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert re.search(match, capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_write_gif_checks_its_arguments(tmp_path):
+    from segswarm.render import write_gif
+
+    frame = np.zeros((4, 4, 3), np.uint8)
+    with pytest.raises(ValueError, match=r"path must end in \.gif"):
+        write_gif([frame], str(tmp_path / "a.mp4"))
+    with pytest.raises(ValueError, match=r"fps must be in \[0\.01, 100\]: got 0"):
+        write_gif([frame], str(tmp_path / "a.gif"), fps=0)
+    with pytest.raises(ValueError, match="frames must hold at least one frame"):
+        write_gif([], str(tmp_path / "a.gif"))
+    assert list(tmp_path.iterdir()) == []
+    write_gif([frame, frame], tmp_path / "a.GIF", fps=np.float32(5))
+    assert (tmp_path / "a.GIF").stat().st_size > 0

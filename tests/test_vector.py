@@ -125,3 +125,75 @@ def test_batched_neighbours_answer_pairs_and_around_per_world(monkeypatch):
                 e.reset()
         for i, e in enumerate(solo):
             np.testing.assert_array_equal(venv.envs[i].positions, e.positions)
+
+
+@pytest.mark.parametrize(
+    ("seed", "match"),
+    [
+        (
+            1.5,
+            r"seed must be a non-negative int, None, or a sequence of 2 of them: "
+            r"got float 1\.5",
+        ),
+        ("ab", "got str 'ab'"),
+        ([1], "got 1 seeds"),
+        ([1, -1], r"seed\[1\] must be a non-negative int or None: got -1"),
+        ([True, 1], r"seed\[0\] must be a non-negative int or None: got True"),
+        (True, "seed must be a non-negative int or None: got True"),
+        (np.array([[1, 2]]), "got ndarray"),
+    ],
+)
+def test_bad_vector_seeds_name_the_seed(seed, match):
+    venv = SegregationVectorEnv(2, **KW)
+    with pytest.raises(ValueError, match=match):
+        venv.reset(seed=seed)
+
+
+@pytest.mark.parametrize("seed", [3, np.int64(3), [3, 4], (3, 4), np.array([3, 4])])
+def test_vector_seeds_of_every_spelling(seed):
+    venv = SegregationVectorEnv(2, **KW)
+    venv.reset(seed=seed)
+    assert [e.np_random_seed for e in venv.envs] == [3, 4]
+
+
+def test_failed_vector_reset_changes_no_world():
+    venv = SegregationVectorEnv(2, **KW)
+    venv.reset(seed=0)
+    venv.step([8, 8])
+    before = [(e.state(), e.np_random.bit_generator.state) for e in venv.envs]
+    # World 0 draws its scene from its own generator, then world 1's seed fails.
+    with pytest.raises(ValueError, match=r"seed\[1\]"):
+        venv.reset(seed=[None, -1])
+    for e, (state, rng) in zip(venv.envs, before, strict=True):
+        np.testing.assert_array_equal(e.state(), state)
+        assert e.step_count == 1 and e.np_random.bit_generator.state == rng
+    venv.step([8, 8])
+    assert all(e.step_count == 2 for e in venv.envs)
+
+
+@pytest.mark.parametrize(
+    ("actions", "exc", "match"),
+    [
+        (
+            np.array([[1], [2]]),
+            ValueError,
+            r"shape \(2,\) of ints in \[0, 9\), got "
+            r"shape \(2, 1\)",
+        ),
+        ([[1], [1, 2]], TypeError, r"actions must be an array of shape \(2,\)"),
+        ({"learner_0": 1}, TypeError, "got dict"),
+        (np.array([1.5, 2.0]), ValueError, r"actions\[0\] must be an int"),
+        (np.array([True, False]), TypeError, r"actions\[0\] .* not a bool"),
+        (["a", "b"], TypeError, r"actions\[0\] must be an int in \[0, 9\)"),
+        ([1, None], TypeError, r"actions\[1\]"),
+    ],
+)
+def test_bad_vector_actions_change_nothing(actions, exc, match):
+    venv = SegregationVectorEnv(2, **KW)
+    venv.reset(seed=0)
+    state = [e.state() for e in venv.envs]
+    with pytest.raises(exc, match=match):
+        venv.step(actions)
+    for e, s in zip(venv.envs, state, strict=True):
+        np.testing.assert_array_equal(e.state(), s)
+    venv.step(np.array([1, 2], dtype=np.uint8))
