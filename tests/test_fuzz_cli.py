@@ -40,7 +40,9 @@ def ints(lo, hi):
 
 def out_path(suffix):
     """A file in the test's directory (``{dir}`` is filled in), or a bad one."""
-    return st.sampled_from([f"{{dir}}/o{suffix}", "{dir}/o.mp4", "{dir}", "o.GIF"])
+    return st.sampled_from(
+        [f"{{dir}}/o{suffix}", "{dir}/o.mp4", "{dir}", "{dir}/o.GIF"]
+    )
 
 
 # option -> (text strategy, names a message may use for it)

@@ -7,6 +7,7 @@ a failed call no world has changed, and the vector env steps and resets.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -18,6 +19,11 @@ from tests.fuzz_values import (
     pick,
     some,
     succeeds_or_names,
+)
+
+# Unknown option names are warned about (once per world), as in a lone env.
+pytestmark = pytest.mark.filterwarnings(
+    "ignore::segswarm.sim.spawn.UnknownOptionWarning"
 )
 
 B, N, N_ACT = 3, 6, 9
