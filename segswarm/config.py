@@ -170,12 +170,19 @@ class SegregationConfig:
         put("dt", check_float("dt", self.dt, 0.0, 10.0))
         put("substeps", check_int("substeps", self.substeps, 1, 1000))
         if self.speed * self.dt / self.substeps > 0.5 * self.robot_radius + 1e-12:
+            # inf for a robot_radius so small that the ratio overflows.
+            needed = self.speed * self.dt / (0.5 * self.robot_radius)
+            fix = (
+                f"raise substeps to at least {math.ceil(needed)}"
+                if needed <= 1000
+                else "more substeps than their maximum 1000 would be needed: "
+                "lower speed*dt or raise robot_radius"
+            )
             raise ValueError(
                 "substeps must make speed*dt/substeps <= robot_radius/2 "
                 "(no tunnelling):"
                 f" speed*dt/substeps = {self.speed * self.dt / self.substeps:g} > "
-                f"{0.5 * self.robot_radius:g}; raise substeps to at least "
-                f"{math.ceil(self.speed * self.dt / (0.5 * self.robot_radius))}"
+                f"{0.5 * self.robot_radius:g}; {fix}"
             )
         put("layout", check_choice("layout", self.layout, LAYOUTS))
         if self.spawn_radius is not None:

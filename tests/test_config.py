@@ -296,3 +296,10 @@ def test_more_bad_reset_options(env, opts, exc, match):
 def test_options_must_be_a_dict(env):
     with pytest.raises(TypeError, match="options must be a dict or None: got list"):
         env.reset(options=[("groups", None)])
+
+
+def test_tunnelling_message_for_a_radius_no_substeps_can_fix():
+    with pytest.raises(ValueError, match="would be needed: lower speed\\*dt or raise"):
+        SegregationConfig(robot_radius=2.2e-311)
+    with pytest.raises(ValueError, match="raise substeps to at least 5"):
+        SegregationConfig(robot_radius=0.04, r1=0.5)
