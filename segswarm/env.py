@@ -80,6 +80,8 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 `sensing="local"`, `observation="paper"`, `scripted_policy="fl-orca"`, ...).
 `reset(seed=None, options=None)` options: `positions` (n×2), `groups` (n),
 `goals` (n_groups×2), `learner_robots` (k robot indices, in agent order).
+A bad field, seed, option or action raises `TypeError`/`ValueError` naming it and
+its valid range, before anything changes (the env goes on as if not called).
 
 ### Version History
 
@@ -495,10 +497,12 @@ def env(
     render_mode: str | None = None,
     **fields: Any,
 ) -> Any:
-    """The AEC form, ``parallel_to_aec(parallel_env(...))``.
+    """The AEC form: PettingZoo's ``parallel_to_aec(parallel_env(...))``.
 
-    ``finished_agents="stay"`` is parallel-only: PettingZoo's AEC conversion
-    expects done agents to leave ``agents``; and it needs ``n_learners >= 1``.
+    Its wrapper is PettingZoo's, but for one thing: each action is checked at
+    its agent's turn. ``finished_agents="stay"`` is parallel-only (PettingZoo's
+    AEC conversion expects done agents to leave ``agents``), and the AEC form
+    needs ``n_learners >= 1``.
     """
     par = parallel_env(config, render_mode=render_mode, **fields)
     if par.config.num_learners == 0:
