@@ -96,6 +96,8 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 `goals` (n_groups×2), `learner_robots` (k robot indices, in agent order).
 `task="NAME"` starts from a task's config (the fields then override it) and
 `split="test"` gives its scoring world; `segswarm.make_task(NAME)` is the same.
+A bad field, seed, option or action raises `TypeError`/`ValueError` naming it and
+its valid range, before anything changes (the env goes on as if not called).
 
 ### Version History
 
@@ -107,26 +109,41 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 from __future__ import annotations
 
 import time
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, NamedTuple
 
 import gymnasium
 import numpy as np
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from segswarm._validate import check_seed
-from segswarm.actions import parse_actions
+from segswarm._validate import check_seed, check_type, shown
+from segswarm.actions import parse_action, parse_actions
 from segswarm.config import SegregationConfig
 from segswarm.episode import INFO_KEYS, STAGES, Episode, Transition, initial_scene
 from segswarm.policies import make_policy
 from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.outcomes import OUTCOMES, Outcome
+from segswarm.sim.spawn import Scene
 from segswarm.sim.world import World
 from segswarm.tasks import task_config
 
 # Bare names kept for code that imported them from here; use Outcome.
 RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = tuple(Outcome)
+
+
+class _Start(NamedTuple):
+    """A checked reset, ready to begin (see ``SegregationEnv._prepare_reset``)."""
+
+    rng: np.random.Generator
+    seed: int
+    scene: Scene
+    learners: np.ndarray
+    undo: Mapping[str, Any] | None  # the live generator's state before the draw
+
+
 # What step() returns: observations, rewards, terminations, truncations, infos.
 StepResult = tuple[
     dict[str, np.ndarray],
@@ -168,11 +185,16 @@ class SegregationEnv(ParallelEnv):
         elif split != "train":
             raise ValueError(f"split={split!r} needs a task: pass task=NAME too")
         self.config = SegregationConfig.resolve(config, overrides)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}: "
-                f"got {render_mode!r}"
-            )
+        modes = self.metadata["render_modes"]
+        if render_mode is not None:
+            # A str first: `in` on an array would compare element-wise.
+            check_type("render_mode", render_mode, (str,), f"None or one of {modes}")
+            if render_mode not in modes:
+                raise ValueError(
+                    f"render_mode must be None or one of {modes}: "
+                    f"got {shown(render_mode)}"
+                )
+            render_mode = str(render_mode)
         self.render_mode = render_mode
         cfg = self.config
         n, q = cfg.n_robots, cfg.n_sectors
@@ -240,19 +262,43 @@ class SegregationEnv(ParallelEnv):
         Returns:
             Observations and infos of every learner.
         """
+        return self._begin(self._prepare_reset(seed, options))
+
+    def _prepare_reset(self, seed: Any, options: Any) -> _Start:
+        """Check ``seed`` and ``options`` and draw the scene; begin nothing.
+
+        A bad seed or option raises with the env unchanged. Without a seed the
+        scene is drawn from ``np_random`` itself (the stream goes on as before);
+        :meth:`_cancel` undoes that draw, for a vector env whose later world's
+        reset raised.
+        """
         seed = check_seed(seed)
-        rng, used = (
-            seeding.np_random(seed)
-            if seed is not None
-            else (self.np_random, self._np_random_seed or 0)
-        )
-        # A bad option raises before anything changes (rng rolled back).
+        undo = None
+        if seed is not None:
+            rng, used = seeding.np_random(seed)
+        elif self._np_random is None:
+            rng, used = seeding.np_random()
+        else:
+            rng, used = self._np_random, self._np_random_seed or 0
+            undo = rng.bit_generator.state
         scene, learners = initial_scene(self.config, rng, options)
+        return _Start(rng, used, scene, learners, undo)
+
+    def _cancel(self, start: _Start) -> None:
+        """Undo a :meth:`_prepare_reset` that will not be started."""
+        if start.undo is not None:
+            start.rng.bit_generator.state = start.undo
+
+    def _begin(
+        self, start: _Start
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        """Begin the episode :meth:`_prepare_reset` drew: reset's second half."""
+        self._np_random, self._np_random_seed = start.rng, start.seed
         if len(self._teammates) > 1:
-            pick = int(rng.integers(len(self._teammates)))
+            # The episode's teammates, drawn after the scene (same seed, same pick).
+            pick = int(start.rng.integers(len(self._teammates)))
             self._episode.policy = self._teammates[pick]
-        self._np_random, self._np_random_seed = rng, used
-        self._episode.start(scene, learners, rng)
+        self._episode.start(start.scene, start.learners, start.rng)
         self._frozen = {}
         self.agents = list(self.possible_agents)
         every = np.arange(len(self.possible_agents))
@@ -503,19 +549,45 @@ def env(
     render_mode: str | None = None,
     **fields: Any,
 ) -> Any:
-    """The AEC form, ``parallel_to_aec(parallel_env(...))``.
+    """The AEC form: PettingZoo's ``parallel_to_aec(parallel_env(...))``.
 
-    ``finished_agents="stay"`` is parallel-only: PettingZoo's AEC conversion
-    expects done agents to leave ``agents``.
+    Its wrapper is PettingZoo's, but for one thing: each action is checked at
+    its agent's turn. ``finished_agents="stay"`` is parallel-only (PettingZoo's
+    AEC conversion expects done agents to leave ``agents``), and the AEC form
+    needs ``n_learners >= 1``.
     """
     par = parallel_env(config, render_mode=render_mode, **fields)
+    if par.config.num_learners == 0:
+        # PettingZoo's AEC conversion selects the next agent modulo the agent
+        # count: with no agent there is no turn to take.
+        raise ValueError(
+            "n_learners must be >= 1 for the AEC form (an AEC game needs an agent "
+            "to act): use segswarm.parallel_env(n_learners=0, ...) for a purely "
+            "scripted swarm"
+        )
     if par.config.finished_agents == "stay":
         raise ValueError(
             "finished_agents='stay' is for the parallel API only (PettingZoo's AEC "
             "conversion needs done agents to leave env.agents): use "
             "segswarm.parallel_env(...), or finished_agents='leave'"
         )
-    return parallel_to_aec(par)
+    return OrderEnforcingWrapper(_CheckedAEC(par))
+
+
+class _CheckedAEC(parallel_to_aec_wrapper):
+    """PettingZoo's ``parallel_to_aec`` wrapper, checking each action as given.
+
+    The wrapper hands the actions to the ParallelEnv only once every agent has
+    acted: an invalid action of an earlier agent would raise at the last one's
+    turn and stay stored, so that every later step raised as well.
+    """
+
+    def step(self, action: Any) -> None:
+        """Check the selected live agent's action, then take it."""
+        agent = self.agent_selection
+        if not (self.terminations[agent] or self.truncations[agent]):
+            parse_action(agent, action, self.env.config.n_actions)
+        super().step(action)
 
 
 __all__ = [
