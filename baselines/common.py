@@ -9,10 +9,9 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import os
+import json
 import random
 import re
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -22,7 +21,8 @@ from typing import Any, TypeVar, get_type_hints
 import gymnasium
 import numpy as np
 
-import segswarm  # noqa: F401 - registers segswarm/Segregation-v0
+import segswarm  # registers segswarm/Segregation-v0 on import
+from segswarm._io import atomic_write as atomic_write  # the baselines write with it
 from segswarm.sim.outcomes import Outcome
 
 ENV_ID = "segswarm/Segregation-v0"
@@ -154,6 +154,74 @@ def outcome_rates(codes: Iterable[int] | np.ndarray) -> dict[str, float]:
     }
 
 
+def outcome_row_problems(
+    row: Mapping[str, Any], total: int, codes: Iterable[int]
+) -> list[str]:
+    """Why a row's outcome counts disagree with ``total`` episodes and their codes.
+
+    Args:
+        row: The row, with an integer per outcome column.
+        total: The episodes (or learner-episodes) the counts must add up to.
+        codes: Every episode's outcome code, as the row's ``outcomes`` lists them.
+    """
+    counts = {k: row[k] for k in OUTCOME_COLUMNS}
+    out = [f"{k} is negative ({v})" for k, v in counts.items() if v < 0]
+    if counts["success"] > total:
+        out.append(f"success {counts['success']} > {total} episodes")
+    if sum(counts.values()) != total:
+        out.append(f"outcome counts sum to {sum(counts.values())}, not {total}")
+    codes = list(codes)
+    valid = {int(o) for o in Outcome if o is not Outcome.RUNNING}
+    if any(type(c) is not int or c not in valid for c in codes):
+        out.append(f"outcomes holds codes other than {sorted(valid)}")
+    elif len(codes) != total:
+        out.append(f"outcomes lists {len(codes)} codes, not {total}")
+    elif outcome_counts(codes) != counts:
+        out.append("outcomes disagrees with the outcome counts")
+    return out
+
+
+def negative_columns(row: Mapping[str, Any], names: Iterable[str]) -> list[str]:
+    """``"NAME is negative"`` for each of ``names`` set below zero in ``row``."""
+    return [
+        f"{n} is negative ({row[n]})"
+        for n in names
+        if row.get(n) is not None and row[n] < 0
+    ]
+
+
+def parse_outcomes(text: str) -> Any:
+    """The JSON of a row's ``outcomes``; ``ValueError`` when it is malformed."""
+    try:
+        return json.loads(text)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"outcomes is not JSON ({err})") from None
+
+
+# Config fields that change where a run writes and what it shows, not what it
+# learns: left out of the training config a saved learner must match.
+COSMETIC_FIELDS = ("out", "progress", "tensorboard")
+
+
+def training_config(cfg: Any) -> dict[str, Any]:
+    """Everything that shapes a learner: its algorithm config and the env's defaults.
+
+    A saved learner is reused only when this matches (:mod:`baselines.grid`):
+    a changed hyper-parameter, or a changed env default, retrains it.
+    """
+    fields = {
+        k: v for k, v in dataclasses.asdict(cfg).items() if k not in COSMETIC_FIELDS
+    }
+    return {"algorithm": type(cfg).__name__, "fields": fields, "env": env_defaults()}
+
+
+def env_defaults() -> dict[str, Any]:
+    """The env config's defaults as JSON values (a training config covers them)."""
+    cfg = dataclasses.asdict(segswarm.SegregationConfig())
+    loaded: dict[str, Any] = json.loads(json.dumps(cfg, sort_keys=True, default=repr))
+    return loaded
+
+
 # -- seeding --------------------------------------------------------------------
 
 
@@ -268,29 +336,6 @@ class MetricLogger:
         if self._tb is not None:
             self._tb.close()
             self._tb = None
-
-
-# -- files ----------------------------------------------------------------------
-
-
-def atomic_write(path: str | Path, write: Callable[[Any], None]) -> Path:
-    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename.
-
-    ``os.replace`` is atomic on POSIX and Windows: a reader sees the old file or
-    the new one, never half of it, even if the writer is killed.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp makes it 0600; a result file is for sharing
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 # -- explored states -------------------------------------------------------------

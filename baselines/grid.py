@@ -9,13 +9,27 @@ command line over both is :mod:`baselines.experiment`.
 What the engine guarantees, whatever the study:
 
 * **Every row once.** A row is keyed by its table's ``UNIQUE`` columns (the
-  preset among them) and inserted in its own transaction. A restarted run asks
-  the study to plan only the rows not there yet, so a killed run resumes
-  without losing or duplicating results.
-* **Learners are not retrained.** A task that trains saves its learner under
-  its ``checkpoint`` path before testing it (local workers share the driver's
-  disk; Ray workers send it back and the driver saves it). A later run loads
-  it - after checking it was trained with the same settings.
+  preset among them); a task's rows are inserted together, in one transaction.
+  A restarted run asks the study to plan only the rows not there yet, so a
+  killed run resumes without losing or duplicating results.
+* **Only valid rows count.** A row with a required column NULL, counts that do
+  not add up or a malformed outcome list (a hand edit, a foreign writer) is not
+  done: it is redone, and replaced, with a warning naming its key.
+* **No task twice, even with several runners on one database.** A runner
+  leases a task in the database before running it (:mod:`baselines.leases`)
+  and skips, then waits for, tasks leased by a live runner.
+* **Learners are not retrained, nor reused when they do not match.** A task
+  that trains saves its learner under its ``checkpoint`` path before testing
+  it, with a record of what it was trained for (preset, policy, training
+  setup, repetition, seed, a hash of the training config). A later run reuses
+  it only if that record matches its task; anything else - another preset's
+  learner, a changed config, a foreign, truncated or corrupt file - is
+  retrained with a warning, or, with ``on_mismatch="refuse"``, an error naming
+  the file and the fields.
+* **Workers die with their driver.** Pool workers get a parent-death signal and
+  watch their parent; one whose driver is gone writes no checkpoint (rows are
+  written by the driver only). Temporary files of writes killed midway are
+  removed when the next run starts.
 * **Common random numbers.** The first episode seed of a test depends only on
   the preset's seed, the repetition and the test (:func:`eval_seed`), so every
   policy of a repetition faces the same episodes.
@@ -28,19 +42,39 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
-import multiprocessing
+import hashlib
+import json
 import sqlite3
 import sys
 import time
-from collections.abc import Callable, Generator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+import warnings
+from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+from baselines import leases
 from baselines.common import derive_seed
+from baselines.executors import (
+    Executor,
+    InlineExecutor,
+    PoolExecutor,
+    RayExecutor,
+    refuse_if_orphaned,
+)
+from segswarm._io import clean_stale_temps
 
 DB_NAME = "segswarm.sqlite"  # the default database, in the output folder
+ON_MISMATCH = ("retrain", "refuse")
+
+
+class GridWarning(UserWarning):
+    """Something the engine redoes rather than trusts (a row, a checkpoint)."""
+
+
+class NotAResultsDatabase(ValueError):
+    """A ``--db`` that is not SQLite, or a SQLite file of something else."""
+
 
 # -- the results table ---------------------------------------------------------
 
@@ -53,11 +87,16 @@ class Table:
         name: SQL table name.
         columns: ``(name, type)`` of every column, in table order.
         key: The columns of the ``UNIQUE`` constraint; ``preset`` among them.
+        required: Columns besides the key that a valid row has (not NULL).
+        check: ``check(row) -> [problem]``: the study's consistency rules of a
+            row whose required columns are there and of their SQL types.
     """
 
     name: str
     columns: tuple[tuple[str, str], ...]
     key: tuple[str, ...]
+    required: tuple[str, ...] = ()
+    check: Callable[[Mapping[str, Any]], list[str]] | None = None
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -77,30 +116,176 @@ class Table:
                 con.execute(f"ALTER TABLE {self.name} ADD COLUMN {name} {kind}")
         con.commit()
 
-    def done_keys(self, con: sqlite3.Connection, preset: str) -> set[tuple[Any, ...]]:
-        """Keys of the rows of ``preset`` already in the table."""
+    def key_of(self, row: Mapping[str, Any]) -> tuple[Any, ...]:
+        """The row's key values."""
+        return tuple(row.get(k) for k in self.key)
+
+    def problems(self, row: Mapping[str, Any]) -> list[str]:
+        """Why ``row`` is not a valid result (nothing: it is)."""
+        missing = [
+            n for n in dict.fromkeys((*self.key, *self.required)) if row.get(n) is None
+        ]
+        if missing:
+            return [f"{', '.join(missing)} NULL"]
+        out = []
+        for name, kind in self.columns:
+            value = row.get(name)
+            if value is None:
+                continue
+            sql = kind.split()[0].upper()
+            if sql == "INTEGER" and (type(value) is not int):
+                out.append(f"{name} is not an integer: {value!r}")
+            elif sql == "REAL" and not (
+                isinstance(value, (int, float)) and not isinstance(value, bool)
+            ):
+                out.append(f"{name} is not a number: {value!r}")
+            elif sql == "TEXT" and not isinstance(value, str):
+                out.append(f"{name} is not text: {value!r}")
+        if out or self.check is None:
+            return out
+        return self.check(row)
+
+    def scan(
+        self, con: sqlite3.Connection, preset: str
+    ) -> list[tuple[int, tuple[Any, ...], list[str]]]:
+        """``(rowid, key, problems)`` of every invalid row of ``preset``."""
         cur = con.execute(
-            f"SELECT {', '.join(self.key)} FROM {self.name} WHERE preset = ?",
+            f"SELECT rowid, * FROM {self.name} WHERE preset = ?", (preset,)
+        )
+        names = [d[0] for d in cur.description][1:]
+        bad = []
+        for rowid, *values in cur:
+            row = dict(zip(names, values, strict=True))
+            problems = self.problems(row)
+            if problems:
+                bad.append((rowid, self.key_of(row), problems))
+        return bad
+
+    def done_keys(
+        self,
+        con: sqlite3.Connection,
+        preset: str,
+        invalid: Iterable[int] = (),
+    ) -> set[tuple[Any, ...]]:
+        """Keys of the rows of ``preset``, leaving out the ``invalid`` rowids."""
+        skip = set(invalid)
+        cur = con.execute(
+            f"SELECT rowid, {', '.join(self.key)} FROM {self.name} WHERE preset = ?",
             (preset,),
         )
-        return {tuple(r) for r in cur}
+        return {tuple(r[1:]) for r in cur if r[0] not in skip}
 
     def insert(self, con: sqlite3.Connection, row: Mapping[str, Any]) -> bool:
         """Insert one row in its own transaction; False if its key was there."""
+        with transaction(con):
+            return self._insert(con, row, frozenset())
+
+    def _insert(
+        self, con: sqlite3.Connection, row: Mapping[str, Any], replace: frozenset[int]
+    ) -> bool:
+        """Insert ``row`` (in the caller's transaction) over an invalid row of its key.
+
+        ``replace``: rowids of invalid rows; a row of the same key that is one
+        of them is replaced, any other stays and ``row`` is dropped.
+        """
         names = self.names
-        with con:  # one transaction per row: a kill loses at most the row in flight
-            cur = con.execute(
-                f"INSERT OR IGNORE INTO {self.name} ({', '.join(names)}) "
-                f"VALUES ({', '.join('?' for _ in names)})",
-                [row.get(n) for n in names],
-            )
-        return cur.rowcount == 1
+        sql = (
+            f"INSERT OR IGNORE INTO {self.name} ({', '.join(names)}) "
+            f"VALUES ({', '.join('?' for _ in names)})"
+        )
+        values = [row.get(n) for n in names]
+        if con.execute(sql, values).rowcount == 1:
+            return True
+        if not replace:
+            return False
+        where = " AND ".join(f"{k} = ?" for k in self.key)
+        old = con.execute(
+            f"SELECT rowid FROM {self.name} WHERE {where}", self.key_of(row)
+        ).fetchone()
+        if old is None or old[0] not in replace:
+            return False
+        con.execute(f"DELETE FROM {self.name} WHERE rowid = ?", (old[0],))
+        return con.execute(sql, values).rowcount == 1
+
+
+def split_rows(
+    table: Table, rows: Iterable[dict[str, Any]]
+) -> tuple[list[dict[str, Any]], list[tuple[tuple[Any, ...], list[str]]]]:
+    """``(valid rows, [(key, problems)] of the others)``: for the reports."""
+    good, bad = [], []
+    for row in rows:
+        problems = table.problems(row)
+        if problems:
+            bad.append((table.key_of(row), problems))
+        else:
+            good.append(row)
+    return good, bad
+
+
+def invalid_note(table: Table, bad: Sequence[tuple[tuple[Any, ...], list[str]]]) -> str:
+    """A report's paragraph on the rows it left out (empty if none)."""
+    if not bad:
+        return ""
+    lines = [
+        f"Warning: {len(bad)} invalid row(s) of {table.name} left out of these "
+        "tables (a rerun of the preset redoes them):"
+    ]
+    lines += [f"- {key}: {'; '.join(problems)}" for key, problems in bad[:20]]
+    if len(bad) > 20:
+        lines.append(f"- ... and {len(bad) - 20} more")
+    return "\n".join(lines) + "\n"
+
+
+@contextlib.contextmanager
+def transaction(con: sqlite3.Connection) -> Generator[None, None, None]:
+    """``BEGIN IMMEDIATE`` ... ``COMMIT`` (rolled back on an exception).
+
+    IMMEDIATE takes the write lock at the start: two runners' transactions on
+    one database run one after the other, so what one reads still holds when
+    it writes.
+    """
+    con.execute("BEGIN IMMEDIATE")
+    try:
+        yield
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+    con.execute("COMMIT")
+
+
+def _not_ours(db: str | Path, err: BaseException | str) -> NotAResultsDatabase:
+    return NotAResultsDatabase(f"{db} is not a segswarm results database ({err})")
 
 
 def connect(db: str | Path, tables: Sequence[Table]) -> sqlite3.Connection:
-    """Open (creating if needed) a results database with ``tables`` in it."""
+    """Open (creating if needed) a results database with ``tables`` in it.
+
+    The connection commits each statement unless a :func:`transaction` is open.
+
+    Raises:
+        NotAResultsDatabase: The file is not SQLite, or holds tables but none
+            of ours.
+    """
     Path(db).parent.mkdir(parents=True, exist_ok=True)
-    con = sqlite3.connect(str(db), timeout=60.0)
+    con = sqlite3.connect(str(db), timeout=60.0, isolation_level=None)
+    try:
+        have = {
+            r[0]
+            for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")
+            if not r[0].startswith("sqlite_")
+        }
+    except sqlite3.OperationalError:
+        con.close()
+        raise
+    except sqlite3.DatabaseError as err:  # "file is not a database", corrupt
+        con.close()
+        raise _not_ours(db, err) from None
+    ours = {t.name for t in tables} | {leases.TABLE}
+    if have and not have & ours:
+        con.close()
+        raise _not_ours(
+            db, f"its tables {sorted(have)} are none of {sorted(ours - {leases.TABLE})}"
+        )
     for table in tables:
         table.create(con)
     return con
@@ -109,10 +294,13 @@ def connect(db: str | Path, tables: Sequence[Table]) -> sqlite3.Connection:
 def read_rows(
     db: str | Path, table: Table, preset: str | None = None
 ) -> list[dict[str, Any]]:
-    """Every row of ``table`` (of ``preset``, if given) as a dict.
+    """Every row of ``table`` (of ``preset``, if given) as a dict, valid or not.
 
     The database is opened read-only: reading a stored database for a report
     never changes it. A missing file or table has no rows.
+
+    Raises:
+        NotAResultsDatabase: The file is not SQLite.
     """
     if not Path(db).exists():
         return []
@@ -125,6 +313,8 @@ def read_rows(
         if "no such table" in str(err):
             return []
         raise
+    except sqlite3.DatabaseError as err:
+        raise _not_ours(db, err) from None
     finally:
         con.close()
 
@@ -137,8 +327,6 @@ def env_version() -> str:
     hash in every row shows which rows were computed with the same code (a
     process keeps the modules it imported first, so it hashes once).
     """
-    import hashlib
-
     import segswarm
 
     root = Path(segswarm.__file__).parent
@@ -169,6 +357,8 @@ class Task:
             ``None`` on workers that do not share the driver's disk.
         preloaded: The saved learner itself, shipped to such workers.
         seeds: First episode seed of each test, filled in by :func:`run`.
+        on_mismatch: A saved learner that does not match: ``"retrain"`` it or
+            ``"refuse"`` (raise); set by :func:`run`.
     """
 
     preset: str
@@ -182,6 +372,7 @@ class Task:
     checkpoint: str | None = None
     preloaded: dict[str, Any] | None = None
     seeds: tuple[int, ...] = ()
+    on_mismatch: str = "retrain"
 
     @property
     def ident(self) -> tuple[str, str, int]:
@@ -245,101 +436,118 @@ def eval_seed(tag: str, seed: int, repetition: int, test: str, condition: str) -
     return derive_seed(tag, seed, repetition, test, condition) % 1_000_000_000
 
 
+# -- learners: what a checkpoint must match to be reused -----------------------
+
+
+def config_hash(config: Mapping[str, Any]) -> str:
+    """A short hash of a JSON-able training config (key order does not matter)."""
+    text = json.dumps(config, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def provenance(task: Task, config: Mapping[str, Any]) -> dict[str, Any]:
+    """What a learner of ``task`` trained with ``config`` records about itself."""
+    return {
+        "preset": task.preset,
+        "policy": task.policy,
+        "train": task.train,
+        "repetition": task.repetition,
+        "seed": task.seed,
+        "config_hash": config_hash(config),
+        # The config itself (JSON values), to name the fields that differ.
+        "config": json.loads(json.dumps(config, sort_keys=True, default=repr)),
+    }
+
+
+def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(value, Mapping):
+        out: dict[str, Any] = {}
+        for k, v in value.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out
+    return {prefix.rstrip("."): value}
+
+
+def mismatches(ckpt: Mapping[str, Any], want: Mapping[str, Any]) -> dict[str, Any]:
+    """``field: (saved, wanted)`` where a checkpoint's record differs from ``want``."""
+    saved = ckpt.get("provenance")
+    if not isinstance(saved, Mapping):
+        return {"provenance": ("none recorded", "this task's")}
+    bad = {
+        k: (saved.get(k), v)
+        for k, v in want.items()
+        if k != "config" and saved.get(k) != v
+    }
+    if "config_hash" in bad:
+        old, new = _flat(saved.get("config", {})), _flat(want["config"])
+        bad.update(
+            (f"config.{k}", (old.get(k), new.get(k)))
+            for k in sorted(old.keys() | new.keys())
+            if old.get(k) != new.get(k)
+        )
+    return bad
+
+
 def learner_checkpoint(
-    task: Task, train: Callable[[], dict[str, Any]], settings: Mapping[str, Any]
+    task: Task, train: Callable[[], dict[str, Any]], config: Mapping[str, Any]
 ) -> tuple[dict[str, Any], bool]:
     """The task's learner: shipped with it, saved by an earlier run, or trained now.
 
-    A learner trained now is saved at ``task.checkpoint`` when the task has one
-    (local workers share the driver's disk). A saved learner is reused only if
-    its config has every field of ``settings`` at the same value; anything else
-    is an error, not a silent reuse.
+    A saved learner is reused only if its record (:func:`provenance`) matches
+    the task's preset, policy, training setup, repetition, seed and the hash of
+    ``config`` - every setting that affects training. One that does not, or a
+    file that cannot be read as a segswarm checkpoint, is retrained with a
+    :class:`GridWarning` (``task.on_mismatch == "refuse"``: a ``ValueError``
+    naming the file and the fields). A learner trained now is saved at
+    ``task.checkpoint`` when the task has one (local workers share the
+    driver's disk), unless the worker's driver has died meanwhile.
+
+    Args:
+        task: The task.
+        train: Trains the learner; returns its checkpoint dict.
+        config: The training config (JSON values): the algorithm's config
+            fields and the env settings it trains on.
 
     Returns:
         ``(checkpoint, for_driver)``: ``for_driver`` is true when the learner
         was trained here and not saved (the driver saves it).
     """
+    want = provenance(task, config)
+    where = task.checkpoint or "shipped with the task"
     ckpt = task.preloaded
     if ckpt is None and task.checkpoint and Path(task.checkpoint).exists():
         from baselines.nets import load_checkpoint
 
-        ckpt = load_checkpoint(task.checkpoint)
+        try:
+            ckpt = load_checkpoint(task.checkpoint)
+        except ValueError as err:
+            if task.on_mismatch == "refuse":
+                raise
+            warnings.warn(f"{err}: retraining it", GridWarning, stacklevel=2)
     if ckpt is not None:
-        cfg = ckpt.get("config", {})
-        bad = {k: (cfg.get(k), v) for k, v in settings.items() if cfg.get(k) != v}
-        if bad:
+        bad = mismatches(ckpt, want)
+        if not bad:
+            return ckpt, False
+        text = ", ".join(
+            f"{k} (saved {a!r}, wanted {b!r})" for k, (a, b) in bad.items()
+        )
+        if task.on_mismatch == "refuse":
             raise ValueError(
-                f"checkpoint {task.checkpoint} was trained with other settings "
-                f"(field: (saved, wanted)) {bad}: delete it or use another --out"
+                f"checkpoint {where} does not match its task: {text}; delete it, "
+                "use another --out, or let the runner retrain it"
             )
-        return ckpt, False
-    ckpt = train()
+        warnings.warn(
+            f"checkpoint {where} does not match its task: {text}: retraining it",
+            GridWarning,
+            stacklevel=2,
+        )
+    ckpt = {**train(), "provenance": want}
     if task.checkpoint:
         from baselines.nets import save_checkpoint
 
-        save_checkpoint(ckpt, task.checkpoint)
+        save_checkpoint(ckpt, task.checkpoint, before_rename=refuse_if_orphaned)
         return ckpt, False
     return ckpt, True
-
-
-# -- executors -----------------------------------------------------------------
-
-Executor = Generator[Result, None, None]
-
-
-def execute_inline(tasks: Sequence[Task], fn: Callable[[Task], Result]) -> Executor:
-    """Run the tasks one after the other in this process."""
-    for task in tasks:
-        yield fn(task)
-
-
-def execute_pool(
-    tasks: Sequence[Task], fn: Callable[[Task], Result], workers: int
-) -> Executor:
-    """Run the tasks on ``workers`` local processes; yield results as they finish."""
-    # spawn, not fork: torch's thread pools do not survive a fork safely.
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-    pending: set[Future[Result]] = {pool.submit(fn, task) for task in tasks}
-    try:
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                yield fut.result()
-    except BaseException:
-        # Interrupted (Ctrl-C, kill, the consumer closing us): drop the queue and
-        # stop the workers now instead of waiting for their tasks.
-        procs = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            proc.terminate()  # no public API stops a running task
-        raise
-    pool.shutdown()
-
-
-def execute_ray(
-    tasks: Sequence[Task], fn: Callable[[Task], Result], address: str
-) -> Executor:
-    """Run the tasks on a Ray cluster (one CPU each); yield results as they finish."""
-    try:
-        import ray
-    except ImportError as err:
-        raise SystemExit(
-            "--ray needs Ray on this machine and the cluster: pip install 'ray>=2.9'"
-        ) from err
-    ray.init(address=None if address == "local" else address, ignore_reinit_error=True)
-    remote = ray.remote(num_cpus=1)(fn)
-    pending = {remote.remote(task): task for task in tasks}
-    try:
-        while pending:
-            finished, _ = ray.wait(list(pending), num_returns=1)
-            for ref in finished:
-                pending.pop(ref)
-                yield ray.get(ref)
-    except BaseException:
-        for ref in pending:
-            ray.cancel(ref)
-        raise
 
 
 def _ship(task: Task) -> Task:
@@ -350,8 +558,110 @@ def _ship(task: Task) -> Task:
     if Path(task.checkpoint).exists():
         from baselines.nets import load_checkpoint
 
-        preloaded = load_checkpoint(task.checkpoint)
+        try:
+            preloaded = load_checkpoint(task.checkpoint)
+        except ValueError as err:
+            if task.on_mismatch == "refuse":
+                raise
+            warnings.warn(f"{err}: retraining it", GridWarning, stacklevel=2)
     return dataclasses.replace(task, preloaded=preloaded, checkpoint=None)
+
+
+# -- claiming tasks ------------------------------------------------------------
+
+
+@dataclass
+class _Claims:
+    """The run's side of the leases: which task to run next, and its commit."""
+
+    con: sqlite3.Connection
+    study: Study
+    preset: Any
+    out: Path
+    owner: leases.Owner
+    ttl: float
+    invalid: dict[int, tuple[Any, ...]]  # rowid -> key of the invalid rows seen
+    on_mismatch: str
+    started: set[tuple[str, str, int]] = field(default_factory=set)
+    taken_over: int = 0
+
+    @property
+    def prefix(self) -> str:
+        return f"{self.study.table.name}|{self.preset.name}|"
+
+    def lease_key(self, task: Task) -> str:
+        return self.prefix + "|".join(map(str, task.ident))
+
+    def plan(self) -> list[Task]:
+        done = self.study.table.done_keys(self.con, self.preset.name, self.invalid)
+        return self.study.plan(self.preset, done, self.out)
+
+    def claim(self) -> tuple[Task | None, int]:
+        """Lease the first planned task nobody runs; ``(task, tasks others hold)``.
+
+        Planned and leased in one IMMEDIATE transaction: a task another runner
+        finished (rows committed, lease released) is no longer planned, and one
+        it runs is leased; either way it is not taken.
+        """
+        busy = 0
+        with transaction(self.con):
+            held = leases.read(self.con, self.prefix)
+            now = time.time()
+            for task in self.plan():
+                if task.ident in self.started:
+                    continue  # in flight here
+                key = self.lease_key(task)
+                lease = held.get(key)
+                if lease is not None and lease.owner != self.owner.ident:
+                    if lease.live(now):
+                        busy += 1
+                        continue
+                    self.taken_over += 1
+                leases.claim(self.con, key, self.owner, self.ttl)
+                self.started.add(task.ident)
+                seeds = tuple(
+                    eval_seed(
+                        self.study.seed_tag, self.preset.seed, task.repetition, *test
+                    )
+                    for test in task.tests
+                )
+                return (
+                    dataclasses.replace(
+                        task, seeds=seeds, on_mismatch=self.on_mismatch
+                    ),
+                    busy,
+                )
+        return None, busy
+
+    def finish(self, task: Task, rows: Sequence[Mapping[str, Any]]) -> tuple[int, int]:
+        """Insert a task's rows and release its lease, together; (inserted, skipped)."""
+        table = self.study.table
+        for row in rows:
+            problems = table.problems(row)
+            if problems:
+                raise RuntimeError(
+                    f"the {self.study.name} study made an invalid {table.name} row "
+                    f"{table.key_of(row)}: {'; '.join(problems)}"
+                )
+        replace = frozenset(self.invalid)
+        inserted = 0
+        with transaction(self.con):
+            for row in rows:
+                inserted += table._insert(self.con, row, replace)
+            leases.release(self.con, self.lease_key(task), self.owner)
+        return inserted, len(rows) - inserted
+
+
+def _warn_invalid(
+    table: Table, bad: Sequence[tuple[int, tuple[Any, ...], list[str]]]
+) -> None:
+    for _, key, problems in bad:
+        warnings.warn(
+            f"row {key} of {table.name} is invalid ({'; '.join(problems)}): "
+            "it is redone and replaced",
+            GridWarning,
+            stacklevel=3,
+        )
 
 
 # -- the run loop --------------------------------------------------------------
@@ -367,6 +677,8 @@ def run(
     ray_address: str | None = None,
     max_tasks: int | None = None,
     log: Any = None,
+    on_mismatch: str = "retrain",
+    lease_seconds: float = leases.SECONDS,
 ) -> dict[str, int]:
     """Run every missing task of ``preset``; write its rows and learners.
 
@@ -379,68 +691,127 @@ def run(
         ray_address: Run on Ray at this address (``"auto"``, ``"local"``...).
         max_tasks: Stop after this many tasks (a deliberate partial run).
         log: Where progress lines go (default: ``sys.stderr`` at call time).
+        on_mismatch: A saved learner that does not match its task (or cannot
+            be read): ``"retrain"`` it, or ``"refuse"`` (raise ``ValueError``).
+        lease_seconds: Lifetime of this runner's leases, renewed every quarter
+            of it; another host takes a task over that long after a crash.
 
     Returns:
-        ``{"tasks": ..., "inserted": ..., "skipped_duplicates": ...}``.
+        ``{"tasks": ..., "inserted": ..., "skipped_duplicates": ...,
+        "taken_over": ...}``: tasks run here, rows written, rows another
+        writer had written first, leases of dead runners taken over.
     """
+    if on_mismatch not in ON_MISMATCH:
+        raise ValueError(f"on_mismatch must be one of {ON_MISMATCH}: {on_mismatch!r}")
     out = Path(out)
     db = Path(db) if db is not None else out / DB_NAME
     log = log if log is not None else sys.stderr
+    for folder in (out, out / "checkpoints"):
+        for path in clean_stale_temps(folder):
+            print(f"[{preset.name}] removed {path} (a write killed midway)", file=log)
     con = connect(db, study.tables)
+    owner = leases.Owner.me()
     try:
-        planned = study.plan(preset, study.table.done_keys(con, preset.name), out)
-        planned = [
-            dataclasses.replace(
-                t,
-                seeds=tuple(
-                    eval_seed(study.seed_tag, preset.seed, t.repetition, *test)
-                    for test in t.tests
-                ),
-            )
-            for t in planned[:max_tasks]
-        ]
-        paths = {t.ident: t.checkpoint for t in planned}
-        n_runs = sum(len(t.tests) for t in planned)
+        leases.create(con)
+        bad = study.table.scan(con, preset.name)
+        _warn_invalid(study.table, bad)
+        claims = _Claims(
+            con,
+            study,
+            preset,
+            out,
+            owner,
+            lease_seconds,
+            {rowid: key for rowid, key, _ in bad},
+            on_mismatch,
+        )
+        planned = claims.plan()[:max_tasks]
+        total = len(planned)
         print(
-            f"[{preset.name}] {len(planned)} tasks, {n_runs} runs to do -> {db}",
+            f"[{preset.name}] {total} tasks, {sum(len(t.tests) for t in planned)} "
+            f"runs to do -> {db}",
             file=log,
         )
-        results: Executor
+        executor: Executor[Task, Result]
         if ray_address is not None:
-            results = execute_ray(
-                [_ship(t) for t in planned], study.run_task, ray_address
-            )
+            executor = RayExecutor(study.run_task, ray_address, _ship)
         elif workers <= 0:
-            results = execute_inline(planned, study.run_task)
+            executor = InlineExecutor(study.run_task)
         else:
-            results = execute_pool(planned, study.run_task, workers)
-        inserted = skipped = 0
-        t0 = time.perf_counter()
-        # closing(): an interruption here stops the workers at once, not at exit.
-        with contextlib.closing(results):
-            for i, res in enumerate(results, 1):
-                task = res.task
-                path = paths.get(task.ident)
-                if res.checkpoint is not None and path:
-                    from baselines.nets import save_checkpoint
-
-                    save_checkpoint(res.checkpoint, path)
-                for row in res.rows:
-                    if study.table.insert(con, row):
-                        inserted += 1
-                    else:
-                        skipped += 1
-                print(
-                    f"[{preset.name}] {i}/{len(planned)} {task.policy} "
-                    f"train={task.train} rep={task.repetition}: "
-                    f"{len(res.rows)} runs ({time.perf_counter() - t0:.0f} s)",
-                    file=log,
-                    flush=True,
-                )
-        return {
-            "tasks": len(planned),
-            "inserted": inserted,
-            "skipped_duplicates": skipped,
-        }
+            executor = PoolExecutor(study.run_task, workers)
+        with leases.Heartbeat(db, owner, lease_seconds):
+            stats = _loop(study, preset, claims, executor, max_tasks, total, log)
+        return {**stats, "taken_over": claims.taken_over}
     finally:
+        # Leases of tasks left unfinished (an interruption): free them now
+        # rather than at their expiry. A kill -9 leaves them to the next run.
+        with contextlib.suppress(sqlite3.Error):
+            leases.release_all(con, owner)
         con.close()
+
+
+def _loop(
+    study: Study,
+    preset: Any,
+    claims: _Claims,
+    executor: Executor[Task, Result],
+    max_tasks: int | None,
+    total: int,
+    log: Any,
+) -> dict[str, int]:
+    """Claim, run and commit tasks until none is left that this runner may run."""
+    poll = min(2.0, claims.ttl / 4)
+    paths: dict[tuple[str, str, int], str | None] = {}
+    stats = {"tasks": 0, "inserted": 0, "skipped_duplicates": 0}
+    said_waiting = False
+    t0 = time.perf_counter()
+    aborted = True
+    try:
+        while True:
+            busy = 0
+            while executor.in_flight < executor.capacity and (
+                max_tasks is None or stats["tasks"] < max_tasks
+            ):
+                task, busy = claims.claim()
+                if task is None:
+                    break
+                paths[task.ident] = task.checkpoint
+                stats["tasks"] += 1
+                executor.submit(task)
+            if executor.in_flight == 0:
+                if not busy or (max_tasks is not None and stats["tasks"] >= max_tasks):
+                    break
+                if not said_waiting:
+                    print(
+                        f"[{preset.name}] waiting for {busy} task(s) leased by "
+                        "another runner",
+                        file=log,
+                        flush=True,
+                    )
+                    said_waiting = True
+                time.sleep(poll)
+                continue
+            res = executor.next_result(poll)
+            if res is None:
+                continue
+            task = res.task
+            path = paths.get(task.ident)
+            if res.checkpoint is not None and path:
+                from baselines.nets import save_checkpoint
+
+                save_checkpoint(res.checkpoint, path)
+            inserted, skipped = claims.finish(task, res.rows)
+            stats["inserted"] += inserted
+            stats["skipped_duplicates"] += skipped
+            print(
+                f"[{preset.name}] {stats['tasks'] - executor.in_flight}/{total} "
+                f"{task.policy} train={task.train} rep={task.repetition}: "
+                f"{len(res.rows)} runs ({time.perf_counter() - t0:.0f} s)",
+                file=log,
+                flush=True,
+            )
+        aborted = False
+    finally:
+        # An interruption (Ctrl-C, SIGTERM, an error) stops the workers at once.
+        executor.close(abort=aborted)
+    return stats

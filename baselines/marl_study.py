@@ -29,12 +29,20 @@ from __future__ import annotations
 import json
 import time
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from baselines.common import OUTCOME_COLUMNS, Setup, derive_seed
+from baselines.common import (
+    OUTCOME_COLUMNS,
+    Setup,
+    derive_seed,
+    negative_columns,
+    outcome_row_problems,
+    parse_outcomes,
+    training_config,
+)
 from baselines.grid import Result, Study, Table, Task, env_version, learner_checkpoint
 from baselines.marl_common import Team
 from baselines.marl_evaluate import (
@@ -45,6 +53,7 @@ from baselines.marl_evaluate import (
     summarise_team,
 )
 from baselines.paper_study import RUNS
+from segswarm.sim.outcomes import Outcome
 
 VALUE_ALGOS = ("iql", "vdn", "qmix")
 PPO_ALGOS = ("mappo", "ippo")
@@ -183,6 +192,51 @@ MARL_PRESETS: dict[str, MARLPreset] = {
 
 # -- the table ---------------------------------------------------------------------
 
+
+def check_marl_run(row: Mapping[str, Any]) -> list[str]:
+    """Why a ``marl_runs`` row is inconsistent (its columns are there, typed)."""
+    n, total = row["episodes"], row["learner_episodes"]
+    if n < 1 or total < 1:
+        return [f"episodes {n}, learner_episodes {total}: need at least 1"]
+    out = negative_columns(
+        row,
+        (
+            "repetition",
+            "mean_steps",
+            "mean_segregated",
+            "mean_contacts",
+            "train_frames",
+            "train_seconds",
+            "train_fps",
+            "eval_seconds",
+        ),
+    )
+    for name in ("team_success", "mean_segregated"):
+        if not 0 <= row[name] <= 1 + 1e-9:
+            out.append(f"{name} {row[name]} is not in [0, 1]")
+    if row.get("mean_return") is None and row["policy"] != "scripted":
+        out.append("mean_return NULL")
+    if row["policy"] in (*ALGOS, "ddqn") and row.get("train_frames") is None:
+        out.append("train_frames NULL")
+    try:
+        episodes = parse_outcomes(row["outcomes"])
+    except ValueError as err:
+        return [*out, str(err)]
+    if not (
+        isinstance(episodes, list)
+        and len(episodes) == n
+        and all(isinstance(e, list) and e for e in episodes)
+    ):
+        return [*out, f"outcomes is not a list of {n} non-empty lists"]
+    codes = [c for e in episodes for c in e]
+    out += outcome_row_problems(row, total, codes)
+    if not out:
+        won = sum(all(c == Outcome.SUCCESS for c in e) for e in episodes) / n
+        if abs(won - row["team_success"]) > 1e-9:
+            out.append(f"team_success {row['team_success']} but outcomes say {won}")
+    return out
+
+
 MARL_RUNS = Table(
     name="marl_runs",
     columns=(
@@ -210,6 +264,18 @@ MARL_RUNS = Table(
         ("env_version", "TEXT"),
     ),
     key=("preset", "policy", "train_team", "repetition", "test_team", "teammates"),
+    required=(
+        "episodes",
+        "learner_episodes",
+        *OUTCOME_COLUMNS,
+        "team_success",
+        "mean_steps",
+        "mean_segregated",
+        "mean_contacts",
+        "eval_seed",
+        "outcomes",
+    ),
+    check=check_marl_run,
 )
 
 
@@ -311,23 +377,34 @@ def _settings(task: Task) -> dict[str, Any]:
     return {**settings, "algo": task.policy, "team": task.train}
 
 
-def _train(task: Task) -> dict[str, Any]:
-    quiet = {"progress": False, "tensorboard": False}
-    settings = {**_settings(task), **quiet}
+def _config(task: Task) -> Any:
+    """The algorithm config of a task's learner."""
+    settings = {**_settings(task), "progress": False, "tensorboard": False}
     if task.policy in VALUE_ALGOS:
         from baselines.marl_value import MARLValueConfig
-        from baselines.marl_value import train as train_value
 
-        return train_value(MARLValueConfig(**settings))
+        return MARLValueConfig(**settings)
     if task.policy in PPO_ALGOS:
         from baselines.marl_ppo import MARLPPOConfig
+
+        return MARLPPOConfig(**settings)
+    from baselines.ddqn import DDQNConfig
+
+    return DDQNConfig(**settings)
+
+
+def _train(task: Task, cfg: Any) -> dict[str, Any]:
+    if task.policy in VALUE_ALGOS:
+        from baselines.marl_value import train as train_value
+
+        return train_value(cfg)
+    if task.policy in PPO_ALGOS:
         from baselines.marl_ppo import train as train_ppo
 
-        return train_ppo(MARLPPOConfig(**settings))
-    from baselines.ddqn import DDQNConfig
+        return train_ppo(cfg)
     from baselines.ddqn import train as train_ddqn
 
-    return train_ddqn(DDQNConfig(**settings))
+    return train_ddqn(cfg)
 
 
 def _policy(task: Task, ckpt: dict[str, Any] | None, seed: int) -> TeamPolicy | None:
@@ -354,8 +431,9 @@ def run_task(task: Task) -> Result:
     for_driver = False
     extra: dict[str, Any] = {}
     if task.policy in ALGOS or task.policy == "ddqn":
+        cfg = _config(task)
         ckpt, for_driver = learner_checkpoint(
-            task, lambda: _train(task), _settings(task)
+            task, lambda: _train(task, cfg), training_config(cfg)
         )
         extra = {
             "train_frames": ckpt["frames"],

@@ -11,7 +11,9 @@ no algorithm module to run a trained learner.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -67,15 +69,102 @@ def detached(module: nn.Module) -> dict[str, torch.Tensor]:
 # -- checkpoint files ------------------------------------------------------------
 
 
-def save_checkpoint(ckpt: dict[str, Any], path: str | Path) -> Path:
-    """Write ``ckpt`` to ``path`` atomically (tmp file + ``os.replace``)."""
-    return atomic_write(path, lambda tmp: torch.save(ckpt, tmp))
+# Fault-injection tests set this to a folder: every checkpoint write then pauses
+# between writing its temporary file and renaming it (after leaving a note in
+# the folder), so that a kill lands mid-write at a known moment.
+PAUSE_ENV = "SEGSWARM_PAUSE_CHECKPOINT_WRITE"
+PAUSE_SECONDS = 120.0
+
+
+def save_checkpoint(
+    ckpt: dict[str, Any],
+    path: str | Path,
+    *,
+    before_rename: Callable[[], None] | None = None,
+) -> Path:
+    """Write ``ckpt`` to ``path`` atomically (tmp file + ``os.replace``).
+
+    ``before_rename`` runs right before the rename and may raise to abandon the
+    write (a pool worker checks there that its driver still runs).
+    """
+
+    def write(tmp: str) -> None:
+        torch.save(ckpt, tmp)
+        pause = os.environ.get(PAUSE_ENV)
+        if pause:
+            Path(pause, f"paused-{os.getpid()}").write_text(tmp)
+            time.sleep(PAUSE_SECONDS)
+
+    return atomic_write(path, write, before_rename=before_rename)
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
-    """Read a checkpoint dict on CPU, tensors and primitives only."""
-    ckpt: dict[str, Any] = torch.load(path, map_location="cpu", weights_only=True)
+    """Read a checkpoint dict on CPU, tensors and primitives only.
+
+    Raises:
+        FileNotFoundError: No file at ``path``.
+        ValueError: The file is truncated or corrupt, holds other objects than
+            tensors and primitives, or is not a segswarm checkpoint; the
+            message names the file.
+    """
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except (FileNotFoundError, IsADirectoryError, PermissionError):
+        raise
+    except Exception as err:  # torch raises anything from OSError to KeyError
+        if "Weights only load failed" in str(err):
+            raise ValueError(
+                f"{path} is not a segswarm checkpoint: it holds objects other "
+                "than tensors and primitives (refused unread)"
+            ) from None
+        raise ValueError(
+            f"{path} is corrupt or truncated: {type(err).__name__}: "
+            f"{str(err).splitlines()[0][:200] if str(err) else 'no data'}"
+        ) from err
+    fmt = ckpt.get("format") if isinstance(ckpt, dict) else None
+    if not (isinstance(fmt, str) and fmt.startswith("segswarm-")):
+        what = f"format {fmt!r}" if isinstance(ckpt, dict) else type(ckpt).__name__
+        raise ValueError(
+            f"{path} is not a segswarm checkpoint ({what}; expected "
+            f"{DDQN_FORMAT} or {MARL_FORMAT})"
+        )
     return ckpt
+
+
+def network_sizes(state_dict: Mapping[str, Any]) -> tuple[int, int]:
+    """(inputs, outputs) of a :func:`build_qnet` network's state dict."""
+    layers = sorted(int(k.split(".")[0]) for k in state_dict if k.endswith(".weight"))
+    if not layers:
+        raise ValueError("the state dict has no linear layers")
+    first, last = state_dict[f"{layers[0]}.weight"], state_dict[f"{layers[-1]}.weight"]
+    return int(first.shape[1]), int(last.shape[0])
+
+
+def check_sizes(
+    source: str,
+    found: tuple[int, int],
+    recorded: tuple[int | None, int | None],
+    expected: tuple[int | None, int | None] = (None, None),
+) -> None:
+    """Refuse a network whose (inputs, actions) differ from those it should have.
+
+    Args:
+        source: What the network was read from (a path), for the message.
+        found: The network's (inputs, outputs).
+        recorded: (``obs_size``, ``n_actions``) its file records, if any.
+        expected: The sizes the caller's env has, if known.
+    """
+    for i, what in ((0, "observation size"), (1, "number of actions")):
+        for want, whose in (
+            (recorded[i], "its file records"),
+            (expected[i], "the env has"),
+        ):
+            if want is not None and int(want) != found[i]:
+                unit = "inputs" if i == 0 else "outputs"
+                raise ValueError(
+                    f"{source}: the network has {found[i]} {unit} but {whose} "
+                    f"{what} {int(want)}: it was trained for another env"
+                )
 
 
 def _check_format(ckpt: dict[str, Any], expected: str) -> None:
@@ -109,10 +198,26 @@ class GreedyPolicy:
         return int(np.argmax(self.q_values(obs)))
 
 
-def policy_from_checkpoint(ckpt: dict[str, Any]) -> GreedyPolicy:
-    """The greedy policy of a Double DQN checkpoint dict."""
+def policy_from_checkpoint(
+    ckpt: dict[str, Any],
+    *,
+    n_actions: int | None = None,
+    obs_size: int | None = None,
+    source: str = "checkpoint",
+) -> GreedyPolicy:
+    """The greedy policy of a Double DQN checkpoint dict.
+
+    ``n_actions`` and ``obs_size``, when given, are the env's: a network of
+    other sizes is refused (as is one whose sizes differ from its own record).
+    """
     _check_format(ckpt, DDQN_FORMAT)
     cfg = ckpt["config"]
+    check_sizes(
+        source,
+        network_sizes(ckpt["state_dict"]),
+        (ckpt.get("obs_size"), ckpt.get("n_actions")),
+        (obs_size, n_actions),
+    )
     qnet = build_qnet(
         ckpt["obs_size"],
         ckpt["n_actions"],
@@ -124,9 +229,13 @@ def policy_from_checkpoint(ckpt: dict[str, Any]) -> GreedyPolicy:
     return GreedyPolicy(qnet, cfg["observation"])
 
 
-def load_policy(path: str | Path) -> GreedyPolicy:
+def load_policy(
+    path: str | Path, *, n_actions: int | None = None, obs_size: int | None = None
+) -> GreedyPolicy:
     """A Double DQN checkpoint file as an ``obs -> action`` callable."""
-    return policy_from_checkpoint(load_checkpoint(path))
+    return policy_from_checkpoint(
+        load_checkpoint(path), n_actions=n_actions, obs_size=obs_size, source=str(path)
+    )
 
 
 # -- a team ------------------------------------------------------------------------
@@ -180,6 +289,11 @@ def team_policy_from_checkpoint(
     VDN and QMIX, ``"sample"`` for MAPPO and IPPO).
     """
     _check_format(ckpt, MARL_FORMAT)
+    check_sizes(
+        "checkpoint",
+        network_sizes(ckpt["state_dict"]),
+        (ckpt.get("obs_size"), ckpt.get("n_actions")),
+    )
     net = build_qnet(
         ckpt["obs_size"],
         ckpt["n_actions"],

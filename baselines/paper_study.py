@@ -20,12 +20,20 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from baselines.common import OUTCOME_COLUMNS, Setup, derive_seed
+from baselines.common import (
+    OUTCOME_COLUMNS,
+    Setup,
+    derive_seed,
+    negative_columns,
+    outcome_row_problems,
+    parse_outcomes,
+    training_config,
+)
 from baselines.evaluate import evaluate, summarise
 from baselines.grid import Result, Study, Table, Task, env_version, learner_checkpoint
 from baselines.heuristics import make_heuristic
@@ -124,6 +132,42 @@ PRESETS: dict[str, Preset] = {
 
 # -- the table ---------------------------------------------------------------------
 
+
+def check_run(row: Mapping[str, Any]) -> list[str]:
+    """Why a ``runs`` row is inconsistent (its columns are there, of their types)."""
+    n = row["episodes"]
+    if n < 1:
+        return [f"episodes is {n}"]
+    out = negative_columns(
+        row,
+        (
+            "repetition",
+            "mean_steps",
+            "mean_segregated",
+            "explored_states",
+            "train_frames",
+            "train_seconds",
+            "train_fps",
+            "eval_seconds",
+        ),
+    )
+    if row["mean_segregated"] > 1 + 1e-9:
+        out.append(f"mean_segregated {row['mean_segregated']} > 1")
+    if row["policy"] == LEARNER:
+        out += [
+            f"{k} NULL"
+            for k in ("explored_states", "train_frames")
+            if row.get(k) is None
+        ]
+    try:
+        codes = parse_outcomes(row["outcomes"])
+    except ValueError as err:
+        return [*out, str(err)]
+    if not isinstance(codes, list):
+        return [*out, "outcomes is not a list"]
+    return out + outcome_row_problems(row, n, codes)
+
+
 RUNS = Table(
     name="runs",
     columns=(
@@ -149,6 +193,16 @@ RUNS = Table(
         ("env_version", "TEXT"),  # segswarm version + hash of its sources
     ),
     key=("preset", "train_setup", "repetition", "test_setup", "sensing", "policy"),
+    required=(
+        "episodes",
+        *OUTCOME_COLUMNS,
+        "mean_steps",
+        "mean_return",
+        "mean_segregated",
+        "eval_seed",
+        "outcomes",
+    ),
+    check=check_run,
 )
 
 
@@ -171,7 +225,8 @@ def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
                 if (preset.name, train.name, rep, t.name, s, LEARNER) not in done
             )
             if tests:
-                ckpt = out / "checkpoints" / f"{LEARNER}-{train.name}-r{rep}.pt"
+                name = f"{preset.name}-{LEARNER}-{train.name}-r{rep}.pt"
+                ckpt = out / "checkpoints" / name
                 tasks.append(
                     Task(
                         preset=preset.name,
@@ -214,8 +269,10 @@ def run_task(task: Task) -> Result:
     if task.policy == LEARNER:
         from baselines.nets import policy_from_checkpoint
 
-        settings = {**task.overrides, "setup": task.train, "seed": task.seed}
-        ckpt, for_driver = learner_checkpoint(task, lambda: _train(settings), settings)
+        cfg = _config({**task.overrides, "setup": task.train, "seed": task.seed})
+        ckpt, for_driver = learner_checkpoint(
+            task, lambda: _train(cfg), training_config(cfg)
+        )
         policy: Any = policy_from_checkpoint(ckpt)
         observation = ckpt["config"]["observation"]
         extra = {
@@ -266,10 +323,16 @@ def run_task(task: Task) -> Result:
     return Result(task=task, rows=rows, checkpoint=ckpt)
 
 
-def _train(settings: dict[str, Any]) -> dict[str, Any]:
-    from baselines.ddqn import DDQNConfig, train
+def _config(settings: dict[str, Any]) -> Any:
+    from baselines.ddqn import DDQNConfig
 
-    return train(DDQNConfig(**settings, progress=False))
+    return DDQNConfig(**settings, progress=False)
+
+
+def _train(cfg: Any) -> dict[str, Any]:
+    from baselines.ddqn import train
+
+    return train(cfg)
 
 
 STUDY = Study(

@@ -41,7 +41,7 @@ def _progress(done: int, total: int, label: str) -> None:
     sys.stderr.flush()
 
 
-def _learner_controller(name: str, q: int, seed: int) -> Any:
+def _learner_controller(name: str, q: int, seed: int, obs_size: int) -> Any:
     """The demo learners' controller (obs -> action): goal, random or shipped."""
     if name == "goal":
         return lambda obs: q
@@ -50,7 +50,8 @@ def _learner_controller(name: str, q: int, seed: int) -> Any:
         return lambda obs: int(rng.integers(q + 1))
     from segswarm.policies.learned import shipped_policy
 
-    return shipped_policy(name)
+    # Sizes checked at load: a learner of another env is refused before it acts.
+    return shipped_policy(name, n_actions=q + 1, obs_size=obs_size)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -67,7 +68,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
         max_steps=args.steps,
         render_mode="rgb_array",
     )
-    control = _learner_controller(args.learner_policy, env.config.n_sectors, args.seed)
+    control = _learner_controller(
+        args.learner_policy, env.config.n_sectors, args.seed, env.config.obs_size
+    )
     obs, infos = env.reset(seed=args.seed)
     frames = [env.render()]
     for t in range(args.steps):

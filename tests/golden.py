@@ -138,9 +138,11 @@ def rows_hash(db: Path) -> dict[str, str]:
     con = sqlite3.connect(str(db))
     out = {}
     try:
+        # The runner's lease table is bookkeeping (empty after a run), not results.
         tables = [
             r[0]
             for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")
+            if r[0] != "leases"
         ]
         for table in sorted(tables):
             cols = [r[1] for r in con.execute(f"PRAGMA table_info({table})")]

@@ -11,6 +11,7 @@ ddqn-5x2`` works from a plain ``pip install segswarm``.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -57,15 +58,80 @@ class NumpyGreedyPolicy:
         return int(np.argmax(self.q_values(obs)))
 
 
-def load_npz(path: str | Path) -> NumpyGreedyPolicy:
-    """A greedy policy from an exported ``.npz``."""
-    with np.load(path, allow_pickle=False) as data:
-        meta = json.loads(str(data["meta"]))
-        n = sum(1 for k in data.files if k.startswith("w"))
-        weights = [data[f"w{i}"] for i in range(n)]
-        biases = [data[f"b{i}"] for i in range(n)]
-    cfg = meta["config"]
-    return NumpyGreedyPolicy(weights, biases, cfg["obs_transform"], cfg)
+def load_npz(
+    path: str | Path, *, n_actions: int | None = None, obs_size: int | None = None
+) -> NumpyGreedyPolicy:
+    """A greedy policy from an exported ``.npz``.
+
+    ``n_actions`` and ``obs_size``, when given, are those of the env it will
+    act in: a network of other sizes is refused here, not at its first step.
+
+    Raises:
+        ValueError: The file is not an exported network (the message names it
+            and what is missing) or its sizes do not fit.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (FileNotFoundError, IsADirectoryError, PermissionError):
+        raise
+    except Exception as err:  # zip, pickle and format errors of every kind
+        raise ValueError(f"{path} is not an .npz file ({err})") from None
+    n = sum(1 for k in arrays if re.fullmatch(r"w\d+", k))
+    missing = [
+        k
+        for k in ("meta", *(f"{p}{i}" for i in range(max(n, 1)) for p in "wb"))
+        if k not in arrays
+    ]
+    if missing:
+        raise ValueError(
+            f"{path} is not an exported segswarm network: missing {missing} "
+            f"(found {sorted(arrays)})"
+        )
+    try:
+        meta = json.loads(str(arrays["meta"]))
+        cfg = meta["config"]
+        transform = cfg["obs_transform"]
+    except (ValueError, KeyError, TypeError) as err:
+        raise ValueError(
+            f"{path}: its meta is not the JSON of an exported network "
+            f"(needs config.obs_transform): {err!r}"
+        ) from None
+    weights = [arrays[f"w{i}"] for i in range(n)]
+    biases = [arrays[f"b{i}"] for i in range(n)]
+    _check_layers(str(path), weights, biases)
+    found = (int(weights[0].shape[1]), int(weights[-1].shape[0]))
+    for i, what in ((0, "observation size"), (1, "number of actions")):
+        unit = "inputs" if i == 0 else "outputs"
+        recorded = meta.get("obs_size" if i == 0 else "n_actions")
+        for want, whose in (
+            (recorded, "its meta records"),
+            ((obs_size, n_actions)[i], "the env has"),
+        ):
+            if want is not None and int(want) != found[i]:
+                raise ValueError(
+                    f"{path}: the network has {found[i]} {unit} but {whose} "
+                    f"{what} {int(want)}: it was trained for another env"
+                )
+    return NumpyGreedyPolicy(weights, biases, transform, cfg)
+
+
+def _check_layers(
+    path: str, weights: list[np.ndarray], biases: list[np.ndarray]
+) -> None:
+    """Each layer's input is the previous one's output; biases fit."""
+    width = None
+    for i, (w, b) in enumerate(zip(weights, biases, strict=True)):
+        if w.ndim != 2 or b.shape != (w.shape[0],):
+            raise ValueError(
+                f"{path}: layer {i} has weights {w.shape} and biases {b.shape}"
+            )
+        if width is not None and w.shape[1] != width:
+            raise ValueError(
+                f"{path}: layer {i} takes {w.shape[1]} inputs, layer {i - 1} "
+                f"gives {width}"
+            )
+        width = w.shape[0]
 
 
 def shipped_checkpoints() -> dict[str, Path]:
@@ -73,9 +139,11 @@ def shipped_checkpoints() -> dict[str, Path]:
     return {p.stem: p for p in sorted(CHECKPOINTS.glob("*.npz"))}
 
 
-def shipped_policy(name: str) -> NumpyGreedyPolicy:
-    """A shipped learner by name (``"ddqn-5x2"``)."""
+def shipped_policy(
+    name: str, *, n_actions: int | None = None, obs_size: int | None = None
+) -> NumpyGreedyPolicy:
+    """A shipped learner by name (``"ddqn-5x2"``); sizes as in :func:`load_npz`."""
     found = shipped_checkpoints()
     if name not in found:
         raise ValueError(f"no shipped learner {name!r}: choose from {sorted(found)}")
-    return load_npz(found[name])
+    return load_npz(found[name], n_actions=n_actions, obs_size=obs_size)
