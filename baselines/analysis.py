@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from baselines.common import FAILURE_COLUMNS, Setup
-from baselines.grid import read_rows
+from baselines.grid import invalid_note, read_rows, split_rows
 from baselines.paper_study import LEARNER, NO_TRAINING, RUNS
 from baselines.stats import ALPHA, fisher_p, wilson_interval
 
@@ -424,12 +424,23 @@ def _rg(name: str) -> str:
 
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
-    """Tables (written to ``out/results.md`` and returned) and figures."""
-    rows = read_rows(db, RUNS, preset)
+    """Tables (written to ``out/results.md`` and returned) and figures.
+
+    Invalid rows (:meth:`baselines.grid.Table.problems`: a hand edit, a partial
+    write) are left out of the tables, and listed below them.
+    """
+    rows, bad = split_rows(RUNS, read_rows(db, RUNS, preset))
+    note = invalid_note(RUNS, bad)
     if not rows:
-        return "no results in the database"
+        return (
+            f"no valid results in the database\n{note}"
+            if bad
+            else ("no results in the database")
+        )
     cells = aggregate(rows)
     text = markdown_tables(cells)
+    if note:
+        text += "\n" + note
     versions = sorted({str(r.get("env_version")) for r in rows})
     if len(versions) > 1:
         text += (

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from baselines.common import OUTCOME_COLUMNS, atomic_write
-from baselines.grid import read_rows
+from baselines.grid import invalid_note, read_rows, split_rows
 from baselines.marl_common import Team
 from baselines.marl_study import (
     ALGOS,
@@ -266,11 +266,20 @@ def _savefig(fig: Any, tmp: str) -> None:
 
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
-    """Tables (``out/marl-results.md``, returned) and figures of a MARL study."""
-    rows = read_rows(db, MARL_RUNS, preset)
+    """Tables (``out/marl-results.md``, returned) and figures of a MARL study.
+
+    Invalid rows (:meth:`baselines.grid.Table.problems`) are left out of the
+    tables, and listed below them.
+    """
+    rows, bad = split_rows(MARL_RUNS, read_rows(db, MARL_RUNS, preset))
+    note = invalid_note(MARL_RUNS, bad)
     if not rows:
-        return "no MARL results in the database"
-    text = markdown(rows)
+        return (
+            f"no valid MARL results in the database\n{note}"
+            if bad
+            else ("no MARL results in the database")
+        )
+    text = markdown(rows) + (f"\n{note}" if note else "")
     out = Path(out)
     atomic_write(out / "marl-results.md", functools.partial(_write_text, text))
     plot(rows, out)

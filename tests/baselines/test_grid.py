@@ -6,12 +6,20 @@ second per task), so every executor runs the real task function.
 
 from __future__ import annotations
 
+import dataclasses
 import io
+import os
+import re
+import socket
 import sqlite3
+import subprocess
+import sys
+import threading
+import time
 
 import pytest
 
-from baselines import grid, paper_study
+from baselines import grid, leases, paper_study
 from baselines.common import Setup
 
 TOY = paper_study.Preset(
@@ -133,7 +141,13 @@ def test_killed_run_resumes_with_every_key_exactly_once(tmp_path):
     assert len(final) == len(set(final))
     assert set(final) == expected_keys(TOY)
     again = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
-    assert again == {"tasks": 0, "inserted": 0, "skipped_duplicates": 0}
+    assert again == {
+        "tasks": 0,
+        "inserted": 0,
+        "skipped_duplicates": 0,
+        "taken_over": 0,
+    }
+    assert leases_in(db) == []  # every lease released
 
 
 def test_pool_and_inline_executors_write_identical_rows(tmp_path):
@@ -196,14 +210,15 @@ def test_ray_path_explains_a_missing_install(tmp_path, monkeypatch):
         grid.run(STUDY, TOY, tmp_path, ray_address="auto", log=io.StringIO())
 
 
-# -- learners: trained once, then loaded --------------------------------------
+# -- learners: trained once, then loaded, never reused when they do not match --
 
 
-def learner_task(tmp_path, **kw):
-    return grid.Task(
+def learner_task(**kw):
+    fields = dict(
         preset="p", policy="algo", train="5x1", repetition=0, tests=(), episodes=1,
-        seed=3, **kw,
+        seed=3,
     )  # fmt: skip
+    return grid.Task(**{**fields, **kw})
 
 
 def fake_training(calls, **config):
@@ -211,7 +226,11 @@ def fake_training(calls, **config):
 
     def train():
         calls.append(1)
-        return {"config": {"seed": 3, **config}, "w": torch.zeros(2)}
+        return {
+            "format": "segswarm-test-v1",
+            "config": {"seed": 3, **config},
+            "state_dict": {"0.weight": torch.zeros(2, 2)},
+        }
 
     return train
 
@@ -219,37 +238,264 @@ def fake_training(calls, **config):
 def test_a_learner_is_trained_once_saved_then_loaded(tmp_path):
     pytest.importorskip("torch")
     path = tmp_path / "ckpt" / "a.pt"
-    task = learner_task(tmp_path, checkpoint=str(path))
+    task = learner_task(checkpoint=str(path))
     calls: list[int] = []
-    ckpt, for_driver = grid.learner_checkpoint(
-        task, fake_training(calls, lr=0.1), {"seed": 3, "lr": 0.1}
-    )
+    config = {"fields": {"lr": 0.1}}
+    ckpt, for_driver = grid.learner_checkpoint(task, fake_training(calls), config)
     assert calls == [1] and not for_driver and path.exists()
-    again, for_driver = grid.learner_checkpoint(
-        task, fake_training(calls, lr=0.1), {"seed": 3, "lr": 0.1}
-    )
+    assert ckpt["provenance"]["config_hash"] == grid.config_hash(config)
+    again, for_driver = grid.learner_checkpoint(task, fake_training(calls), config)
     assert calls == [1] and not for_driver
-    assert again["config"] == ckpt["config"]
+    assert again["provenance"] == ckpt["provenance"]
+    assert [p.name for p in path.parent.iterdir()] == ["a.pt"]  # no temporary left
 
 
-def test_a_learner_trained_otherwise_is_refused(tmp_path):
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"config": {"fields": {"lr": 0.2}}}, r"config\.fields\.lr \(saved 0\.1"),
+        ({"preset": "q"}, r"preset \(saved 'p', wanted 'q'\)"),
+        ({"train": "5x2"}, "train"),
+        ({"repetition": 1}, "repetition"),
+        ({"seed": 4}, "seed"),
+    ],
+)
+def test_a_learner_trained_otherwise_is_retrained_or_refused(tmp_path, change, field):
     pytest.importorskip("torch")
     path = tmp_path / "a.pt"
     calls: list[int] = []
-    task = learner_task(tmp_path, checkpoint=str(path))
-    grid.learner_checkpoint(task, fake_training(calls, lr=0.1), {"lr": 0.1})
-    with pytest.raises(ValueError, match="lr"):
-        grid.learner_checkpoint(task, fake_training(calls, lr=0.2), {"lr": 0.2})
+    config = {"fields": {"lr": 0.1}}
+    grid.learner_checkpoint(
+        learner_task(checkpoint=str(path)), fake_training(calls), config
+    )
+    config = change.pop("config", config)
+    task = learner_task(checkpoint=str(path), **change)
+    refuse = dataclasses.replace(task, on_mismatch="refuse")
+    with pytest.raises(ValueError, match=rf"checkpoint {path}.*{field}"):
+        grid.learner_checkpoint(refuse, fake_training(calls), config)
+    assert calls == [1]
+    with pytest.warns(grid.GridWarning, match=field):
+        ckpt, _ = grid.learner_checkpoint(task, fake_training(calls), config)
+    assert calls == [1, 1]
+    assert ckpt["provenance"] == grid.provenance(task, config)
+    # Saved over the old one: the next run reuses the new learner.
+    grid.learner_checkpoint(task, fake_training(calls), config)
+    assert calls == [1, 1]
+
+
+def test_a_checkpoint_without_a_record_is_not_trusted(tmp_path):
+    torch = pytest.importorskip("torch")
+    path = tmp_path / "a.pt"
+    # A segswarm checkpoint of an older runner (no provenance) copied in.
+    torch.save({"format": "segswarm-ddqn-v1", "config": {}, "state_dict": {}}, path)
+    calls: list[int] = []
+    with pytest.warns(grid.GridWarning, match="provenance"):
+        grid.learner_checkpoint(
+            learner_task(checkpoint=str(path)), fake_training(calls), {}
+        )
     assert calls == [1]
 
 
 def test_a_worker_without_our_disk_sends_its_learner_back(tmp_path):
     pytest.importorskip("torch")
     calls: list[int] = []
-    ckpt, for_driver = grid.learner_checkpoint(
-        learner_task(tmp_path), fake_training(calls), {}
-    )
+    ckpt, for_driver = grid.learner_checkpoint(learner_task(), fake_training(calls), {})
     assert for_driver and calls == [1]
-    shipped = learner_task(tmp_path, preloaded=ckpt)
+    shipped = learner_task(preloaded=ckpt)
     same, for_driver = grid.learner_checkpoint(shipped, fake_training(calls), {})
     assert same is ckpt and not for_driver and calls == [1]
+    other = learner_task(preloaded=ckpt, seed=9)
+    with pytest.warns(grid.GridWarning, match="shipped with the task"):
+        _, for_driver = grid.learner_checkpoint(other, fake_training(calls), {})
+    assert for_driver and calls == [1, 1]
+
+
+def test_a_worker_whose_driver_died_writes_no_checkpoint(tmp_path, monkeypatch):
+    pytest.importorskip("torch")
+    from baselines import executors
+
+    path = tmp_path / "a.pt"
+    assert executors.driver_alive()
+    monkeypatch.setattr(executors, "_DRIVER_PID", os.getppid() + 1_000_000)
+    assert not executors.driver_alive()
+    with pytest.raises(executors.DriverGone):
+        grid.learner_checkpoint(
+            learner_task(checkpoint=str(path)), fake_training([]), {}
+        )
+    assert list(tmp_path.iterdir()) == []  # neither the file nor its temporary
+
+
+# -- rows: only valid ones count ------------------------------------------------
+
+SPOILS = {
+    "success > episodes": "UPDATE runs SET success = episodes + 1",
+    "a NULL": "UPDATE runs SET mean_steps = NULL",
+    "counts not summing": "UPDATE runs SET lost = lost + 1",
+    "a negative value": "UPDATE runs SET mean_steps = -1",
+    "malformed outcomes": "UPDATE runs SET outcomes = '[1, 3'",
+    "outcomes of another row": "UPDATE runs SET outcomes = '[5]'",
+    "text in a count": "UPDATE runs SET collision = 'none'",
+}
+
+
+@pytest.mark.parametrize("spoil", sorted(SPOILS))
+def test_an_invalid_row_is_redone_and_replaced_with_a_warning(tmp_path, spoil):
+    db = tmp_path / "r.sqlite"
+    grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
+    want = behaviour(db)
+    where = "WHERE policy = 'goal' AND repetition = 1 AND test_setup = '5x2'"
+    with sqlite3.connect(db) as con:
+        con.execute(f"{SPOILS[spoil]} {where} AND sensing = 'global'")
+    key = ("toy", "-", 1, "5x2", "global", "goal")
+    with pytest.warns(grid.GridWarning, match=re.escape(f"row {key} of runs")):
+        stats = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
+    # Only its task ran again, for that row alone, which it replaced.
+    assert (stats["tasks"], stats["inserted"], stats["skipped_duplicates"]) == (1, 1, 0)
+    assert behaviour(db) == want
+    assert keys_in(db).count(key) == 1
+
+
+def test_reports_leave_invalid_rows_out_and_say_so(tmp_path):
+    pytest.importorskip("matplotlib")
+    from baselines import analysis
+
+    db = tmp_path / "r.sqlite"
+    grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
+    with sqlite3.connect(db) as con:
+        con.execute("UPDATE runs SET success = 99 WHERE policy = 'goal'")
+        con.execute("UPDATE runs SET outcomes = 'garbage' WHERE policy = 'random'")
+    text = analysis.report(db, tmp_path / "out", preset="toy")
+    assert "24 invalid row(s) of runs left out" in text
+    assert "success 99 > 1 episodes" in text and "outcomes is not JSON" in text
+    with sqlite3.connect(db) as con:
+        con.execute("UPDATE runs SET episodes = NULL WHERE policy = 'random'")
+    assert "no valid results" in analysis.report(db, tmp_path / "out", preset="toy")
+
+
+# -- leases: two runners on one database ------------------------------------------
+
+
+def leases_in(db):
+    with sqlite3.connect(db) as con:
+        return con.execute("SELECT task, owner FROM leases").fetchall()
+
+
+def put_lease(db, task, host, pid, expires_in):
+    with sqlite3.connect(db) as con:
+        con.execute(leases.SCHEMA)
+        con.execute(
+            "INSERT INTO leases VALUES (?, ?, ?, ?, NULL, ?, ?)",
+            (task, f"{host}:{pid}", host, pid, time.time(), time.time() + expires_in),
+        )
+
+
+def dead_pid():
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+HOST = socket.gethostname()
+FIRST = "runs|toy|random|-|0"  # the key of TOY's first task
+
+
+@pytest.mark.parametrize(
+    ("host", "pid", "expires_in", "taken"),
+    [
+        ("elsewhere", 1, 3600, False),  # another host, unexpired: it holds
+        ("elsewhere", 1, -1, True),  # expired: its owner stopped renewing
+        (HOST, "dead", 3600, True),  # our host, its process gone: at once
+        (HOST, "self", 3600, False),  # a live process of ours (another run)
+    ],
+)
+def test_a_lease_holds_while_its_owner_lives(tmp_path, host, pid, expires_in, taken):
+    db = tmp_path / "r.sqlite"
+    pid = {"dead": dead_pid(), "self": os.getpid()}.get(pid, pid)
+    put_lease(db, FIRST, host, pid, expires_in)
+    log = io.StringIO()
+    # Five tasks are free: a runner held off the sixth stops after them.
+    n = 6 if taken else 5
+    stats = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=log, max_tasks=n)
+    done = set(keys_in(db))
+    first = {k for k in expected_keys(TOY) if k[5] == "random" and k[2] == 0}
+    assert (first <= done) == taken
+    assert stats["taken_over"] == int(taken)
+    assert stats["tasks"] == n
+    if not taken:
+        assert leases_in(db) == [(FIRST, f"{host}:{pid}")]  # not ours to drop
+
+
+def test_a_runner_waits_for_a_task_leased_elsewhere_then_takes_it_over(tmp_path):
+    db = tmp_path / "r.sqlite"
+    put_lease(db, FIRST, "elsewhere", 1, 3600)
+    log = io.StringIO()
+
+    def owner_dies_once_waited_for():
+        deadline = time.monotonic() + 60
+        while "waiting for 1 task(s)" not in log.getvalue():
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        with sqlite3.connect(db) as con:  # it stops renewing: its lease runs out
+            con.execute("UPDATE leases SET expires = 0")
+
+    owner = threading.Thread(target=owner_dies_once_waited_for, daemon=True)
+    owner.start()
+    stats = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=log, lease_seconds=2)
+    owner.join()
+    assert set(keys_in(db)) == expected_keys(TOY)
+    assert (stats["tasks"], stats["taken_over"]) == (6, 1)
+    assert leases_in(db) == []
+
+
+def test_a_lease_is_renewed_while_its_task_runs(tmp_path):
+    db = tmp_path / "r.sqlite"
+    con = grid.connect(db, [])
+    leases.create(con)
+    owner = leases.Owner.me()
+    with grid.transaction(con):
+        leases.claim(con, "t", owner, ttl=0.4)
+    first = con.execute("SELECT expires FROM leases").fetchone()[0]
+    with leases.Heartbeat(db, owner, ttl=0.4):
+        time.sleep(0.5)  # past the first expiry: only renewals keep it
+        renewed = con.execute("SELECT expires FROM leases").fetchone()[0]
+        held = leases.read(con, "t")["t"]
+        assert renewed > first and held.live(time.time())
+    assert leases.release(con, "t", owner) and not leases.release(con, "t", owner)
+    con.close()
+
+
+# -- files: temporaries of killed writes, foreign databases ------------------------
+
+
+def test_temporaries_of_dead_writers_are_removed_at_start(tmp_path):
+    from segswarm._io import host_tag
+
+    ckpts = tmp_path / "checkpoints"
+    ckpts.mkdir()
+    tag = host_tag()
+    dead = ckpts / f"tiny-ddqn-5x1-r0.pt.{tag}-{dead_pid()}-abcd_123.tmp"
+    live = ckpts / f"tiny-ddqn-5x1-r1.pt.{tag}-{os.getpid()}-abcd_123.tmp"
+    remote = tmp_path / f"results.md.0badf00d-{dead_pid()}-abcd_123.tmp"
+    other = tmp_path / "notes.tmp"
+    for path in (dead, live, remote, other):
+        path.write_text("half")
+    log = io.StringIO()
+    grid.run(STUDY, TOY, tmp_path, db=tmp_path / "r.sqlite", workers=0, log=log)
+    assert not dead.exists() and f"removed {dead}" in log.getvalue()
+    # A write in progress, another host's and a file not ours stay.
+    assert live.exists() and remote.exists() and other.exists()
+
+
+def test_a_garbage_database_is_named_not_a_results_database(tmp_path):
+    db = tmp_path / "junk.sqlite"
+    db.write_bytes(b"this is no database" * 100)
+    msg = f"{db} is not a segswarm results database"
+    with pytest.raises(grid.NotAResultsDatabase, match=re.escape(msg)):
+        grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
+    with pytest.raises(ValueError, match=re.escape(msg)):
+        grid.read_rows(db, paper_study.RUNS)
+    other = tmp_path / "app.sqlite"
+    with sqlite3.connect(other) as con:
+        con.execute("CREATE TABLE users (name TEXT)")
+    with pytest.raises(grid.NotAResultsDatabase, match=r"app\.sqlite.*\['users'\]"):
+        grid.connect(other, STUDY.tables)
