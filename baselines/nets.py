@@ -112,15 +112,18 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     except (FileNotFoundError, IsADirectoryError, PermissionError):
         raise
     except Exception as err:  # torch raises anything from OSError to KeyError
-        if "Weights only load failed" in str(err):
+        if "Unsupported global" in str(err):  # pickled classes: not ours
             raise ValueError(
                 f"{path} is not a segswarm checkpoint: it holds objects other "
                 "than tensors and primitives (refused unread)"
             ) from None
+        detail = [ln for ln in str(err).splitlines() if "Unsupported" in ln] or [
+            str(err).splitlines()[0] if str(err) else "no data"
+        ]
         raise ValueError(
-            f"{path} is corrupt or truncated: {type(err).__name__}: "
-            f"{str(err).splitlines()[0][:200] if str(err) else 'no data'}"
-        ) from err
+            f"{path} is corrupt or truncated ({type(err).__name__}: "
+            f"{detail[0].strip()[:200]})"
+        ) from None
     fmt = ckpt.get("format") if isinstance(ckpt, dict) else None
     if not (isinstance(fmt, str) and fmt.startswith("segswarm-")):
         what = f"format {fmt!r}" if isinstance(ckpt, dict) else type(ckpt).__name__

@@ -55,9 +55,12 @@ class FakeRay:
 @pytest.fixture
 def fake_ray(monkeypatch):
     """``import ray`` gives a synchronous stand-in for the test's duration."""
-    # torchrl probes for ray when it is first imported: let it see none.
+    # torchrl's modules probe for ray when first imported: let them see none,
+    # whichever test of this worker is the first to train.
     with contextlib.suppress(ImportError):
-        import torchrl  # noqa: F401
+        import baselines.ddqn
+        import baselines.marl_ppo
+        import baselines.marl_value  # noqa: F401
     fake = FakeRay()
     monkeypatch.setitem(sys.modules, "ray", fake)
     return fake

@@ -28,9 +28,16 @@ def row(train, test, policy, success, episodes=50, rep=0, sensing="local", **fai
         "mean_segregated": 1.0,
         "explored_states": 100 if policy == "ddqn" else None,
         "train_fps": 400.0 if policy == "ddqn" else None,
-        "outcomes": json.dumps([]),
+        "eval_seed": 0,
+        "outcomes": json.dumps(codes(success=success, **counts)),
+        "train_frames": 1000 if policy == "ddqn" else None,
         "env_version": "v1",
     }
+
+
+def codes(**counts):
+    """An outcome list that agrees with the counts (codes in column order)."""
+    return [code for code, k in enumerate(counts.values(), 1) for _ in range(k)]
 
 
 ROWS = [

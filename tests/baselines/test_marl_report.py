@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import hashlib
+import json
+import sqlite3
 
 import pytest
 
@@ -28,14 +30,23 @@ def row(policy, train, test, mates, success, n=20, rep=0, **fails):
         "learner_episodes": n,
         "success": success,
         **counts,
-        "team_success": success / n,
+        "team_success": (success // 2) / (n // 2),  # successes come first, in pairs
         "mean_steps": 50.0,
         "mean_return": 0.1,
         "mean_segregated": 1.0,
         "mean_contacts": 0.0,
         "train_seconds": 10.0 if train != "-" else None,
+        "train_frames": 100 if train != "-" else None,
+        "eval_seed": 0,
+        "outcomes": json.dumps(episodes(n // 2, success=success, **counts)),
         "env_version": "v",
     }
+
+
+def episodes(n, **counts):
+    """``n`` episodes of two learners whose codes agree with the counts."""
+    flat = [code for code, k in enumerate(counts.values(), 1) for _ in range(k)]
+    return [flat[2 * i : 2 * i + 2] for i in range(n)]
 
 
 ROWS = [
@@ -88,3 +99,23 @@ def test_report_writes_tables_and_figures_and_leaves_the_database_alone(tmp_path
         "no MARL results in the database"
     )
     assert len(grid.read_rows(db, MARL_RUNS, "p")) == len(ROWS)
+
+
+def test_report_leaves_invalid_rows_out_and_lists_them(tmp_path):
+    pytest.importorskip("matplotlib")
+    db = tmp_path / "m.sqlite"
+    con = grid.connect(db, STUDY.tables)
+    for r in ROWS:
+        assert MARL_RUNS.insert(con, r)
+    con.close()
+    with sqlite3.connect(db) as c:  # hand edits: a count too many, an outcome list cut
+        c.execute("UPDATE marl_runs SET success = 30 WHERE policy = 'random'")
+        c.execute(
+            "UPDATE marl_runs SET outcomes = '[[1, 1], [1' "
+            "WHERE policy = 'iql' AND teammates = 'goal-orca'"
+        )
+    text = report(db, tmp_path / "out", preset="p")
+    assert "3 invalid row(s) of marl_runs left out" in text
+    assert "success 30 > 20 episodes" in text and "outcomes is not JSON" in text
+    assert "Rows: 3;" in text  # the tables count only the valid ones
+    assert "| random |" not in text

@@ -138,8 +138,18 @@ def test_ray_path_returns_learners_to_the_driver(tmp_path, fake_ray):
     assert {r["policy"] for r in rows(db)} == {"iql"}
 
 
-def test_a_checkpoint_trained_otherwise_is_not_reused(tmp_path):
+def test_a_checkpoint_trained_otherwise_is_retrained_or_refused(tmp_path):
     run(TINY, tmp_path, db=tmp_path / "a.sqlite", workers=0, max_tasks=1)
     other = dataclasses.replace(TINY, value={**TINY.value, "total_frames": 200})
-    with pytest.raises(ValueError, match="total_frames"):
+    with pytest.raises(ValueError, match=rf"{CKPT}.*total_frames"):
+        run(
+            other,
+            tmp_path,
+            db=tmp_path / "b.sqlite",
+            workers=0,
+            max_tasks=1,
+            on_mismatch="refuse",
+        )
+    with pytest.warns(grid.GridWarning, match="total_frames"):
         run(other, tmp_path, db=tmp_path / "b.sqlite", workers=0, max_tasks=1)
+    assert {r["train_frames"] for r in rows(tmp_path / "b.sqlite")} == {200}

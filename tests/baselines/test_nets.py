@@ -91,3 +91,43 @@ def test_team_policy_greedy_or_sampled_with_its_own_seed():
     ).mode == ("greedy")
     with pytest.raises(ValueError, match="mode"):
         nets.TeamGreedyPolicy(torch.nn.Identity(), mode="boltzmann")
+
+
+class Opaque:
+    """Any pickled class: not something a checkpoint holds."""
+
+
+def test_a_truncated_or_foreign_checkpoint_file_is_named_in_a_value_error(tmp_path):
+    ckpt, _ = ddqn_ckpt()
+    path = nets.save_checkpoint(ckpt, tmp_path / "c.pt")
+    data = path.read_bytes()
+    for cut in (len(data) // 2, 10, 0):
+        path.write_bytes(data[:cut])
+        with pytest.raises(ValueError, match=rf"{path} is corrupt or truncated"):
+            nets.load_checkpoint(path)
+    path.write_bytes(b"not a checkpoint at all " * 20)
+    with pytest.raises(ValueError, match=rf"{path} is corrupt or truncated"):
+        nets.load_checkpoint(path)
+    torch.save({"obj": Opaque()}, path)
+    with pytest.raises(ValueError, match="objects other than tensors"):
+        nets.load_checkpoint(path)
+    torch.save({"state_dict": ckpt["state_dict"]}, path)  # someone else's torch file
+    with pytest.raises(ValueError, match=rf"{path} is not a segswarm checkpoint"):
+        nets.load_checkpoint(path)
+    with pytest.raises(FileNotFoundError):
+        nets.load_checkpoint(tmp_path / "missing.pt")
+
+
+def test_a_network_of_the_wrong_size_is_refused_at_load(tmp_path):
+    ckpt, _ = ddqn_ckpt()
+    small = nets.build_qnet(16, 3, [8, 8], "symlog")  # 3 outputs, 9 recorded
+    bad = {**ckpt, "state_dict": nets.detached(small)}
+    path = nets.save_checkpoint(bad, tmp_path / "c.pt")
+    with pytest.raises(ValueError, match=rf"{path}: .* 3 outputs .* 9"):
+        nets.load_policy(path)
+    nets.save_checkpoint(ckpt, path)
+    with pytest.raises(ValueError, match=r"has 9 outputs but the env has .* 5"):
+        nets.load_policy(path, n_actions=5)
+    with pytest.raises(ValueError, match=r"16 inputs but the env has .* 19"):
+        nets.load_policy(path, obs_size=19)
+    assert nets.load_policy(path, n_actions=9, obs_size=16)(np.zeros(16)) in range(9)

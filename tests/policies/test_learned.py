@@ -69,3 +69,49 @@ def test_shipped_learners_load_and_act():
 def test_unknown_shipped_learner():
     with pytest.raises(ValueError, match="ddqn-5x2"):
         shipped_policy("no-such-learner")
+
+
+def test_a_foreign_npz_names_the_file_and_what_it_lacks(tmp_path):
+    path = tmp_path / "weights.npz"
+    np.savez(path, layer0=W0, bias0=B0)
+    with pytest.raises(
+        ValueError, match=r"weights\.npz .*missing \['meta', 'w0', 'b0'\]"
+    ):
+        load_npz(path)
+    np.savez(path, w0=W0, b0=B0, w1=W1, meta="{}")
+    with pytest.raises(ValueError, match=r"missing \['b1'\]"):
+        load_npz(path)
+    np.savez(path, w0=W0, b0=B0, meta="not json")
+    with pytest.raises(ValueError, match=r"weights\.npz: its meta is not"):
+        load_npz(path)
+    path.write_bytes(b"garbage" * 10)
+    with pytest.raises(ValueError, match=r"weights\.npz is not an \.npz file"):
+        load_npz(path)
+
+
+def test_a_network_for_another_action_count_is_refused_at_load(tmp_path):
+    # 16 inputs, 3 outputs: not a network for the 9 actions of 8 sectors.
+    w0, w1 = np.zeros((4, 16), np.float32), np.zeros((3, 4), np.float32)
+    arrays = {"w0": w0, "b0": np.zeros(4), "w1": w1, "b1": np.zeros(3)}
+    path = tmp_path / "three.npz"
+    meta = {"config": {"obs_transform": "none"}, "obs_size": 16, "n_actions": 9}
+    np.savez(path, **arrays, meta=json.dumps(meta))
+    with pytest.raises(ValueError, match=r"3 outputs but its meta records .* 9"):
+        load_npz(path)
+    meta.pop("n_actions")
+    np.savez(path, **arrays, meta=json.dumps(meta))
+    assert load_npz(path).q_values(np.zeros(16)).shape == (3,)
+    with pytest.raises(
+        ValueError, match=r"three\.npz: .*3 outputs but the env has .* 9"
+    ):
+        load_npz(path, n_actions=9)
+    with pytest.raises(ValueError, match="layer 1 takes 4 inputs, layer 0 gives 5"):
+        np.savez(path, **{**arrays, "w0": np.zeros((5, 16)), "b0": np.zeros(5)},
+                 meta=json.dumps(meta))  # fmt: skip
+        load_npz(path)
+
+
+def test_a_shipped_learner_is_checked_against_the_env():
+    with pytest.raises(ValueError, match=r"9 outputs but the env has .* 7"):
+        shipped_policy("ddqn-5x2", n_actions=7)
+    assert shipped_policy("ddqn-5x2", n_actions=9, obs_size=16)(np.zeros(16)) < 9
