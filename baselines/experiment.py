@@ -14,7 +14,9 @@ with the figures into ``OUT``::
 ``--workers N`` runs N tasks at once on a local process pool (0: in this
 process); ``--ray [ADDRESS]`` sends them to a Ray cluster instead (``pip install
 ray``; every node needs segswarm installed with the ``[train]`` extra). A killed
-run resumes where it stopped when the same command is run again.
+run resumes where it stopped when the same command is run again - even after
+``kill -9`` - and several runners may share one ``--db``: each task runs once,
+leased by the runner that runs it.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from baselines import analysis, grid, marl_report, marl_study, paper_study
+from baselines import analysis, grid, leases, marl_report, marl_study, paper_study
 
 
 @dataclass(frozen=True)
@@ -87,6 +89,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-tasks", type=int, default=None, help="stop after N tasks (partial run)"
     )
     parser.add_argument(
+        "--on-mismatch",
+        choices=grid.ON_MISMATCH,
+        default="retrain",
+        help="a saved learner that does not match its task (another preset, "
+        "config or seed; a foreign or broken file): retrain it, or stop with an "
+        "error naming the file and the fields (default: retrain)",
+    )
+    parser.add_argument(
+        "--lease-seconds",
+        type=float,
+        default=leases.SECONDS,
+        help="lifetime of this runner's task leases, renewed while it runs: "
+        "another host's runner takes a task over that long after this one dies "
+        f"(default: {leases.SECONDS:.0f})",
+    )
+    parser.add_argument(
         "--no-report", action="store_true", help="skip the tables and figures"
     )
     return parser
@@ -127,14 +145,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             workers=args.workers,
             ray_address=args.ray,
             max_tasks=args.max_tasks,
+            on_mismatch=args.on_mismatch,
+            lease_seconds=args.lease_seconds,
         )
+        print(
+            f"[{args.preset}] {stats} in {time.perf_counter() - t0:.0f} s",
+            file=sys.stderr,
+        )
+        if not args.no_report:
+            print(entry.report(db, out, preset=args.preset))
+    except grid.NotAResultsDatabase as err:
+        raise SystemExit(f"error: {err}") from None
     finally:
         signal.signal(signal.SIGTERM, previous)
-    print(
-        f"[{args.preset}] {stats} in {time.perf_counter() - t0:.0f} s", file=sys.stderr
-    )
-    if not args.no_report:
-        print(entry.report(db, out, preset=args.preset))
     return 0
 
 
