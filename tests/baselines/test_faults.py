@@ -179,3 +179,39 @@ def test_tiny_killed_mid_write_and_after_a_row_resumes_to_the_same_rows(tmp_path
     ]
     with sqlite3.connect(db) as con:
         assert con.execute("SELECT COUNT(*) FROM leases").fetchone()[0] == 0
+
+
+WATCHED = """
+import os, sys, time
+sys.platform = "darwin"  # no parent-death signal: only the watchdog is left
+from baselines import executors
+executors._worker_init(os.getppid())
+print(os.getpid(), flush=True)
+time.sleep(60)
+"""
+
+PARENT = """
+import subprocess, sys, time
+child = subprocess.Popen([sys.executable, "-c", sys.argv[1]], stdout=sys.stdout)
+time.sleep(60)
+"""
+
+
+@needs_proc
+def test_a_worker_without_the_death_signal_exits_by_its_watchdog(tmp_path):
+    from segswarm._io import pid_alive
+
+    parent = subprocess.Popen(
+        [sys.executable, "-c", PARENT, WATCHED],
+        env=environment(),
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    worker = int(parent.stdout.readline())
+    assert pid_alive(worker)
+    time.sleep(0.6)  # a beat of the watchdog: it keeps running while the parent does
+    assert pid_alive(worker)
+    parent.kill()
+    parent.wait()
+    wait_for(lambda: not pid_alive(worker), 10, "the watchdog to stop the worker")
