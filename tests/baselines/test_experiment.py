@@ -75,3 +75,29 @@ def test_segswarm_experiment_without_the_baselines_says_where_to_run(monkeypatch
     with pytest.raises(SystemExit, match=r"python -m baselines\.experiment"):
         main(["experiment", "--preset", "tiny"])
     assert sys.path == path  # nothing put on the path
+
+
+def test_a_foreign_database_stops_the_command_with_its_name(tmp_path):
+    pytest.importorskip("torchrl")
+    db = tmp_path / "notes.sqlite"
+    db.write_text("shopping list\n" * 50)
+    args = ["--preset", "tiny", "--out", str(tmp_path), "--db", str(db)]
+    with pytest.raises(SystemExit, match=f"{db} is not a segswarm results database"):
+        experiment.main([*args, "--workers", "0"])
+    assert db.read_text() == "shopping list\n" * 50  # left as it was
+
+
+def test_mismatch_and_lease_options_reach_the_runner(monkeypatch, tmp_path):
+    pytest.importorskip("torchrl")
+    seen = {}
+
+    def fake_run(study, preset, out, **kw):
+        seen.update(kw)
+        return {}
+
+    monkeypatch.setattr(grid, "run", fake_run)
+    args = ["--preset", "tiny", "--out", str(tmp_path), "--no-report"]
+    experiment.main([*args, "--on-mismatch", "refuse", "--lease-seconds", "30"])
+    assert (seen["on_mismatch"], seen["lease_seconds"]) == ("refuse", 30.0)
+    with pytest.raises(SystemExit):
+        experiment.main([*args, "--on-mismatch", "ignore"])
