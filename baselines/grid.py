@@ -593,7 +593,21 @@ class _Claims:
         return self.prefix + "|".join(map(str, task.ident))
 
     def plan(self) -> list[Task]:
-        done = self.study.table.done_keys(self.con, self.preset.name, self.invalid)
+        table = self.study.table
+        done = table.done_keys(self.con, self.preset.name, self.invalid)
+        # A row seen invalid may have been replaced since, here or by another
+        # runner (and SQLite may give the new row the old one's rowid): look again.
+        for rowid in list(self.invalid):
+            cur = self.con.execute(
+                f"SELECT * FROM {table.name} WHERE rowid = ?", (rowid,)
+            )
+            values = cur.fetchone()
+            if values is None:
+                continue
+            row = dict(zip([d[0] for d in cur.description], values, strict=True))
+            if not table.problems(row):
+                done.add(table.key_of(row))
+                del self.invalid[rowid]
         return self.study.plan(self.preset, done, self.out)
 
     def claim(self) -> tuple[Task | None, int]:

@@ -447,6 +447,43 @@ def test_a_runner_waits_for_a_task_leased_elsewhere_then_takes_it_over(tmp_path)
     assert leases_in(db) == []
 
 
+def test_an_invalid_row_replaced_by_another_runner_is_not_redone(tmp_path):
+    db = tmp_path / "r.sqlite"
+    grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
+    want = behaviour(db)
+    with sqlite3.connect(db) as con:
+        con.row_factory = sqlite3.Row
+        last = dict(con.execute("SELECT * FROM runs ORDER BY rowid DESC").fetchone())
+        con.execute(
+            "UPDATE runs SET success = 99 WHERE rowid = (SELECT MAX(rowid) FROM runs)"
+        )
+    task = f"runs|toy|{last['policy']}|-|{last['repetition']}"
+    put_lease(db, task, "elsewhere", 1, 3600)  # another runner redoes it
+    log = io.StringIO()
+
+    def the_other_runner_replaces_it():
+        deadline = time.monotonic() + 60
+        while "waiting for 1 task(s)" not in log.getvalue():
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        with sqlite3.connect(db) as con:  # the new row may take the old rowid
+            con.execute("DELETE FROM runs WHERE rowid = (SELECT MAX(rowid) FROM runs)")
+            names = ", ".join(last)
+            marks = ", ".join("?" for _ in last)
+            con.execute(
+                f"INSERT INTO runs ({names}) VALUES ({marks})", list(last.values())
+            )
+            con.execute("DELETE FROM leases")
+
+    other = threading.Thread(target=the_other_runner_replaces_it, daemon=True)
+    other.start()
+    with pytest.warns(grid.GridWarning, match="success 99"):
+        stats = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=log)
+    other.join()
+    assert stats["tasks"] == 0
+    assert behaviour(db) == want
+
+
 def test_a_lease_is_renewed_while_its_task_runs(tmp_path):
     db = tmp_path / "r.sqlite"
     con = grid.connect(db, [])
