@@ -178,9 +178,9 @@ class Table:
     def insert(self, con: sqlite3.Connection, row: Mapping[str, Any]) -> bool:
         """Insert one row in its own transaction; False if its key was there."""
         with transaction(con):
-            return self._insert(con, row, frozenset())
+            return self.insert_over(con, row, frozenset())
 
-    def _insert(
+    def insert_over(
         self, con: sqlite3.Connection, row: Mapping[str, Any], replace: frozenset[int]
     ) -> bool:
         """Insert ``row`` (in the caller's transaction) over an invalid row of its key.
@@ -661,7 +661,7 @@ class _Claims:
         inserted = 0
         with transaction(self.con):
             for row in rows:
-                inserted += table._insert(self.con, row, replace)
+                inserted += table.insert_over(self.con, row, replace)
             leases.release(self.con, self.lease_key(task), self.owner)
         return inserted, len(rows) - inserted
 
