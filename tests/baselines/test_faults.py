@@ -157,9 +157,10 @@ def test_tiny_killed_mid_write_and_after_a_row_resumes_to_the_same_rows(tmp_path
     assert not half_written.exists()
     assert 0 < rows_in(db) < 12
 
-    # 3. Run to the end: the rows of an uninterrupted run, nothing left over.
+    # 3. Run to the end (in the driver: a pool's resume is what 2 checked, and
+    # it saves a worker's start-up): the rows of an uninterrupted pool run.
     done = subprocess.run(
-        command,
+        [*command, "--workers", "0"],
         env=environment(FAULT_TAG=tag),
         cwd=ROOT,
         capture_output=True,
