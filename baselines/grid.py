@@ -717,6 +717,8 @@ def run(
     """
     if on_mismatch not in ON_MISMATCH:
         raise ValueError(f"on_mismatch must be one of {ON_MISMATCH}: {on_mismatch!r}")
+    if not lease_seconds > 0:
+        raise ValueError(f"lease_seconds must be > 0: {lease_seconds!r}")
     out = Path(out)
     db = Path(db) if db is not None else out / DB_NAME
     log = log if log is not None else sys.stderr

@@ -536,3 +536,13 @@ def test_a_garbage_database_is_named_not_a_results_database(tmp_path):
         con.execute("CREATE TABLE users (name TEXT)")
     with pytest.raises(grid.NotAResultsDatabase, match=r"app\.sqlite.*\['users'\]"):
         grid.connect(other, STUDY.tables)
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [({"on_mismatch": "ignore"}, "on_mismatch"), ({"lease_seconds": 0}, "lease")],
+)
+def test_run_refuses_bad_options_before_touching_anything(tmp_path, option, message):
+    with pytest.raises(ValueError, match=message):
+        grid.run(STUDY, TOY, tmp_path, log=io.StringIO(), **option)
+    assert list(tmp_path.iterdir()) == []
