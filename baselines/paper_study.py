@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,6 +29,10 @@ from baselines.common import (
     OUTCOME_COLUMNS,
     Setup,
     derive_seed,
+    negative_columns,
+    outcome_row_problems,
+    parse_outcomes,
+    training_config,
     world_config,
     world_fields,
 )
@@ -142,6 +146,42 @@ PRESETS: dict[str, Preset] = {
 
 # -- the table ---------------------------------------------------------------------
 
+
+def check_run(row: Mapping[str, Any]) -> list[str]:
+    """Why a ``runs`` row is inconsistent (its columns are there, of their types)."""
+    n = row["episodes"]
+    if n < 1:
+        return [f"episodes is {n}"]
+    out = negative_columns(
+        row,
+        (
+            "repetition",
+            "mean_steps",
+            "mean_segregated",
+            "explored_states",
+            "train_frames",
+            "train_seconds",
+            "train_fps",
+            "eval_seconds",
+        ),
+    )
+    if row["mean_segregated"] > 1 + 1e-9:
+        out.append(f"mean_segregated {row['mean_segregated']} > 1")
+    if row["policy"] == LEARNER:
+        out += [
+            f"{k} NULL"
+            for k in ("explored_states", "train_frames")
+            if row.get(k) is None
+        ]
+    try:
+        codes = parse_outcomes(row["outcomes"])
+    except ValueError as err:
+        return [*out, str(err)]
+    if not isinstance(codes, list):
+        return [*out, "outcomes is not a list"]
+    return out + outcome_row_problems(row, n, codes)
+
+
 RUNS = Table(
     name="runs",
     columns=(
@@ -167,6 +207,16 @@ RUNS = Table(
         ("env_version", "TEXT"),  # segswarm version + hash of its sources
     ),
     key=("preset", "train_setup", "repetition", "test_setup", "sensing", "policy"),
+    required=(
+        "episodes",
+        *OUTCOME_COLUMNS,
+        "mean_steps",
+        "mean_return",
+        "mean_segregated",
+        "eval_seed",
+        "outcomes",
+    ),
+    check=check_run,
 )
 
 
@@ -189,7 +239,8 @@ def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
                 if (preset.name, train.name, rep, t.name, s, LEARNER) not in done
             )
             if tests:
-                ckpt = out / "checkpoints" / f"{LEARNER}-{train.name}-r{rep}.pt"
+                name = f"{preset.name}-{LEARNER}-{train.name}-r{rep}.pt"
+                ckpt = out / "checkpoints" / name
                 tasks.append(
                     Task(
                         preset=preset.name,
@@ -233,8 +284,10 @@ def run_task(task: Task) -> Result:
     if task.policy == LEARNER:
         from baselines.nets import policy_from_checkpoint
 
-        settings = {**task.overrides, "setup": task.train, "seed": task.seed}
-        ckpt, for_driver = learner_checkpoint(task, lambda: _train(settings), settings)
+        cfg = _config({**task.overrides, "setup": task.train, "seed": task.seed})
+        ckpt, for_driver = learner_checkpoint(
+            task, lambda: _train(cfg), training_config(cfg)
+        )
         policy: Any = policy_from_checkpoint(ckpt)
         observation = ckpt["config"]["observation"]
         world = world_fields(
@@ -299,10 +352,16 @@ def run_task(task: Task) -> Result:
     return Result(task=task, rows=rows, checkpoint=ckpt)
 
 
-def _train(settings: dict[str, Any]) -> dict[str, Any]:
-    from baselines.ddqn import DDQNConfig, train
+def _config(settings: dict[str, Any]) -> Any:
+    from baselines.ddqn import DDQNConfig
 
-    return train(DDQNConfig(**settings, progress=False))
+    return DDQNConfig(**settings, progress=False)
+
+
+def _train(cfg: Any) -> dict[str, Any]:
+    from baselines.ddqn import train
+
+    return train(cfg)
 
 
 STUDY = Study(
