@@ -15,14 +15,50 @@ drift after the first sample (the warm-up: numba kernels, pymunk, caches).
 from __future__ import annotations
 
 import argparse
+import ctypes
 import gc
 import os
 import time
+from typing import ClassVar
 
 import numpy as np
 
 import segswarm
 from segswarm._io import atomic_write_json
+
+
+class _MallInfo2(ctypes.Structure):
+    _fields_: ClassVar = [
+        (name, ctypes.c_size_t)
+        for name in (
+            "arena",
+            "ordblks",
+            "smblks",
+            "hblks",
+            "hblkhd",
+            "usmblks",
+            "fsmblks",
+            "uordblks",
+            "fordblks",
+            "keepcost",
+        )
+    ]
+
+
+def heap_in_use_mb() -> float | None:
+    """Bytes malloc has handed out and not got back (glibc >= 2.33), MB.
+
+    RSS also counts memory that was freed but that the allocator keeps (holes
+    left in its heap): flat in-use with growing RSS is fragmentation, not a leak.
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        fn = libc.mallinfo2
+    except (OSError, AttributeError):
+        return None
+    fn.restype = _MallInfo2
+    info = fn()
+    return (info.uordblks + info.hblkhd) / 2**20
 
 
 def rss_mb() -> float:
@@ -37,6 +73,7 @@ def resets(
     """RSS every ``every`` of ``count`` short episodes (reset + ``steps`` steps)."""
     rng = np.random.default_rng(0)
     samples = [(0, rss_mb())]
+    heap = [heap_in_use_mb()]
     print(f"start RSS {samples[0][1]:.1f} MB")
     t0 = time.perf_counter()
     for k in range(1, count + 1):
@@ -50,17 +87,22 @@ def resets(
             # shapes refer to each other): collect, so RSS shows what is kept.
             gc.collect()
             samples.append((k, rss_mb()))
+            heap.append(heap_in_use_mb())
+            in_use = "" if heap[-1] is None else f"  heap in use {heap[-1]:8.2f} MB"
             print(
-                f"reset {k:>7}: RSS {samples[-1][1]:8.2f} MB  "
+                f"reset {k:>7}: RSS {samples[-1][1]:8.2f} MB{in_use}  "
                 f"({k / (time.perf_counter() - t0):.0f} resets/s)",
                 flush=True,
             )
     if len(samples) > 2:
         (k1, m1), (k2, m2) = samples[1], samples[-1]
         print(
-            f"drift after reset {k1}: {m2 - m1:+.2f} MB over {k2 - k1} resets "
+            f"drift after reset {k1}: RSS {m2 - m1:+.2f} MB over {k2 - k1} resets "
             f"({1024 * (m2 - m1) / (k2 - k1):+.2f} KB per reset)"
         )
+        h1, h2 = heap[1], heap[-1]
+        if h1 is not None and h2 is not None:
+            print(f"                  heap in use {h2 - h1:+.2f} MB")
     return samples
 
 
