@@ -114,10 +114,14 @@ def _speculate(
     pair k may close at most at ``(gap_k + overlap) / h`` over the coming
     substep h (not at all once it overlaps that much: pulling apart is left to
     pymunk's positional correction), and its accumulated impulse stays >= 0
-    (contacts push, never pull). ``vel`` is changed in place; ``hit[k]`` is set
-    where pair k exchanged an impulse: it collided in this substep, even where
-    the impulse leaves the two a hair apart (motion across the line of centres
-    widens the gap the pass allowed for).
+    (contacts push, never pull). ``vel`` is changed in place.
+
+    ``hit[k]`` is set where pair k exchanged an impulse and, moving straight on
+    at the velocities it came in with, would have touched within h: it collided,
+    even where the impulse leaves the two a hair apart (motion across the line
+    of centres widens the gap the pass allowed for). An impulse to a pair that
+    would have just missed (the pass looks along the line of centres only) is
+    not a contact.
 
     Returns:
         The number of sweeps that changed a velocity (0: nothing to do).
@@ -149,6 +153,13 @@ def _speculate(
             ny[na] = 0.0
         allow[na] = a
         na += 1
+    # Relative velocities the pairs came in with, for the contact test.
+    rvx = np.empty(na)
+    rvy = np.empty(na)
+    for q in range(na):
+        i, j = pi[act[q]], pj[act[q]]
+        rvx[q] = vel[j, 0] - vel[i, 0]
+        rvy[q] = vel[j, 1] - vel[i, 1]
     lam = np.zeros(na)
     sweeps = 0
     for _ in range(max_sweeps):
@@ -174,7 +185,16 @@ def _speculate(
             break
     for q in range(na):
         if lam[q] > 0.0:
-            hit[act[q]] = True
+            i, j = pi[act[q]], pj[act[q]]
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            # Smallest distance of d + rv t over t in [0, h], against diameter.
+            rr = rvx[q] * rvx[q] + rvy[q] * rvy[q]
+            t = 0.0 if rr == 0.0 else -(dx * rvx[q] + dy * rvy[q]) / rr
+            t = min(max(t, 0.0), h)
+            ex, ey = dx + rvx[q] * t, dy + rvy[q] * t
+            if ex * ex + ey * ey < diameter * diameter:
+                hit[act[q]] = True
     return sweeps
 
 

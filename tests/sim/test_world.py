@@ -101,6 +101,17 @@ def test_glancing_collision_is_reported():
     assert w.step(v, DT, 2).shape == (0, 2)  # past each other: no contact
 
 
+def test_near_miss_is_not_a_contact():
+    # Robot 1 passes robot 0 on a line 0.205 m away (> 2r): never a contact,
+    # though the pass may nudge it where its line of centres says "closing".
+    w = World(np.array([[0.0, 0.0], [0.3, 0.205]]), R, SLOP)
+    v = np.array([[0.0, 0.0], [-2.0, 0.0]])
+    for _ in range(3):
+        assert w.step(v, DT, 4).shape == (0, 2)
+    assert w.positions[1, 0] < -0.2
+    assert abs(w.positions[1, 1] - 0.205) < 0.01
+
+
 def test_no_contact_when_apart():
     w = World(np.array([[0.0, 0.0], [1.0, 0.0]]), R, SLOP)
     assert w.step(np.zeros((2, 2)), DT, 2).shape == (0, 2)
