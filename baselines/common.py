@@ -21,13 +21,13 @@ from typing import Any, TypeVar, get_origin, get_type_hints
 import gymnasium
 import numpy as np
 
-import segswarm  # registers segswarm/Segregation-v0 on import
+import segswarm  # registers segswarm/Segregation-v1 on import
 from segswarm._io import atomic_write as atomic_write  # the baselines write with it
 from segswarm.config import SegregationConfig
 from segswarm.sim.outcomes import Outcome
 from segswarm.tasks import task_config
 
-ENV_ID = "segswarm/Segregation-v0"
+ENV_ID = "segswarm/Segregation-v1"
 
 T = TypeVar("T")
 

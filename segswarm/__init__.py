@@ -16,7 +16,7 @@ from segswarm.registration import ENV_ID, register_envs
 from segswarm.sim.outcomes import Outcome
 from segswarm.tasks import TASKS, Task, get_task
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 register_envs()
 

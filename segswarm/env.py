@@ -4,7 +4,7 @@
 | | |
 | --- | --- |
 | Import | `import segswarm; env = segswarm.parallel_env()` |
-| Registered id | `segswarm/Segregation-v0` (PettingZoo parallel registry and Gymnasium); one per task: `segswarm/Segregation-<Task>-v0` |
+| Registered id | `segswarm/Segregation-v1` (PettingZoo parallel registry and Gymnasium); one per task: `segswarm/Segregation-<Task>-v1` |
 | Actions | Discrete |
 | Parallel API | Yes (native ParallelEnv; AEC via `segswarm.env()` = `parallel_to_aec`) |
 | Agents | `agents = ['learner_0', ..., 'learner_{k-1}']`, k = `n_learners` (default 1) |
@@ -101,9 +101,16 @@ its valid range, before anything changes (the env goes on as if not called).
 
 ### Version History
 
-* v0: initial release. The fields added since (`learner_avoidance`,
-  `learner_in_group`, `learner_in_others`, `action_set`, `teammates`) default
-  to v0's behaviour, which the recorded golden trajectories pin.
+* v1 (segswarm 0.2.0): contacts win over commands. A robot's velocity is set
+  once per control step and a speculative contact pass before each substep
+  removes the closing speed that would make two robots overlap, so robots no
+  longer sink into or pass through each other (v0 left overlaps of up to a
+  radius, and pass-through at the fastest speed the config accepts). Contacts
+  are counted only for pairs that touch. A `spawn_radius` that makes groups
+  overlap is refused. Trajectories differ from v0. New fields, whose defaults
+  keep v1's behaviour: `learner_avoidance`, `learner_in_group`,
+  `learner_in_others`, `action_set`, `teammates`; named tasks with their own ids.
+* v0 (segswarm 0.1.0): initial release.
 """
 
 from __future__ import annotations
@@ -163,7 +170,7 @@ class SegregationEnv(ParallelEnv):
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 - PettingZoo's API: a class attribute
-        "name": "segregation_v0",
+        "name": "segregation_v1",
         "render_modes": ["human", "rgb_array"],
         "render_fps": 10,
         "is_parallelizable": True,

@@ -1,6 +1,6 @@
 """Gymnasium single-learner view of the segregation task.
 
-``gymnasium.make("segswarm/Segregation-v0", **fields)`` builds this: one learner
+``gymnasium.make("segswarm/Segregation-v1", **fields)`` builds this: one learner
 (``learner_0``) among scripted robots; observation and action are that learner's.
 The episode ends when the learner terminates (success, collision, lost, captured)
 or at ``max_steps`` (truncation).

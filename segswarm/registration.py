@@ -1,7 +1,7 @@
 """Registers the env ids with PettingZoo's and Gymnasium's registries.
 
-``segswarm/Segregation-v0`` is the default config; every task of
-:mod:`segswarm.tasks` has its own id, ``segswarm/Segregation-<Title>-v0`` (its
+``segswarm/Segregation-v1`` is the default config; every task of
+:mod:`segswarm.tasks` has its own id, ``segswarm/Segregation-<Title>-v1`` (its
 training split; ``split="test"`` as a keyword gives the scoring one). Called
 once by ``import segswarm``; registering again is a no-op.
 """
@@ -13,7 +13,7 @@ from pettingzoo.env_registry import registration as pz_registration
 
 from segswarm.tasks import TASKS
 
-ENV_ID = "segswarm/Segregation-v0"
+ENV_ID = "segswarm/Segregation-v1"
 
 
 def register_envs() -> None:

@@ -1,7 +1,7 @@
 """The task suite: named, versioned configurations of the segregation task.
 
 A benchmark must tell a good learner from a bad one. Under the default config
-(``segswarm/Segregation-v0``) the swarm carries the learner -- scripted robots
+(``segswarm/Segregation-v1``) the swarm carries the learner -- scripted robots
 take all of the ORCA avoidance towards it, other groups make way for it -- and
 a three-line heuristic succeeds almost always. Every way the swarm helps is a
 config switch (``learner_avoidance``, ``learner_in_group``,
@@ -79,7 +79,7 @@ class Task:
     Attributes:
         name: Registry key (``make_task(name)``), kebab-case.
         title: CamelCase name in the registered ids
-            (``segswarm/Segregation-<title>-v0``).
+            (``segswarm/Segregation-<title>-v1``).
         rung: Place on the ladder, 1 = easiest.
         summary: One line.
         tests: What the task tests (the card's body).
@@ -110,8 +110,8 @@ class Task:
 
     @property
     def id(self) -> str:
-        """The registered id, ``segswarm/Segregation-<title>-v0``."""
-        return f"segswarm/Segregation-{self.title}-v0"
+        """The registered id, ``segswarm/Segregation-<title>-v1``."""
+        return f"segswarm/Segregation-{self.title}-v1"
 
     def env_fields(
         self, split: str = "train", setup: str | None = None
@@ -167,14 +167,14 @@ _DEFINITIONS: tuple[Task, ...] = (
         rung=1,
         summary="Today's default world: the swarm carries the learner.",
         tests=(
-            "The default config of segswarm/Segregation-v0: FL-ORCA with the "
+            "The default config of segswarm/Segregation-v1: FL-ORCA with the "
             "segswarm rules, scripted robots taking all of the ORCA avoidance "
             "towards the learner, other groups making way for it, the goal "
             "action available. A sanity check and a smoke test: simple "
             "heuristics solve it."
         ),
         cite_for=(
-            "Reproducing results on segswarm/Segregation-v0; checking that a "
+            "Reproducing results on segswarm/Segregation-v1; checking that a "
             "training pipeline works. Not for claims that a learner keeps "
             "cohesion: the floor is near the ceiling."
         ),

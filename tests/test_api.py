@@ -57,17 +57,17 @@ def test_state_test():
 
 
 def test_gymnasium_check_env():
-    env = gymnasium.make("segswarm/Segregation-v0", max_steps=100)
+    env = gymnasium.make("segswarm/Segregation-v1", max_steps=100)
     check_env(env.unwrapped, skip_render_check=True)
 
 
 def test_registry_make_parallel_and_gymnasium():
     par = pettingzoo.make(
-        "parallel", "segswarm/Segregation-v0", n_groups=3, robots_per_group=4
+        "parallel", "segswarm/Segregation-v1", n_groups=3, robots_per_group=4
     )
     assert isinstance(par, segswarm.SegregationEnv)
     assert par.config.n_robots == 12
-    gym_env = gymnasium.make("segswarm/Segregation-v0", n_groups=3, robots_per_group=4)
+    gym_env = gymnasium.make("segswarm/Segregation-v1", n_groups=3, robots_per_group=4)
     obs, info = gym_env.reset(seed=3)
     assert obs.shape == (16,)
     assert set(info) == set(segswarm.env.__globals__["INFO_KEYS"])

@@ -27,7 +27,7 @@ def test_the_suite_has_the_required_tasks_in_ladder_order():
 
 
 def test_the_default_id_is_unchanged_and_is_the_assisted_task():
-    env = gymnasium.make("segswarm/Segregation-v0").unwrapped
+    env = gymnasium.make("segswarm/Segregation-v1").unwrapped
     assert env.config == SegregationConfig()
     assert get_task("assisted").config() == SegregationConfig()
 
@@ -41,7 +41,7 @@ def test_every_task_round_trips_through_both_registries(name):
     direct = segswarm.make_task(name)
     for env in (par, gym, direct, segswarm.parallel_env(task=name)):
         assert env.config == want
-    assert task.id == f"segswarm/Segregation-{task.title}-v0"
+    assert task.id == f"segswarm/Segregation-{task.title}-v1"
     assert task.id in gymnasium.registry and task.id in pz_registration.aec_registry
 
 

@@ -47,7 +47,7 @@ def test_batched_equals_separate_envs(policy, params):
 
 def test_make_vec_and_spaces():
     venv = gymnasium.make_vec(
-        "segswarm/Segregation-v0",
+        "segswarm/Segregation-v1",
         num_envs=3,
         vectorization_mode="vector_entry_point",
         **KW,
