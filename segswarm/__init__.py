@@ -9,8 +9,9 @@
 (16,)
 """
 
+from segswarm.aec import env
 from segswarm.config import SegregationConfig
-from segswarm.env import OUTCOMES, SegregationEnv, env, make_task, parallel_env
+from segswarm.env import OUTCOMES, SegregationEnv, make_task, parallel_env
 from segswarm.gym_env import SegregationGymEnv
 from segswarm.registration import ENV_ID, register_envs
 from segswarm.sim.outcomes import Outcome

@@ -123,18 +123,16 @@ import gymnasium
 import numpy as np
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec_wrapper
-from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
+from segswarm._env_views import EnvViews
 from segswarm._validate import check_seed, check_type, shown
-from segswarm.actions import parse_action, parse_actions
+from segswarm.actions import parse_actions
 from segswarm.config import SegregationConfig
-from segswarm.episode import INFO_KEYS, STAGES, Episode, Transition, initial_scene
+from segswarm.episode import INFO_KEYS, STAGES, Episode, Transition
+from segswarm.options import initial_scene
 from segswarm.policies import make_policy
-from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.outcomes import OUTCOMES, Outcome
 from segswarm.sim.spawn import Scene
-from segswarm.sim.world import World
 from segswarm.tasks import task_config
 
 # Bare names kept for code that imported them from here; use Outcome.
@@ -161,7 +159,7 @@ StepResult = tuple[
 ]
 
 
-class SegregationEnv(ParallelEnv):
+class SegregationEnv(EnvViews, ParallelEnv):
     """The segregated-navigation task as a PettingZoo ParallelEnv (see module card).
 
     The episode itself (world, sensing, outcomes, rewards) is an
@@ -423,96 +421,7 @@ class SegregationEnv(ParallelEnv):
             self._renderer.close()
             self._renderer = None
 
-    # -- read-only views for policies, metrics and rendering --------------------
-
-    @property
-    def episode(self) -> Episode:
-        """The step core: this episode's arrays and stages (read, don't modify)."""
-        return self._episode
-
-    @property
-    def episode_over(self) -> bool:
-        """True once every learner finished, or at ``max_steps``: call reset()."""
-        return bool(self._episode.over)
-
-    @property
-    def teammate(self) -> str:
-        """The name of the scripted policy this episode's scripted robots run."""
-        return str(self._episode.policy.name)
-
-    @property
-    def live_agents(self) -> list[str]:
-        """Learners still acting (``agents`` minus the frozen ones in "stay" mode)."""
-        return [self.possible_agents[i] for i in np.flatnonzero(self._episode.active)]
-
-    @property
-    def stage_seconds(self) -> dict[str, float]:
-        """Cumulative wall time per stage of step() (:data:`STAGES`), s."""
-        return self._episode.stage_seconds
-
-    @stage_seconds.setter
-    def stage_seconds(self, value: dict[str, float]) -> None:
-        # Benchmarks zero the counters by assigning a fresh dict.
-        self._episode.stage_seconds = dict(value)
-
-    @property
-    def step_count(self) -> int:
-        """Control steps since the last reset."""
-        return self._episode.step_count
-
-    @property
-    def collisions_so_far(self) -> int:
-        """Contact onsets among all robots this episode."""
-        return self._episode.collisions_so_far
-
-    @property
-    def positions(self) -> np.ndarray:
-        """(n, 2) robot positions (a copy)."""
-        return self._episode.positions.copy()
-
-    @property
-    def groups(self) -> np.ndarray:
-        """(n,) group of each robot (a copy)."""
-        self._require_world()
-        return self._episode.groups.copy()
-
-    @property
-    def goals(self) -> np.ndarray:
-        """(n_groups, 2) goals (a copy)."""
-        self._require_world()
-        return self._episode.goals.copy()
-
-    @property
-    def learner_robots(self) -> np.ndarray:
-        """(k,) robot index of each learner, in agent order (a copy)."""
-        self._require_world()
-        return self._episode.learner_robots.copy()
-
-    @property
-    def neighbors(self) -> Neighbors:
-        """This step's neighbour search (pairs within r2)."""
-        return self._episode.sensing.neighbors
-
-    @property
-    def last_contacts(self) -> np.ndarray:
-        """(c, 2) robot pairs (i < j) in contact during the last step."""
-        return self._episode.last_contacts.copy()
-
-    def snapshot(self) -> dict[str, Any]:
-        """Everything a renderer or logger needs about the current step."""
-        ep = self._episode
-        return {
-            "positions": ep.positions.copy(),
-            "groups": ep.groups.copy(),
-            "goals": ep.goals.copy(),
-            "learners": ep.learner_robots[ep.active].astype(np.intp),
-            "step": self.step_count,
-        }
-
     # -- internals ------------------------------------------------------------
-
-    def _require_world(self) -> World:
-        return self._episode.world
 
     def _check_agent(self, agent: Any) -> str:
         if agent not in self._agent_index:
@@ -550,59 +459,11 @@ def make_task(
     return SegregationEnv(render_mode=render_mode, task=name, split=split, **fields)
 
 
-def env(
-    config: SegregationConfig | None = None,
-    *,
-    render_mode: str | None = None,
-    **fields: Any,
-) -> Any:
-    """The AEC form: PettingZoo's ``parallel_to_aec(parallel_env(...))``.
-
-    Its wrapper is PettingZoo's, but for one thing: each action is checked at
-    its agent's turn. ``finished_agents="stay"`` is parallel-only (PettingZoo's
-    AEC conversion expects done agents to leave ``agents``), and the AEC form
-    needs ``n_learners >= 1``.
-    """
-    par = parallel_env(config, render_mode=render_mode, **fields)
-    if par.config.num_learners == 0:
-        # PettingZoo's AEC conversion selects the next agent modulo the agent
-        # count: with no agent there is no turn to take.
-        raise ValueError(
-            "n_learners must be >= 1 for the AEC form (an AEC game needs an agent "
-            "to act): use segswarm.parallel_env(n_learners=0, ...) for a purely "
-            "scripted swarm"
-        )
-    if par.config.finished_agents == "stay":
-        raise ValueError(
-            "finished_agents='stay' is for the parallel API only (PettingZoo's AEC "
-            "conversion needs done agents to leave env.agents): use "
-            "segswarm.parallel_env(...), or finished_agents='leave'"
-        )
-    return OrderEnforcingWrapper(_CheckedAEC(par))
-
-
-class _CheckedAEC(parallel_to_aec_wrapper):
-    """PettingZoo's ``parallel_to_aec`` wrapper, checking each action as given.
-
-    The wrapper hands the actions to the ParallelEnv only once every agent has
-    acted: an invalid action of an earlier agent would raise at the last one's
-    turn and stay stored, so that every later step raised as well.
-    """
-
-    def step(self, action: Any) -> None:
-        """Check the selected live agent's action, then take it."""
-        agent = self.agent_selection
-        if not (self.terminations[agent] or self.truncations[agent]):
-            parse_action(agent, action, self.env.config.n_actions)
-        super().step(action)
-
-
 __all__ = [
     "INFO_KEYS",
     "OUTCOMES",
     "STAGES",
     "SegregationEnv",
-    "env",
     "make_task",
     "parallel_env",
 ]

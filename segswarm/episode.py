@@ -31,7 +31,6 @@ import numpy as np
 
 from segswarm.actions import action_velocities, sector_directions
 from segswarm.config import SegregationConfig
-from segswarm.options import check_options
 from segswarm.policies.base import ScriptedPolicy, SwarmView, learner_terms
 from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
 from segswarm.sim.metrics import (
@@ -42,7 +41,7 @@ from segswarm.sim.metrics import (
 from segswarm.sim.neighbors import Neighbors, find_neighbors
 from segswarm.sim.outcomes import Outcome, is_terminal, judge, reward
 from segswarm.sim.sensing import SensorReading, learner_sensor
-from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
+from segswarm.sim.spawn import Scene
 from segswarm.sim.world import World
 
 # Wall-time stages of a step, accumulated in ``Episode.stage_seconds``.
@@ -131,33 +130,6 @@ def scripted_step(
     clock["policy"] += t1 - t0
     clock["orca"] += time.perf_counter() - t1
     return vel
-
-
-def initial_scene(
-    config: SegregationConfig,
-    rng: np.random.Generator,
-    options: dict[str, Any] | None = None,
-) -> tuple[Scene, np.ndarray]:
-    """An episode's start: the scene and the robot each learner drives.
-
-    ``options`` (``positions``, ``groups``, ``goals``, ``learner_robots``) fix
-    parts of it, the rest comes from the layout and ``rng``. A bad option
-    raises (TypeError or ValueError) with ``rng`` rolled back to where it was.
-    """
-    # Checked before the generator is touched; positions where the scene is built.
-    options = check_options(config, options)
-    state = rng.bit_generator.state
-    try:
-        if options:
-            scene, learners = scene_from_options(config, options, rng)
-        else:
-            scene, learners = spawn(config, rng), None
-        if learners is None:
-            learners = place_learners(config, scene.groups, rng)
-    except (TypeError, ValueError):
-        rng.bit_generator.state = state
-        raise
-    return scene, learners
 
 
 class Episode:
@@ -498,6 +470,5 @@ __all__ = [
     "Sensing",
     "Transition",
     "Verdict",
-    "initial_scene",
     "scripted_step",
 ]

@@ -26,6 +26,7 @@ import numpy as np
 
 from segswarm._validate import shown
 from segswarm.config import SegregationConfig
+from segswarm.sim.spawn import Scene, place_learners, scene_from_options, spawn
 
 
 def _array(name: str, value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -108,4 +109,31 @@ def check_options(config: SegregationConfig, options: Any) -> dict[str, Any] | N
     return out
 
 
-__all__ = ["check_options"]
+__all__ = ["check_options", "initial_scene"]
+
+
+def initial_scene(
+    config: SegregationConfig,
+    rng: np.random.Generator,
+    options: dict[str, Any] | None = None,
+) -> tuple[Scene, np.ndarray]:
+    """An episode's start: the scene and the robot each learner drives.
+
+    ``options`` (``positions``, ``groups``, ``goals``, ``learner_robots``) fix
+    parts of it, the rest comes from the layout and ``rng``. A bad option
+    raises (TypeError or ValueError) with ``rng`` rolled back to where it was.
+    """
+    # Checked before the generator is touched; positions where the scene is built.
+    options = check_options(config, options)
+    state = rng.bit_generator.state
+    try:
+        if options:
+            scene, learners = scene_from_options(config, options, rng)
+        else:
+            scene, learners = spawn(config, rng), None
+        if learners is None:
+            learners = place_learners(config, scene.groups, rng)
+    except (TypeError, ValueError):
+        rng.bit_generator.state = state
+        raise
+    return scene, learners

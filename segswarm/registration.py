@@ -30,7 +30,7 @@ def _register(env_id: str, kwargs: dict[str, str]) -> None:
         )
     if env_id not in pz_registration.aec_registry:
         pz_registration.register(
-            "aec", env_id, entry_point="segswarm.env:env", kwargs=kwargs
+            "aec", env_id, entry_point="segswarm.aec:env", kwargs=kwargs
         )
     if env_id not in gymnasium.registry:
         gymnasium.register(

@@ -17,6 +17,7 @@ from pettingzoo.test import (
 from pettingzoo.utils.conversions import parallel_to_aec
 
 import segswarm
+from segswarm.env import INFO_KEYS, STAGES
 
 SETUPS = [
     dict(n_groups=2, robots_per_group=5),
@@ -70,7 +71,7 @@ def test_registry_make_parallel_and_gymnasium():
     gym_env = gymnasium.make("segswarm/Segregation-v1", n_groups=3, robots_per_group=4)
     obs, info = gym_env.reset(seed=3)
     assert obs.shape == (16,)
-    assert set(info) == set(segswarm.env.__globals__["INFO_KEYS"])
+    assert set(info) == set(INFO_KEYS)
     obs2, rew, _term, _trunc, info = gym_env.step(8)
     assert gym_env.observation_space.contains(obs2)
     assert isinstance(rew, float)
@@ -137,7 +138,7 @@ def test_stage_seconds_accumulate_and_can_be_zeroed():
     env.reset(seed=0)
     for _ in range(3):
         env.step({"learner_0": 8})
-    stages = segswarm.env.__globals__["STAGES"]
+    stages = STAGES
     assert tuple(env.stage_seconds) == stages
     assert all(v > 0 for v in env.stage_seconds.values())
     env.stage_seconds = dict.fromkeys(stages, 0.0)

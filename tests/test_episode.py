@@ -10,7 +10,8 @@ from gymnasium.utils import seeding
 
 import segswarm
 from segswarm.config import SegregationConfig
-from segswarm.episode import INFO_KEYS, Episode, initial_scene
+from segswarm.episode import INFO_KEYS, Episode
+from segswarm.options import initial_scene
 from segswarm.policies import make_policy
 from segswarm.sim.outcomes import Outcome
 from segswarm.sim.spawn import Scene
