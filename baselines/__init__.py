@@ -11,8 +11,10 @@ Shared: :mod:`baselines.nets` (networks, checkpoints, trained policies),
 :mod:`baselines.marl_common`, :mod:`baselines.marl_evaluate`,
 :mod:`baselines.stats`.
 
-Experiments: :mod:`baselines.grid` (the engine: table, resume, seeds, row and
-checkpoint checks), :mod:`baselines.executors` (this process, a pool, Ray),
+Experiments: :mod:`baselines.grid` (the engine: resume, plan, seeds),
+:mod:`baselines.results` (the results database, valid rows),
+:mod:`baselines.checkpoints` (when a saved learner is reused),
+:mod:`baselines.executors` (this process, a pool, Ray),
 :mod:`baselines.leases` (runners sharing a database), :mod:`baselines.paper_study`
 and :mod:`baselines.marl_study` (presets and task functions),
 :mod:`baselines.analysis` and :mod:`baselines.marl_report` (tables, figures),

@@ -24,8 +24,8 @@ from typing import Any
 
 from baselines.common import Setup, parse_bool
 from baselines.evaluate import evaluate, summarise
-from baselines.grid import env_version
 from baselines.heuristics import make_heuristic
+from baselines.results import env_version
 from baselines.stats import fisher_p, wilson_interval
 
 

@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 
 from baselines.common import FAILURE_COLUMNS, Setup
-from baselines.grid import invalid_note, read_rows, split_rows
 from baselines.paper_study import LEARNER, NO_TRAINING, RUNS
+from baselines.results import invalid_note, read_rows, split_rows
 from baselines.stats import ALPHA, fisher_p, wilson_interval
 
 
@@ -426,7 +426,7 @@ def _rg(name: str) -> str:
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     """Tables (written to ``out/results.md`` and returned) and figures.
 
-    Invalid rows (:meth:`baselines.grid.Table.problems`: a hand edit, a partial
+    Invalid rows (:meth:`baselines.results.Table.problems`: a hand edit, a partial
     write) are left out of the tables, and listed below them.
     """
     rows, bad = split_rows(RUNS, read_rows(db, RUNS, preset))

@@ -30,7 +30,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from baselines import analysis, grid, leases, marl_report, marl_study, paper_study
+from baselines import (
+    analysis,
+    grid,
+    leases,
+    marl_report,
+    marl_study,
+    paper_study,
+    results,
+)
 
 
 @dataclass(frozen=True)
@@ -154,7 +162,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         if not args.no_report:
             print(entry.report(db, out, preset=args.preset))
-    except grid.NotAResultsDatabase as err:
+    except results.NotAResultsDatabase as err:
         raise SystemExit(f"error: {err}") from None
     finally:
         signal.signal(signal.SIGTERM, previous)

@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 
 from baselines.common import OUTCOME_COLUMNS, atomic_write
-from baselines.grid import invalid_note, read_rows, split_rows
 from baselines.marl_common import Team
 from baselines.marl_study import (
     ALGOS,
@@ -31,6 +30,7 @@ from baselines.marl_study import (
     TEAMMATES,
     TRAIN_TEAMMATES,
 )
+from baselines.results import invalid_note, read_rows, split_rows
 from baselines.stats import fisher_p, wilson_interval
 
 
@@ -268,7 +268,7 @@ def _savefig(fig: Any, tmp: str) -> None:
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     """Tables (``out/marl-results.md``, returned) and figures of a MARL study.
 
-    Invalid rows (:meth:`baselines.grid.Table.problems`) are left out of the
+    Invalid rows (:meth:`baselines.results.Table.problems`) are left out of the
     tables, and listed below them.
     """
     rows, bad = split_rows(MARL_RUNS, read_rows(db, MARL_RUNS, preset))

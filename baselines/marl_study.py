@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from baselines.checkpoints import learner_checkpoint
 from baselines.common import (
     OUTCOME_COLUMNS,
     Setup,
@@ -43,7 +44,7 @@ from baselines.common import (
     parse_outcomes,
     training_config,
 )
-from baselines.grid import Result, Study, Table, Task, env_version, learner_checkpoint
+from baselines.grid import Result, Study, Task
 from baselines.marl_common import Team
 from baselines.marl_evaluate import (
     TeamPolicy,
@@ -53,6 +54,7 @@ from baselines.marl_evaluate import (
     summarise_team,
 )
 from baselines.paper_study import RUNS
+from baselines.results import Table, env_version
 from segswarm.sim.outcomes import Outcome
 
 VALUE_ALGOS = ("iql", "vdn", "qmix")

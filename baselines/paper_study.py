@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from baselines.checkpoints import learner_checkpoint
 from baselines.common import (
     OUTCOME_COLUMNS,
     Setup,
@@ -37,8 +38,9 @@ from baselines.common import (
     world_fields,
 )
 from baselines.evaluate import evaluate, summarise
-from baselines.grid import Result, Study, Table, Task, env_version, learner_checkpoint
+from baselines.grid import Result, Study, Task
 from baselines.heuristics import make_heuristic
+from baselines.results import Table, env_version
 
 LEARNER = "ddqn"
 NO_TRAINING = "-"  # train_setup of the heuristics' rows

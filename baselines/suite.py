@@ -39,8 +39,8 @@ from typing import Any
 from baselines.ceiling import evaluate_ceiling
 from baselines.common import Setup, atomic_write, derive_seed, outcome_counts
 from baselines.evaluate import EpisodeRecord, evaluate
-from baselines.grid import env_version
 from baselines.heuristics import HEURISTICS, applicable, make_heuristic
+from baselines.results import env_version
 from segswarm.tasks import (
     SCORES_FILE,
     TASKS,

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from baselines import grid
+from baselines import grid, results
 
-TABLE = grid.Table(
+TABLE = results.Table(
     "counted",
     (("preset", "TEXT"), ("name", "TEXT"), ("runner", "TEXT")),
     ("preset", "name"),

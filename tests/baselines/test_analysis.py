@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from baselines import grid
+from baselines import results
 from baselines.analysis import aggregate, markdown_tables, report
 from baselines.paper_study import RUNS, STUDY
 
@@ -81,7 +81,7 @@ def test_each_failure_cause_is_pooled_in_its_own_column():
 def test_report_warns_when_rows_come_from_several_env_versions(tmp_path):
     pytest.importorskip("matplotlib")
     db = tmp_path / "r.sqlite"
-    con = grid.connect(db, STUDY.tables)
+    con = results.connect(db, STUDY.tables)
     for r in [*ROWS, {**row("5x1", "5x1", "ddqn", 45), "env_version": "v2"}]:
         assert RUNS.insert(con, r)
     con.close()

@@ -7,7 +7,15 @@ import sys
 
 import pytest
 
-from baselines import analysis, experiment, grid, marl_report, marl_study, paper_study
+from baselines import (
+    analysis,
+    experiment,
+    grid,
+    marl_report,
+    marl_study,
+    paper_study,
+    results,
+)
 
 
 def test_every_preset_of_both_studies_is_a_choice():
@@ -40,7 +48,7 @@ def test_a_partial_run_then_the_rest_and_the_report(tmp_path, capsys):
     assert "'skipped_duplicates': 0" in captured.err
     assert "ddqn@5x1" in captured.out
     assert (out / "results.md").read_text().strip() in captured.out
-    rows = grid.read_rows(out / grid.DB_NAME, paper_study.RUNS)
+    rows = results.read_rows(out / grid.DB_NAME, paper_study.RUNS)
     assert len(rows) == 12
     assert signal.getsignal(signal.SIGTERM) == handler  # restored after the run
 

@@ -19,7 +19,7 @@ import time
 
 import pytest
 
-from baselines import grid, leases, paper_study
+from baselines import checkpoints, grid, leases, paper_study, results
 from baselines.common import Setup
 
 TOY = paper_study.Preset(
@@ -34,7 +34,7 @@ TOY = paper_study.Preset(
 STUDY = paper_study.STUDY
 KEY = paper_study.RUNS.key
 TIMING = {"created", "eval_seconds", "train_seconds", "train_fps", "env_version"}
-SMALL = grid.Table(
+SMALL = results.Table(
     "things",
     (("preset", "TEXT"), ("name", "TEXT"), ("value", "REAL")),
     ("preset", "name"),
@@ -52,12 +52,12 @@ def expected_keys(preset):
 
 
 def keys_in(db):
-    return [tuple(r[k] for k in KEY) for r in grid.read_rows(db, paper_study.RUNS)]
+    return [tuple(r[k] for k in KEY) for r in results.read_rows(db, paper_study.RUNS)]
 
 
 def behaviour(db):
     """The rows without the columns that measure the machine, in key order."""
-    rows = grid.read_rows(db, paper_study.RUNS)
+    rows = results.read_rows(db, paper_study.RUNS)
     return sorted(
         ({k: v for k, v in r.items() if k not in TIMING} for r in rows),
         key=lambda r: tuple(r[k] for k in KEY),
@@ -81,14 +81,14 @@ class KillAfter(io.StringIO):
 
 def test_table_refuses_duplicates_and_reads_per_preset(tmp_path):
     db = tmp_path / "t.sqlite"
-    con = grid.connect(db, [SMALL])
+    con = results.connect(db, [SMALL])
     assert SMALL.insert(con, {"preset": "a", "name": "x", "value": 1.0})
     assert not SMALL.insert(con, {"preset": "a", "name": "x", "value": 2.0})
     assert SMALL.insert(con, {"preset": "b", "name": "x", "value": 3.0})
     assert SMALL.done_keys(con, "a") == {("a", "x")}
     con.close()
-    assert [r["value"] for r in grid.read_rows(db, SMALL, "a")] == [1.0]
-    assert len(grid.read_rows(db, SMALL)) == 2
+    assert [r["value"] for r in results.read_rows(db, SMALL, "a")] == [1.0]
+    assert len(results.read_rows(db, SMALL)) == 2
 
 
 def test_an_older_database_gains_new_columns_and_keeps_its_rows(tmp_path):
@@ -98,19 +98,19 @@ def test_an_older_database_gains_new_columns_and_keeps_its_rows(tmp_path):
             "CREATE TABLE things (preset TEXT, name TEXT, UNIQUE (preset, name))"
         )
         con.execute("INSERT INTO things VALUES ('a', 'x')")
-    grid.connect(db, [SMALL]).close()
-    rows = grid.read_rows(db, SMALL)
+    results.connect(db, [SMALL]).close()
+    rows = results.read_rows(db, SMALL)
     assert rows == [{"preset": "a", "name": "x", "value": None}]
 
 
 def test_reading_never_writes(tmp_path):
     missing = tmp_path / "nothing.sqlite"
-    assert grid.read_rows(missing, SMALL) == []
+    assert results.read_rows(missing, SMALL) == []
     assert not missing.exists()
     db = tmp_path / "other.sqlite"
-    grid.connect(db, [paper_study.RUNS]).close()
+    results.connect(db, [paper_study.RUNS]).close()
     before = db.read_bytes()
-    assert grid.read_rows(db, SMALL) == []  # no such table: no rows, none made
+    assert results.read_rows(db, SMALL) == []  # no such table: no rows, none made
     assert db.read_bytes() == before
 
 
@@ -179,7 +179,7 @@ def test_pool_and_inline_executors_write_identical_rows(tmp_path):
 def test_every_policy_of_a_test_gets_the_same_first_seed(tmp_path):
     grid.run(STUDY, TOY, tmp_path, workers=0, log=io.StringIO())
     seeds: dict[tuple, set] = {}
-    for r in grid.read_rows(tmp_path / grid.DB_NAME, paper_study.RUNS):
+    for r in results.read_rows(tmp_path / grid.DB_NAME, paper_study.RUNS):
         test = (r["repetition"], r["test_setup"], r["sensing"])
         seeds.setdefault(test, set()).add(r["eval_seed"])
         assert r["eval_seed"] == grid.eval_seed("eval", TOY.seed, *test)
@@ -241,10 +241,14 @@ def test_a_learner_is_trained_once_saved_then_loaded(tmp_path):
     task = learner_task(checkpoint=str(path))
     calls: list[int] = []
     config = {"fields": {"lr": 0.1}}
-    ckpt, for_driver = grid.learner_checkpoint(task, fake_training(calls), config)
+    ckpt, for_driver = checkpoints.learner_checkpoint(
+        task, fake_training(calls), config
+    )
     assert calls == [1] and not for_driver and path.exists()
-    assert ckpt["provenance"]["config_hash"] == grid.config_hash(config)
-    again, for_driver = grid.learner_checkpoint(task, fake_training(calls), config)
+    assert ckpt["provenance"]["config_hash"] == checkpoints.config_hash(config)
+    again, for_driver = checkpoints.learner_checkpoint(
+        task, fake_training(calls), config
+    )
     assert calls == [1] and not for_driver
     assert again["provenance"] == ckpt["provenance"]
     assert [p.name for p in path.parent.iterdir()] == ["a.pt"]  # no temporary left
@@ -265,21 +269,21 @@ def test_a_learner_trained_otherwise_is_retrained_or_refused(tmp_path, change, f
     path = tmp_path / "a.pt"
     calls: list[int] = []
     config = {"fields": {"lr": 0.1}}
-    grid.learner_checkpoint(
+    checkpoints.learner_checkpoint(
         learner_task(checkpoint=str(path)), fake_training(calls), config
     )
     config = change.pop("config", config)
     task = learner_task(checkpoint=str(path), **change)
     refuse = dataclasses.replace(task, on_mismatch="refuse")
     with pytest.raises(ValueError, match=rf"checkpoint {path}.*{field}"):
-        grid.learner_checkpoint(refuse, fake_training(calls), config)
+        checkpoints.learner_checkpoint(refuse, fake_training(calls), config)
     assert calls == [1]
-    with pytest.warns(grid.GridWarning, match=field):
-        ckpt, _ = grid.learner_checkpoint(task, fake_training(calls), config)
+    with pytest.warns(results.GridWarning, match=field):
+        ckpt, _ = checkpoints.learner_checkpoint(task, fake_training(calls), config)
     assert calls == [1, 1]
-    assert ckpt["provenance"] == grid.provenance(task, config)
+    assert ckpt["provenance"] == checkpoints.provenance(task, config)
     # Saved over the old one: the next run reuses the new learner.
-    grid.learner_checkpoint(task, fake_training(calls), config)
+    checkpoints.learner_checkpoint(task, fake_training(calls), config)
     assert calls == [1, 1]
 
 
@@ -289,8 +293,8 @@ def test_a_checkpoint_without_a_record_is_not_trusted(tmp_path):
     # A segswarm checkpoint of an older runner (no provenance) copied in.
     torch.save({"format": "segswarm-ddqn-v1", "config": {}, "state_dict": {}}, path)
     calls: list[int] = []
-    with pytest.warns(grid.GridWarning, match="provenance"):
-        grid.learner_checkpoint(
+    with pytest.warns(results.GridWarning, match="provenance"):
+        checkpoints.learner_checkpoint(
             learner_task(checkpoint=str(path)), fake_training(calls), {}
         )
     assert calls == [1]
@@ -299,14 +303,16 @@ def test_a_checkpoint_without_a_record_is_not_trusted(tmp_path):
 def test_a_worker_without_our_disk_sends_its_learner_back(tmp_path):
     pytest.importorskip("torch")
     calls: list[int] = []
-    ckpt, for_driver = grid.learner_checkpoint(learner_task(), fake_training(calls), {})
+    ckpt, for_driver = checkpoints.learner_checkpoint(
+        learner_task(), fake_training(calls), {}
+    )
     assert for_driver and calls == [1]
     shipped = learner_task(preloaded=ckpt)
-    same, for_driver = grid.learner_checkpoint(shipped, fake_training(calls), {})
+    same, for_driver = checkpoints.learner_checkpoint(shipped, fake_training(calls), {})
     assert same is ckpt and not for_driver and calls == [1]
     other = learner_task(preloaded=ckpt, seed=9)
-    with pytest.warns(grid.GridWarning, match="shipped with the task"):
-        _, for_driver = grid.learner_checkpoint(other, fake_training(calls), {})
+    with pytest.warns(results.GridWarning, match="shipped with the task"):
+        _, for_driver = checkpoints.learner_checkpoint(other, fake_training(calls), {})
     assert for_driver and calls == [1, 1]
 
 
@@ -319,7 +325,7 @@ def test_a_worker_whose_driver_died_writes_no_checkpoint(tmp_path, monkeypatch):
     monkeypatch.setattr(executors, "_DRIVER_PID", os.getppid() + 1_000_000)
     assert not executors.driver_alive()
     with pytest.raises(executors.DriverGone):
-        grid.learner_checkpoint(
+        checkpoints.learner_checkpoint(
             learner_task(checkpoint=str(path)), fake_training([]), {}
         )
     assert list(tmp_path.iterdir()) == []  # neither the file nor its temporary
@@ -347,7 +353,7 @@ def test_an_invalid_row_is_redone_and_replaced_with_a_warning(tmp_path, spoil):
     with sqlite3.connect(db) as con:
         con.execute(f"{SPOILS[spoil]} {where} AND sensing = 'global'")
     key = ("toy", "-", 1, "5x2", "global", "goal")
-    with pytest.warns(grid.GridWarning, match=re.escape(f"row {key} of runs")):
+    with pytest.warns(results.GridWarning, match=re.escape(f"row {key} of runs")):
         stats = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
     # Only its task ran again, for that row alone, which it replaced.
     assert (stats["tasks"], stats["inserted"], stats["skipped_duplicates"]) == (1, 1, 0)
@@ -477,7 +483,7 @@ def test_an_invalid_row_replaced_by_another_runner_is_not_redone(tmp_path):
 
     other = threading.Thread(target=the_other_runner_replaces_it, daemon=True)
     other.start()
-    with pytest.warns(grid.GridWarning, match="success 99"):
+    with pytest.warns(results.GridWarning, match="success 99"):
         stats = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=log)
     other.join()
     assert stats["tasks"] == 0
@@ -486,10 +492,10 @@ def test_an_invalid_row_replaced_by_another_runner_is_not_redone(tmp_path):
 
 def test_a_lease_is_renewed_while_its_task_runs(tmp_path):
     db = tmp_path / "r.sqlite"
-    con = grid.connect(db, [])
+    con = results.connect(db, [])
     leases.create(con)
     owner = leases.Owner.me()
-    with grid.transaction(con):
+    with results.transaction(con):
         leases.claim(con, "t", owner, ttl=0.4)
     first = con.execute("SELECT expires FROM leases").fetchone()[0]
     with leases.Heartbeat(db, owner, ttl=0.4):
@@ -527,15 +533,15 @@ def test_a_garbage_database_is_named_not_a_results_database(tmp_path):
     db = tmp_path / "junk.sqlite"
     db.write_bytes(b"this is no database" * 100)
     msg = f"{db} is not a segswarm results database"
-    with pytest.raises(grid.NotAResultsDatabase, match=re.escape(msg)):
+    with pytest.raises(results.NotAResultsDatabase, match=re.escape(msg)):
         grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
     with pytest.raises(ValueError, match=re.escape(msg)):
-        grid.read_rows(db, paper_study.RUNS)
+        results.read_rows(db, paper_study.RUNS)
     other = tmp_path / "app.sqlite"
     with sqlite3.connect(other) as con:
         con.execute("CREATE TABLE users (name TEXT)")
-    with pytest.raises(grid.NotAResultsDatabase, match=r"app\.sqlite.*\['users'\]"):
-        grid.connect(other, STUDY.tables)
+    with pytest.raises(results.NotAResultsDatabase, match=r"app\.sqlite.*\['users'\]"):
+        results.connect(other, STUDY.tables)
 
 
 @pytest.mark.parametrize(

@@ -8,7 +8,7 @@ import sqlite3
 
 import pytest
 
-from baselines import grid
+from baselines import results
 from baselines.marl_report import markdown, pool, report
 from baselines.marl_study import MARL_RUNS, STUDY
 
@@ -85,7 +85,7 @@ def test_tables_pool_reps_test_against_random_and_split_ad_hoc_and_compositions(
 def test_report_writes_tables_and_figures_and_leaves_the_database_alone(tmp_path):
     pytest.importorskip("matplotlib")
     db = tmp_path / "m.sqlite"
-    con = grid.connect(db, STUDY.tables)
+    con = results.connect(db, STUDY.tables)
     for r in ROWS:
         assert MARL_RUNS.insert(con, r)
     con.close()
@@ -98,13 +98,13 @@ def test_report_writes_tables_and_figures_and_leaves_the_database_alone(tmp_path
     assert report(db, tmp_path / "out", preset="other") == (
         "no MARL results in the database"
     )
-    assert len(grid.read_rows(db, MARL_RUNS, "p")) == len(ROWS)
+    assert len(results.read_rows(db, MARL_RUNS, "p")) == len(ROWS)
 
 
 def test_report_leaves_invalid_rows_out_and_lists_them(tmp_path):
     pytest.importorskip("matplotlib")
     db = tmp_path / "m.sqlite"
-    con = grid.connect(db, STUDY.tables)
+    con = results.connect(db, STUDY.tables)
     for r in ROWS:
         assert MARL_RUNS.insert(con, r)
     con.close()

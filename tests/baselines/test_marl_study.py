@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from baselines import grid
+from baselines import grid, results
 from baselines.common import OUTCOME_COLUMNS
 from baselines.marl_study import (
     ALGOS,
@@ -44,7 +44,7 @@ def expected_keys(p):
 
 
 def rows(db):
-    return grid.read_rows(db, MARL_RUNS)
+    return results.read_rows(db, MARL_RUNS)
 
 
 def run(preset, out, **kw):
@@ -125,7 +125,7 @@ def test_interrupted_study_resumes_with_every_row_once(tmp_path):
         assert r["eval_seed"] == grid.eval_seed("marl-eval", TINY.seed, *test)
     assert all(len(s) == 1 for s in seeds.values())
     # The database also carries the (empty) single-learner table.
-    assert grid.read_rows(db, STUDY.also_creates[0]) == []
+    assert results.read_rows(db, STUDY.also_creates[0]) == []
 
 
 def test_ray_path_returns_learners_to_the_driver(tmp_path, fake_ray):
@@ -150,6 +150,6 @@ def test_a_checkpoint_trained_otherwise_is_retrained_or_refused(tmp_path):
             max_tasks=1,
             on_mismatch="refuse",
         )
-    with pytest.warns(grid.GridWarning, match="total_frames"):
+    with pytest.warns(results.GridWarning, match="total_frames"):
         run(other, tmp_path, db=tmp_path / "b.sqlite", workers=0, max_tasks=1)
     assert {r["train_frames"] for r in rows(tmp_path / "b.sqlite")} == {200}

@@ -6,7 +6,7 @@ import sqlite3
 
 import pytest
 
-from baselines import grid
+from baselines import grid, results
 from baselines.paper_study import PRESETS, RUNS, STUDY, plan
 
 TINY = PRESETS["tiny"]
@@ -28,7 +28,7 @@ def expected_keys(preset):
 
 
 def keys_in(db):
-    return [tuple(r[k] for k in RUNS.key) for r in grid.read_rows(db, RUNS)]
+    return [tuple(r[k] for k in RUNS.key) for r in results.read_rows(db, RUNS)]
 
 
 def run(preset, out, **kw):
@@ -68,7 +68,7 @@ def test_interrupted_grid_resumes_with_every_run_exactly_once(tmp_path, torchrl)
     db = tmp_path / "r.sqlite"
     want = expected_keys(TINY)
     # A (valid) heuristic row already there from an earlier attempt.
-    con = grid.connect(db, STUDY.tables)
+    con = results.connect(db, STUDY.tables)
     sentinel = {
         "preset": "tiny",
         "train_setup": "-",
@@ -101,10 +101,10 @@ def test_interrupted_grid_resumes_with_every_run_exactly_once(tmp_path, torchrl)
     assert len(final) == len(set(final))
     assert set(final) == want
     # Nothing that was done was redone: the sentinel row and the checkpoint stand.
-    row = next(r for r in grid.read_rows(db, RUNS) if r["mean_steps"] == 999.0)
+    row = next(r for r in results.read_rows(db, RUNS) if r["mean_steps"] == 999.0)
     assert row["policy"] == "goal"
     assert ckpt.stat().st_mtime_ns == mtime
-    learner = [r for r in grid.read_rows(db, RUNS) if r["policy"] == "ddqn"]
+    learner = [r for r in results.read_rows(db, RUNS) if r["policy"] == "ddqn"]
     assert all(r["train_frames"] == 300 and r["explored_states"] > 0 for r in learner)
 
 
@@ -131,7 +131,7 @@ def behaviour(db):
 
 
 def rows_of(db):
-    return grid.read_rows(db, RUNS)
+    return results.read_rows(db, RUNS)
 
 
 def test_a_learner_trained_otherwise_is_retrained_not_reused(tmp_path, torchrl):
@@ -141,7 +141,7 @@ def test_a_learner_trained_otherwise_is_retrained_not_reused(tmp_path, torchrl):
     assert (saved["preset"], saved["train"], saved["repetition"]) == ("tiny", "5x1", 0)
     # The same preset, changed: its learner is trained again, over the old one.
     longer = dataclasses.replace(TINY, ddqn={**TINY.ddqn, "total_frames": 400})
-    with pytest.warns(grid.GridWarning, match=r"config\.fields\.total_frames"):
+    with pytest.warns(results.GridWarning, match=r"config\.fields\.total_frames"):
         run(longer, tmp_path, db=tmp_path / "b.sqlite", workers=0, max_tasks=1)
     assert torch_load(ckpt)["provenance"]["config"]["fields"]["total_frames"] == 400
     fresh = tmp_path / "fresh"
@@ -198,7 +198,7 @@ def test_a_foreign_or_broken_checkpoint_is_retrained(tmp_path, torchrl, spoil, w
     spoil(ckpt)
     with sqlite3.connect(db) as con:
         con.execute("DELETE FROM runs WHERE policy = 'ddqn' AND repetition = 0")
-    with pytest.warns(grid.GridWarning, match=warning) as caught:
+    with pytest.warns(results.GridWarning, match=warning) as caught:
         run(TINY, tmp_path, db=db, workers=0)
     assert str(ckpt) in str(caught[0].message)
     assert behaviour(db) == want  # retrained: the same learner, the same rows

@@ -1,0 +1,134 @@
+"""Learner checkpoints: what a saved learner records, and when it is reused.
+
+A task that trains saves its learner with a record of what it was trained for
+(:func:`provenance`: preset, policy, training setup, repetition, seed, a hash
+of the training config). :func:`learner_checkpoint` reuses a saved learner only
+if that record matches its task; anything else is retrained with a
+:class:`~baselines.results.GridWarning`, or refused.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from baselines.executors import refuse_if_orphaned
+from baselines.results import GridWarning
+
+if TYPE_CHECKING:
+    from baselines.grid import Task
+
+
+def config_hash(config: Mapping[str, Any]) -> str:
+    """A short hash of a JSON-able training config (key order does not matter)."""
+    text = json.dumps(config, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def provenance(task: Task, config: Mapping[str, Any]) -> dict[str, Any]:
+    """What a learner of ``task`` trained with ``config`` records about itself."""
+    return {
+        "preset": task.preset,
+        "policy": task.policy,
+        "train": task.train,
+        "repetition": task.repetition,
+        "seed": task.seed,
+        "config_hash": config_hash(config),
+        # The config itself (JSON values), to name the fields that differ.
+        "config": json.loads(json.dumps(config, sort_keys=True, default=repr)),
+    }
+
+
+def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(value, Mapping):
+        out: dict[str, Any] = {}
+        for k, v in value.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out
+    return {prefix.rstrip("."): value}
+
+
+def mismatches(ckpt: Mapping[str, Any], want: Mapping[str, Any]) -> dict[str, Any]:
+    """``field: (saved, wanted)`` where a checkpoint's record differs from ``want``."""
+    saved = ckpt.get("provenance")
+    if not isinstance(saved, Mapping):
+        return {"provenance": ("none recorded", "this task's")}
+    bad = {
+        k: (saved.get(k), v)
+        for k, v in want.items()
+        if k != "config" and saved.get(k) != v
+    }
+    if "config_hash" in bad:
+        old, new = _flat(saved.get("config", {})), _flat(want["config"])
+        bad.update(
+            (f"config.{k}", (old.get(k), new.get(k)))
+            for k in sorted(old.keys() | new.keys())
+            if old.get(k) != new.get(k)
+        )
+    return bad
+
+
+def learner_checkpoint(
+    task: Task, train: Callable[[], dict[str, Any]], config: Mapping[str, Any]
+) -> tuple[dict[str, Any], bool]:
+    """The task's learner: shipped with it, saved by an earlier run, or trained now.
+
+    A saved learner is reused only if its record (:func:`provenance`) matches
+    the task's preset, policy, training setup, repetition, seed and the hash of
+    ``config`` - every setting that affects training. One that does not, or a
+    file that cannot be read as a segswarm checkpoint, is retrained with a
+    :class:`GridWarning` (``task.on_mismatch == "refuse"``: a ``ValueError``
+    naming the file and the fields). A learner trained now is saved at
+    ``task.checkpoint`` when the task has one (local workers share the
+    driver's disk), unless the worker's driver has died meanwhile.
+
+    Args:
+        task: The task.
+        train: Trains the learner; returns its checkpoint dict.
+        config: The training config (JSON values): the algorithm's config
+            fields and the env settings it trains on.
+
+    Returns:
+        ``(checkpoint, for_driver)``: ``for_driver`` is true when the learner
+        was trained here and not saved (the driver saves it).
+    """
+    want = provenance(task, config)
+    where = task.checkpoint or "shipped with the task"
+    ckpt = task.preloaded
+    if ckpt is None and task.checkpoint and Path(task.checkpoint).exists():
+        from baselines.nets import load_checkpoint
+
+        try:
+            ckpt = load_checkpoint(task.checkpoint)
+        except ValueError as err:
+            if task.on_mismatch == "refuse":
+                raise
+            warnings.warn(f"{err}: retraining it", GridWarning, stacklevel=2)
+    if ckpt is not None:
+        bad = mismatches(ckpt, want)
+        if not bad:
+            return ckpt, False
+        text = ", ".join(
+            f"{k} (saved {a!r}, wanted {b!r})" for k, (a, b) in bad.items()
+        )
+        if task.on_mismatch == "refuse":
+            raise ValueError(
+                f"checkpoint {where} does not match its task: {text}; delete it, "
+                "use another --out, or let the runner retrain it"
+            )
+        warnings.warn(
+            f"checkpoint {where} does not match its task: {text}: retraining it",
+            GridWarning,
+            stacklevel=2,
+        )
+    ckpt = {**train(), "provenance": want}
+    if task.checkpoint:
+        from baselines.nets import save_checkpoint
+
+        save_checkpoint(ckpt, task.checkpoint, before_rename=refuse_if_orphaned)
+        return ckpt, False
+    return ckpt, True
