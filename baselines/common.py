@@ -270,6 +270,29 @@ class MetricLogger:
             self._tb = None
 
 
+# -- timing -------------------------------------------------------------------
+
+
+class ForwardClock:
+    """Adds up the wall time of a torch module's forward calls (forward hooks).
+
+    The training scripts time their policy inside torchrl's collector with it:
+    two hooks, ~1 µs a call.
+    """
+
+    def __init__(self, module: Any) -> None:
+        self.seconds = 0.0
+        self._t0 = 0.0
+        module.register_forward_pre_hook(self._start)
+        module.register_forward_hook(self._stop)
+
+    def _start(self, *_: Any) -> None:
+        self._t0 = time.perf_counter()
+
+    def _stop(self, *_: Any) -> None:
+        self.seconds += time.perf_counter() - self._t0
+
+
 # -- files ----------------------------------------------------------------------
 
 

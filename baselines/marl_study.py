@@ -139,7 +139,7 @@ _VALUE_TINY = {
     "total_frames": 300,
     "init_random_frames": 100,
     "frames_per_batch": 50,
-    "updates_per_batch": 2,
+    "updates_per_frame": 0.04,
     "batch_size": 32,
     "eval_episodes": 0,
 }

@@ -12,9 +12,10 @@ from baselines.nets import DDQN_FORMAT, load_policy  # noqa: E402
 
 TINY = dict(
     total_frames=400,
+    worlds=5,
     init_random_frames=100,
     frames_per_batch=50,
-    updates_per_batch=4,
+    updates_per_frame=0.08,
     batch_size=32,
     eval_every=200,
     eval_episodes=2,
