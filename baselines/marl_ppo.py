@@ -346,7 +346,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         outcomes, returns = finished_episodes(data.reshape(-1))
         if outcomes:
             episodes += len(outcomes)
-            rates = outcome_rates(outcomes)
+            rates = outcome_rates(np.asarray(outcomes))
             metrics.update({f"train/{k}": v for k, v in rates.items()})
             metrics["train/episode_reward"] = float(np.mean(returns))
             pbar.set_postfix(succ=f"{metrics['train/success_rate']:.2f}")

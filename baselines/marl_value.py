@@ -393,7 +393,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         if losses:
             metrics["train/loss"] = float(torch.stack(losses).mean())
         if len(outcomes) >= 10:
-            rates = outcome_rates(outcomes)
+            rates = outcome_rates(np.asarray(outcomes))
             metrics.update({f"train/{k}": v for k, v in rates.items()})
             metrics["train/episode_reward"] = float(np.mean(returns))
             pbar.set_postfix(
