@@ -34,7 +34,9 @@ def trained(tmp_path_factory):
 def test_training_runs_and_logs_train_eval_time_metrics(trained):
     _, ckpt, out = trained
     assert ckpt["frames"] == 400
-    assert ckpt["updates"] > 0
+    # 0.08 gradient steps per frame from the last random batch on: 350 frames.
+    assert ckpt["updates"] == 28
+    assert set(ckpt["stage_seconds"]) >= {"env", "policy", "replay", "update"}
     assert 0 < ckpt["explored_states"] <= 400
     names = {
         line.split(",")[1] for line in (out / "metrics.csv").read_text().split()[1:]
@@ -60,6 +62,15 @@ def test_checkpoint_loads_with_weights_only_and_acts(trained):
     )
 
 
+def test_batches_are_whole_steps_of_every_world_and_the_ratio_is_exact():
+    cfg = {**TINY, "worlds": 6, "updates_per_frame": 0.07, "eval_episodes": 0}
+    ckpt = train(DDQNConfig(setup="5x1", seed=1, **cfg))
+    # 50 frames per batch -> 54 (9 steps of 6 worlds); 400 frames -> 8 batches;
+    # random frames 100 -> 108; learning from the second batch on: 378 frames.
+    assert ckpt["frames"] == 432
+    assert ckpt["updates"] == int(0.07 * 378)
+
+
 def test_same_seed_same_weights():
     a = train(DDQNConfig(setup="5x1", seed=5, **{**TINY, "eval_episodes": 0}))
     b = train(DDQNConfig(setup="5x1", seed=5, **{**TINY, "eval_episodes": 0}))
@@ -69,7 +80,14 @@ def test_same_seed_same_weights():
 
 @pytest.mark.parametrize(
     "bad",
-    [{"sensing": "remote"}, {"setup": "5by2"}, {"eps_end": 2.0}, {"batch_size": 0}],
+    [
+        {"sensing": "remote"},
+        {"setup": "5by2"},
+        {"eps_end": 2.0},
+        {"batch_size": 0},
+        {"worlds": 0},
+        {"updates_per_frame": -0.5},
+    ],
 )
 def test_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):
