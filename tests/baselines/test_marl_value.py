@@ -79,7 +79,8 @@ def tiny(algo, out=""):
 @pytest.mark.parametrize("algo", ["iql", "vdn", "qmix"])
 def test_value_methods_train_save_and_act(algo, tmp_path):
     ckpt = train(tiny(algo, str(tmp_path)))
-    assert ckpt["frames"] == 300 and ckpt["updates"] > 0
+    # 0.06 gradient steps per frame from the last random batch on: 250 frames.
+    assert ckpt["frames"] == 300 and ckpt["updates"] == 15
     assert "eval/success_rate" in ckpt["final_eval"]
     assert bool(ckpt["mixer_state_dict"]) == (algo == "qmix")  # VDN: no weights
     policy = load_team_policy(tmp_path / "checkpoint.pt")
