@@ -232,10 +232,11 @@ def learning(args: argparse.Namespace) -> dict[str, Any]:
     """Both arms x every seed; the per-seed table and the two tests."""
     from scipy.stats import mannwhitneyu
 
-    arms = [a.strip() for a in args.arms.split(";")]
-    if len(arms) != 2:
+    given = [a.strip() for a in args.arms.split(";")]
+    if len(given) != 2:
         raise SystemExit("--arms takes two settings separated by ';'")
-    sets = [parse_sets([x for x in arm.split(",") if x]) for arm in arms]
+    sets = [parse_sets([x for x in arm.split(",") if x]) for arm in given]
+    arms = [arm or "defaults" for arm in given]
     jobs = [
         (arm, s, seed, args.setup, args.frames, args.episodes)
         for seed in range(args.seeds)
@@ -260,6 +261,7 @@ def learning(args: argparse.Namespace) -> dict[str, Any]:
         "arms": arms,
         "results": results,
         "mean_success": {arm: float(np.mean(v)) for arm, v in rates.items()},
+        "sd_success": {arm: float(np.std(v, ddof=1)) for arm, v in rates.items()},
         "mannwhitney_u": float(u.statistic),
         "mannwhitney_p": float(u.pvalue),
         "permutation_p": permutation_p(a, b),
@@ -277,11 +279,9 @@ def learning(args: argparse.Namespace) -> dict[str, Any]:
             if r["arm"] == arm and r["seed"] == seed
         ]
         print(f"| {seed} | " + " | ".join(cells) + " |")
-    print(
-        "| mean | "
-        + " | ".join(f"{out['mean_success'][arm]:.3f}" for arm in arms)
-        + " |"
-    )
+    for stat in ("mean", "sd"):
+        cells = [f"{out[stat + '_success'][arm]:.3f}" for arm in arms]
+        print(f"| {stat} | " + " | ".join(cells) + " |")
     print(
         f"Mann-Whitney U = {out['mannwhitney_u']:.1f}, p = {out['mannwhitney_p']:.3f}; "
         f"permutation p = {out['permutation_p']:.3f}; {out['wall_s']:.0f} s"
