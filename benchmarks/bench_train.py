@@ -29,6 +29,7 @@ import argparse
 import dataclasses
 import itertools
 import json
+import math
 import multiprocessing as mp
 import platform
 import statistics
@@ -214,16 +215,26 @@ def learn_one(job: tuple[str, dict[str, Any], int, str, int, int]) -> dict[str, 
     }
 
 
-def permutation_p(a: list[float], b: list[float]) -> float:
-    """Exact two-sided permutation test on the difference of means."""
+def permutation_p(a: list[float], b: list[float], draws: int = 200_000) -> float:
+    """Two-sided permutation test on the difference of means.
+
+    Exact (every split of the pooled values) up to ``draws`` splits; beyond
+    that, ``draws`` random splits (seeded), the observed one counted once.
+    """
     pooled = np.array(a + b)
-    observed = abs(np.mean(a) - np.mean(b))
-    n, hits, total = len(a), 0, 0
-    for idx in itertools.combinations(range(len(pooled)), n):
+    observed = abs(np.mean(a) - np.mean(b)) - 1e-12
+    n = len(a)
+    if math.comb(len(pooled), n) <= draws:
+        splits: Any = itertools.combinations(range(len(pooled)), n)
+        hits = total = 0
+    else:
+        rng = np.random.default_rng(0)
+        splits = (rng.permutation(len(pooled))[:n] for _ in range(draws))
+        hits = total = 1
+    for idx in splits:
         mask = np.zeros(len(pooled), dtype=bool)
         mask[list(idx)] = True
-        diff = abs(pooled[mask].mean() - pooled[~mask].mean())
-        hits += diff >= observed - 1e-12
+        hits += abs(pooled[mask].mean() - pooled[~mask].mean()) >= observed
         total += 1
     return hits / total
 
@@ -239,7 +250,7 @@ def learning(args: argparse.Namespace) -> dict[str, Any]:
     arms = [arm or "defaults" for arm in given]
     jobs = [
         (arm, s, seed, args.setup, args.frames, args.episodes)
-        for seed in range(args.seeds)
+        for seed in range(args.first_seed, args.first_seed + args.seeds)
         for arm, s in zip(arms, sets, strict=True)
     ]
     t0 = time.perf_counter()
@@ -271,7 +282,7 @@ def learning(args: argparse.Namespace) -> dict[str, Any]:
     print(f"DDQN {args.setup}, {args.frames} frames, {args.episodes} test episodes")
     print("| seed | " + " | ".join(arms) + " |")
     print("| --: | " + " | ".join("--:" for _ in arms) + " |")
-    for seed in range(args.seeds):
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
         cells = [
             f"{r['success_rate']:.2f}"
             for arm in arms
@@ -308,6 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     lp.add_argument("--setup", default="5x2")
     lp.add_argument("--frames", type=int, default=25_000)
     lp.add_argument("--seeds", type=int, default=5)
+    lp.add_argument("--first-seed", type=int, default=0)
     lp.add_argument("--episodes", type=int, default=50)
     lp.add_argument(
         "--arms", default="worlds=1;", help="two field=value,... lists, ';' apart"

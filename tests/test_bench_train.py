@@ -32,3 +32,9 @@ def test_quick_speed_run_reports_frames_and_stages(tmp_path, capsys):
         assert r["frames"] >= 600 and r["fps"] > 0 and r["cpu_fps"] > 0
         assert {"env", "policy", "update"} <= set(r["stage_us"])
     assert "frames/s" in capsys.readouterr().out
+
+
+def test_permutation_p_samples_large_pools():
+    a, b = [0.9] * 12 + [0.8] * 4, [0.1] * 12 + [0.2] * 4
+    assert permutation_p(a, b, draws=2_000) < 0.01
+    assert permutation_p(a, a, draws=2_000) == 1.0
