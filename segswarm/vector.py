@@ -88,10 +88,6 @@ class _SplitRNG:
         return draw
 
 
-# A learner's own info keys, held while it is frozen; the others are swarm-wide.
-_OWN_INFO = ("outcome", "distance_to_goal", "group_distance_to_goal", "robot_index")
-
-
 class _TeamArrays:
     """Each team world's learners as arrays, frozen ones held ("stay" mode).
 
@@ -104,6 +100,8 @@ class _TeamArrays:
         self.obs = np.zeros((worlds, k, obs_size), np.float32)
         self.term = np.zeros((worlds, k), dtype=bool)
         self.trunc = np.zeros((worlds, k), dtype=bool)
+        # A learner's own info keys, held while it is frozen (the other keys are
+        # swarm-wide: this step's for everyone).
         self.own: dict[str, np.ndarray] = {
             "outcome": np.zeros((worlds, k), np.int64),
             "distance_to_goal": np.zeros((worlds, k)),
