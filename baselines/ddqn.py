@@ -177,10 +177,11 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     torch.set_num_threads(cfg.torch_threads)
     setup = Setup.parse(cfg.setup)
 
-    # Env factories: B worlds, world b seeded cfg.seed + b.
+    # Env factories: B worlds, world b seeded seed * B + b (runs with other
+    # seeds never share a world; one world is seeded as a lone env).
     env_fields = {"sensing": cfg.sensing, "observation": cfg.observation}
     train_env = SegregationTorchEnv(cfg.worlds, **setup.env_fields(), **env_fields)
-    train_env.set_seed(cfg.seed)
+    train_env.set_seed(cfg.seed * cfg.worlds)
     obs_size = int(train_env.observation_spec["observation"].shape[-1])
     action_spec = train_env.action_spec_unbatched
     n_actions = int(action_spec.space.n)

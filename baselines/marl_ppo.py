@@ -231,10 +231,11 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     team = Team.parse(cfg.team)
     gen = torch.Generator().manual_seed(cfg.seed)
 
-    # Env: B team worlds, world b seeded cfg.seed + b.
+    # Env: B team worlds, world b seeded seed * B + b (runs with other seeds
+    # never share a world).
     env_fields = {"sensing": cfg.sensing, "observation": cfg.observation}
     env = TeamTorchEnv(cfg.worlds, **team.env_fields(), **env_fields)
-    env.set_seed(cfg.seed)
+    env.set_seed(cfg.seed * cfg.worlds)
     obs_size = env.venv.config.obs_size
     n_actions = env.venv.config.n_actions
     state_dim = int(env.observation_spec["state"].shape[-1])

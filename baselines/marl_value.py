@@ -253,10 +253,11 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     torch.set_num_threads(cfg.torch_threads)
     team = Team.parse(cfg.team)
 
-    # Env: B team worlds, world b seeded cfg.seed + b.
+    # Env: B team worlds, world b seeded seed * B + b (runs with other seeds
+    # never share a world).
     env_fields = {"sensing": cfg.sensing, "observation": cfg.observation}
     env = TeamTorchEnv(cfg.worlds, **team.env_fields(), **env_fields)
-    env.set_seed(cfg.seed)
+    env.set_seed(cfg.seed * cfg.worlds)
     k = env.k
     obs_size = env.venv.config.obs_size
     n_actions = env.venv.config.n_actions
