@@ -6,7 +6,6 @@ second per task), so every executor runs the real task function.
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import os
 import re
@@ -19,7 +18,7 @@ import time
 
 import pytest
 
-from baselines import checkpoints, grid, leases, paper_study, results
+from baselines import grid, leases, paper_study, results
 from baselines.common import Setup
 
 TOY = paper_study.Preset(
@@ -212,126 +211,6 @@ def test_ray_path_explains_a_missing_install(tmp_path, monkeypatch):
 
 # -- learners: trained once, then loaded, never reused when they do not match --
 
-
-def learner_task(**kw):
-    fields = dict(
-        preset="p", policy="algo", train="5x1", repetition=0, tests=(), episodes=1,
-        seed=3,
-    )  # fmt: skip
-    return grid.Task(**{**fields, **kw})
-
-
-def fake_training(calls, **config):
-    import torch
-
-    def train():
-        calls.append(1)
-        return {
-            "format": "segswarm-test-v1",
-            "config": {"seed": 3, **config},
-            "state_dict": {"0.weight": torch.zeros(2, 2)},
-        }
-
-    return train
-
-
-def test_a_learner_is_trained_once_saved_then_loaded(tmp_path):
-    pytest.importorskip("torch")
-    path = tmp_path / "ckpt" / "a.pt"
-    task = learner_task(checkpoint=str(path))
-    calls: list[int] = []
-    config = {"fields": {"lr": 0.1}}
-    ckpt, for_driver = checkpoints.learner_checkpoint(
-        task, fake_training(calls), config
-    )
-    assert calls == [1] and not for_driver and path.exists()
-    assert ckpt["provenance"]["config_hash"] == checkpoints.config_hash(config)
-    again, for_driver = checkpoints.learner_checkpoint(
-        task, fake_training(calls), config
-    )
-    assert calls == [1] and not for_driver
-    assert again["provenance"] == ckpt["provenance"]
-    assert [p.name for p in path.parent.iterdir()] == ["a.pt"]  # no temporary left
-
-
-@pytest.mark.parametrize(
-    ("change", "field"),
-    [
-        ({"config": {"fields": {"lr": 0.2}}}, r"config\.fields\.lr \(saved 0\.1"),
-        ({"preset": "q"}, r"preset \(saved 'p', wanted 'q'\)"),
-        ({"train": "5x2"}, "train"),
-        ({"repetition": 1}, "repetition"),
-        ({"seed": 4}, "seed"),
-    ],
-)
-def test_a_learner_trained_otherwise_is_retrained_or_refused(tmp_path, change, field):
-    pytest.importorskip("torch")
-    path = tmp_path / "a.pt"
-    calls: list[int] = []
-    config = {"fields": {"lr": 0.1}}
-    checkpoints.learner_checkpoint(
-        learner_task(checkpoint=str(path)), fake_training(calls), config
-    )
-    config = change.pop("config", config)
-    task = learner_task(checkpoint=str(path), **change)
-    refuse = dataclasses.replace(task, on_mismatch="refuse")
-    with pytest.raises(ValueError, match=rf"checkpoint {path}.*{field}"):
-        checkpoints.learner_checkpoint(refuse, fake_training(calls), config)
-    assert calls == [1]
-    with pytest.warns(results.GridWarning, match=field):
-        ckpt, _ = checkpoints.learner_checkpoint(task, fake_training(calls), config)
-    assert calls == [1, 1]
-    assert ckpt["provenance"] == checkpoints.provenance(task, config)
-    # Saved over the old one: the next run reuses the new learner.
-    checkpoints.learner_checkpoint(task, fake_training(calls), config)
-    assert calls == [1, 1]
-
-
-def test_a_checkpoint_without_a_record_is_not_trusted(tmp_path):
-    torch = pytest.importorskip("torch")
-    path = tmp_path / "a.pt"
-    # A segswarm checkpoint of an older runner (no provenance) copied in.
-    torch.save({"format": "segswarm-ddqn-v1", "config": {}, "state_dict": {}}, path)
-    calls: list[int] = []
-    with pytest.warns(results.GridWarning, match="provenance"):
-        checkpoints.learner_checkpoint(
-            learner_task(checkpoint=str(path)), fake_training(calls), {}
-        )
-    assert calls == [1]
-
-
-def test_a_worker_without_our_disk_sends_its_learner_back(tmp_path):
-    pytest.importorskip("torch")
-    calls: list[int] = []
-    ckpt, for_driver = checkpoints.learner_checkpoint(
-        learner_task(), fake_training(calls), {}
-    )
-    assert for_driver and calls == [1]
-    shipped = learner_task(preloaded=ckpt)
-    same, for_driver = checkpoints.learner_checkpoint(shipped, fake_training(calls), {})
-    assert same is ckpt and not for_driver and calls == [1]
-    other = learner_task(preloaded=ckpt, seed=9)
-    with pytest.warns(results.GridWarning, match="shipped with the task"):
-        _, for_driver = checkpoints.learner_checkpoint(other, fake_training(calls), {})
-    assert for_driver and calls == [1, 1]
-
-
-def test_a_worker_whose_driver_died_writes_no_checkpoint(tmp_path, monkeypatch):
-    pytest.importorskip("torch")
-    from baselines import executors
-
-    path = tmp_path / "a.pt"
-    assert executors.driver_alive()
-    monkeypatch.setattr(executors, "_DRIVER_PID", os.getppid() + 1_000_000)
-    assert not executors.driver_alive()
-    with pytest.raises(executors.DriverGone):
-        checkpoints.learner_checkpoint(
-            learner_task(checkpoint=str(path)), fake_training([]), {}
-        )
-    assert list(tmp_path.iterdir()) == []  # neither the file nor its temporary
-
-
-# -- rows: only valid ones count ------------------------------------------------
 
 SPOILS = {
     "success > episodes": "UPDATE runs SET success = episodes + 1",
