@@ -1,4 +1,4 @@
-"""Checkpoint reuse: a saved learner is trusted only when its record matches the task."""
+"""Checkpoint reuse: a learner is trusted only when its record matches the task."""
 
 from __future__ import annotations
 
