@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.common import FAILURE_COLUMNS, Setup
+from baselines.common import FAILURE_COLUMNS, Setup, atomic_write
 from baselines.paper_study import LEARNER, NO_TRAINING, RUNS
 from baselines.results import invalid_note, read_rows, split_rows
 from baselines.stats import ALPHA, fisher_p, wilson_interval
@@ -455,7 +455,7 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
         )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.md").write_text(text)
+    atomic_write(out / "results.md", lambda tmp: Path(tmp).write_text(text))
     plot_all(cells, out)
     return text
 
