@@ -99,9 +99,11 @@ class DDQNConfig:
     batch_size: int = field_(128, "transitions per gradient step")
     buffer_size: int = field_(100_000, "replay buffer capacity (uniform)")
     lr: float = field_(1e-3, "Adam learning rate")
-    fused_adam: bool = field_(True, "Adam's fused kernel (one call for all weights)")
+    fused_adam: bool = field_(
+        True, "Adam's fused kernel (one call for all weights; not with --compile)"
+    )
     compile: bool = field_(
-        False, "torch.compile the gradient step (compiling takes 10-25 s)"
+        False, "torch.compile the gradient step, Adam included (10-25 s to compile)"
     )
     max_grad_norm: float = field_(10.0, "gradient norm clip")
     gamma: float = field_(0.99, "discount")
@@ -250,7 +252,11 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
 
     # Optimiser.
     params = list(loss_module.parameters())
-    optim = torch.optim.Adam(params, lr=cfg.lr, fused=cfg.fused_adam)
+    # A compiled step traces Adam's own update into its graph; the fused kernel
+    # is opaque to the compiler (a graph break: no faster than eager).
+    optim = torch.optim.Adam(
+        params, lr=cfg.lr, fused=cfg.fused_adam and not cfg.compile
+    )
 
     def gradient_step(sample: TensorDictBase) -> torch.Tensor:
         loss = loss_module(sample)["loss"]

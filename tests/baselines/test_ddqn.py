@@ -92,3 +92,21 @@ def test_same_seed_same_weights():
 def test_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):
         DDQNConfig(**bad)
+
+
+@pytest.mark.slow
+def test_compiled_gradient_step_computes_the_eager_one():
+    # Random actions only, then 12 gradient steps on the same minibatches.
+    cfg = {**TINY, "total_frames": 300, "init_random_frames": 300, "eval_episodes": 0}
+    cfg["updates_per_frame"] = 0.24
+    eager = train(DDQNConfig(setup="5x1", seed=2, **cfg))
+    compiled = train(DDQNConfig(setup="5x1", seed=2, compile=True, **cfg))
+    assert eager["updates"] == compiled["updates"] == 12
+    for k, v in eager["state_dict"].items():
+        torch.testing.assert_close(compiled["state_dict"][k], v, rtol=1e-4, atol=1e-5)
+    init = train(DDQNConfig(setup="5x1", seed=2, **{**cfg, "updates_per_frame": 0}))
+    assert init["updates"] == 0
+    assert any(
+        not torch.equal(v, init["state_dict"][k])
+        for k, v in eager["state_dict"].items()
+    ), "the steps must move the weights"
