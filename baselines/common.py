@@ -71,47 +71,10 @@ class Setup:
 # -- env factories --------------------------------------------------------------
 
 
-class NumericInfo(gymnasium.Wrapper):
-    """Cast every info value to a float32 numpy scalar.
-
-    segswarm's infos are Python ints and floats; torchrl's info reader needs numpy
-    values with one dtype at reset and at every step to build a fixed spec.
-    """
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        """Reset, casting infos."""
-        obs, info = self.env.reset(**kwargs)
-        return obs, _cast(info)
-
-    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
-        """Step, casting infos."""
-        obs, rew, term, trunc, info = self.env.step(action)
-        return obs, rew, term, trunc, _cast(info)
-
-
-def _cast(info: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: np.asarray(v, dtype=np.float32) for k, v in info.items()}
-
-
 def make_gym_env(setup: Setup, **fields: Any) -> gymnasium.Env:
     """The Gymnasium single-learner view of ``setup`` (``fields`` override more)."""
     kwargs: dict[str, Any] = {**setup.env_fields(), **fields}
     return gymnasium.make(ENV_ID, **kwargs)
-
-
-def make_torchrl_env(setup: Setup, info_keys: Iterable[str] = (), **fields: Any) -> Any:
-    """``setup`` wrapped for torchrl, reading ``info_keys`` into the tensordict.
-
-    A ``RewardSum`` transform adds ``episode_reward``, so training logs returns.
-    """
-    from torchrl.envs import GymWrapper, RewardSum, TransformedEnv
-    from torchrl.envs.libs.gym import default_info_dict_reader
-
-    base = GymWrapper(NumericInfo(make_gym_env(setup, **fields)))
-    keys = list(info_keys)
-    if keys:
-        base.set_info_dict_reader(default_info_dict_reader(keys))
-    return TransformedEnv(base, RewardSum())
 
 
 # -- outcomes -------------------------------------------------------------------
@@ -378,6 +341,29 @@ class MetricLogger:
         if self._tb is not None:
             self._tb.close()
             self._tb = None
+
+
+# -- timing -------------------------------------------------------------------
+
+
+class ForwardClock:
+    """Adds up the wall time of a torch module's forward calls (forward hooks).
+
+    The training scripts time their policy inside torchrl's collector with it:
+    two hooks, ~1 µs a call.
+    """
+
+    def __init__(self, module: Any) -> None:
+        self.seconds = 0.0
+        self._t0 = 0.0
+        module.register_forward_pre_hook(self._start)
+        module.register_forward_hook(self._stop)
+
+    def _start(self, *_: Any) -> None:
+        self._t0 = time.perf_counter()
+
+    def _stop(self, *_: Any) -> None:
+        self.seconds += time.perf_counter() - self._t0
 
 
 # -- explored states -------------------------------------------------------------

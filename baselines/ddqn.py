@@ -1,10 +1,18 @@
 """Double DQN for one learning robot of segswarm (torchrl).
 
-The learner is dropped into a random group of a scripted swarm (the Gymnasium
-single-learner view, wrapped by ``torchrl.envs.GymWrapper``) and learns from the
-paper's observation (2q signed sector counts) which of the q + 1 actions keeps
-it with its group on the way to the goal (paper §3-§4: Double DQN, van Hasselt
-et al. 2016).
+The learner is dropped into a random group of a scripted swarm and learns from
+the paper's observation (2q signed sector counts) which of the q + 1 actions
+keeps it with its group on the way to the goal (paper §3-§4: Double DQN, van
+Hasselt et al. 2016).
+
+Experience comes from ``--worlds`` B independent worlds stepped together
+(:class:`baselines.torchrl_env.SegregationTorchEnv`, one learner each): the
+collector evaluates the policy once per step of all B worlds, so torchrl's
+fixed cost per env step is shared by B frames. Learning is counted per frame
+(one learner step) whatever B: ``--updates-per-frame`` gradient steps per frame
+(fractions carry over, so the ratio is exact over a run) and epsilon annealed
+over the same frames; each batch's minibatches are drawn from the buffer in one
+call. ``--worlds 1`` is the one-env schedule of earlier versions.
 
 The script follows torchrl's sota DQN layout: seed -> env factories -> model ->
 exploration -> collector -> replay buffer -> loss -> target updater ->
@@ -23,14 +31,17 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
@@ -41,12 +52,12 @@ from tqdm import tqdm
 
 from baselines.common import (
     DistinctCounter,
+    ForwardClock,
     MetricLogger,
     Setup,
     add_dataclass_args,
     dataclass_from_args,
     field_,
-    make_torchrl_env,
     outcome_rates,
     seed_everything,
     world_fields,
@@ -60,6 +71,11 @@ from baselines.nets import (
     parse_hidden,
     save_checkpoint,
 )
+from baselines.torchrl_env import SegregationTorchEnv
+
+# Worlds per collector batch by default: collection per CPU-second levels off
+# from about 16 worlds on (docs/performance.md, "Training").
+WORLDS = 32
 
 
 @dataclass
@@ -76,12 +92,25 @@ class DDQNConfig:
     observation: str = field_("paper", "observation: paper or paper+goal")
     seed: int = field_(0, "seeds torch, numpy, random and the env")
     total_frames: int = field_(60_000, "environment steps to train for")
-    init_random_frames: int = field_(2_000, "uniformly random steps first")
-    frames_per_batch: int = field_(100, "env steps per collector batch")
-    updates_per_batch: int = field_(25, "gradient steps after each batch")
+    init_random_frames: int = field_(
+        2_000, "uniformly random steps first (rounded up to whole batches)"
+    )
+    worlds: int = field_(WORLDS, "worlds stepped together by the collector")
+    frames_per_batch: int = field_(
+        100, "env steps per collector batch (rounded up to a multiple of worlds)"
+    )
+    updates_per_frame: float = field_(
+        0.25, "gradient steps per env step (fractions carry to the next batch)"
+    )
     batch_size: int = field_(128, "transitions per gradient step")
     buffer_size: int = field_(100_000, "replay buffer capacity (uniform)")
     lr: float = field_(1e-3, "Adam learning rate")
+    fused_adam: bool = field_(
+        True, "Adam's fused kernel (one call for all weights; not with --compile)"
+    )
+    compile: bool = field_(
+        False, "torch.compile the gradient step, Adam included (10-25 s to compile)"
+    )
     max_grad_norm: float = field_(10.0, "gradient norm clip")
     gamma: float = field_(0.99, "discount")
     loss_function: str = field_("smooth_l1", "TD loss: l2, l1 or smooth_l1")
@@ -116,9 +145,19 @@ class DDQNConfig:
                 raise ValueError(
                     f"{name} must be one of {allowed}: {getattr(self, name)!r}"
                 )
-        for name in ("total_frames", "frames_per_batch", "batch_size", "buffer_size"):
+        for name in (
+            "total_frames",
+            "worlds",
+            "frames_per_batch",
+            "batch_size",
+            "buffer_size",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
+        if not 0.0 <= self.updates_per_frame <= 64.0:
+            raise ValueError(
+                f"updates_per_frame must be in [0, 64]: got {self.updates_per_frame}"
+            )
         if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
             raise ValueError("need 0 <= eps_end <= eps_start <= 1")
         parse_hidden(self.hidden)
@@ -142,7 +181,10 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
 
     Returns:
         The checkpoint: ``state_dict``, ``config`` (primitives), and the run's
-        ``explored_states``, ``frames``, ``train_seconds``, ``fps``.
+        ``explored_states``, ``frames``, ``train_seconds``, ``fps`` and
+        ``stage_seconds`` (where the wall time went: setup - building,
+        first reset -, env, policy, collector - torchrl's plumbing -,
+        replay, update, eval, other).
     """
     t_start = time.perf_counter()
     # Seed.
@@ -150,20 +192,32 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     torch.set_num_threads(cfg.torch_threads)
     setup = Setup.parse(cfg.setup)
 
-    # Env factories.
+    # Env factories: B worlds, world b seeded seed * B + b (runs with other
+    # seeds never share a world; one world is seeded as a lone env).
     env_fields = cfg.env_fields()
-    train_env = make_torchrl_env(setup, info_keys=("outcome",), **env_fields)
-    train_env.set_seed(cfg.seed)
+    train_env = SegregationTorchEnv(cfg.worlds, **setup.env_fields(), **env_fields)
+    train_env.set_seed(cfg.seed * cfg.worlds)
     obs_size = int(train_env.observation_spec["observation"].shape[-1])
-    action_spec = train_env.action_spec
-    n_actions = int(action_spec.shape[-1])
+    action_spec = train_env.action_spec_unbatched
+    n_actions = int(action_spec.space.n)
+    # Whole steps of every world per batch, whole batches per run and of
+    # random frames.
+    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
+    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
+    random_frames = frames_per_batch * math.ceil(
+        cfg.init_random_frames / frames_per_batch
+    )
 
     # Model.
     qnet = build_qnet(obs_size, n_actions, parse_hidden(cfg.hidden), cfg.obs_transform)
     actor = QValueActor(qnet, in_keys=["observation"], spec=action_spec)
 
-    # Exploration.
+    # Exploration: epsilon set once per batch, linear in frames.
     anneal = max(1, int(cfg.eps_fraction * cfg.total_frames))
+
+    def epsilon(frames: int) -> float:
+        return cfg.eps_start + (cfg.eps_end - cfg.eps_start) * min(1.0, frames / anneal)
+
     greedy = EGreedyModule(
         action_spec,
         eps_init=cfg.eps_start,
@@ -171,22 +225,22 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         annealing_num_steps=anneal,
     )
     explorer = TensorDictSequential(actor, greedy)
+    policy_clock = ForwardClock(explorer)
 
     # Collector.
     collector = Collector(
         train_env,
         explorer,
-        frames_per_batch=cfg.frames_per_batch,
-        total_frames=cfg.total_frames,
-        init_random_frames=cfg.init_random_frames,
+        frames_per_batch=frames_per_batch,
+        total_frames=total_frames,
+        init_random_frames=random_frames,
         auto_register_policy_transforms=False,
+        track_traj_ids=False,
     )
 
     # Replay buffer (uniform: torchrl's prioritised sampler needs its compiled
     # extension).
-    buffer = ReplayBuffer(
-        storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size
-    )
+    buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size))
 
     # Loss.
     loss_module = DQNLoss(
@@ -210,49 +264,71 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         raise ValueError(f"target_update must be hard or soft: {cfg.target_update!r}")
 
     # Optimiser.
-    optim = torch.optim.Adam(loss_module.parameters(), lr=cfg.lr)
+    params = list(loss_module.parameters())
+    # A compiled step traces Adam's own update into its graph; the fused kernel
+    # is opaque to the compiler (a graph break: no faster than eager).
+    optim = torch.optim.Adam(
+        params, lr=cfg.lr, fused=cfg.fused_adam and not cfg.compile
+    )
+
+    def gradient_step(sample: TensorDictBase) -> torch.Tensor:
+        loss = loss_module(sample)["loss"]
+        loss.backward()
+        nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
+        optim.step()
+        return loss.detach()
+
+    step_fn = gradient_step
+    if cfg.compile:
+        loss_module.in_keys  # noqa: B018 - built lazily: outside the graph
+        step_fn = torch.compile(gradient_step)
 
     # Logger.
     logger = MetricLogger(cfg.out or None, tensorboard=cfg.tensorboard)
 
     # Training loop.
     explored = DistinctCounter(cfg.explored_cap)
-    frames, updates, next_eval = 0, 0, cfg.eval_every
-    sample_s = update_s = 0.0
+    ratio = Fraction(str(cfg.updates_per_frame))
+    frames, updates, learning_frames, next_eval = 0, 0, 0, cfg.eval_every
+    clock = dict.fromkeys(("collect", "replay", "update", "eval"), 0.0)
     outcomes: list[int] = []
     returns: list[float] = []
-    pbar = tqdm(total=cfg.total_frames, disable=not cfg.progress, desc=setup.name)
+    pbar = tqdm(total=total_frames, disable=not cfg.progress, desc=setup.name)
     t_collect = time.perf_counter()
+    setup_s, env_setup_s = t_collect - t_start, train_env.env_seconds
     for data in collector:
         collect_s = time.perf_counter() - t_collect
+        clock["collect"] += collect_s
         data = data.reshape(-1)
         n = data.numel()
         frames += n
         pbar.update(n)
+        t0 = time.perf_counter()
         buffer.extend(data)
+        clock["replay"] += time.perf_counter() - t0
         explored.update(data["observation"].numpy())
         done = data["next", "done"].squeeze(-1)
-        outcomes += data["next", "outcome"][done].long().tolist()
+        outcomes += data["next", "outcome"][done].tolist()
         returns += data["next", "episode_reward"][done].squeeze(-1).tolist()
-        greedy.step(n)
+        greedy.eps.fill_(epsilon(frames))
         losses = []
-        t0 = time.perf_counter()
-        if frames >= cfg.init_random_frames:
-            for _ in range(cfg.updates_per_batch):
-                ts = time.perf_counter()
-                sample = buffer.sample()
-                sample_s += time.perf_counter() - ts
-                loss = loss_module(sample)["loss"]
-                optim.zero_grad()
-                loss.backward()
-                nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
-                optim.step()
+        if frames >= random_frames:
+            learning_frames += n
+            due = math.floor(ratio * learning_frames) - updates
+            t0 = time.perf_counter()
+            minibatches = (
+                buffer.sample(due * cfg.batch_size).split(cfg.batch_size) if due else ()
+            )
+            t1 = time.perf_counter()
+            for sample in minibatches:
+                optim.zero_grad(set_to_none=False)
+                losses.append(step_fn(_loss_keys(sample)))
                 updater.step()
                 updates += 1
-                losses.append(loss.detach())
-        update_s += time.perf_counter() - t0
+            clock["replay"] += t1 - t0
+            clock["update"] += time.perf_counter() - t1
         metrics = {
-            "train/epsilon": float(greedy.eps),
+            "train/epsilon": epsilon(frames),
             "train/explored_states": float(len(explored)),
             "time/collect_fps": n / max(collect_s, 1e-9),
         }
@@ -264,19 +340,32 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
             metrics["train/episode_reward"] = float(np.mean(returns))
             pbar.set_postfix(
                 succ=f"{metrics['train/success_rate']:.2f}",
-                eps=f"{greedy.eps:.2f}",
+                eps=f"{epsilon(frames):.2f}",
             )
             outcomes, returns = [], []
         metrics["time/fps"] = frames / (time.perf_counter() - t_start)
         if cfg.eval_episodes and frames >= next_eval:
             next_eval += cfg.eval_every
+            t0 = time.perf_counter()
             metrics.update(_eval_metrics(qnet, cfg, setup, frames))
+            clock["eval"] += time.perf_counter() - t0
         logger.log(metrics, frames)
         t_collect = time.perf_counter()
     pbar.close()
     collector.shutdown()
     train_env.close()
     train_seconds = time.perf_counter() - t_start
+    env_s = train_env.env_seconds - env_setup_s
+    stages = {
+        "setup": setup_s,
+        "env": env_s,
+        "policy": policy_clock.seconds,
+        "collector": clock["collect"] - env_s - policy_clock.seconds,
+        "replay": clock["replay"],
+        "update": clock["update"],
+        "eval": clock["eval"],
+    }
+    stages["other"] = train_seconds - sum(stages.values())
 
     # Deterministic eval.
     final: dict[str, float] = {}
@@ -286,8 +375,7 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         {
             **final,
             "time/train_seconds": train_seconds,
-            "time/update_seconds": update_s,
-            "time/sample_seconds": sample_s,
+            **{f"time/{k}_seconds": v for k, v in stages.items()},
             "time/fps": frames / train_seconds,
         },
         frames,
@@ -306,13 +394,30 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         "frames": frames,
         "updates": updates,
         "train_seconds": train_seconds,
-        "update_seconds": update_s,
+        "update_seconds": stages["update"],
+        "stage_seconds": stages,
         "fps": frames / train_seconds,
         "torch_version": str(torch.__version__),
     }
     if cfg.out:
         save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
     return ckpt
+
+
+# What DQNLoss reads of a transition (the rest - the sampler's index, the
+# outcome - would only add guards to a compiled step).
+_LOSS_KEYS = (
+    "observation",
+    "action",
+    ("next", "observation"),
+    ("next", "reward"),
+    ("next", "done"),
+    ("next", "terminated"),
+)
+
+
+def _loss_keys(sample: TensorDictBase) -> TensorDictBase:
+    return sample.select(*_LOSS_KEYS)
 
 
 def _eval_metrics(

@@ -1,20 +1,28 @@
 """What the multi-agent baselines share: teams, rollouts, masks, targets.
 
 A *team* is k learners placed in a setup by a placement rule (``5x2/k2/one-per-group``:
-two groups of five robots, one learner in each). Training runs the native
-ParallelEnv with ``finished_agents="stay"`` - a fixed agent count, so every step has
-a row for every learner - and records for each learner whether it *acted* at that
-step (``active``). Everything a learner does after it finished (its frozen
+two groups of five robots, one learner in each). Training runs the team's worlds
+with ``finished_agents="stay"`` - a fixed agent count, so every step has a row for
+every learner - and records for each learner whether it *acted* at that step
+(``active``). Everything a learner does after it finished (its frozen
 observation, its zero reward) is masked out of every loss, and every target stops
 at its own end: :func:`q_targets` and :func:`masked_gae` are the two places where
 that happens, and ``tests/baselines/test_marl_common.py`` checks both on a constructed
 episode.
 
-The rollout loop is ours rather than torchrl's ``Collector`` over
-``PettingZooWrapper``: on 5x2 with two learners the wrapper steps at ~540 env
-steps/s against ~2,350 for the bare env (2 cores), and the learners' networks are
-tiny. The batches are torchrl ``TensorDict``s with the same meaning as the
-wrapper's keys (``tests/test_finished_agents.py`` runs the wrapper on the same env).
+Rollouts run torchrl's ``Collector`` over
+:class:`baselines.torchrl_env.TeamTorchEnv`: B team worlds of one
+:class:`segswarm.vector.SegregationVectorEnv` per env step, the policy
+evaluated once for all B·k learners. Neither ``PettingZooWrapper`` (per-agent
+Python work on every step: ~620 env steps/s against ~2,900 for the bare env on
+5x2/k2) nor the home-made loop over one ParallelEnv this module had before can
+keep up with it. Collection alone, 5x2/k2, epsilon-greedy Q-network, frames
+(world steps) per CPU-second of the process, 2 shared cores at load ~5.5: the
+home-made loop 1,440; Collector + TeamTorchEnv 745 with one world (torchrl's
+fixed cost per step, unshared), 2,330 with 8, 2,600 with 16, 3,090 with 32 and
+2,990 with 64. :func:`team_transitions` turns a batch into the flat rows the
+losses read (``tests/test_finished_agents.py`` runs the wrapper on the same env
+to pin what the keys mean).
 
 Evaluation lives in :mod:`baselines.marl_evaluate`.
 """
@@ -31,7 +39,6 @@ import numpy as np
 import segswarm
 from baselines.common import Setup
 from segswarm.config import LEARNER_PLACEMENTS
-from segswarm.sim.metrics import is_segregated
 
 # -- teams ----------------------------------------------------------------------
 
@@ -87,131 +94,65 @@ def make_team_env(team: Team, **fields: Any) -> segswarm.SegregationEnv:
     )
 
 
-def flat_state(env: segswarm.SegregationEnv) -> np.ndarray:
-    """``env.state()`` flattened (n * (4 + groups),), float32: the critics' input."""
-    return env.state().reshape(-1)
-
-
 # -- rollouts --------------------------------------------------------------------
 
 
-class TeamRollout:
-    """Steps one team env under a policy, episode after episode, into batches.
+def team_transitions(data: Any) -> Any:
+    """A collector batch of :class:`~baselines.torchrl_env.TeamTorchEnv` as rows.
 
-    Each call of :meth:`collect` returns ``steps`` rows (a TensorDict with batch
-    size ``[steps]``) and carries the running episode over to the next call.
-
-    Keys: ``observation`` (T, k, d), ``state`` (T, S), ``action`` (T, k),
-    ``active`` (T, k) - the learner acts at this step -, and under ``next``:
-    ``observation``, ``state``, ``reward`` (T, k), ``terminated`` (T, k) - the
+    ``data`` has any batch shape (the collector's is (worlds, steps)); the
+    result is one row per world step, with the flat keys every loss here reads:
+    ``observation`` (N, k, d), ``state`` (N, S), ``action`` (N, k), ``active``
+    (N, k) - the learner acts at this step -, and under ``next``:
+    ``observation``, ``state``, ``reward`` (N, k), ``terminated`` (N, k) - the
     learner's episode ended here for good (success, collision, lost) -,
-    ``truncated`` (T, k) - it ended at ``max_steps`` -, ``active`` (T, k) - it
-    acts at the next row (false after its end and after the episode's) -, and
-    ``done`` (T,) - the episode is over.
+    ``truncated`` (N, k) - it ended at ``max_steps`` -, ``active`` (N, k) - it
+    acts at the next step (false after its end and after the episode's) -,
+    ``done`` (N,) - the episode is over -, and ``outcome`` and
+    ``episode_reward`` (N, k): each learner's outcome code and return so far.
     """
+    from tensordict import TensorDict
 
-    def __init__(
-        self,
-        env: segswarm.SegregationEnv,
-        seed: int,
-        options: dict[str, Any] | None = None,
-    ) -> None:
-        self.env = env
-        self.agents = list(env.possible_agents)
-        self.k = len(self.agents)
-        self._options = options  # reset options of every episode (tests build scenes)
-        self._obs, self._state = self._reset(seed)
-        self._active = np.ones(self.k, dtype=bool)
-        self._ret = np.zeros(self.k)
-        self._seg = 0
-        self._steps = 0
-        self.episodes: list[dict[str, Any]] = []  # finished episodes' summaries
+    d = data.reshape(-1)
+    n = d.batch_size
+    lrn, nxt = d.get("learner"), d.get("next")
+    nlrn = nxt.get("learner")
+    return TensorDict(
+        {
+            "observation": lrn.get("observation"),
+            "state": d.get("state"),
+            "action": lrn.get("action"),
+            "active": lrn.get("active"),
+            "next": TensorDict(
+                {
+                    "observation": nlrn.get("observation"),
+                    "state": nxt.get("state"),
+                    "reward": nlrn.get("reward"),
+                    "terminated": nlrn.get("terminated"),
+                    "truncated": nlrn.get("truncated"),
+                    "active": nlrn.get("active"),
+                    "done": nxt.get("done").squeeze(-1),
+                    "outcome": nlrn.get("outcome"),
+                    "episode_reward": nlrn.get("episode_reward"),
+                },
+                batch_size=n,
+            ),
+        },
+        batch_size=n,
+    )
 
-    def _reset(self, seed: int | None) -> tuple[np.ndarray, np.ndarray]:
-        obs, _ = self.env.reset(seed=seed, options=self._options)
-        return np.stack([obs[a] for a in self.agents]), flat_state(self.env)
 
-    def collect(
-        self, steps: int, policy: Callable[[np.ndarray, np.ndarray], np.ndarray]
-    ) -> Any:
-        """``steps`` rows under ``policy(obs (k, d), state (S,)) -> actions (k,)``."""
-        import torch
-        from tensordict import TensorDict
+def finished_episodes(rows: Any) -> tuple[list[list[int]], list[list[float]]]:
+    """The outcome codes and returns, per learner, of the episodes in ``rows``.
 
-        k, d = self.k, self._obs.shape[1]
-        s_dim = self._state.shape[0]
-        buf: dict[str, np.ndarray] = {
-            "observation": np.zeros((steps, k, d), np.float32),
-            "state": np.zeros((steps, s_dim), np.float32),
-            "action": np.zeros((steps, k), np.int64),
-            "active": np.zeros((steps, k), bool),
-            "n_observation": np.zeros((steps, k, d), np.float32),
-            "n_state": np.zeros((steps, s_dim), np.float32),
-            "reward": np.zeros((steps, k), np.float32),
-            "terminated": np.zeros((steps, k), bool),
-            "truncated": np.zeros((steps, k), bool),
-            "n_active": np.zeros((steps, k), bool),
-            "done": np.zeros(steps, bool),
-        }
-        env = self.env
-        for t in range(steps):
-            act = np.asarray(policy(self._obs, self._state), dtype=np.int64)
-            obs, rew, term, trunc, info = env.step(
-                {a: int(act[i]) for i, a in enumerate(self.agents) if self._active[i]}
-            )
-            n_obs = np.stack([obs[a] for a in self.agents])
-            r = np.array([rew[a] for a in self.agents], dtype=np.float32)
-            te = np.array([term[a] for a in self.agents]) & self._active
-            tr = np.array([trunc[a] for a in self.agents]) & self._active
-            over = env.episode_over
-            n_state = flat_state(env)
-            buf["observation"][t] = self._obs
-            buf["state"][t] = self._state
-            buf["action"][t] = act
-            buf["active"][t] = self._active
-            buf["n_observation"][t] = n_obs
-            buf["n_state"][t] = n_state
-            buf["reward"][t] = np.where(self._active, r, 0.0)
-            buf["terminated"][t] = te
-            buf["truncated"][t] = tr
-            nxt = self._active & ~te & ~tr & (not over)
-            buf["n_active"][t] = nxt
-            buf["done"][t] = over
-            self._ret += np.where(self._active, r, 0.0)
-            self._steps += 1
-            self._seg += int(
-                is_segregated(env.positions, env.groups, env.config.n_groups)
-            )
-            if over:
-                self.episodes.append(
-                    {
-                        "outcomes": [int(info[a]["outcome"]) for a in self.agents],
-                        "returns": self._ret.tolist(),
-                        "steps": self._steps,
-                        "segregated": self._seg / self._steps,
-                    }
-                )
-                self._obs, self._state = self._reset(None)
-                self._active = np.ones(self.k, dtype=bool)
-                self._ret = np.zeros(self.k)
-                self._seg = self._steps = 0
-            else:
-                self._obs, self._state, self._active = n_obs, n_state, nxt
-        nxt_keys = {
-            "observation": buf.pop("n_observation"),
-            "state": buf.pop("n_state"),
-            "active": buf.pop("n_active"),
-            "reward": buf.pop("reward"),
-            "terminated": buf.pop("terminated"),
-            "truncated": buf.pop("truncated"),
-            "done": buf.pop("done"),
-        }
-        root = {key: torch.from_numpy(v) for key, v in buf.items()}
-        root["next"] = TensorDict(
-            {key: torch.from_numpy(v) for key, v in nxt_keys.items()},
-            batch_size=[steps],
-        )
-        return TensorDict(root, batch_size=[steps])
+    ``rows`` is :func:`team_transitions`' result; an episode counts at the row
+    where it ends.
+    """
+    done = rows["next", "done"]
+    return (
+        rows["next", "outcome"][done].tolist(),
+        rows["next", "episode_reward"][done].tolist(),
+    )
 
 
 # -- masked targets -----------------------------------------------------------------
@@ -270,18 +211,20 @@ def masked_gae(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Generalised advantage estimates per learner over a batch of rows.
 
-    All arrays are (T, k) in time order. A learner's advantage at row t
+    All arrays are (T, ...) in time order: (T, k), or (T, worlds, k) for a
+    batch of worlds stepped together. A learner's advantage at row t
     accumulates over the following rows only while it keeps acting in the same
     episode (``next_active``); a terminal row bootstraps nothing, a timeout row
     bootstraps ``next_value``. Rows where the learner does not act get advantage
     and return 0 (and must be masked out of the loss).
 
     Returns:
-        ``(advantages, returns)``, each (T, k); returns = advantages + values.
+        ``(advantages, returns)``, each shaped as ``reward``; returns =
+        advantages + values.
     """
     T = reward.shape[0]
     adv = np.zeros_like(reward, dtype=np.float64)
-    last = np.zeros(reward.shape[1], dtype=np.float64)
+    last = np.zeros(reward.shape[1:], dtype=np.float64)
     for t in range(T - 1, -1, -1):
         boot = np.where(terminated[t], 0.0, next_value[t])
         delta = reward[t] + gamma * boot - value[t]

@@ -14,8 +14,14 @@ the rows where it acted and stop at its own end
 (:func:`baselines.marl_common.masked_gae`); rows where it no longer acts are
 masked out of the policy, value and entropy terms.
 
+Each iteration's rollout is ``--frames-per-batch`` world steps from
+``--worlds`` team worlds stepped together by torchrl's ``Collector``
+(:class:`baselines.torchrl_env.TeamTorchEnv`), the actor sampled once per step
+of all worlds; advantages run along each world's own time axis and bootstrap at
+the rollout's end, as a one-world rollout does.
+
 The script follows :mod:`baselines.ddqn`'s layout (seed -> env -> model ->
-rollout -> advantages -> loss -> optimiser -> logger -> loop -> eval ->
+collector -> advantages -> loss -> optimiser -> logger -> loop -> eval ->
 checkpoint). ``python -m baselines.marl_ppo --help`` lists every option, e.g.::
 
     python -m baselines.marl_ppo --algo mappo --team 5x2/k2 --total-frames 60000
@@ -25,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -33,10 +40,13 @@ from typing import Any
 
 import numpy as np
 import torch
+from tensordict.nn import TensorDictModule
 from torch import nn
+from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from baselines.common import (
+    ForwardClock,
     MetricLogger,
     add_dataclass_args,
     dataclass_from_args,
@@ -45,7 +55,12 @@ from baselines.common import (
     seed_everything,
     world_fields,
 )
-from baselines.marl_common import Team, TeamRollout, make_team_env, masked_gae
+from baselines.marl_common import (
+    Team,
+    finished_episodes,
+    masked_gae,
+    team_transitions,
+)
 from baselines.marl_evaluate import evaluate_team, summarise_team
 from baselines.nets import (
     MARL_FORMAT,
@@ -56,8 +71,13 @@ from baselines.nets import (
     save_checkpoint,
     team_policy_from_checkpoint,
 )
+from baselines.torchrl_env import TeamTorchEnv
 
 ALGOS = ("mappo", "ippo")
+# Team worlds per rollout by default: 1,000 frames are ~63 steps of each of 16
+# worlds (collection per CPU-second levels off from about 16 worlds on:
+# docs/performance.md, "Training").
+WORLDS = 16
 
 
 @dataclass
@@ -75,10 +95,15 @@ class MARLPPOConfig:
     observation: str = field_("paper", "observation: paper or paper+goal")
     seed: int = field_(0, "seeds torch, numpy, random and the env")
     total_frames: int = field_(60_000, "environment steps to train for")
-    frames_per_batch: int = field_(1_000, "env steps per rollout (one PPO iteration)")
+    worlds: int = field_(WORLDS, "team worlds stepped together by the collector")
+    frames_per_batch: int = field_(
+        1_000,
+        "env steps per rollout, one PPO iteration (rounded up to a multiple of worlds)",
+    )
     epochs: int = field_(4, "passes over each rollout")
     minibatch_size: int = field_(256, "learner-steps per gradient step")
     lr: float = field_(1e-3, "Adam learning rate (actor and critic)")
+    fused_adam: bool = field_(True, "Adam's fused kernel (one call for all weights)")
     max_grad_norm: float = field_(1.0, "gradient norm clip")
     gamma: float = field_(0.99, "discount")
     gae_lambda: float = field_(0.95, "GAE lambda")
@@ -107,7 +132,13 @@ class MARLPPOConfig:
                 raise ValueError(
                     f"{name} must be one of {allowed}: {getattr(self, name)!r}"
                 )
-        for name in ("total_frames", "frames_per_batch", "epochs", "minibatch_size"):
+        for name in (
+            "total_frames",
+            "worlds",
+            "frames_per_batch",
+            "epochs",
+            "minibatch_size",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
         for name in ("gamma", "gae_lambda"):
@@ -178,6 +209,23 @@ def ppo_loss(
     return loss, stats
 
 
+class _Sample(nn.Module):
+    """Actions sampled from the actor's categorical policy, with ``gen``."""
+
+    def __init__(self, actor: nn.Module, gen: torch.Generator) -> None:
+        super().__init__()
+        self.actor = actor
+        self.gen = gen
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """(..., d) observations -> (...) actions."""
+        probs = torch.softmax(self.actor(obs), -1)
+        pick = torch.multinomial(
+            probs.reshape(-1, probs.shape[-1]), 1, generator=self.gen
+        )
+        return pick.reshape(obs.shape[:-1])
+
+
 def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     """Train one team; return the checkpoint dict (same format as marl_value's).
 
@@ -192,15 +240,19 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     team = Team.parse(cfg.team)
     gen = torch.Generator().manual_seed(cfg.seed)
 
-    # Env.
+    # Env: B team worlds, world b seeded seed * B + b (runs with other seeds
+    # never share a world).
     env_fields = world_fields(
         cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
     )
-    env = make_team_env(team, **env_fields)
-    rollout = TeamRollout(env, seed=cfg.seed)
-    obs_size = env.config.obs_size
-    n_actions = env.config.n_actions
-    state_dim = int(np.prod(env.state_space.shape))
+    env = TeamTorchEnv(cfg.worlds, **team.env_fields(), **env_fields)
+    env.set_seed(cfg.seed * cfg.worlds)
+    obs_size = env.venv.config.obs_size
+    n_actions = env.venv.config.n_actions
+    state_dim = int(env.observation_spec["state"].shape[-1])
+    # Whole steps of every world per rollout, whole rollouts per run.
+    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
+    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
 
     # Model.
     hidden = parse_hidden(cfg.hidden)
@@ -212,29 +264,39 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         head.bias.zero_()
     critic = Critic(obs_size, state_dim, hidden, central=cfg.algo == "mappo")
     params = list(actor.parameters()) + list(critic.parameters())
-    optim = torch.optim.Adam(params, lr=cfg.lr)
+    optim = torch.optim.Adam(params, lr=cfg.lr, fused=cfg.fused_adam)
     logger = MetricLogger(cfg.out or None, tensorboard=cfg.tensorboard)
 
-    def act(obs: np.ndarray, state: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            logits = actor(torch.from_numpy(obs))
-            return (
-                torch.multinomial(torch.softmax(logits, -1), 1, generator=gen)
-                .squeeze(-1)
-                .numpy()
-            )
+    # Collector: the shared actor samples every learner's action at once.
+    sampler = TensorDictModule(
+        _Sample(actor, gen),
+        in_keys=[("learner", "observation")],
+        out_keys=[("learner", "action")],
+    )
+    policy_clock = ForwardClock(sampler)
+    collector = Collector(
+        env,
+        sampler,
+        frames_per_batch=frames_per_batch,
+        total_frames=total_frames,
+        auto_register_policy_transforms=False,
+        track_traj_ids=False,
+    )
 
     # Training loop.
-    frames, iterations, seen = 0, 0, 0
-    update_s = 0.0
+    frames, iterations, episodes = 0, 0, 0
+    clock = dict.fromkeys(("collect", "advantages", "update"), 0.0)
     pbar = tqdm(
-        total=cfg.total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}"
+        total=total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}"
     )
-    while frames < cfg.total_frames:
-        n = min(cfg.frames_per_batch, cfg.total_frames - frames)
-        t0 = time.perf_counter()
-        data = rollout.collect(n, act)
-        collect_s = time.perf_counter() - t0
+    t_collect = time.perf_counter()
+    setup_s, env_setup_s = t_collect - t_start, env.env_seconds
+    for batch in collector:
+        collect_s = time.perf_counter() - t_collect
+        clock["collect"] += collect_s
+        # (worlds, steps) -> (steps, worlds): advantages run along time.
+        data = team_transitions(batch.transpose(0, 1)).reshape(batch.shape[1], -1)
+        n = data.numel()
         frames += n
         pbar.update(n)
         t0 = time.perf_counter()
@@ -276,6 +338,8 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         a = flat["adv"]
         flat["adv"] = (a - a.mean()) / (a.std() + 1e-8) if a.numel() > 1 else a * 0
         m = flat["obs"].shape[0]
+        t1 = time.perf_counter()
+        clock["advantages"] += t1 - t0
         stats: dict[str, float] = {}
         for _ in range(cfg.epochs):
             order = torch.randperm(m, generator=gen)
@@ -289,22 +353,32 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
                 nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
                 optim.step()
         iterations += 1
-        update_s += time.perf_counter() - t0
+        clock["update"] += time.perf_counter() - t1
         metrics = {**stats, "time/collect_fps": n / max(collect_s, 1e-9)}
-        new = rollout.episodes[seen:]
-        if new:
-            seen = len(rollout.episodes)
-            rates = outcome_rates([e["outcomes"] for e in new])
+        outcomes, returns = finished_episodes(data.reshape(-1))
+        if outcomes:
+            episodes += len(outcomes)
+            rates = outcome_rates(np.asarray(outcomes))
             metrics.update({f"train/{k}": v for k, v in rates.items()})
-            metrics["train/episode_reward"] = float(
-                np.mean([e["returns"] for e in new])
-            )
+            metrics["train/episode_reward"] = float(np.mean(returns))
             pbar.set_postfix(succ=f"{metrics['train/success_rate']:.2f}")
         metrics["time/fps"] = frames / (time.perf_counter() - t_start)
         logger.log(metrics, frames)
+        t_collect = time.perf_counter()
     pbar.close()
+    collector.shutdown()
     env.close()
     train_seconds = time.perf_counter() - t_start
+    env_s = env.env_seconds - env_setup_s
+    stages = {
+        "setup": setup_s,
+        "env": env_s,
+        "policy": policy_clock.seconds,
+        "collector": clock["collect"] - env_s - policy_clock.seconds,
+        "advantages": clock["advantages"],
+        "update": clock["update"],
+    }
+    stages["other"] = train_seconds - sum(stages.values())
 
     ckpt = {
         "format": MARL_FORMAT,
@@ -319,9 +393,10 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         "critic_state_dict": detached(critic),
         "frames": frames,
         "updates": iterations,
-        "episodes": len(rollout.episodes),
+        "episodes": episodes,
         "train_seconds": train_seconds,
-        "update_seconds": update_s,
+        "update_seconds": stages["update"],
+        "stage_seconds": stages,
         "fps": frames / train_seconds,
         "torch_version": str(torch.__version__),
     }
@@ -345,6 +420,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         {
             **final,
             "time/train_seconds": train_seconds,
+            **{f"time/{k}_seconds": v for k, v in stages.items()},
             "time/fps": frames / train_seconds,
         },
         frames,

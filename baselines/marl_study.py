@@ -148,9 +148,10 @@ class MARLPreset:
 
 _VALUE_TINY = {
     "total_frames": 300,
+    "worlds": 10,  # whole batches of 50 frames: exactly 300
     "init_random_frames": 100,
     "frames_per_batch": 50,
-    "updates_per_batch": 2,
+    "updates_per_frame": 0.04,
     "batch_size": 32,
     "eval_episodes": 0,
 }
@@ -166,6 +167,7 @@ MARL_PRESETS: dict[str, MARLPreset] = {
         value=_VALUE_TINY,
         ppo={
             "total_frames": 400,
+            "worlds": 8,
             "frames_per_batch": 200,
             "epochs": 1,
             "eval_episodes": 0,

@@ -16,8 +16,14 @@ Learners finish at different steps. A learner that has finished contributes no
 transition (IQL) or a zero value (VDN, QMIX) from then on, and no target
 bootstraps past its end (:func:`baselines.marl_common.q_targets`).
 
+Experience comes from ``--worlds`` team worlds stepped together by torchrl's
+``Collector`` (:class:`baselines.torchrl_env.TeamTorchEnv`); as in
+:mod:`baselines.ddqn`, learning is counted per frame (one world step):
+``--updates-per-frame`` gradient steps per frame, fractions carried over, each
+batch's minibatches drawn in one call, epsilon annealed over frames.
+
 The script follows :mod:`baselines.ddqn`: seed -> env -> model -> exploration ->
-rollout -> replay buffer -> loss -> target updates -> optimiser -> logger ->
+collector -> replay buffer -> loss -> target updates -> optimiser -> logger ->
 loop -> deterministic eval -> checkpoint. ``python -m baselines.marl_value --help``
 lists every option, e.g.::
 
@@ -29,20 +35,25 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from tensordict.nn import TensorDictSequential
 from torch import nn
+from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.modules import QMixer, VDNMixer
+from torchrl.modules import EGreedyModule, QMixer, QValueActor, VDNMixer
 from tqdm import tqdm
 
 from baselines.common import (
+    ForwardClock,
     MetricLogger,
     add_dataclass_args,
     dataclass_from_args,
@@ -51,7 +62,12 @@ from baselines.common import (
     seed_everything,
     world_fields,
 )
-from baselines.marl_common import Team, TeamRollout, make_team_env, q_targets
+from baselines.marl_common import (
+    Team,
+    finished_episodes,
+    q_targets,
+    team_transitions,
+)
 from baselines.marl_evaluate import evaluate_team, summarise_team
 from baselines.nets import (
     MARL_FORMAT,
@@ -62,8 +78,12 @@ from baselines.nets import (
     save_checkpoint,
     team_policy_from_checkpoint,
 )
+from baselines.torchrl_env import TeamTorchEnv
 
 ALGOS = ("iql", "vdn", "qmix")
+# Team worlds per collector batch by default (collection per CPU-second levels
+# off from about 16 worlds on: docs/performance.md, "Training").
+WORLDS = 32
 
 
 @dataclass
@@ -81,12 +101,20 @@ class MARLValueConfig:
     observation: str = field_("paper", "observation: paper or paper+goal")
     seed: int = field_(0, "seeds torch, numpy, random and the env")
     total_frames: int = field_(40_000, "environment steps to train for")
-    init_random_frames: int = field_(2_000, "uniformly random steps first")
-    frames_per_batch: int = field_(100, "env steps per rollout batch")
-    updates_per_batch: int = field_(25, "gradient steps after each batch")
+    init_random_frames: int = field_(
+        2_000, "uniformly random steps first (rounded up to whole batches)"
+    )
+    worlds: int = field_(WORLDS, "team worlds stepped together by the collector")
+    frames_per_batch: int = field_(
+        100, "env steps per collector batch (rounded up to a multiple of worlds)"
+    )
+    updates_per_frame: float = field_(
+        0.25, "gradient steps per env step (fractions carry to the next batch)"
+    )
     batch_size: int = field_(128, "team transitions per gradient step")
     buffer_size: int = field_(100_000, "replay buffer capacity (uniform)")
     lr: float = field_(1e-3, "Adam learning rate")
+    fused_adam: bool = field_(True, "Adam's fused kernel (one call for all weights)")
     max_grad_norm: float = field_(10.0, "gradient norm clip")
     gamma: float = field_(0.99, "discount")
     hard_update_interval: int = field_(500, "gradient steps between target copies")
@@ -122,6 +150,7 @@ class MARLValueConfig:
                 )
         for name in (
             "total_frames",
+            "worlds",
             "frames_per_batch",
             "batch_size",
             "buffer_size",
@@ -132,6 +161,10 @@ class MARLValueConfig:
                 raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
         if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
             raise ValueError("need 0 <= eps_end <= eps_start <= 1")
+        if not 0.0 <= self.updates_per_frame <= 64.0:
+            raise ValueError(
+                f"updates_per_frame must be in [0, 64]: got {self.updates_per_frame}"
+            )
         if not 0.0 < self.eps_fraction <= 1.0:
             raise ValueError(f"eps_fraction must be in (0, 1]: got {self.eps_fraction}")
         if not 0.0 < self.gamma <= 1.0:
@@ -228,18 +261,25 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     seed_everything(cfg.seed)
     torch.set_num_threads(cfg.torch_threads)
     team = Team.parse(cfg.team)
-    rng = np.random.default_rng(cfg.seed)
 
-    # Env.
+    # Env: B team worlds, world b seeded seed * B + b (runs with other seeds
+    # never share a world).
     env_fields = world_fields(
         cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
     )
-    env = make_team_env(team, **env_fields)
-    rollout = TeamRollout(env, seed=cfg.seed)
-    k = rollout.k
-    obs_size = env.config.obs_size
-    n_actions = env.config.n_actions
-    state_dim = int(np.prod(env.state_space.shape))
+    env = TeamTorchEnv(cfg.worlds, **team.env_fields(), **env_fields)
+    env.set_seed(cfg.seed * cfg.worlds)
+    k = env.k
+    obs_size = env.venv.config.obs_size
+    n_actions = env.venv.config.n_actions
+    state_dim = int(env.observation_spec["state"].shape[-1])
+    # Whole steps of every world per batch, whole batches per run and of
+    # random frames.
+    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
+    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
+    random_frames = frames_per_batch * math.ceil(
+        cfg.init_random_frames / frames_per_batch
+    )
 
     # Model (one Q-network shared by every learner) and mixer.
     qnet = build_qnet(obs_size, n_actions, parse_hidden(cfg.hidden), cfg.obs_transform)
@@ -255,52 +295,90 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     )
     params = list(qnet.parameters()) + (list(mixer.parameters()) if mixer else [])
 
-    # Exploration: epsilon-greedy per learner, linearly annealed.
+    # Exploration: epsilon-greedy per learner, set once per batch, linear in
+    # frames.
     anneal = max(1, int(cfg.eps_fraction * cfg.total_frames))
 
     def epsilon(frames: int) -> float:
         return cfg.eps_start + (cfg.eps_end - cfg.eps_start) * min(1.0, frames / anneal)
 
-    frames = 0
-
-    def act(obs: np.ndarray, state: np.ndarray) -> np.ndarray:
-        if frames < cfg.init_random_frames:
-            return rng.integers(n_actions, size=k)
-        with torch.no_grad():
-            greedy = qnet(torch.from_numpy(obs)).argmax(-1).numpy()
-        explore = rng.random(k) < epsilon(frames)
-        return np.where(explore, rng.integers(n_actions, size=k), greedy)
-
-    # Replay buffer of team transitions (uniform).
-    buffer = ReplayBuffer(
-        storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size
+    spec = env.full_action_spec_unbatched
+    actor = QValueActor(
+        qnet,
+        in_keys=[("learner", "observation")],
+        spec=spec,
+        action_key=("learner", "action"),
+        action_value_key=("learner", "action_value"),
+        chosen_action_value_key=("learner", "chosen_action_value"),
+    )
+    greedy = EGreedyModule(
+        spec,
+        eps_init=cfg.eps_start,
+        eps_end=cfg.eps_end,
+        annealing_num_steps=anneal,
+        action_key=("learner", "action"),
     )
 
+    explorer = TensorDictSequential(actor, greedy)
+    policy_clock = ForwardClock(explorer)
+
+    # Collector.
+    collector = Collector(
+        env,
+        explorer,
+        frames_per_batch=frames_per_batch,
+        total_frames=total_frames,
+        init_random_frames=random_frames,
+        auto_register_policy_transforms=False,
+        track_traj_ids=False,
+    )
+
+    # Replay buffer of team transitions (uniform).
+    buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size))
+
     # Optimiser and logger.
-    optim = torch.optim.Adam(params, lr=cfg.lr)
+    optim = torch.optim.Adam(params, lr=cfg.lr, fused=cfg.fused_adam)
     logger = MetricLogger(cfg.out or None, tensorboard=cfg.tensorboard)
 
     # Training loop.
-    updates, seen = 0, 0
-    update_s = 0.0
+    ratio = Fraction(str(cfg.updates_per_frame))
+    frames, updates, learning_frames, episodes = 0, 0, 0, 0
+    clock = dict.fromkeys(("collect", "replay", "update"), 0.0)
+    outcomes: list[list[int]] = []
+    returns: list[list[float]] = []
     pbar = tqdm(
-        total=cfg.total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}"
+        total=total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}"
     )
-    while frames < cfg.total_frames:
-        n = min(cfg.frames_per_batch, cfg.total_frames - frames)
-        t0 = time.perf_counter()
-        data = rollout.collect(n, act)
-        collect_s = time.perf_counter() - t0
+    t_collect = time.perf_counter()
+    setup_s, env_setup_s = t_collect - t_start, env.env_seconds
+    for data in collector:
+        collect_s = time.perf_counter() - t_collect
+        clock["collect"] += collect_s
+        rows = team_transitions(data)
+        n = rows.numel()
         frames += n
         pbar.update(n)
-        buffer.extend(data[data["active"].any(-1)])
-        losses = []
         t0 = time.perf_counter()
-        if frames >= cfg.init_random_frames:
+        buffer.extend(rows[rows["active"].any(-1)])
+        clock["replay"] += time.perf_counter() - t0
+        new_outcomes, new_returns = finished_episodes(rows)
+        outcomes += new_outcomes
+        returns += new_returns
+        episodes += len(new_outcomes)
+        greedy.eps.fill_(epsilon(frames))
+        losses = []
+        if frames >= random_frames:
+            learning_frames += n
+            due = math.floor(ratio * learning_frames) - updates
+            t0 = time.perf_counter()
+            minibatches = (
+                buffer.sample(due * cfg.batch_size).split(cfg.batch_size) if due else ()
+            )
+            t1 = time.perf_counter()
             qnet.train()
-            for _ in range(cfg.updates_per_batch):
+            for sample in minibatches:
                 loss = td_loss(
-                    buffer.sample(),
+                    sample,
                     qnet,
                     target_qnet,
                     mixer,
@@ -318,30 +396,40 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
                     target_qnet.load_state_dict(qnet.state_dict())
                     if mixer is not None and target_mixer is not None:
                         target_mixer.load_state_dict(mixer.state_dict())
-        update_s += time.perf_counter() - t0
+            clock["replay"] += t1 - t0
+            clock["update"] += time.perf_counter() - t1
         metrics = {
             "train/epsilon": epsilon(frames),
             "time/collect_fps": n / max(collect_s, 1e-9),
         }
         if losses:
             metrics["train/loss"] = float(torch.stack(losses).mean())
-        new = rollout.episodes[seen:]
-        if len(new) >= 10:
-            seen = len(rollout.episodes)
-            rates = outcome_rates([e["outcomes"] for e in new])
+        if len(outcomes) >= 10:
+            rates = outcome_rates(np.asarray(outcomes))
             metrics.update({f"train/{k}": v for k, v in rates.items()})
-            metrics["train/episode_reward"] = float(
-                np.mean([e["returns"] for e in new])
-            )
+            metrics["train/episode_reward"] = float(np.mean(returns))
             pbar.set_postfix(
                 succ=f"{metrics['train/success_rate']:.2f}",
                 eps=f"{epsilon(frames):.2f}",
             )
+            outcomes, returns = [], []
         metrics["time/fps"] = frames / (time.perf_counter() - t_start)
         logger.log(metrics, frames)
+        t_collect = time.perf_counter()
     pbar.close()
+    collector.shutdown()
     env.close()
     train_seconds = time.perf_counter() - t_start
+    env_s = env.env_seconds - env_setup_s
+    stages = {
+        "setup": setup_s,
+        "env": env_s,
+        "policy": policy_clock.seconds,
+        "collector": clock["collect"] - env_s - policy_clock.seconds,
+        "replay": clock["replay"],
+        "update": clock["update"],
+    }
+    stages["other"] = train_seconds - sum(stages.values())
 
     ckpt = {
         "format": MARL_FORMAT,
@@ -356,9 +444,10 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         "mixer_state_dict": detached(mixer) if mixer else {},
         "frames": frames,
         "updates": updates,
-        "episodes": len(rollout.episodes),
+        "episodes": episodes,
         "train_seconds": train_seconds,
-        "update_seconds": update_s,
+        "update_seconds": stages["update"],
+        "stage_seconds": stages,
         "fps": frames / train_seconds,
         "torch_version": str(torch.__version__),
     }
@@ -382,6 +471,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         {
             **final,
             "time/train_seconds": train_seconds,
+            **{f"time/{k}_seconds": v for k, v in stages.items()},
             "time/fps": frames / train_seconds,
         },
         frames,

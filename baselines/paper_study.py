@@ -111,9 +111,10 @@ PRESETS: dict[str, Preset] = {
         heuristics=("random", "goal"),
         ddqn={
             "total_frames": 300,
+            "worlds": 10,  # whole batches of 50 frames: exactly 300
             "init_random_frames": 100,
             "frames_per_batch": 50,
-            "updates_per_batch": 2,
+            "updates_per_frame": 0.04,
             "batch_size": 32,
             "eval_episodes": 0,
         },

@@ -1,7 +1,8 @@
-"""Batched worlds: B independent single-learner envs stepped together.
+"""Batched worlds: B independent envs stepped together.
 
 :class:`SegregationVectorEnv` is a Gymnasium ``VectorEnv`` of B worlds, each a
-:class:`segswarm.env.SegregationEnv` with one learner. Its hot paths treat all
+:class:`segswarm.env.SegregationEnv` with one learner or, with
+``finished_agents="stay"``, a team of k learners. Its hot paths treat all
 B·n robots as one array: one scripted-policy call (FL-ORCA's preferred
 velocities) and one ORCA kernel call cover every world, on the worlds' stacked
 neighbour searches (:func:`segswarm.sim.neighbors.stack_neighbors`) with groups
@@ -16,6 +17,16 @@ Seeding: ``reset(seed=s)`` seeds world b with ``s + b`` (or takes a list of
 seeds). Auto-reset is Gymnasium's SAME_STEP mode: a world whose episode ended is
 reset inside the same ``step``; its last observation and info are in
 ``infos["final_obs"]`` / ``infos["final_info"]`` (masked by ``"_final_obs"``).
+
+Teams (``n_learners`` = k > 1, which needs ``finished_agents="stay"``): every
+array gains a learner axis after the world axis, in agent order - observations
+(B, k, d), actions (B, k), rewards, terminated, truncated and every info (B, k)
+- with the lone env's "stay" semantics: a learner that finished is frozen (its
+last observation, reward 0, its done flags held, its actions ignored) and
+``infos["active"]`` (B, k) says who acted at this step. A world resets when its
+episode is over, i.e. when every learner's ``terminated | truncated`` is set.
+In "stay" mode (any k) ``state()`` gives every world's (B, n, 4 + n_groups)
+state and ``infos["final_state"]`` an ended world's last one.
 
 >>> import segswarm
 >>> from segswarm.vector import SegregationVectorEnv
@@ -33,6 +44,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import gymnasium
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -41,7 +53,7 @@ from segswarm._validate import check_int, check_seed, shown
 from segswarm.actions import parse_action
 from segswarm.config import SegregationConfig
 from segswarm.env import SegregationEnv
-from segswarm.episode import STAGES, scripted_step
+from segswarm.episode import STAGES, Episode, Transition, scripted_step
 from segswarm.policies import make_policy
 from segswarm.policies.base import SwarmView
 from segswarm.sim.neighbors import stack_neighbors
@@ -77,12 +89,71 @@ class _SplitRNG:
         return draw
 
 
+class _TeamArrays:
+    """Each team world's learners as arrays, frozen ones held ("stay" mode).
+
+    What a lone env in "stay" mode reports per agent, as (k,) rows: the last
+    observation and done flags of every learner, its own info keys, and who
+    acted at the last step.
+    """
+
+    def __init__(self, worlds: int, k: int, obs_size: int) -> None:
+        self.obs = np.zeros((worlds, k, obs_size), np.float32)
+        self.term = np.zeros((worlds, k), dtype=bool)
+        self.trunc = np.zeros((worlds, k), dtype=bool)
+        # A learner's own info keys, held while it is frozen (the other keys are
+        # swarm-wide: this step's for everyone).
+        self.own: dict[str, np.ndarray] = {
+            "outcome": np.zeros((worlds, k), np.int64),
+            "distance_to_goal": np.zeros((worlds, k)),
+            "group_distance_to_goal": np.zeros((worlds, k)),
+            "robot_index": np.zeros((worlds, k), np.int64),
+        }
+
+    def start(
+        self, b: int, obs: dict[str, np.ndarray], infos: dict[str, dict[str, Any]]
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """World b's first observation (k, d) and infos, from a lone env's reset."""
+        agents = list(obs)
+        self.obs[b] = np.stack([obs[a] for a in agents])
+        self.term[b] = self.trunc[b] = False
+        for key, arr in self.own.items():
+            arr[b] = [infos[a][key] for a in agents]
+        rows = {
+            key: np.array([infos[a][key] for a in agents]) for key in infos[agents[0]]
+        }
+        return self.obs[b].copy(), rows
+
+    def record(
+        self, b: int, t: Transition
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """World b's step: observations, rewards, done flags, infos, all (k, ...)."""
+        v, live = t.verdict, t.verdict.learners
+        self.obs[b, live] = t.observations
+        self.term[b, live] = v.terminated
+        self.trunc[b, live] = v.truncated
+        for key, arr in self.own.items():
+            arr[b, live] = [info[key] for info in t.infos]
+        k = self.obs.shape[1]
+        rew = np.zeros(k)
+        rew[live] = v.rewards
+        active = np.zeros(k, np.int64)
+        active[live] = 1
+        swarm = t.infos[0]  # the swarm-wide keys are this step's for everyone
+        info = {key: arr[b].copy() for key, arr in self.own.items()}
+        for key in ("swarm_segregated", "collisions_so_far"):
+            info[key] = np.full(k, swarm[key], dtype=np.int64)
+        info["active"] = active
+        return self.obs[b].copy(), rew, self.term[b].copy(), self.trunc[b].copy(), info
+
+
 class SegregationVectorEnv(VectorEnv):
-    """B single-learner segregation worlds with batched scripted-policy steps.
+    """B segregation worlds with batched scripted-policy steps.
 
     Args:
         num_envs: Number of worlds B.
-        config: A :class:`SegregationConfig` (``n_learners`` must be 1).
+        config: A :class:`SegregationConfig` (``n_learners`` >= 1; above 1 it
+            needs ``finished_agents="stay"``: a fixed agent count per world).
         **overrides: Config fields.
     """
 
@@ -97,23 +168,41 @@ class SegregationVectorEnv(VectorEnv):
         num_envs = check_int("num_envs", num_envs, 1)
         self.envs = [SegregationEnv(config, **overrides) for _ in range(num_envs)]
         self.config = cfg = self.envs[0].config
-        if cfg.num_learners != 1:
-            raise ValueError("n_learners must be 1 in the vector env (one per world)")
-        if cfg.teammates:
+        k = cfg.num_learners
+        if k < 1 or (k > 1 and cfg.finished_agents != "stay"):
             raise ValueError(
-                "teammates (a scripted policy drawn per episode) is not batched: "
-                "use gymnasium.vector.SyncVectorEnv over single envs"
+                "the vector env needs n_learners >= 1, and finished_agents='stay' "
+                f"for n_learners > 1 (a fixed agent count): got n_learners={k}, "
+                f"finished_agents={cfg.finished_agents!r}"
             )
         self.num_envs = num_envs
+        self.num_learners = k
         self.single_observation_space = self.envs[0].observation_space(AGENT)
         self.single_action_space = self.envs[0].action_space(AGENT)
+        if k > 1:
+            box = self.single_observation_space
+            assert isinstance(box, gymnasium.spaces.Box)
+            self.single_observation_space = gymnasium.spaces.Box(
+                np.tile(box.low, (k, 1)), np.tile(box.high, (k, 1)), dtype=box.dtype
+            )
+            self.single_action_space = gymnasium.spaces.MultiDiscrete(
+                np.full(k, cfg.n_actions)
+            )
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._policy = make_policy(cfg.scripted_policy, cfg.policy_config())
         self._n = cfg.n_robots
         self._policy.reset(self._n * num_envs)
         # A lone env in "stay" mode marks its acting learner's infos active.
-        self._extra_info = {"active": 1} if cfg.finished_agents == "stay" else {}
+        self._stay = cfg.finished_agents == "stay"
+        self._extra_info = {"active": 1} if self._stay else {}
+        # A lone env calls its scripted policy only while it drives a robot:
+        # when every robot may be a learner, each world steps its own.
+        # With ``teammates`` each world draws its scripted policy per episode:
+        # each world steps its own then too.
+        self._batched_policy = k < self._n and not cfg.teammates
+        if k > 1:
+            self._team = _TeamArrays(num_envs, k, cfg.obs_size)
         # Wall time of the batched stages; the per-world ones are in envs[b].
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)
 
@@ -140,8 +229,13 @@ class SegregationVectorEnv(VectorEnv):
         infos: dict[str, Any] = {}
         for b, (env, start) in enumerate(zip(self.envs, starts, strict=True)):
             o, info = env._begin(start)
-            obs.append(o[AGENT])
-            infos = self._add_info(infos, info[AGENT], b)
+            if self.num_learners > 1:
+                o_b, info_b = self._team.start(b, o, info)
+                obs.append(o_b)
+                infos = self._add_info(infos, info_b, b)
+            else:
+                obs.append(o[AGENT])
+                infos = self._add_info(infos, info[AGENT], b)
         self._policy.reset(self._n * self.num_envs)
         return np.stack(obs), infos
 
@@ -172,10 +266,13 @@ class SegregationVectorEnv(VectorEnv):
         episodes = [env.episode for env in self.envs]
         if not all(ep.started for ep in episodes):
             raise RuntimeError("call reset() before step()")
-        parsed = self._actions(actions)
+        acts = self._action_array(actions)
+        if self.num_learners > 1:
+            return self._step_teams(acts, episodes)
+        parsed = self._actions(acts)
         # Every world's learner acts (a world whose episode ended was reset).
         learner = np.zeros(1, dtype=np.intp)
-        vel = scripted_step(self._policy, self._batched_view(), self.stage_seconds)
+        vel = self._scripted(episodes)
         n = self._n
         obs = np.empty((self.num_envs, self.config.obs_size), np.float32)
         rew = np.zeros(self.num_envs)
@@ -188,9 +285,10 @@ class SegregationVectorEnv(VectorEnv):
             obs[b], rew[b] = t.observations[0], v.rewards[0]
             term[b], trunc[b] = v.terminated[0], v.truncated[0]
             if term[b] or trunc[b]:
-                infos = self._add_info(
-                    infos, {"final_obs": t.observations[0], "final_info": info}, b
-                )
+                final = {"final_obs": t.observations[0], "final_info": info}
+                if self._stay:
+                    final["final_state"] = ep.state()
+                infos = self._add_info(infos, final, b)
                 o2, info2 = env.reset()
                 obs[b] = o2[AGENT]
                 self._policy.reset_rows(np.arange(b * n, (b + 1) * n))
@@ -199,10 +297,14 @@ class SegregationVectorEnv(VectorEnv):
                 infos = self._add_info(infos, info, b)
         return obs, rew, term, trunc, infos
 
-    def _actions(self, actions: Any) -> np.ndarray:
-        """(B,) the worlds' actions, checked as the action space's (B,) ints."""
-        b_, n_act = self.num_envs, self.config.n_actions
-        valid = f"an array of shape ({b_},) of ints in [0, {n_act})"
+    def _action_array(self, actions: Any) -> np.ndarray:
+        """The worlds' actions as an array of the action space's shape, checked.
+
+        (B,) ints with one learner per world, (B, k) with teams of k.
+        """
+        b_, k, n_act = self.num_envs, self.num_learners, self.config.n_actions
+        shape = (b_,) if k == 1 else (b_, k)
+        valid = f"an array of shape {shape} of ints in [0, {n_act})"
         if isinstance(actions, (str, bytes, dict, set)):
             raise TypeError(
                 f"actions must be {valid}: got {type(actions).__name__} "
@@ -212,18 +314,84 @@ class SegregationVectorEnv(VectorEnv):
             acts = np.asarray(actions)
         except (TypeError, ValueError):  # ragged nested lists and the like
             raise TypeError(f"actions must be {valid}: got {shown(actions)}") from None
-        if acts.shape != (b_,):
-            raise ValueError(
-                f"actions must have one entry per world: {valid}, got shape "
-                f"{acts.shape}"
+        if acts.shape != shape:
+            what = (
+                "one entry per world"
+                if k == 1
+                else f"shape (worlds, learners) = {shape}"
             )
+            raise ValueError(
+                f"actions must have {what}: {valid}, got shape {acts.shape}"
+            )
+        return acts
+
+    def _actions(self, acts: np.ndarray) -> np.ndarray:
+        """(B,) the worlds' single learners' actions, each checked."""
+        n_act = self.config.n_actions
         return np.array(
             [
                 parse_action(AGENT, acts[b], n_act, label=f"actions[{b}]")
-                for b in range(b_)
+                for b in range(self.num_envs)
             ],
             dtype=np.intp,
         )
+
+    def _step_teams(
+        self, acts: np.ndarray, episodes: list[Episode]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """:meth:`step` for teams: (B, k) arrays, finished learners frozen."""
+        k, n, n_act = self.num_learners, self._n, self.config.n_actions
+        if acts.shape != (self.num_envs, k):
+            raise ValueError(
+                f"actions must have shape (worlds, learners) = ({self.num_envs}, "
+                f"{k}): got shape {acts.shape}"
+            )
+        agents = self.envs[0].possible_agents
+        # Only the live learners' actions are read (a frozen one's is ignored).
+        live = [np.flatnonzero(ep.active) for ep in episodes]
+        parsed = [
+            np.array(
+                [
+                    parse_action(
+                        agents[i], acts[b, i], n_act, label=f"actions[{b}, {i}]"
+                    )
+                    for i in live[b]
+                ],
+                dtype=np.intp,
+            )
+            for b in range(self.num_envs)
+        ]
+        vel = self._scripted(episodes)
+        obs = np.empty((self.num_envs, k, self.config.obs_size), np.float32)
+        rew = np.zeros((self.num_envs, k))
+        term = np.zeros((self.num_envs, k), dtype=bool)
+        trunc = np.zeros((self.num_envs, k), dtype=bool)
+        infos: dict[str, Any] = {}
+        for b, (env, ep) in enumerate(zip(self.envs, episodes, strict=True)):
+            t = ep.step(vel[b * n : (b + 1) * n], live[b], parsed[b])
+            obs[b], rew[b], term[b], trunc[b], info = self._team.record(b, t)
+            if ep.over:
+                final = {
+                    "final_obs": obs[b].copy(),
+                    "final_info": info,
+                    "final_state": ep.state(),
+                }
+                infos = self._add_info(infos, final, b)
+                o2, info2 = env.reset()
+                obs[b], info = self._team.start(b, o2, info2)
+                self._policy.reset_rows(np.arange(b * n, (b + 1) * n))
+            infos = self._add_info(infos, info, b)
+        return obs, rew, term, trunc, infos
+
+    def _scripted(self, episodes: list[Episode]) -> np.ndarray:
+        """(B·n, 2) every world's scripted velocities, world after world."""
+        if self._batched_policy:
+            return scripted_step(self._policy, self._batched_view(), self.stage_seconds)
+        return np.concatenate([ep.scripted_velocities() for ep in episodes])
+
+    def state(self) -> np.ndarray:
+        """(B, n, 4 + n_groups) float32: every world's ``state()``."""
+        return np.stack([env.state() for env in self.envs])
 
     def _batched_view(self) -> SwarmView:
         """Every world's policy view as one, over all B·n robots."""

@@ -62,8 +62,10 @@ def test_make_vec_and_spaces():
 def test_bad_inputs():
     with pytest.raises(ValueError, match="num_envs"):
         SegregationVectorEnv(0)
-    with pytest.raises(ValueError, match="n_learners"):
+    with pytest.raises(ValueError, match="finished_agents='stay'"):
         SegregationVectorEnv(2, n_learners=2)
+    with pytest.raises(ValueError, match="n_learners >= 1"):
+        SegregationVectorEnv(2, n_learners=0)
     venv = SegregationVectorEnv(2, **KW)
     venv.reset(seed=1)
     with pytest.raises(ValueError, match="one entry per world"):
@@ -197,3 +199,71 @@ def test_bad_vector_actions_change_nothing(actions, exc, match):
     for e, s in zip(venv.envs, state, strict=True):
         np.testing.assert_array_equal(e.state(), s)
     venv.step(np.array([1, 2], dtype=np.uint8))
+
+
+TEAMS = [
+    dict(n_learners=2, learner_placement="one-per-group"),
+    dict(n_learners=3),
+    dict(n_learners="all", robots_per_group=2),  # no robot scripted at the start
+    dict(n_learners=1),  # "stay" with one learner: the single-learner layout
+]
+
+
+def _same_infos(batched, i, info, agents, rows):
+    for key in info[agents[0]]:
+        want = rows({a: info[a][key] for a in agents})
+        assert np.array_equal(batched[key][i], want), key
+
+
+@pytest.mark.parametrize("team", TEAMS, ids=lambda t: f"k={t['n_learners']}")
+def test_team_worlds_equal_lone_stay_envs(team):
+    b = 3
+    kw = {**KW, "finished_agents": "stay", **team}
+    venv = SegregationVectorEnv(b, **kw)
+    solo = [segswarm.parallel_env(**kw) for _ in range(b)]
+    k = venv.num_learners
+    agents = solo[0].possible_agents
+
+    def rows(d):  # a lone env's per-agent dict as the vector env's row
+        return np.stack([d[a] for a in agents]) if k > 1 else d[agents[0]]
+
+    obs, infos = venv.reset(seed=4)
+    solo_obs = [e.reset(seed=4 + i)[0] for i, e in enumerate(solo)]
+    assert np.array_equal(obs, np.stack([rows(o) for o in solo_obs]))
+    assert venv.observation_space.shape == obs.shape
+    assert infos["active"].shape == ((b, k) if k > 1 else (b,))
+    rng = np.random.default_rng(1)
+    resets = staggered = 0
+    for _ in range(120):
+        acts = rng.integers(0, 9, size=(b, k) if k > 1 else b)
+        obs, rew, term, trunc, infos = venv.step(acts)
+        for i, e in enumerate(solo):
+            mine = acts[i] if k > 1 else [acts[i]]
+            live = e.live_agents
+            staggered += 0 < len(live) < len(agents)
+            o, r, te, tr, info = e.step(
+                {a: int(mine[j]) for j, a in enumerate(agents) if a in live}
+            )
+            assert np.array_equal(rew[i], rows(r))
+            assert np.array_equal(term[i], rows(te))
+            assert np.array_equal(trunc[i], rows(tr))
+            if e.episode_over:
+                resets += 1
+                assert np.array_equal(infos["final_obs"][i], rows(o))
+                assert np.array_equal(infos["final_state"][i], e.state())
+                _same_infos(infos["final_info"], i, info, agents, rows)
+                o, info = e.reset()
+            _same_infos(infos, i, info, agents, rows)
+            assert np.array_equal(obs[i], rows(o))
+        assert np.array_equal(venv.state(), np.stack([e.state() for e in solo]))
+    assert resets >= 3
+    if k > 1:
+        assert staggered, "some learner must finish before its teammates"
+
+
+def test_team_actions_need_one_per_learner():
+    venv = SegregationVectorEnv(2, **KW, n_learners=2, finished_agents="stay")
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"\(worlds, learners\) = \(2, 2\)"):
+        venv.step([1, 2])
+    assert venv.action_space.shape == (2, 2)

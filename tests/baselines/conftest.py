@@ -76,11 +76,24 @@ def staggered_scene():
 
 @pytest.fixture(scope="module")
 def staggered():
-    """9 rollout rows of the staggered scene (episodes of 6 steps) and the rollout."""
-    pytest.importorskip("torch")
-    from baselines.marl_common import Team, TeamRollout, make_team_env
+    """9 rows of one team world on the staggered scene (episodes of 6 steps).
 
-    env = make_team_env(Team.parse("5x2/k2/one-per-group"), max_steps=6)
-    roll = TeamRollout(env, seed=0, options=staggered_scene())
-    data = roll.collect(9, lambda obs, state: np.array([3, 8]))
-    return data, roll
+    learner_0 takes action 3, learner_1 heads for its goal (action 8); the
+    second episode (rows 6-8) starts from a random scene.
+    """
+    torch = pytest.importorskip("torch")
+    from baselines.marl_common import Team, team_transitions
+    from baselines.torchrl_env import TeamTorchEnv
+
+    env = TeamTorchEnv(
+        1, **Team.parse("5x2/k2/one-per-group").env_fields(), max_steps=6
+    )
+    env.set_reset_options(staggered_scene())
+    env.set_seed(0)
+
+    def policy(td):
+        td["learner", "action"] = torch.tensor([[3, 8]])
+        return td
+
+    data = env.rollout(9, policy, break_when_any_done=False)
+    return team_transitions(data)

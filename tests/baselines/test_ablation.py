@@ -31,7 +31,7 @@ def test_variants_and_heuristics_are_tested_on_the_same_episodes(tmp_path, capsy
     out = tmp_path / "ablation.json"
     small = (
         "tiny:total_frames=200,init_random_frames=50,frames_per_batch=50,"
-        "updates_per_batch=1,batch_size=16"
+        "updates_per_frame=0.02,batch_size=16,worlds=10"
     )
     args = ["--setup", "5x1", "--episodes", "2", "--variants", small]
     assert main([*args, "--heuristics", "goal", "--out", str(out)]) == 0

@@ -12,9 +12,10 @@ from baselines.nets import DDQN_FORMAT, load_policy  # noqa: E402
 
 TINY = dict(
     total_frames=400,
+    worlds=5,
     init_random_frames=100,
     frames_per_batch=50,
-    updates_per_batch=4,
+    updates_per_frame=0.08,
     batch_size=32,
     eval_every=200,
     eval_episodes=2,
@@ -33,7 +34,9 @@ def trained(tmp_path_factory):
 def test_training_runs_and_logs_train_eval_time_metrics(trained):
     _, ckpt, out = trained
     assert ckpt["frames"] == 400
-    assert ckpt["updates"] > 0
+    # 0.08 gradient steps per frame from the last random batch on: 350 frames.
+    assert ckpt["updates"] == 28
+    assert set(ckpt["stage_seconds"]) >= {"env", "policy", "replay", "update"}
     assert 0 < ckpt["explored_states"] <= 400
     names = {
         line.split(",")[1] for line in (out / "metrics.csv").read_text().split()[1:]
@@ -59,6 +62,15 @@ def test_checkpoint_loads_with_weights_only_and_acts(trained):
     )
 
 
+def test_batches_are_whole_steps_of_every_world_and_the_ratio_is_exact():
+    cfg = {**TINY, "worlds": 6, "updates_per_frame": 0.07, "eval_episodes": 0}
+    ckpt = train(DDQNConfig(setup="5x1", seed=1, **cfg))
+    # 50 frames per batch -> 54 (9 steps of 6 worlds); 400 frames -> 8 batches;
+    # random frames 100 -> 108; learning from the second batch on: 378 frames.
+    assert ckpt["frames"] == 432
+    assert ckpt["updates"] == int(0.07 * 378)
+
+
 def test_same_seed_same_weights():
     a = train(DDQNConfig(setup="5x1", seed=5, **{**TINY, "eval_episodes": 0}))
     b = train(DDQNConfig(setup="5x1", seed=5, **{**TINY, "eval_episodes": 0}))
@@ -68,7 +80,14 @@ def test_same_seed_same_weights():
 
 @pytest.mark.parametrize(
     "bad",
-    [{"sensing": "remote"}, {"setup": "5by2"}, {"eps_end": 2.0}, {"batch_size": 0}],
+    [
+        {"sensing": "remote"},
+        {"setup": "5by2"},
+        {"eps_end": 2.0},
+        {"batch_size": 0},
+        {"worlds": 0},
+        {"updates_per_frame": -0.5},
+    ],
 )
 def test_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):
@@ -116,3 +135,21 @@ def test_training_in_a_task_world_uses_its_action_set():
     cfg = DDQNConfig(setup="5x1", task="no-goal", **{**TINY, "eval_episodes": 1})
     ckpt = train(cfg)
     assert ckpt["n_actions"] == 8 and ckpt["config"]["task"] == "no-goal"
+
+
+@pytest.mark.slow
+def test_compiled_gradient_step_computes_the_eager_one():
+    # Random actions only, then 12 gradient steps on the same minibatches.
+    cfg = {**TINY, "total_frames": 300, "init_random_frames": 300, "eval_episodes": 0}
+    cfg["updates_per_frame"] = 0.24
+    eager = train(DDQNConfig(setup="5x1", seed=2, **cfg))
+    compiled = train(DDQNConfig(setup="5x1", seed=2, compile=True, **cfg))
+    assert eager["updates"] == compiled["updates"] == 12
+    for k, v in eager["state_dict"].items():
+        torch.testing.assert_close(compiled["state_dict"][k], v, rtol=1e-4, atol=1e-5)
+    init = train(DDQNConfig(setup="5x1", seed=2, **{**cfg, "updates_per_frame": 0}))
+    assert init["updates"] == 0
+    assert any(
+        not torch.equal(v, init["state_dict"][k])
+        for k, v in eager["state_dict"].items()
+    ), "the steps must move the weights"

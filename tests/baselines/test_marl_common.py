@@ -15,6 +15,7 @@ pytest.importorskip("torchrl")
 
 from baselines.marl_common import (  # noqa: E402 - after the importorskip
     Team,
+    finished_episodes,
     masked_gae,
     q_targets,
 )
@@ -39,19 +40,22 @@ def test_team_names_round_trip_and_validate():
 
 
 def test_rollout_masks_a_learner_after_it_finishes(staggered):
-    data, roll = staggered
+    data = staggered
     active, nxt = data["active"], data["next"]
-    # Episode 1: rows 0-5 (max_steps=6); episode 2 starts at row 6, same scene.
-    assert active[:, 0].tolist() == [True] + [False] * 5 + [True, False, False]
-    assert active[:6, 1].all() and active[6:, 1].all()
+    # Episode 1: rows 0-5 (max_steps=6); episode 2 starts at row 6.
+    assert active[:7, 0].tolist() == [True] + [False] * 5 + [True]
+    assert active[:7, 1].all()
     assert nxt["terminated"][0, 0] and nxt["reward"][0, 0] == -1.0
     assert torch.all(nxt["reward"][1:6, 0] == 0)
     assert not nxt["active"][0, 0]
     # learner_1 is truncated at max_steps: not terminated, so it will bootstrap.
     assert nxt["truncated"][5, 1] and not nxt["terminated"][5, 1]
-    assert nxt["done"].tolist() == [False] * 5 + [True] + [False] * 3
+    assert nxt["done"][:6].tolist() == [False] * 5 + [True]
     assert not nxt["active"][5].any(), "nobody acts past the episode's end"
-    assert roll.episodes[0]["outcomes"] == [Outcome.LOST, Outcome.TIMEOUT]
+    outcomes, returns = finished_episodes(data)
+    assert outcomes[0] == [Outcome.LOST, Outcome.TIMEOUT]
+    assert returns[0][0] == pytest.approx(-1.0)
+    assert returns[0][1] == pytest.approx(float(nxt["reward"][:6, 1].sum()))
 
 
 def test_q_targets_stop_at_each_learners_end():

@@ -25,6 +25,7 @@ def test_ppo_methods_train_save_and_act(algo, tmp_path):
     cfg = MARLPPOConfig(
         algo=algo,
         total_frames=400,
+        worlds=8,
         frames_per_batch=200,
         epochs=2,
         minibatch_size=64,

@@ -29,7 +29,7 @@ def test_config_validates_names_the_field():
 
 @pytest.mark.parametrize("algo", ["iql", "vdn", "qmix", "qmix+active"])
 def test_td_loss_ignores_everything_a_finished_learner_reports(staggered, algo):
-    data, _ = staggered
+    data = staggered
     torch.manual_seed(0)
     qnet = build_qnet(16, 9, [16], "symlog")
     tq = build_qnet(16, 9, [16], "symlog")
@@ -64,8 +64,9 @@ def tiny(algo, out=""):
         algo=algo,
         total_frames=300,
         init_random_frames=100,
+        worlds=5,
         frames_per_batch=50,
-        updates_per_batch=3,
+        updates_per_frame=0.06,
         batch_size=16,
         eval_episodes=1,
         progress=False,
@@ -78,7 +79,8 @@ def tiny(algo, out=""):
 @pytest.mark.parametrize("algo", ["iql", "vdn", "qmix"])
 def test_value_methods_train_save_and_act(algo, tmp_path):
     ckpt = train(tiny(algo, str(tmp_path)))
-    assert ckpt["frames"] == 300 and ckpt["updates"] > 0
+    # 0.06 gradient steps per frame from the last random batch on: 250 frames.
+    assert ckpt["frames"] == 300 and ckpt["updates"] == 15
     assert "eval/success_rate" in ckpt["final_eval"]
     assert bool(ckpt["mixer_state_dict"]) == (algo == "qmix")  # VDN: no weights
     policy = load_team_policy(tmp_path / "checkpoint.pt")

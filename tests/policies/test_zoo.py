@@ -79,15 +79,38 @@ def test_the_scene_does_not_depend_on_the_teammates():
     assert np.array_equal(a.positions, b.positions)
 
 
-def test_teammates_are_validated_and_not_batched():
+def test_teammates_are_validated():
     with pytest.raises(ValueError, match="teammates"):
         segswarm.parallel_env(teammates=("fl-orca", "nobody"))
     with pytest.raises(ValueError, match="repeat"):
         segswarm.parallel_env(teammates=("fl-orca", "fl-orca"))
     with pytest.raises(ValueError, match="defaults"):
         segswarm.parallel_env(teammates=zoo.TRAIN, policy_params={"orca_tau": 2.0})
-    with pytest.raises(ValueError, match="not batched"):
-        SegregationVectorEnv(2, teammates=zoo.TRAIN)
+
+
+def test_vector_worlds_with_teammates_equal_lone_envs():
+    # Each world draws its own teammate per episode (its scripted policy steps
+    # alone), so world b is the lone env seeded 5 + b, resets included.
+    kw = {"teammates": zoo.TRAIN, "robots_per_group": 4, "max_steps": 30}
+    venv = SegregationVectorEnv(2, **kw)
+    solo = [segswarm.parallel_env(**kw) for _ in range(2)]
+    obs, _ = venv.reset(seed=5)
+    for b, e in enumerate(solo):
+        o, _ = e.reset(seed=5 + b)
+        assert np.array_equal(obs[b], o["learner_0"])
+    drawn = set()
+    for t in range(75):  # two resets and more
+        acts = np.array([t % 9, (t * 5) % 9])
+        obs, rew, term, trunc, _ = venv.step(acts)
+        for b, e in enumerate(solo):
+            o, r, te, tr, _ = e.step({"learner_0": int(acts[b])})
+            assert rew[b] == r["learner_0"] and term[b] == te["learner_0"]
+            assert trunc[b] == tr["learner_0"]
+            drawn.add(e.teammate)
+            if not e.agents:
+                o, _ = e.reset()
+            assert np.array_equal(obs[b], o["learner_0"])
+    assert len(drawn) > 1, "the episodes must draw different teammates"
 
 
 def potential_view(positions, groups, goals):
