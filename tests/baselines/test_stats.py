@@ -39,3 +39,168 @@ def test_fisher_p_is_symmetric_and_small_for_big_gaps():
     # 8/10 vs 2/10: the two-sided hypergeometric tail, by hand.
     assert fisher_p(8, 10, 2, 10) == pytest.approx(0.02301, abs=1e-4)
     assert ALPHA == 0.01
+
+
+# -- repetition level -------------------------------------------------------------
+
+import itertools  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy import stats as sps  # noqa: E402
+
+from baselines.stats import (  # noqa: E402
+    holm,
+    iqm,
+    min_signed_rank_p,
+    performance_profile,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+    sign_test_p,
+    signed_rank_p,
+    stratified_bootstrap_ci,
+)
+
+
+def test_iqm_is_the_mean_of_the_middle_half():
+    # 8 values: two cut at each end, the middle four 2, 2, 3, 3.
+    assert iqm([5, 1, 9, 3, 2, 100, 2, 3]) == pytest.approx((2 + 3 + 3 + 5) / 4)
+    # 12 values over (4 repetitions, 3 tasks): flattened, 3 cut at each end.
+    grid = np.arange(12.0).reshape(4, 3)[::-1]
+    assert iqm(grid) == pytest.approx(np.mean(np.arange(3, 9)))
+    assert iqm([0.4]) == pytest.approx(0.4)
+    with pytest.raises(ValueError, match="NaN"):
+        iqm([0.1, math.nan])
+
+
+def _exact_bootstrap_means(x):
+    n = len(x)
+    resamples = itertools.product(range(n), repeat=n)
+    return np.array([np.mean([x[i] for i in c]) for c in resamples])
+
+
+def test_bootstrap_interval_matches_the_enumerated_bootstrap_distribution():
+    x = [0.1, 0.4, 0.5, 0.9]
+    exact = _exact_bootstrap_means(x)  # all 4^4 equally likely resamples
+    lo, hi = stratified_bootstrap_ci(x, lambda s: float(s.mean()), reps=40_000)
+    assert lo == pytest.approx(np.percentile(exact, 2.5), abs=0.02)
+    assert hi == pytest.approx(np.percentile(exact, 97.5), abs=0.02)
+    # Reproducible, and a constant sample has a point interval.
+    assert stratified_bootstrap_ci(x, reps=300, seed=3) == stratified_bootstrap_ci(
+        x, reps=300, seed=3
+    )
+    assert stratified_bootstrap_ci([0.7] * 5) == pytest.approx((0.7, 0.7))
+
+
+def test_bootstrap_resamples_within_each_task():
+    # Task 0 holds only 0s and 1s... of its own: a resample that mixed columns
+    # would give task-0 columns values from task 1. With the statistic "max of
+    # column 0 minus min of column 1", stratification keeps it <= 1 - 10 < 0.
+    scores = np.array([[0.0, 10.0], [1.0, 11.0], [0.5, 12.0]])
+    seen = []
+
+    def stat(s):
+        seen.append(s.copy())
+        return float(s[:, 0].max() - s[:, 1].min())
+
+    stratified_bootstrap_ci(scores, stat, reps=200)
+    for s in seen:
+        assert set(s[:, 0]) <= {0.0, 1.0, 0.5}
+        assert set(s[:, 1]) <= {10.0, 11.0, 12.0}
+
+
+def test_probability_of_improvement_hand_cases():
+    assert probability_of_improvement([1, 1], [0, 0]) == 1.0
+    assert probability_of_improvement([0, 0], [1, 1]) == 0.0
+    assert probability_of_improvement([0.5], [0.5]) == 0.5
+    # x = (0.9, 0.3), y = (0.5, 0.3, 0.1): pairs won 2+... by hand:
+    # 0.9 beats all three (3); 0.3 loses to 0.5, ties 0.3, beats 0.1 (1.5).
+    assert probability_of_improvement([0.9, 0.3], [0.5, 0.3, 0.1]) == pytest.approx(
+        4.5 / 6
+    )
+    # Two tasks: the mean of the per-task values (1 and 0.25).
+    x = [[0.9, 0.1], [0.8, 0.2]]
+    y = [[0.1, 0.3], [0.2, 0.15]]
+    assert probability_of_improvement(x, y) == pytest.approx((1.0 + 0.25) / 2)
+    # It is the Mann-Whitney U over N K.
+    rng = np.random.default_rng(1)
+    a, b = rng.random(7), rng.random(5)
+    u = sps.mannwhitneyu(a, b).statistic
+    assert probability_of_improvement(a, b) == pytest.approx(u / 35)
+    lo, hi = probability_of_improvement_ci(a, b, reps=500)
+    assert 0 <= lo <= probability_of_improvement(a, b) <= hi <= 1
+
+
+def test_performance_profile_counts_scores_strictly_above():
+    prof = performance_profile([[0.0, 0.5], [1.0, 0.25]], [-1, 0, 0.25, 0.5, 1])
+    assert prof.tolist() == [1.0, 0.75, 0.5, 0.25, 0.0]
+
+
+def _brute_force_signed_rank(d, alternative):
+    d = np.asarray([v for v in d if v != 0], dtype=float)
+    ranks = sps.rankdata(np.abs(d))
+    t_obs = ranks[d > 0].sum()
+    ts = [
+        sum(r for r, s in zip(ranks, signs, strict=True) if s)
+        for signs in itertools.product((0, 1), repeat=len(d))
+    ]
+    ts = np.array(ts)
+    ge = np.mean(ts >= t_obs - 1e-9)
+    le = np.mean(ts <= t_obs + 1e-9)
+    return {"greater": ge, "less": le, "two-sided": min(1.0, 2 * min(ge, le))}[
+        alternative
+    ]
+
+
+@pytest.mark.parametrize("alternative", ["greater", "less", "two-sided"])
+@pytest.mark.parametrize(
+    "d",
+    [
+        [0.1, 0.2, 0.3],
+        [0.05, -0.1, 0.2, 0.3, 0.15, -0.02, 0.4, 0.25, 0.35, 0.12],
+        [0.1, 0.1, -0.1, 0.2, 0.0, 0.3, -0.2, 0.2],  # ties and a zero
+        [-0.5, -0.4, 0.1],
+    ],
+)
+def test_signed_rank_p_equals_the_enumerated_sign_flip_distribution(d, alternative):
+    assert signed_rank_p(d, alternative) == pytest.approx(
+        _brute_force_signed_rank(d, alternative), abs=1e-12
+    )
+
+
+def test_signed_rank_p_agrees_with_scipy_exact_without_ties():
+    d = [0.05, -0.1, 0.2, 0.3, 0.15, -0.02, 0.4, 0.25, 0.35, 0.12]
+    for alt in ("greater", "less", "two-sided"):
+        ref = sps.wilcoxon(d, alternative=alt, method="exact").pvalue
+        assert signed_rank_p(d, alt) == pytest.approx(ref, abs=1e-12)
+
+
+def test_signed_rank_floors_with_few_repetitions():
+    # Every one of 3 repetitions better: still p = 1/8 one-sided, 1/4 two-sided.
+    assert signed_rank_p([0.3, 0.2, 0.4]) == pytest.approx(0.125)
+    assert signed_rank_p([0.3, 0.2, 0.4], "two-sided") == pytest.approx(0.25)
+    assert min_signed_rank_p(3) == 0.125
+    assert min_signed_rank_p(3, "two-sided") == 0.25
+    assert min_signed_rank_p(10) == pytest.approx(1 / 1024)
+    assert signed_rank_p([0.1] * 10) == pytest.approx(1 / 1024)
+    assert signed_rank_p([0.0, 0.0]) == 1.0
+    with pytest.raises(ValueError, match="alternative"):
+        signed_rank_p([0.1], "bigger")
+
+
+def test_sign_test_is_a_binomial_tail():
+    # 8 of 10 positive: P(K >= 8 | n=10, 1/2) = (45 + 10 + 1) / 1024.
+    d = [1, 1, 1, 1, 1, 1, 1, 1, -1, -1, 0]
+    assert sign_test_p(d) == pytest.approx(56 / 1024)
+
+
+def test_holm_textbook_example():
+    # Holm (1979)-style worked example: m = 4, sorted 0.005, 0.01, 0.03, 0.04
+    # -> 4 x 0.005, 3 x 0.01, max(0.03, 2 x 0.03), max(0.06, 1 x 0.04).
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    # Capped at 1, monotone in the sorted order, NaN left out of m.
+    assert holm([0.5, 0.6]) == pytest.approx([1.0, 1.0])
+    out = holm([0.02, math.nan, 0.01])
+    assert out[0] == pytest.approx(0.02) and out[2] == pytest.approx(0.02)
+    assert math.isnan(out[1])
+    # m = 1: unchanged.
+    assert holm([0.003]) == pytest.approx([0.003])
