@@ -2,8 +2,10 @@
 
 Each preset belongs to one study - the paper's single-learner grid
 (:mod:`baselines.paper_study`: ``tiny``, ``quick``, ``paper-small``, ``paper``) or
-the multi-agent study (:mod:`baselines.marl_study`: ``marl-tiny``, ``marl``) -
-and runs on the one experiment engine (:mod:`baselines.grid`): train, test,
+the multi-agent study (:mod:`baselines.marl_study`: ``marl-tiny``, ``marl``) or
+the task-suite study (:mod:`baselines.suite_study`: ``suite-tiny``, ``suite``,
+``suite-adhoc``, ``suite-full``) - and runs on the one experiment engine
+(:mod:`baselines.grid`): train, test,
 write ``OUT/segswarm.sqlite``, then print the study's tables and write them
 with the figures into ``OUT``::
 
@@ -38,6 +40,8 @@ from baselines import (
     marl_study,
     paper_study,
     results,
+    suite_report,
+    suite_study,
 )
 
 
@@ -60,6 +64,10 @@ def entries() -> dict[str, Entry]:
         (name, Entry(marl_study.STUDY, preset, marl_report.report))
         for name, preset in marl_study.MARL_PRESETS.items()
     )
+    out.update(
+        (name, Entry(suite_study.STUDY, preset, suite_report.report))
+        for name, preset in suite_study.SUITE_PRESETS.items()
+    )
     return out
 
 
@@ -78,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
         + ", ".join(sorted(paper_study.PRESETS))
         + "; multi-agent studies: "
         + ", ".join(sorted(marl_study.MARL_PRESETS))
+        + "; task suite: "
+        + ", ".join(sorted(suite_study.SUITE_PRESETS))
         + " (default: quick)",
     )
     parser.add_argument("--out", default=None, help="output folder (results/PRESET)")

@@ -119,6 +119,23 @@ def mean(scores: Scores) -> float:
     return float(_matrix(scores).mean())
 
 
+def _iqm_rows(a: np.ndarray) -> np.ndarray:
+    """:func:`iqm` of each row of ``a`` (the same cut as ``trim_mean``)."""
+    cut = int(0.25 * a.shape[1])
+    return np.sort(a, axis=1)[:, cut : a.shape[1] - cut].mean(axis=1)
+
+
+def _mean_rows(a: np.ndarray) -> np.ndarray:
+    return a.mean(axis=1)
+
+
+# Statistics computed for every resample at once (the same values, faster).
+_BATCHED: dict[Callable[..., float], Callable[[np.ndarray], np.ndarray]] = {
+    iqm: _iqm_rows,
+    mean: _mean_rows,
+}
+
+
 def stratified_bootstrap_ci(
     scores: Scores,
     statistic: Callable[[np.ndarray], float] = iqm,
@@ -156,7 +173,11 @@ def stratified_bootstrap_ci(
     resampled = np.take_along_axis(
         np.broadcast_to(arr, (reps, n, m)), idx, axis=1
     )  # resampled[b, i, t] = arr[idx[b, i, t], t]
-    values = np.array([statistic(s) for s in resampled])
+    batched = _BATCHED.get(statistic)
+    if batched is not None:
+        values = batched(resampled.reshape(reps, n * m))
+    else:
+        values = np.array([statistic(s) for s in resampled])
     tail = 100 * (1 - level) / 2
     lo, hi = np.percentile(values, [tail, 100 - tail])
     return float(lo), float(hi)

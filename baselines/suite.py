@@ -19,6 +19,7 @@ Commands::
     python -m baselines.suite floors --task all --episodes 30 --out results/suite
     python -m baselines.suite table --results results/suite/floors.json
     python -m baselines.suite store --results results/suite/floors.json
+    python -m baselines.suite report --db results/suite/segswarm.sqlite --out DIR
 
 ``floors`` writes ``DIR/floors.json`` after every cell and skips cells already
 there (so it resumes); ``store`` writes the floors and ceilings into the
@@ -322,6 +323,14 @@ def normalise(task: str, setup: str, success: float) -> float:
     return normalised_score(success, s.floor, s.ceiling)
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    """Write the suite study's results pages (:mod:`baselines.suite_report`)."""
+    from baselines.suite_report import report
+
+    print(report(args.db, args.out, args.preset))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m baselines.suite`` argument parser."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
@@ -345,6 +354,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--to", default=None, help="target (default: the package's)")
     s.add_argument("--note", default="", help="provenance note stored with them")
     s.set_defaults(func=cmd_store)
+    r = sub.add_parser("report", help="results pages of a suite study's database")
+    r.add_argument("--db", required=True, help="SQLite results database")
+    r.add_argument("--out", required=True, help="folder for the pages")
+    r.add_argument("--preset", default=None, help="only this preset's rows")
+    r.set_defaults(func=cmd_report)
     return parser
 
 

@@ -204,3 +204,11 @@ def test_holm_textbook_example():
     assert math.isnan(out[1])
     # m = 1: unchanged.
     assert holm([0.003]) == pytest.approx([0.003])
+
+
+def test_batched_iqm_bootstrap_equals_the_one_by_one_computation():
+    rng = np.random.default_rng(5)
+    scores = rng.random((7, 3))
+    fast = stratified_bootstrap_ci(scores, iqm, reps=300, seed=2)
+    slow = stratified_bootstrap_ci(scores, lambda s: iqm(s), reps=300, seed=2)
+    assert fast == pytest.approx(slow, abs=1e-12)

@@ -1,0 +1,454 @@
+"""The task-suite study: a learner beside the floor family and the ceiling, per task.
+
+For every (task, setup) cell of a preset and every repetition r:
+
+* one Double DQN learner is trained on the task's training split at that setup
+  (:mod:`baselines.ddqn`; the task's world, local sensing, its own seed);
+* it is tested for K episodes on the task's scoring split (``test``; the
+  ad-hoc task also on ``train``, so its score among the held-out teammates
+  sits beside its score among the training ones);
+* every heuristic of the floor family applicable to the task
+  (:data:`baselines.heuristics.HEURISTICS`: random, goal, follow,
+  follow-goal, keeper) and the ceiling (:mod:`baselines.ceiling`: the
+  scripted policy in the learner's seat) are tested on the *same* K seeded
+  episodes of repetition r.
+
+The first episode seed of a test depends on the preset's seed, the repetition,
+the cell and the split only (:func:`baselines.grid.eval_seed`), so repetition
+r's learner and every comparison policy face the same scenes: the
+repetition-level paired tests of :mod:`baselines.suite_report` compare a
+learner's repetition with the heuristics' on its own episodes.
+
+Every run - one (task, setup, split, repetition, policy) - is one row of the
+``suite_runs`` table; the learners are kept under ``OUT/checkpoints`` (their
+path is in the row) so that anyone can re-evaluate them. Run a preset::
+
+    python -m baselines.experiment --preset suite --out results/suite --workers 2
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from baselines.ceiling import evaluate_ceiling
+from baselines.checkpoints import learner_checkpoint
+from baselines.common import (
+    OUTCOME_COLUMNS,
+    Setup,
+    derive_seed,
+    negative_columns,
+    outcome_row_problems,
+    parse_outcomes,
+    training_config,
+)
+from baselines.evaluate import evaluate, summarise
+from baselines.grid import Result, Study, Task
+from baselines.heuristics import HEURISTICS, applicable, make_heuristic
+from baselines.results import Table, env_version
+from segswarm.tasks import get_task
+
+LEARNER = "ddqn"
+CEILINGS = ("ceiling", "ceiling_discrete")
+NO_TRAINING = "-"
+
+
+@dataclass(frozen=True)
+class SuitePreset:
+    """A suite study: cells, repetitions, episodes, the learner's budget.
+
+    Attributes:
+        name: Preset name (part of every row's key).
+        cells: (task, setup) pairs; a learner is trained and tested on each.
+        repetitions: Independent trainings per cell (>= 10 for claims).
+        episodes: Test episodes per (cell, split, repetition, policy).
+        frames: Training frames per task (absent: the task's
+            ``train_frames``); ``ddqn["total_frames"]`` overrides both.
+        heuristics: The floor family (those applicable to a task's action set
+            and observation are run).
+        ceilings: ``ceiling`` (commanded) and/or ``ceiling_discrete``.
+        ddqn: Overrides of :class:`baselines.ddqn.DDQNConfig` fields.
+        seed: Base seed of the whole grid.
+    """
+
+    name: str
+    cells: tuple[tuple[str, str], ...]
+    repetitions: int
+    episodes: int
+    frames: dict[str, int] = field(default_factory=dict)
+    heuristics: tuple[str, ...] = HEURISTICS
+    ceilings: tuple[str, ...] = ("ceiling",)
+    ddqn: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        """Validate the cells (tasks and setups) and the counts, naming the field."""
+        for task, setup in self.cells:
+            get_task(task)
+            Setup.parse(setup)
+        for name in ("repetitions", "episodes"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
+        for h in self.heuristics:
+            if h not in HEURISTICS:
+                raise ValueError(f"heuristics: {h!r} is not one of {HEURISTICS}")
+        for c in self.ceilings:
+            if c not in CEILINGS:
+                raise ValueError(f"ceilings: {c!r} is not one of {CEILINGS}")
+
+    @property
+    def tasks(self) -> tuple[str, ...]:
+        """The preset's tasks, in order of first appearance."""
+        return tuple(dict.fromkeys(t for t, _ in self.cells))
+
+    def setups(self, task: str) -> tuple[str, ...]:
+        """The setups of ``task`` in this preset."""
+        return tuple(s for t, s in self.cells if t == task)
+
+    def policies(self, task: str) -> tuple[str, ...]:
+        """The comparison policies run on ``task``: applicable heuristics, ceilings."""
+        cfg = get_task(task).config("test")
+        heur = tuple(
+            h for h in self.heuristics if applicable(h, cfg.action_set, cfg.observation)
+        )
+        return (*heur, *self.ceilings)
+
+    def total_frames(self, task: str) -> int:
+        """The learner's training frames on ``task``."""
+        if "total_frames" in self.ddqn:
+            return int(self.ddqn["total_frames"])
+        return int(self.frames.get(task, get_task(task).train_frames))
+
+
+def splits(task: str) -> tuple[str, ...]:
+    """The splits a task is scored on: ``test``, and ``train`` where they differ."""
+    return ("test", "train") if get_task(task).test_fields else ("test",)
+
+
+def _cell(task: str, setup: str) -> str:
+    return f"{task}:{setup}"
+
+
+def _uncell(name: str) -> tuple[str, str]:
+    task, _, setup = name.partition(":")
+    return task, setup
+
+
+#: The learner's settings in every suite preset (evaluation during training off:
+#: the study tests it afterwards).
+_DDQN = {"eval_episodes": 0}
+
+SUITE_PRESETS: dict[str, SuitePreset] = {
+    "suite-tiny": SuitePreset(  # for tests: seconds
+        name="suite-tiny",
+        cells=(("unassisted", "5x1"), ("ad-hoc", "5x2")),
+        repetitions=2,
+        episodes=2,
+        heuristics=("random", "goal", "keeper"),
+        ddqn={
+            **_DDQN,
+            "total_frames": 200,
+            "init_random_frames": 100,
+            "frames_per_batch": 50,
+            "updates_per_batch": 1,
+            "batch_size": 16,
+        },
+    ),
+    # ~1.5 hours on 2 cores (--workers 2): 20 learners, 10 x 200k frames on
+    # paper 10x3 and 10 x 300k on unassisted 10x3 (5 M frames, ~60 min at
+    # ~1,400 frames/s), and 200 test episodes of 7 policies per cell and
+    # repetition (~28,000 episodes, ~30 min on 2 cores, nearly all on paper).
+    "suite": SuitePreset(
+        name="suite",
+        cells=(("paper", "10x3"), ("unassisted", "10x3")),
+        repetitions=10,
+        episodes=200,
+        frames={"paper": 200_000, "unassisted": 300_000},
+        ddqn={**_DDQN, "eval_every": 100_000},
+    ),
+    # The ad-hoc task, scored among held-out and among training teammates.
+    "suite-adhoc": SuitePreset(
+        name="suite-adhoc",
+        cells=(("ad-hoc", "10x3"),),
+        repetitions=10,
+        episodes=200,
+        ddqn={**_DDQN, "eval_every": 100_000},
+    ),
+    # Every task at every one of its setups: for a cluster.
+    "suite-full": SuitePreset(
+        name="suite-full",
+        cells=tuple(
+            (t, s)
+            for t in (
+                "assisted",
+                "reciprocal",
+                "ad-hoc",
+                "paper",
+                "no-goal",
+                "unassisted",
+                "crowded",
+            )
+            for s in get_task(t).setups
+        ),
+        repetitions=10,
+        episodes=200,
+        ceilings=CEILINGS,
+        ddqn={**_DDQN, "eval_every": 100_000},
+    ),
+}
+
+
+# -- the table ---------------------------------------------------------------------
+
+
+def check_run(row: Mapping[str, Any]) -> list[str]:
+    """Why a ``suite_runs`` row is inconsistent."""
+    n = row["episodes"]
+    if n < 1:
+        return [f"episodes is {n}"]
+    out = negative_columns(
+        row,
+        (
+            "repetition",
+            "mean_steps",
+            "mean_segregated",
+            "train_frames",
+            "train_seconds",
+            "eval_seconds",
+        ),
+    )
+    if row["split"] not in ("train", "test"):
+        out.append(f"split is {row['split']!r}")
+    if row["policy"] == LEARNER and row.get("train_frames") is None:
+        out.append("train_frames NULL")
+    try:
+        codes = parse_outcomes(row["outcomes"])
+    except ValueError as err:
+        return [*out, str(err)]
+    if not isinstance(codes, list):
+        return [*out, "outcomes is not a list"]
+    return out + outcome_row_problems(row, n, codes)
+
+
+SUITE_RUNS = Table(
+    name="suite_runs",
+    columns=(
+        ("preset", "TEXT NOT NULL"),
+        ("task", "TEXT NOT NULL"),
+        ("setup", "TEXT NOT NULL"),
+        ("split", "TEXT NOT NULL"),
+        ("repetition", "INTEGER NOT NULL"),
+        ("policy", "TEXT NOT NULL"),
+        ("episodes", "INTEGER"),
+        *((name, "INTEGER") for name in OUTCOME_COLUMNS),
+        ("mean_steps", "REAL"),
+        ("mean_return", "REAL"),
+        ("mean_segregated", "REAL"),
+        ("explored_states", "INTEGER"),
+        ("train_frames", "INTEGER"),
+        ("train_seconds", "REAL"),
+        ("train_fps", "REAL"),
+        ("checkpoint", "TEXT"),  # the learner's file, relative to the output folder
+        ("eval_seconds", "REAL"),
+        ("eval_seed", "INTEGER"),
+        ("outcomes", "TEXT"),  # JSON list: the outcome code of every episode
+        ("created", "REAL"),
+        ("env_version", "TEXT"),
+    ),
+    key=("preset", "task", "setup", "split", "repetition", "policy"),
+    required=(
+        "episodes",
+        *OUTCOME_COLUMNS,
+        "mean_steps",
+        "mean_return",
+        "mean_segregated",
+        "eval_seed",
+        "outcomes",
+    ),
+    check=check_run,
+)
+
+
+# -- plan and task -------------------------------------------------------------------
+
+
+def plan(preset: SuitePreset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
+    """The tasks whose rows are not all in ``done``, repetition by repetition."""
+    tasks = []
+
+    def missing(task: str, setup: str, rep: int, policy: str) -> tuple[Any, ...]:
+        return tuple(
+            (_cell(task, setup), split)
+            for split in splits(task)
+            if (preset.name, task, setup, split, rep, policy) not in done
+        )
+
+    for rep in range(preset.repetitions):
+        for task, setup in preset.cells:
+            tests = missing(task, setup, rep, LEARNER)
+            if tests:
+                name = f"{preset.name}-{LEARNER}-{task}-{setup}-r{rep}.pt"
+                overrides = {
+                    **preset.ddqn,
+                    "task": task,
+                    "total_frames": preset.total_frames(task),
+                }
+                tasks.append(
+                    Task(
+                        preset=preset.name,
+                        policy=LEARNER,
+                        train=_cell(task, setup),
+                        repetition=rep,
+                        tests=tests,
+                        episodes=preset.episodes,
+                        seed=derive_seed("train", preset.seed, task, setup, rep),
+                        overrides=overrides,
+                        checkpoint=str(out / "checkpoints" / name),
+                    )
+                )
+        for task in preset.tasks:
+            for policy in preset.policies(task):
+                tests = tuple(
+                    t
+                    for setup in preset.setups(task)
+                    for t in missing(task, setup, rep, policy)
+                )
+                if tests:
+                    tasks.append(
+                        Task(
+                            preset=preset.name,
+                            policy=policy,
+                            train=_cell(task, NO_TRAINING),
+                            repetition=rep,
+                            tests=tests,
+                            episodes=preset.episodes,
+                            seed=derive_seed(
+                                "heuristic", preset.seed, task, policy, rep
+                            ),
+                        )
+                    )
+    return tasks
+
+
+def run_task(task: Task) -> Result:
+    """Train (or load) the learner, or make the comparison policy; test it."""
+    ckpt: dict[str, Any] | None = None
+    extra: dict[str, Any] = {}
+    name, _ = _uncell(task.train)
+    suite_task = get_task(name)
+    learner: Any = None
+    if task.policy == LEARNER:
+        from baselines.nets import policy_from_checkpoint
+
+        _, setup = _uncell(task.train)
+        cfg = _config({**task.overrides, "setup": setup, "seed": task.seed})
+        ckpt, for_driver = learner_checkpoint(
+            task, lambda: _train(cfg), training_config(cfg)
+        )
+        learner = policy_from_checkpoint(ckpt)
+        sensing = ckpt["config"]["sensing"]
+        observation = ckpt["config"]["observation"]
+        extra = {
+            "explored_states": ckpt["explored_states"],
+            "train_frames": ckpt["frames"],
+            "train_seconds": ckpt["train_seconds"],
+            "train_fps": ckpt["fps"],
+            "checkpoint": (
+                str(Path("checkpoints") / Path(task.checkpoint).name)
+                if task.checkpoint
+                else None
+            ),
+        }
+        if not for_driver:
+            ckpt = None  # already saved: nothing for the driver to write
+    rows = []
+    version = env_version()
+    for (test, split), seed in zip(task.tests, task.seeds, strict=True):
+        _, setup = _uncell(test)
+        size = Setup.parse(setup)
+        env = suite_task.env_fields(split, setup)
+        cfg_env = suite_task.config(split, setup)
+        t0 = time.perf_counter()
+        if task.policy == LEARNER:
+            records = evaluate(
+                learner,
+                size,
+                task.episodes,
+                seed=seed,
+                **{**env, "sensing": sensing, "observation": observation},
+            )
+        elif task.policy in CEILINGS:
+            records = evaluate_ceiling(
+                size,
+                task.episodes,
+                seed=seed,
+                discrete=task.policy == "ceiling_discrete",
+                **env,
+            )
+        else:
+            policy = make_heuristic(
+                task.policy,
+                cfg_env.n_sectors,
+                task.seed,
+                action_set=cfg_env.action_set,
+                observation=cfg_env.observation,
+            )
+            records = evaluate(
+                policy,
+                size,
+                task.episodes,
+                seed=seed,
+                **{
+                    **env,
+                    "sensing": cfg_env.sensing,
+                    "observation": cfg_env.observation,
+                },
+            )
+        s = summarise(records)
+        rows.append(
+            {
+                "preset": task.preset,
+                "task": name,
+                "setup": setup,
+                "split": split,
+                "repetition": task.repetition,
+                "policy": task.policy,
+                "episodes": s["episodes"],
+                **{k: s[k] for k in OUTCOME_COLUMNS},
+                "mean_steps": s["mean_steps"],
+                "mean_return": s["mean_ret"],
+                "mean_segregated": s["mean_segregated"],
+                "eval_seconds": time.perf_counter() - t0,
+                "eval_seed": seed,
+                "outcomes": json.dumps([r.outcome for r in records]),
+                "created": time.time(),
+                "env_version": version,
+                **extra,
+            }
+        )
+    return Result(task=task, rows=rows, checkpoint=ckpt)
+
+
+def _config(settings: dict[str, Any]) -> Any:
+    from baselines.ddqn import DDQNConfig
+
+    return DDQNConfig(**settings, progress=False)
+
+
+def _train(cfg: Any) -> dict[str, Any]:
+    from baselines.ddqn import train
+
+    return train(cfg)
+
+
+STUDY = Study(
+    name="suite",
+    table=SUITE_RUNS,
+    plan=plan,
+    run_task=run_task,
+    seed_tag="suite-eval",
+)
