@@ -456,12 +456,18 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for task, cells in pages.items():
-        text = task_page(task, cells, preset)
-        atomic_write(out / f"{task}.md", lambda tmp, t=text: Path(tmp).write_text(t))
+        _write(out / f"{task}.md", task_page(task, cells, preset))
         plot_task(task, cells, out)
     index = index_page(pages, preset) + (f"\n{note}" if note else "")
-    atomic_write(out / "index.md", lambda tmp: Path(tmp).write_text(index))
+    _write(out / "index.md", index)
     return index
+
+
+def _write(path: Path, text: str) -> None:
+    def write(tmp: str) -> None:
+        Path(tmp).write_text(text)
+
+    atomic_write(path, write)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
