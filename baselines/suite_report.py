@@ -232,7 +232,7 @@ def _num(x: float) -> str:
 def _p(p: float) -> str:
     if math.isnan(p):
         return "—"
-    return f"{p:.1e}" if p < 1e-3 else f"{p:.4f}"
+    return f"{p:.2e}" if p < 1e-3 else f"{p:.4f}"
 
 
 def _star(holm_p: float) -> str:
@@ -277,7 +277,7 @@ def comparison_table(cell: Cell) -> list[str]:
         lo, hi = c.poi_ci
         lines.append(
             f"| {c.learner.policy} | {name} | {c.repetitions} "
-            f"| {_num(c.poi)} [{_num(lo)}, {_num(hi)}] | {_p(c.p)} "
+            f"| {c.poi:.3f} [{lo:.3f}, {hi:.3f}] | {_p(c.p)} "
             f"| {_p(c.holm_p)}{_star(c.holm_p)} |"
         )
     return lines
@@ -374,7 +374,7 @@ def index_page(pages: dict[str, list[Cell]], preset: str | None) -> str:
                     f"| {ce} | {ln.policy} | {len(ln.scores)} "
                     f"| {_pct(ln.iqm)} [{_pct(lo)}, {_pct(hi)}] "
                     f"| {_num(cell.normalised(ln))} "
-                    f"| {_num(comp.poi) if comp else '—'} "
+                    f"| {f'{comp.poi:.3f}' if comp else '—'} "
                     f"| {(_p(comp.holm_p) + _star(comp.holm_p)) if comp else '—'} |"
                 )
     return "\n".join(lines) + "\n"

@@ -1,0 +1,215 @@
+"""The suite's results pages: every number regenerated from a stored database."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from baselines import suite_report
+from baselines.results import connect
+from baselines.suite_study import SUITE_RUNS
+
+EPISODES = 20
+# Successes out of EPISODES per repetition (10 repetitions), paper 10x3.
+SUCCESSES = {
+    "random": [0, 0, 1, 0, 0, 0, 0, 0, 0, 0],
+    "goal": [12, 9, 14, 10, 13, 8, 12, 11, 13, 9],
+    "follow": [3, 4, 2, 3, 5, 3, 4, 2, 3, 3],
+    "follow-goal": [3, 3, 3, 4, 2, 3, 4, 3, 2, 3],
+    "keeper": [4, 3, 3, 4, 4, 3, 2, 5, 3, 4],
+    "ceiling": [20, 20, 19, 20, 20, 20, 20, 19, 20, 20],
+    "ddqn": [14, 6, 15, 12, 16, 9, 13, 11, 17, 7],
+}
+
+
+def _row(policy, rep, k, n=EPISODES):
+    codes = [1] * k + [2] * (n - k)
+    return {
+        "preset": "hand",
+        "task": "paper",
+        "setup": "10x3",
+        "split": "test",
+        "repetition": rep,
+        "policy": policy,
+        "episodes": n,
+        "success": k,
+        "collision": n - k,
+        "lost": 0,
+        "captured": 0,
+        "timeout": 0,
+        "mean_steps": 80.0,
+        "mean_return": 1.0,
+        "mean_segregated": 0.5,
+        "train_frames": 1000 if policy == "ddqn" else None,
+        "eval_seed": 1000 + rep,
+        "outcomes": json.dumps(codes),
+    }
+
+
+@pytest.fixture
+def db(tmp_path):
+    path = tmp_path / "suite.sqlite"
+    con = connect(path, [SUITE_RUNS])
+    for policy, ks in SUCCESSES.items():
+        for rep, k in enumerate(ks):
+            row = _row(policy, rep, k)
+            cols = ", ".join(row)
+            con.execute(
+                f"INSERT INTO suite_runs ({cols}) VALUES ({', '.join('?' * len(row))})",
+                tuple(row.values()),
+            )
+    con.commit()
+    con.close()
+    return path
+
+
+def _table(text, header_start):
+    """The rows (lists of cells) of the first Markdown table whose header starts so."""
+    lines = text.splitlines()
+    i = next(j for j, ln in enumerate(lines) if ln.startswith(header_start))
+    out = []
+    for ln in lines[i + 2 :]:
+        if not ln.startswith("|"):
+            break
+        out.append([c.strip() for c in ln.strip("|").split("|")])
+    return out
+
+
+def _iqm(x):
+    x = sorted(x)
+    cut = len(x) // 4
+    return float(np.mean(x[cut : len(x) - cut]))
+
+
+def _boot_ci(x, reps=2000, seed=0):
+    # The definition, one resample at a time: draw n repetitions with replacement.
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(x), size=(reps, len(x), 1))
+    vals = [_iqm([x[i] for i in idx[b, :, 0]]) for b in range(reps)]
+    return np.percentile(vals, [2.5, 97.5])
+
+
+def _poi(x, y):
+    return np.mean([1.0 if a > b else 0.5 if a == b else 0.0 for a in x for b in y])
+
+
+def _signed_rank(d):
+    d = [v for v in d if v != 0]
+    absd = np.abs(d)
+    ranks = [
+        np.mean([1 + k for k, w in enumerate(sorted(absd)) if w == v]) for v in absd
+    ]
+    obs = sum(r for r, v in zip(ranks, d, strict=True) if v > 0)
+    ts = [
+        sum(r for r, s in zip(ranks, signs, strict=True) if s)
+        for signs in itertools.product((0, 1), repeat=len(d))
+    ]
+    return float(np.mean(np.array(ts) >= obs - 1e-9))
+
+
+def _holm(ps):
+    order = sorted(range(len(ps)), key=lambda i: ps[i])
+    out, running = [0.0] * len(ps), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(ps) - rank) * ps[i]))
+        out[i] = running
+    return out
+
+
+def _pval(text):
+    return float(text.replace("*", "").strip())
+
+
+def test_the_page_regenerates_every_number_from_the_database(db, tmp_path):
+    out = tmp_path / "pages"
+    index = suite_report.report(db, out)
+    page = (out / "paper.md").read_text()
+    assert (out / "paper-iqm.png").stat().st_size > 0
+    assert (out / "paper-profiles.png").stat().st_size > 0
+    rates = {p: [k / EPISODES for k in ks] for p, ks in SUCCESSES.items()}
+    means = {p: float(np.mean(v)) for p, v in rates.items()}
+    heur = ["random", "goal", "follow", "follow-goal", "keeper"]
+    floor = max(heur, key=lambda h: means[h])
+    assert floor == "goal"
+
+    rows = _table(page, "| policy | role")
+    assert [r[0] for r in rows] == [*heur, "ceiling", "ddqn"]
+    for r in rows:
+        p = r[0]
+        role = {"goal": "floor", "ceiling": "ceiling", "ddqn": "learner"}.get(
+            p, "heuristic"
+        )
+        assert r[1] == role
+        assert int(r[2]) == 10 and int(r[3]) == EPISODES
+        assert float(r[4]) == pytest.approx(100 * means[p], abs=0.05)
+        iqm_txt, ci_txt = r[5].split(" [")
+        assert float(iqm_txt) == pytest.approx(100 * _iqm(rates[p]), abs=0.05)
+        lo, hi = (float(v) for v in ci_txt.rstrip("]").split(", "))
+        want = 100 * _boot_ci(rates[p])
+        assert (lo, hi) == pytest.approx(tuple(want), abs=0.05)
+        if p == "ddqn":
+            norm = (means[p] - means[floor]) / (means["ceiling"] - means[floor])
+            assert float(r[6]) == pytest.approx(norm, abs=0.005)
+        else:
+            assert r[6] == "—"
+
+    comps = _table(page, "| learner | vs")
+    assert [c[1].replace(" (floor)", "") for c in comps] == heur
+    assert comps[1][1] == "goal (floor)"
+    ps = [_signed_rank(np.array(rates["ddqn"]) - rates[h]) for h in heur]
+    adjusted = _holm(ps)
+    for c, h, p, a in zip(comps, heur, ps, adjusted, strict=True):
+        assert c[0] == "ddqn" and int(c[2]) == 10
+        poi_txt, poi_ci = c[3].split(" [")
+        assert float(poi_txt) == pytest.approx(_poi(rates["ddqn"], rates[h]), abs=6e-4)
+        lo, hi = (float(v) for v in poi_ci.rstrip("]").split(", "))
+        assert 0 <= lo <= float(poi_txt) <= hi <= 1
+        assert _pval(c[4]) == pytest.approx(p, rel=5e-3, abs=5e-5)
+        assert _pval(c[5]) == pytest.approx(a, rel=5e-3, abs=5e-5)
+        assert c[5].endswith("*") == (a <= 0.01)
+    # The learner beats random, follow, follow-goal and keeper after Holm; not goal.
+    assert [c[5].endswith("*") for c in comps] == [True, False, True, True, True]
+
+    idx = _table(index, "| task | setup")
+    assert len(idx) == 1
+    r = idx[0]
+    assert r[:3] == ["[paper](paper.md)", "10x3", "test"]
+    assert r[3] == f"{100 * means['goal']:.1f} (goal)"
+    assert float(r[4]) == pytest.approx(100 * means["ceiling"], abs=0.05)
+    assert float(r[9]) == pytest.approx(_poi(rates["ddqn"], rates["goal"]), abs=6e-4)
+    assert float(r[10].replace("*", "")) == pytest.approx(
+        adjusted[1], rel=5e-3, abs=5e-5
+    )
+    assert "Repetitions (trainings, the unit of every statistic): 10." in page
+
+
+def test_few_repetitions_are_said_to_be_unable_to_reach_significance(tmp_path):
+    path = tmp_path / "few.sqlite"
+    con = connect(path, [SUITE_RUNS])
+    for policy in ("goal", "ddqn"):
+        for rep in range(3):
+            row = _row(policy, rep, 20 if policy == "ddqn" else 0)
+            con.execute(
+                f"INSERT INTO suite_runs ({', '.join(row)}) "
+                f"VALUES ({', '.join('?' * len(row))})",
+                tuple(row.values()),
+            )
+    con.commit()
+    con.close()
+    suite_report.report(path, tmp_path / "out")
+    page = (tmp_path / "out" / "paper.md").read_text()
+    assert (
+        "smallest attainable p is 0.125, so no comparison can reach p <= 0.01" in page
+    )
+    comps = _table(page, "| learner | vs")
+    assert _pval(comps[0][4]) == pytest.approx(0.125)
+    assert not comps[0][5].endswith("*")
+
+
+def test_an_empty_database_has_no_pages(tmp_path):
+    assert suite_report.report(tmp_path / "none.sqlite", tmp_path) == (
+        "no results in the database"
+    )

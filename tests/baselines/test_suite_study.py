@@ -1,0 +1,73 @@
+"""The task-suite study: presets, plan, and a suite-tiny run end to end."""
+
+from __future__ import annotations
+
+import pytest
+
+from baselines import experiment, suite_study
+from baselines.results import read_rows
+from baselines.suite_study import SUITE_PRESETS, SUITE_RUNS, SuitePreset, splits
+
+
+def test_standard_preset_meets_the_protocol():
+    p = SUITE_PRESETS["suite"]
+    assert p.repetitions >= 10 and p.episodes >= 200
+    for task in p.tasks:
+        # The whole applicable floor family and the ceiling on every task.
+        assert {"random", "follow", "follow-goal", "keeper", "ceiling"} <= set(
+            p.policies(task)
+        )
+    # The standard budget, 10 x (200k + 300k) frames.
+    assert sum(p.total_frames(t) * p.repetitions for t in p.tasks) == 5_000_000
+
+
+def test_goal_is_left_out_where_the_task_has_no_goal_move():
+    p = SuitePreset("x", cells=(("no-goal", "5x2"),), repetitions=1, episodes=1)
+    assert "goal" not in p.policies("no-goal")
+    assert splits("ad-hoc") == ("test", "train") and splits("paper") == ("test",)
+
+
+def test_bad_preset_fields_are_refused_early():
+    with pytest.raises(ValueError, match="task must be one of"):
+        SuitePreset("x", cells=(("nope", "5x2"),), repetitions=1, episodes=1)
+    with pytest.raises(ValueError, match="repetitions must be >= 1"):
+        SuitePreset("x", cells=(("paper", "5x2"),), repetitions=0, episodes=1)
+    with pytest.raises(ValueError, match="heuristics"):
+        SuitePreset(
+            "x", cells=(("paper", "5x2"),), repetitions=1, episodes=1, heuristics=("x",)
+        )
+
+
+def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tmp_path):
+    pytest.importorskip("torchrl")
+    out = tmp_path / "st"
+    experiment.main(["--preset", "suite-tiny", "--out", str(out), "--workers", "0"])
+    rows = read_rows(out / "segswarm.sqlite", SUITE_RUNS, "suite-tiny")
+    p = SUITE_PRESETS["suite-tiny"]
+    want = {
+        (t, s, sp, r, pol)
+        for t, s in p.cells
+        for sp in splits(t)
+        for r in range(p.repetitions)
+        for pol in (*p.policies(t), suite_study.LEARNER)
+    }
+    assert {
+        (r["task"], r["setup"], r["split"], r["repetition"], r["policy"]) for r in rows
+    } == want
+    # Common random numbers: one first seed per (cell, split, repetition).
+    seeds: dict[tuple, set] = {}
+    for r in rows:
+        seeds.setdefault(
+            (r["task"], r["setup"], r["split"], r["repetition"]), set()
+        ).add(r["eval_seed"])
+    assert all(len(v) == 1 for v in seeds.values())
+    assert len({next(iter(v)) for v in seeds.values()}) == len(seeds)
+    # The learners are kept, and their rows say where.
+    for r in rows:
+        if r["policy"] == suite_study.LEARNER:
+            assert (out / r["checkpoint"]).is_file()
+            assert r["train_frames"] >= 200
+    assert (out / "index.md").is_file() and (out / "ad-hoc.md").is_file()
+    page = (out / "ad-hoc.md").read_text()
+    assert "held-out teammates (split test)" in page
+    assert "training teammates (split train)" in page
