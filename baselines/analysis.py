@@ -3,8 +3,16 @@
 - **Success rate**: successes / episodes, pooled over the repetitions of a
   (training setup, test setup, sensing, policy) combination. The spread of the
   per-repetition rates is reported beside it (``rep_sd``).
-- **99% confidence interval** (Wilson) and **significance** (Fisher's exact
-  test, p <= 0.01) as :mod:`baselines.stats` defines them, on the pooled counts.
+- **99% confidence interval** (Wilson) on the pooled counts: descriptive only.
+  A learner's pooled episodes share the learner, so they are over-dispersed
+  and no significance is drawn from them.
+- **Significance** at the level of the training repetition
+  (:mod:`baselines.stats`): the exact two-sided Wilcoxon signed-rank test of
+  the per-repetition success rates, paired by repetition (every policy of
+  repetition r is tested on the same seeded episodes), with Holm's correction
+  over the comparisons of each table; ``*`` = Holm-adjusted p <= 0.01. With n
+  repetitions the smallest attainable p is 2 / 2^n (0.25 for 3): a 3-repetition
+  grid cannot show any difference as significant.
   Pairs tested: Fixed vs Extrapolation on each test setup; the learner (Fixed)
   vs each heuristic; local vs global sensing of the same learners.
 
@@ -32,7 +40,13 @@ import numpy as np
 from baselines.common import FAILURE_COLUMNS, Setup, atomic_write
 from baselines.paper_study import LEARNER, NO_TRAINING, RUNS
 from baselines.results import invalid_note, read_rows, split_rows
-from baselines.stats import ALPHA, fisher_p, wilson_interval
+from baselines.stats import (
+    ALPHA,
+    holm,
+    min_signed_rank_p,
+    signed_rank_p,
+    wilson_interval,
+)
 
 
 @dataclass
@@ -49,6 +63,7 @@ class Cell:
     )
     success: int = 0
     rep_rates: list[float] = field(default_factory=list)
+    rep_success: dict[int, float] = field(default_factory=dict)  # rep -> rate
     explored: list[int] = field(default_factory=list)
     steps: list[float] = field(default_factory=list)
     segregated: list[float] = field(default_factory=list)
@@ -92,6 +107,7 @@ def aggregate(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str, str],
         for f in FAILURE_COLUMNS:
             c.counts[f] += r[f]
         c.rep_rates.append(r["success"] / r["episodes"])
+        c.rep_success[r["repetition"]] = r["success"] / r["episodes"]
         c.steps.append(r["mean_steps"])
         c.segregated.append(r["mean_segregated"])
         if r["explored_states"] is not None:
@@ -110,11 +126,54 @@ def _ci(c: Cell) -> str:
     return f"{_pct(c.rate)} [{_pct(lo)}, {_pct(hi)}]"
 
 
-def _p(p: float) -> str:
+def rep_test(a: Cell, b: Cell) -> float:
+    """Exact two-sided signed-rank p of ``a`` vs ``b`` over their shared repetitions.
+
+    Paired by repetition: repetition r of every policy ran on the same seeded
+    episodes. NaN when they share no repetition.
+    """
+    reps = sorted(set(a.rep_success) & set(b.rep_success))
+    if not reps:
+        return math.nan
+    d = [a.rep_success[r] - b.rep_success[r] for r in reps]
+    return signed_rank_p(d, "two-sided")
+
+
+def _p(p: float, adjusted: float = math.nan) -> str:
+    """``p`` and, where its Holm-adjusted value is <= ALPHA, a star."""
     if math.isnan(p):
         return "—"
-    star = " *" if p <= ALPHA else ""
+    star = " *" if adjusted <= ALPHA else ""
     return (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}") + star
+
+
+def _starred(ps: Sequence[float]) -> list[str]:
+    """Each p formatted, starred where Holm's adjustment over ``ps`` is <= ALPHA."""
+    return [_p(p, a) for p, a in zip(ps, holm(ps), strict=True)] if ps else []
+
+
+def statistics_note(cells: dict[tuple[str, str, str, str], Cell]) -> str:
+    """What the page's p-values are, and the smallest one its repetitions allow."""
+    reps = sorted({len(c.rep_success) for c in cells.values()})
+    n = min(reps) if reps else 0
+    floor = min_signed_rank_p(n, "two-sided")
+    text = (
+        "**Statistics.** Success % pools the repetitions' episodes; the "
+        "[99% CI] is the Wilson interval of that pooled count, a descriptive "
+        "number. Every p is at the level of the training repetition: the exact "
+        "two-sided Wilcoxon signed-rank test of the per-repetition success "
+        "rates, paired by repetition (each repetition's policies ran on the same "
+        "seeded episodes); * = p <= 0.01 after Holm's correction over the "
+        f"comparisons of its table. Repetitions per cell: "
+        f"{', '.join(map(str, reps))}."
+    )
+    if floor > ALPHA:
+        text += (
+            f" With {n} repetitions the smallest attainable p is {floor:.3g}, so "
+            "no rank test can reach p <= 0.01: nothing on this page is "
+            "significant, whatever the size of the difference."
+        )
+    return text + "\n"
 
 
 def _setups(names: Iterable[str]) -> list[str]:
@@ -140,11 +199,13 @@ def matrix_table(
         "",
         "**bold** = Fixed (trained on the test setup); other ddqn columns are "
         "Extrapolation. Last column: Fixed learner vs the better of goal/follow "
-        "(Fisher's exact test, * = p <= 0.01).",
+        "(chosen after seeing the data), p of the repetition-level signed-rank "
+        "test (* = Holm p <= 0.01 over this column).",
         "",
         "| test | " + " | ".join(head) + " | Fixed vs best heuristic |",
         "| --- " * (len(head) + 2) + "|",
     ]
+    body: list[tuple[str, list[str], str, float]] = []
     for test in _setups(k[1] for k in sub):
         row = []
         for t in trains:
@@ -157,13 +218,18 @@ def matrix_table(
         fixed = sub.get((test, test, sensing, LEARNER))
         rivals = [sub.get((NO_TRAINING, test, sensing, h)) for h in ("goal", "follow")]
         best = max((r for r in rivals if r), key=lambda r: r.rate, default=None)
-        verdict = ""
+        verdict, p = "", math.nan
         if fixed is not None and best is not None:
-            p = fisher_p(fixed.success, fixed.episodes, best.success, best.episodes)
+            p = rep_test(fixed, best)
             a, b = _pct(fixed.rate), _pct(best.rate)
             sign = "=" if a == b else ">" if fixed.rate > best.rate else "<"
-            verdict = f"{a} {sign} {best.policy} {b}, {_p(p)}"
-        lines.append(f"| {test} | " + " | ".join(row) + f" | {verdict} |")
+            verdict = f"{a} {sign} {best.policy} {b}, "
+        body.append((test, row, verdict, p))
+    tested = [p for *_, p in body if not math.isnan(p)]
+    marks = iter(_starred(tested))
+    for test, row, verdict, p in body:
+        tail = verdict + next(marks) if verdict and not math.isnan(p) else verdict
+        lines.append(f"| {test} | " + " | ".join(row) + f" | {tail} |")
     return [*lines, ""]
 
 
@@ -179,8 +245,9 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
             f"### Success rate (%) with 99% Wilson CI — {sensing} sensing",
             "",
             "`ddqn@S` = Double DQN trained on S (local sensing); Fixed when S is the "
-            "test setup, else Extrapolation. p: Fisher's exact test vs the Fixed "
-            "learner of that test setup (* = p <= 0.01).",
+            "test setup, else Extrapolation. p vs Fixed: repetition-level "
+            "signed-rank test vs the Fixed learner of that test setup "
+            "(* = Holm p <= 0.01 over this table).",
             "",
             "| test | policy | kind | success % [99% CI] | rep sd | collision % "
             "| lost % | captured % | timeout % | steps | segregated % "
@@ -188,6 +255,7 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
             "| --- |",
         ]
+        entries: list[tuple[str, Cell, float]] = []
         for test in _setups(k[1] for k in sub):
             group = [c for k, c in sub.items() if k[1] == test]
             order = {"fixed": 0, "extrapolation": 1, "heuristic": 2}
@@ -195,19 +263,24 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
             fixed = next((c for c in group if c.kind == "fixed"), None)
             for c in group:
                 p = (
-                    fisher_p(c.success, c.episodes, fixed.success, fixed.episodes)
+                    rep_test(c, fixed)
                     if fixed is not None and c is not fixed
                     else float("nan")
                 )
-                sd = float(np.std(c.rep_rates)) if len(c.rep_rates) > 1 else math.nan
-                seg = _pct(float(np.mean(c.segregated)))
-                expl = f"{np.mean(c.explored):.0f}" if c.explored else "—"
-                lines.append(
-                    f"| {test} | {c.label} | {c.kind} | {_ci(c)} | {_pct(sd)} | "
-                    + " | ".join(_pct(c.failure_rate(f)) for f in FAILURE_COLUMNS)
-                    + f" | {np.mean(c.steps):.0f} | {seg}"
-                    + f" | {expl} | {_p(p)} |"
-                )
+                entries.append((test, c, p))
+        valid = [p for *_, p in entries if not math.isnan(p)]
+        adjusted = iter(holm(valid))
+        for test, c, p in entries:
+            mark = _p(p, next(adjusted)) if not math.isnan(p) else _p(p)
+            sd = float(np.std(c.rep_rates)) if len(c.rep_rates) > 1 else math.nan
+            seg = _pct(float(np.mean(c.segregated)))
+            expl = f"{np.mean(c.explored):.0f}" if c.explored else "—"
+            lines.append(
+                f"| {test} | {c.label} | {c.kind} | {_ci(c)} | {_pct(sd)} | "
+                + " | ".join(_pct(c.failure_rate(f)) for f in FAILURE_COLUMNS)
+                + f" | {np.mean(c.steps):.0f} | {seg}"
+                + f" | {expl} | {mark} |"
+            )
         lines.append("")
     lines += _pairs_table(cells)
     lines += _local_global_table(cells)
@@ -218,22 +291,28 @@ def _pairs_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[str]:
     lines = [
         "### Fixed vs Extrapolation (local sensing)",
         "",
-        "| train -> test | Fixed % | Extrapolation % | p (Fisher) | verdict |",
+        "| train -> test | Fixed % | Extrapolation % | p (repetitions) | verdict |",
         "| --- | --- | --- | --- | --- |",
     ]
+    pairs = []
     for (train, test, sensing, policy), c in sorted(cells.items()):
         if policy != LEARNER or sensing != "local" or c.kind != "extrapolation":
             continue
         fixed = cells.get((test, test, "local", LEARNER))
         if fixed is None:  # no learner trained on the test setup: no pair
             continue
-        p = fisher_p(c.success, c.episodes, fixed.success, fixed.episodes)
-        if p <= ALPHA:
+        pairs.append((train, test, fixed, c, rep_test(c, fixed)))
+    valid = [p for *_, p in pairs if not math.isnan(p)]
+    adjusted = iter(holm(valid))
+    for train, test, fixed, c, p in pairs:
+        adj = next(adjusted) if not math.isnan(p) else math.nan
+        if adj <= ALPHA:
             verdict = "Extrapolation better" if c.rate > fixed.rate else "Fixed better"
         else:
             verdict = "no significant difference"
         lines.append(
-            f"| {train} -> {test} | {_ci(fixed)} | {_ci(c)} | {_p(p)} | {verdict} |"
+            f"| {train} -> {test} | {_ci(fixed)} | {_ci(c)} | {_p(p, adj)} "
+            f"| {verdict} |"
         )
     return [*lines, ""]
 
@@ -242,17 +321,21 @@ def _local_global_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[st
     lines = [
         "### Local vs global sensing at test time (learners trained with local)",
         "",
-        "| train -> test | local % | global % | p (Fisher) |",
+        "| train -> test | local % | global % | p (repetitions) |",
         "| --- | --- | --- | --- |",
     ]
+    pairs = []
     for (train, test, sensing, policy), c in sorted(cells.items()):
         if policy != LEARNER or sensing != "local":
             continue
         g = cells.get((train, test, "global", LEARNER))
         if g is None:
             continue
-        p = fisher_p(c.success, c.episodes, g.success, g.episodes)
-        lines.append(f"| {train} -> {test} | {_ci(c)} | {_ci(g)} | {_p(p)} |")
+        pairs.append((train, test, c, g, rep_test(c, g)))
+    marks = iter(_starred([p for *_, p in pairs if not math.isnan(p)]))
+    for train, test, c, g, p in pairs:
+        mark = next(marks) if not math.isnan(p) else _p(p)
+        lines.append(f"| {train} -> {test} | {_ci(c)} | {_ci(g)} | {mark} |")
     return [*lines, ""]
 
 
@@ -438,7 +521,7 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
             else ("no results in the database")
         )
     cells = aggregate(rows)
-    text = markdown_tables(cells)
+    text = statistics_note(cells) + "\n" + markdown_tables(cells)
     if note:
         text += "\n" + note
     versions = sorted({str(r.get("env_version")) for r in rows})

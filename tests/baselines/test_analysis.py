@@ -6,7 +6,7 @@ import json
 import pytest
 
 from baselines import results
-from baselines.analysis import aggregate, markdown_tables, report
+from baselines.analysis import aggregate, markdown_tables, report, statistics_note
 from baselines.paper_study import RUNS, STUDY
 
 
@@ -58,7 +58,26 @@ def test_aggregate_pools_repetitions_and_tables_flag_significance():
     assert cells[("-", "5x2", "local", "goal")].kind == "heuristic"
     text = markdown_tables(cells)
     assert "| 5x1 -> 5x2 | 84 [" in text
-    assert "Fixed better" in text
+    # 84 % vs 22 % pooled, but 2 repetitions: the exact two-sided signed-rank
+    # test over repetitions gives p = 2 / 2^2 = 0.5, not an episode-level p.
+    assert "| 0.500 | no significant difference |" in text
+    assert "Fixed better" not in text
+
+
+def test_significance_comes_from_repetitions_paired_on_their_episodes():
+    # 8 repetitions, Fixed ahead in each: two-sided p = 2 / 2^8 = 0.0078 <= 0.01.
+    rows = [row("5x2", "5x2", "ddqn", 40 + r, rep=r) for r in range(8)]
+    rows += [row("5x1", "5x2", "ddqn", 30 - r, rep=r) for r in range(8)]
+    cells = aggregate(rows)
+    text = markdown_tables(cells)
+    assert "| 0.008 * | Fixed better |" in text
+    # One repetition reversed: enumerated p = 2 * P(T+ >= 35 of 36) = 4 / 256.
+    rows[0] = row("5x2", "5x2", "ddqn", 25, rep=0)  # the smallest |d|
+    text = markdown_tables(aggregate(rows))
+    assert "| 0.016 | no significant difference |" in text
+    three = [row("5x2", "5x2", "ddqn", 40, rep=r) for r in range(3)]
+    assert "smallest attainable p is 0.25" in statistics_note(aggregate(three))
+    assert "smallest attainable" not in statistics_note(cells)
 
 
 def test_each_failure_cause_is_pooled_in_its_own_column():
