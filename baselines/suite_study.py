@@ -158,10 +158,11 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
             "batch_size": 16,
         },
     ),
-    # ~1.5 hours on 2 cores (--workers 2): 20 learners, 10 x 200k frames on
+    # ~1.5-2 hours on 2 cores (--workers 2): 20 learners, 10 x 200k frames on
     # paper 10x3 and 10 x 300k on unassisted 10x3 (5 M frames, ~60 min at
     # ~1,400 frames/s), and 200 test episodes of 7 policies per cell and
-    # repetition (~28,000 episodes, ~30 min on 2 cores, nearly all on paper).
+    # repetition (28,000 episodes; measured 0.34 s per paper 10x3 episode and
+    # 0.12 s per unassisted one on a loaded machine: <= 55 min on 2 cores).
     "suite": SuitePreset(
         name="suite",
         cells=(("paper", "10x3"), ("unassisted", "10x3")),
