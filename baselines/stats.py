@@ -295,6 +295,9 @@ def signed_rank_p(
     d = np.asarray(differences, dtype=np.float64).ravel()
     if np.isnan(d).any():
         raise ValueError("differences must not contain NaN")
+    # Differences of rates k/n that are equal in exact arithmetic can differ in
+    # the last bits (12/20 - 11/20 vs 13/20 - 12/20): round before ranking.
+    d = np.round(d, 12)
     d = d[d != 0]
     n = len(d)
     if n == 0:

@@ -212,3 +212,12 @@ def test_batched_iqm_bootstrap_equals_the_one_by_one_computation():
     fast = stratified_bootstrap_ci(scores, iqm, reps=300, seed=2)
     slow = stratified_bootstrap_ci(scores, lambda s: iqm(s), reps=300, seed=2)
     assert fast == pytest.approx(slow, abs=1e-12)
+
+
+def test_equal_rate_differences_tie_despite_float_rounding():
+    # 12/20 - 11/20 and 13/20 - 12/20 differ in the last bits as floats.
+    x = np.array([12, 13, 9, 15]) / 20
+    y = np.array([11, 12, 10, 12]) / 20
+    # Exact: d = 1, 1, -1, 3 (/20): |d| ranks 2, 2, 2, 4; T+ = 8 of 10.
+    # Sign patterns with positive rank sum >= 8: {2,2,4} x3 choices + all = 4.
+    assert signed_rank_p(x - y) == pytest.approx(4 / 16)

@@ -179,6 +179,14 @@ def test_the_page_regenerates_every_number_from_the_database(db, tmp_path):
     assert r[:3] == ["[paper](paper.md)", "10x3", "test"]
     assert r[3] == f"{100 * means['goal']:.1f} (goal)"
     assert float(r[4]) == pytest.approx(100 * means["ceiling"], abs=0.05)
+    assert r[5:7] == ["ddqn", "10"]
+    iqm_txt, ci_txt = r[7].split(" [")
+    assert float(iqm_txt) == pytest.approx(100 * _iqm(rates["ddqn"]), abs=0.05)
+    want = 100 * _boot_ci(rates["ddqn"])
+    lo, hi = (float(v) for v in ci_txt.rstrip("]").split(", "))
+    assert (lo, hi) == pytest.approx(tuple(want), abs=0.05)
+    norm = (means["ddqn"] - means["goal"]) / (means["ceiling"] - means["goal"])
+    assert float(r[8]) == pytest.approx(norm, abs=0.005)
     assert float(r[9]) == pytest.approx(_poi(rates["ddqn"], rates["goal"]), abs=6e-4)
     assert float(r[10].replace("*", "")) == pytest.approx(
         adjusted[1], rel=5e-3, abs=5e-5
