@@ -159,7 +159,8 @@ def test_the_page_regenerates_every_number_from_the_database(db, tmp_path):
     comps = _table(page, "| learner | vs")
     assert [c[1].replace(" (floor)", "") for c in comps] == heur
     assert comps[1][1] == "goal (floor)"
-    ps = [_signed_rank(np.array(rates["ddqn"]) - rates[h]) for h in heur]
+    # On integer success counts (same episodes per repetition): exact ties.
+    ps = [_signed_rank(np.subtract(SUCCESSES["ddqn"], SUCCESSES[h])) for h in heur]
     adjusted = _holm(ps)
     for c, h, p, a in zip(comps, heur, ps, adjusted, strict=True):
         assert c[0] == "ddqn" and int(c[2]) == 10
@@ -221,3 +222,14 @@ def test_an_empty_database_has_no_pages(tmp_path):
     assert suite_report.report(tmp_path / "none.sqlite", tmp_path) == (
         "no results in the database"
     )
+
+
+def test_the_suite_command_line_writes_the_same_pages(db, tmp_path, capsys):
+    from baselines import suite
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    suite_report.report(db, a)
+    assert suite.main(["report", "--db", str(db), "--out", str(b)]) == 0
+    assert "| [paper](paper.md) | 10x3 | test |" in capsys.readouterr().out
+    for name in ("index.md", "paper.md"):
+        assert (a / name).read_text() == (b / name).read_text()
