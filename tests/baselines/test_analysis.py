@@ -2,6 +2,7 @@
 
 import hashlib
 import json
+import re
 
 import pytest
 
@@ -112,3 +113,21 @@ def test_report_warns_when_rows_come_from_several_env_versions(tmp_path):
     assert (tmp_path / "out" / "failures.png").stat().st_size > 1000
     assert hashlib.sha256(db.read_bytes()).hexdigest() == before
     assert report(db, tmp_path / "none", preset="q") == "no results in the database"
+
+
+def test_the_stored_paper_small_page_is_what_its_database_gives():
+    # docs/results/paper-small: every table of results.md regenerated from the
+    # stored rows (the relabelled, repetition-level page), number for number.
+    from pathlib import Path
+
+    from baselines.results import read_rows, split_rows
+
+    folder = Path(__file__).parents[2] / "docs" / "results" / "paper-small"
+    rows, bad = split_rows(RUNS, read_rows(folder / "segswarm.sqlite", RUNS))
+    assert rows and not bad
+    cells = aggregate(rows)
+    want = statistics_note(cells) + "\n" + markdown_tables(cells)
+    page = (folder / "results.md").read_text()
+    assert want in page
+    # No p-value on the page carries a star (3 repetitions cannot reach 0.01).
+    assert not re.search(r"[0-9] \*", page)
