@@ -152,9 +152,10 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         ddqn={
             **_DDQN,
             "total_frames": 200,
+            "worlds": 10,  # whole batches of 50 frames: exactly 200
             "init_random_frames": 100,
             "frames_per_batch": 50,
-            "updates_per_batch": 1,
+            "updates_per_frame": 0.02,
             "batch_size": 16,
         },
     ),
