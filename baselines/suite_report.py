@@ -52,10 +52,8 @@ from baselines.stats import (
     signed_rank_p,
     stratified_bootstrap_ci,
 )
-from baselines.suite_study import CEILINGS, LEARNER, SUITE_RUNS
+from baselines.suite_study import CEILINGS, LEARNERS, SUITE_RUNS
 from segswarm.tasks import TASKS, normalised_score
-
-LEARNERS = (LEARNER,)
 
 
 @dataclass(frozen=True)

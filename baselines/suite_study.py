@@ -2,8 +2,12 @@
 
 For every (task, setup) cell of a preset and every repetition r:
 
-* one Double DQN learner is trained on the task's training split at that setup
-  (:mod:`baselines.ddqn`; the task's world, local sensing, its own seed);
+* each of the preset's learners is trained on the task's training split at that
+  setup (the task's world, local sensing, its own seed): ``ddqn``, Double DQN
+  (:mod:`baselines.ddqn`), and ``ppo``, PPO with one learner
+  (:mod:`baselines.marl_ppo` as IPPO with a team of one: actor and critic read
+  the learner's observation only; it acts by sampling its policy, as the MARL
+  study's PPO learners do);
 * it is tested for K episodes on the task's scoring split (``test``; the
   ad-hoc task also on ``train``, so its score among the held-out teammates
   sits beside its score among the training ones);
@@ -53,6 +57,8 @@ from baselines.results import Table, env_version
 from segswarm.tasks import get_task
 
 LEARNER = "ddqn"
+#: The learners a suite preset can train (``SuitePreset.learners``).
+LEARNERS = ("ddqn", "ppo")
 CEILINGS = ("ceiling", "ceiling_discrete")
 NO_TRAINING = "-"
 
@@ -67,11 +73,14 @@ class SuitePreset:
         repetitions: Independent trainings per cell (>= 10 for claims).
         episodes: Test episodes per (cell, split, repetition, policy).
         frames: Training frames per task (absent: the task's
-            ``train_frames``); ``ddqn["total_frames"]`` overrides both.
+            ``train_frames``); a learner's ``total_frames`` override
+            (``ddqn`` or ``ppo``) wins over both.
+        learners: The learners trained (of :data:`LEARNERS`).
         heuristics: The floor family (those applicable to a task's action set
             and observation are run).
         ceilings: ``ceiling`` (commanded) and/or ``ceiling_discrete``.
         ddqn: Overrides of :class:`baselines.ddqn.DDQNConfig` fields.
+        ppo: Overrides of :class:`baselines.marl_ppo.MARLPPOConfig` fields.
         seed: Base seed of the whole grid.
     """
 
@@ -83,6 +92,8 @@ class SuitePreset:
     heuristics: tuple[str, ...] = HEURISTICS
     ceilings: tuple[str, ...] = ("ceiling",)
     ddqn: dict[str, Any] = field(default_factory=dict)
+    learners: tuple[str, ...] = (LEARNER,)
+    ppo: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -99,6 +110,11 @@ class SuitePreset:
         for c in self.ceilings:
             if c not in CEILINGS:
                 raise ValueError(f"ceilings: {c!r} is not one of {CEILINGS}")
+        if not self.learners:
+            raise ValueError(f"learners must name at least one of {LEARNERS}")
+        for ln in self.learners:
+            if ln not in LEARNERS:
+                raise ValueError(f"learners: {ln!r} is not one of {LEARNERS}")
 
     @property
     def tasks(self) -> tuple[str, ...]:
@@ -117,10 +133,15 @@ class SuitePreset:
         )
         return (*heur, *self.ceilings)
 
-    def total_frames(self, task: str) -> int:
-        """The learner's training frames on ``task``."""
-        if "total_frames" in self.ddqn:
-            return int(self.ddqn["total_frames"])
+    def overrides(self, learner: str) -> dict[str, Any]:
+        """The config overrides of ``learner`` (``ddqn`` or ``ppo``)."""
+        return dict(self.ppo if learner == "ppo" else self.ddqn)
+
+    def total_frames(self, task: str, learner: str = LEARNER) -> int:
+        """A learner's training frames on ``task``."""
+        own = self.overrides(learner)
+        if "total_frames" in own:
+            return int(own["total_frames"])
         return int(self.frames.get(task, get_task(task).train_frames))
 
 
@@ -158,6 +179,14 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
             "updates_per_frame": 0.02,
             "batch_size": 16,
         },
+        learners=LEARNERS,
+        ppo={
+            "total_frames": 200,
+            "worlds": 10,
+            "frames_per_batch": 100,
+            "epochs": 1,
+            "minibatch_size": 32,
+        },
     ),
     # ~1.5-2 hours on 2 cores (--workers 2): 20 learners, 10 x 200k frames on
     # paper 10x3 and 10 x 300k on unassisted 10x3 (5 M frames, ~60 min at
@@ -171,6 +200,7 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         episodes=200,
         frames={"paper": 200_000, "unassisted": 300_000},
         ddqn={**_DDQN, "eval_every": 100_000},
+        learners=LEARNERS,
     ),
     # The ad-hoc task, scored among held-out and among training teammates.
     "suite-adhoc": SuitePreset(
@@ -179,6 +209,7 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         repetitions=10,
         episodes=200,
         ddqn={**_DDQN, "eval_every": 100_000},
+        learners=LEARNERS,
     ),
     # Every task at every one of its setups: for a cluster.
     "suite-full": SuitePreset(
@@ -200,6 +231,7 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         episodes=200,
         ceilings=CEILINGS,
         ddqn={**_DDQN, "eval_every": 100_000},
+        learners=LEARNERS,
     ),
 }
 
@@ -225,7 +257,7 @@ def check_run(row: Mapping[str, Any]) -> list[str]:
     )
     if row["split"] not in ("train", "test"):
         out.append(f"split is {row['split']!r}")
-    if row["policy"] == LEARNER and row.get("train_frames") is None:
+    if row["policy"] in LEARNERS and row.get("train_frames") is None:
         out.append("train_frames NULL")
     try:
         codes = parse_outcomes(row["outcomes"])
@@ -291,23 +323,27 @@ def plan(preset: SuitePreset, done: set[tuple[Any, ...]], out: Path) -> list[Tas
 
     for rep in range(preset.repetitions):
         for task, setup in preset.cells:
-            tests = missing(task, setup, rep, LEARNER)
-            if tests:
-                name = f"{preset.name}-{LEARNER}-{task}-{setup}-r{rep}.pt"
+            for learner in preset.learners:
+                tests = missing(task, setup, rep, learner)
+                if not tests:
+                    continue
+                name = f"{preset.name}-{learner}-{task}-{setup}-r{rep}.pt"
                 overrides = {
-                    **preset.ddqn,
+                    **preset.overrides(learner),
                     "task": task,
-                    "total_frames": preset.total_frames(task),
+                    "total_frames": preset.total_frames(task, learner),
                 }
+                # Double DQN keeps the seeds it had before PPO joined.
+                tag = ("train",) if learner == LEARNER else ("train", learner)
                 tasks.append(
                     Task(
                         preset=preset.name,
-                        policy=LEARNER,
+                        policy=learner,
                         train=_cell(task, setup),
                         repetition=rep,
                         tests=tests,
                         episodes=preset.episodes,
-                        seed=derive_seed("train", preset.seed, task, setup, rep),
+                        seed=derive_seed(*tag, preset.seed, task, setup, rep),
                         overrides=overrides,
                         checkpoint=str(out / "checkpoints" / name),
                     )
@@ -343,19 +379,17 @@ def run_task(task: Task) -> Result:
     name, _ = _uncell(task.train)
     suite_task = get_task(name)
     learner: Any = None
-    if task.policy == LEARNER:
-        from baselines.nets import policy_from_checkpoint
-
+    if task.policy in LEARNERS:
         _, setup = _uncell(task.train)
-        cfg = _config({**task.overrides, "setup": setup, "seed": task.seed})
+        cfg = _config(task.policy, setup, task.seed, task.overrides)
         ckpt, for_driver = learner_checkpoint(
             task, lambda: _train(cfg), training_config(cfg)
         )
-        learner = policy_from_checkpoint(ckpt)
+        learner = _policy(task.policy, ckpt, task.seed)
         sensing = ckpt["config"]["sensing"]
         observation = ckpt["config"]["observation"]
         extra = {
-            "explored_states": ckpt["explored_states"],
+            "explored_states": ckpt.get("explored_states"),
             "train_frames": ckpt["frames"],
             "train_seconds": ckpt["train_seconds"],
             "train_fps": ckpt["fps"],
@@ -375,7 +409,7 @@ def run_task(task: Task) -> Result:
         env = suite_task.env_fields(split, setup)
         cfg_env = suite_task.config(split, setup)
         t0 = time.perf_counter()
-        if task.policy == LEARNER:
+        if task.policy in LEARNERS:
             records = evaluate(
                 learner,
                 size,
@@ -435,16 +469,44 @@ def run_task(task: Task) -> Result:
     return Result(task=task, rows=rows, checkpoint=ckpt)
 
 
-def _config(settings: dict[str, Any]) -> Any:
+def _config(learner: str, setup: str, seed: int, overrides: dict[str, Any]) -> Any:
+    """The training config of ``learner`` on ``setup``."""
+    if learner == "ppo":
+        from baselines.marl_ppo import MARLPPOConfig
+
+        return MARLPPOConfig(
+            **{"eval_episodes": 0, **overrides},
+            algo="ippo",
+            team=f"{setup}/k1/random",  # placed as the single-learner env places it
+            seed=seed,
+            progress=False,
+        )
     from baselines.ddqn import DDQNConfig
 
-    return DDQNConfig(**settings, progress=False)
+    return DDQNConfig(**overrides, setup=setup, seed=seed, progress=False)
 
 
 def _train(cfg: Any) -> dict[str, Any]:
-    from baselines.ddqn import train
+    from baselines.ddqn import DDQNConfig
+    from baselines.ddqn import train as train_ddqn
+    from baselines.marl_ppo import train as train_ppo
 
-    return train(cfg)
+    return train_ddqn(cfg) if isinstance(cfg, DDQNConfig) else train_ppo(cfg)
+
+
+def _policy(learner: str, ckpt: dict[str, Any], seed: int) -> Any:
+    """The tested policy of a checkpoint: greedy Q-values, or PPO's sampled actor.
+
+    PPO's policy samples from its own generator, seeded by the run's seed; its
+    rows are reproducible like every other row.
+    """
+    if learner == "ppo":
+        from baselines.nets import team_policy_from_checkpoint
+
+        return team_policy_from_checkpoint(ckpt, seed=seed)
+    from baselines.nets import policy_from_checkpoint
+
+    return policy_from_checkpoint(ckpt)
 
 
 STUDY = Study(

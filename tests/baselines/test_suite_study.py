@@ -17,8 +17,12 @@ def test_standard_preset_meets_the_protocol():
         assert {"random", "follow", "follow-goal", "keeper", "ceiling"} <= set(
             p.policies(task)
         )
-    # The standard budget, 10 x (200k + 300k) frames.
-    assert sum(p.total_frames(t) * p.repetitions for t in p.tasks) == 5_000_000
+    # The standard budget, 10 x (200k + 300k) frames for each of two learners.
+    assert p.learners == ("ddqn", "ppo")
+    assert all(
+        sum(p.total_frames(t, ln) * p.repetitions for t in p.tasks) == 5_000_000
+        for ln in p.learners
+    )
 
 
 def test_goal_is_left_out_where_the_task_has_no_goal_move():
@@ -36,6 +40,27 @@ def test_bad_preset_fields_are_refused_early():
         SuitePreset(
             "x", cells=(("paper", "5x2"),), repetitions=1, episodes=1, heuristics=("x",)
         )
+    with pytest.raises(ValueError, match=r"learners: 'sac' is not one of"):
+        SuitePreset(
+            "x", cells=(("paper", "5x2"),), repetitions=1, episodes=1, learners=("sac",)
+        )
+
+
+def test_each_learner_has_its_own_budget_and_training_seed(tmp_path):
+    p = SuitePreset(
+        "x",
+        cells=(("paper", "5x2"),),
+        repetitions=1,
+        episodes=1,
+        learners=("ddqn", "ppo"),
+        ppo={"total_frames": 1234},
+    )
+    assert p.total_frames("paper", "ppo") == 1234
+    assert p.total_frames("paper", "ddqn") == 200_000  # the task's budget
+    tasks = {t.policy: t for t in suite_study.plan(p, set(), tmp_path)}
+    assert tasks["ddqn"].seed != tasks["ppo"].seed
+    assert tasks["ppo"].overrides["total_frames"] == 1234
+    assert tasks["ppo"].checkpoint.endswith("x-ppo-paper-5x2-r0.pt")
 
 
 def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tmp_path):
@@ -49,7 +74,7 @@ def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tmp_path)
         for t, s in p.cells
         for sp in splits(t)
         for r in range(p.repetitions)
-        for pol in (*p.policies(t), suite_study.LEARNER)
+        for pol in (*p.policies(t), *suite_study.LEARNERS)
     }
     assert {
         (r["task"], r["setup"], r["split"], r["repetition"], r["policy"]) for r in rows
@@ -64,7 +89,7 @@ def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tmp_path)
     assert len({next(iter(v)) for v in seeds.values()}) == len(seeds)
     # The learners are kept, and their rows say where.
     for r in rows:
-        if r["policy"] == suite_study.LEARNER:
+        if r["policy"] in suite_study.LEARNERS:
             assert (out / r["checkpoint"]).is_file()
             assert r["train_frames"] >= 200
     assert (out / "index.md").is_file() and (out / "ad-hoc.md").is_file()
