@@ -188,6 +188,19 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
             "minibatch_size": 32,
         },
     ),
+    # The README's main job: both learners on the unassisted task at 5x2 (the
+    # swarm ignores the learner; the floor is far below the ceiling), 3
+    # repetitions - a demonstration of the protocol, too few repetitions for a
+    # claim (the page says so). ~10-15 minutes on 2 cores (--workers 2).
+    "suite-quick": SuitePreset(
+        name="suite-quick",
+        cells=(("unassisted", "5x2"),),
+        repetitions=3,
+        episodes=100,
+        frames={"unassisted": 100_000},
+        ddqn={**_DDQN, "eval_every": 100_000},
+        learners=LEARNERS,
+    ),
     # ~1.5-2 hours on 2 cores (--workers 2): 20 learners, 10 x 200k frames on
     # paper 10x3 and 10 x 300k on unassisted 10x3 (5 M frames, ~60 min at
     # ~1,400 frames/s), and 200 test episodes of 7 policies per cell and
