@@ -66,6 +66,11 @@ class EnvViews:
         return self._episode.collisions_so_far
 
     @property
+    def obstacle_contacts_so_far(self) -> int:
+        """Robot-obstacle contact onsets this episode (0 on the empty map)."""
+        return self._episode.obstacle_contacts_so_far
+
+    @property
     def positions(self) -> np.ndarray:
         """(n, 2) robot positions (a copy)."""
         return self._episode.positions.copy()

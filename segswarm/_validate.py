@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import fields
 from typing import Any
@@ -105,6 +106,27 @@ def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
     return str(value)
 
 
+def check_map_name(name: str, value: Any, builtin: tuple[str, ...]) -> str:
+    """Validate a map field: a built-in map name or the path of a ``.json`` file.
+
+    Only the name is checked here; the map itself (its obstacles, and whether
+    the config's groups fit it) is checked where it is built.
+    """
+    check_type(name, value, (str,), "a built-in map name or a path to a .json file")
+    if value in builtin:
+        return str(value)
+    if not value.endswith(".json"):
+        near = difflib.get_close_matches(value, builtin, n=1)
+        hint = f"; did you mean {near[0]!r}?" if near else ""
+        raise ValueError(
+            f"{name} must be one of {builtin} or a path to a .json map file: got "
+            f"{shown(value)}{hint}"
+        )
+    if not os.path.isfile(value):
+        raise ValueError(f"{name}: no map file at {shown(value)}")
+    return str(value)
+
+
 def check_seed(seed: Any, name: str = "seed") -> int | None:
     """Validate a ``reset`` seed: a non-negative int (numpy ints too) or None.
 
@@ -140,6 +162,7 @@ __all__ = [
     "check_choice",
     "check_float",
     "check_int",
+    "check_map_name",
     "check_seed",
     "check_type",
     "reject_unknown",

@@ -31,6 +31,7 @@ from segswarm._validate import (
     check_choice,
     check_float,
     check_int,
+    check_map_name,
     check_type,
     reject_unknown,
 )
@@ -41,6 +42,7 @@ from segswarm.policies.base import (
     LEARNER_IN_GROUP,
     LEARNER_IN_OTHERS,
 )
+from segswarm.sim.maps import BUILTIN_MAPS, resolve_map
 
 LAYOUTS = ("circle", "line")
 SENSING = ("local", "global")
@@ -121,6 +123,12 @@ class SegregationConfig:
             generator at reset after the scene (``scripted_policy`` and
             ``policy_params`` must then keep their defaults). Empty: every
             episode runs ``scripted_policy``.
+        map: The static obstacles: a built-in map (``"empty"``, the default
+            and segswarm 0.1's world, ``"doorway"``, ``"corridor"``,
+            ``"pillars"``, ``"cross"``) or the path of a JSON map file
+            (:mod:`segswarm.sim.maps`, ``docs/maps.md``). Maps other than
+            ``"empty"`` and ``"pillars"`` place the groups' starts and goals
+            themselves (``layout`` is then unused).
     """
 
     n_groups: int = 2
@@ -153,6 +161,7 @@ class SegregationConfig:
     learner_in_others: str = "member"
     action_set: str = "sectors+goal"
     teammates: tuple[str, ...] = ()
+    map: str = "empty"
 
     def __post_init__(self) -> None:
         """Validate every field; raise naming the field and its valid range.
@@ -281,6 +290,12 @@ class SegregationConfig:
         )
         put("action_set", check_choice("action_set", self.action_set, ACTION_SETS))
         self._check_teammates()
+        put("map", check_map_name("map", self.map, BUILTIN_MAPS))
+        if self.map != "empty":
+            try:
+                resolve_map(self)
+            except ValueError as exc:
+                raise ValueError(f"map={self.map!r}: {exc}") from None
 
     def _checked_n_learners(self, n: int) -> int | Literal["all"]:
         valid = f"an int in [0, {n}] or 'all'"

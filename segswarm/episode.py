@@ -33,6 +33,7 @@ from segswarm.actions import action_velocities, sector_directions
 from segswarm.config import SegregationConfig
 from segswarm.policies.base import ScriptedPolicy, SwarmView, learner_terms
 from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
+from segswarm.sim.maps import map_centres, resolve_map
 from segswarm.sim.metrics import (
     group_goal_distance,
     is_segregated,
@@ -40,6 +41,7 @@ from segswarm.sim.metrics import (
 )
 from segswarm.sim.neighbors import Neighbors, find_neighbors
 from segswarm.sim.outcomes import Outcome, is_terminal, judge, reward
+from segswarm.sim.routes import Navigator, plan_grid
 from segswarm.sim.sensing import SensorReading, learner_sensor
 from segswarm.sim.spawn import Scene
 from segswarm.sim.world import World
@@ -160,6 +162,18 @@ class Episode:
         self.collisions_so_far = 0
         self.last_contacts = np.zeros((0, 2), dtype=np.intp)
         self._contact_codes: set[int] = set()
+        self.obstacle_contacts_so_far = 0
+        self.last_obstacle_contacts = np.zeros((0, 2), dtype=np.intp)
+        self._obstacle_codes: set[tuple[int, int]] = set()
+        self.map = resolve_map(config)
+        self._grid = (
+            None
+            if self.map.empty
+            else plan_grid(
+                self.map, *map_centres(self.map, config), config.robot_radius
+            )
+        )
+        self.navigator: Navigator | None = None
         self.over = True
         # Cumulative wall time per stage, for benchmarks (segswarm bench).
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)
@@ -202,9 +216,16 @@ class Episode:
         """
         cfg = self.config
         self.rng = rng
-        self._world = World(scene.positions, cfg.robot_radius, cfg.collision_slop)
+        self._world = World(
+            scene.positions, cfg.robot_radius, cfg.collision_slop, self.map
+        )
         self.groups = scene.groups.astype(np.int64).copy()
         self.goals = scene.goals.astype(np.float64).copy()
+        # Routes around the map's obstacles to this episode's goals (the
+        # planning grid and its fields are shared by the episodes).
+        self.navigator = (
+            None if self._grid is None else Navigator(self._grid, self.goals)
+        )
         self.learner_robots = np.asarray(learners, dtype=np.intp).copy()
         self.controlled = np.ones(cfg.n_robots, dtype=bool)
         self.controlled[self.learner_robots] = False
@@ -220,6 +241,9 @@ class Episode:
         self.collisions_so_far = 0
         self._contact_codes = set()
         self.last_contacts = np.zeros((0, 2), dtype=np.intp)
+        self.obstacle_contacts_so_far = 0
+        self.last_obstacle_contacts = np.zeros((0, 2), dtype=np.intp)
+        self._obstacle_codes = set()
         self.over = False
         self.before = None
         self.now = self.sense()
@@ -263,6 +287,7 @@ class Episode:
             r2=cfg.r2,
             dt=cfg.dt,
             rng=self.rng,
+            nav=self.navigator,
             **learner_terms(
                 self.controlled,
                 cfg.learner_avoidance,
@@ -331,6 +356,12 @@ class Episode:
         self.collisions_so_far += len(codes - self._contact_codes)
         self._contact_codes = codes
         self.last_contacts = pairs
+        if self._grid is not None:
+            hits = self.world.obstacle_contacts
+            now_codes = {(int(a), int(b)) for a, b in hits}
+            self.obstacle_contacts_so_far += len(now_codes - self._obstacle_codes)
+            self._obstacle_codes = now_codes
+            self.last_obstacle_contacts = hits
         clock["physics"] += t1 - t0
         clock["neighbors"] += t2 - t1
         return pairs

@@ -26,6 +26,7 @@ import numpy as np
 from segswarm._validate import reject_unknown
 from segswarm.policies.orca import orca_velocities
 from segswarm.sim.neighbors import Neighbors
+from segswarm.sim.routes import Navigator
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,10 @@ class SwarmView:
             the robot (0.5: it reciprocates, 1: it does not react, 0: it is
             left out of ORCA); ``None``: 0.5 for controlled robots, 1 for
             learners.
+        nav: Routes around the map's obstacles
+            (:class:`segswarm.sim.routes.Navigator`): the goal directions of
+            :func:`goal_directions` follow them; ``None`` (the empty map):
+            straight lines to the goals.
     """
 
     positions: np.ndarray
@@ -75,6 +80,7 @@ class SwarmView:
     flock_rival: np.ndarray | None = None
     group_member: np.ndarray | None = None
     avoidance: np.ndarray | None = None
+    nav: Navigator | None = None
 
 
 # How the scripted robots treat a learner's robot (``SegregationConfig`` fields).
@@ -199,7 +205,13 @@ def clip_norm(v: np.ndarray, max_norm: float = 1.0) -> np.ndarray:
 
 
 def goal_directions(view: SwarmView) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors to each robot's goal and the distances, (n, 2) and (n,)."""
+    """Unit vectors to each robot's goal and the distances, (n, 2) and (n,).
+
+    On a map with obstacles (``view.nav``), the direction of the route to the
+    goal and its length.
+    """
+    if view.nav is not None:
+        return view.nav.directions(view.positions, view.groups)
     to_goal = view.goals[view.groups] - view.positions
     dist = np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2)
     unit = to_goal / np.maximum(dist, 1e-12)[:, None]

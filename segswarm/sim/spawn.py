@@ -32,6 +32,13 @@ from typing import Any, Protocol
 import numpy as np
 from scipy.spatial import cKDTree
 
+from segswarm.sim.layout import (
+    _JITTER,
+    _PITCH,
+    check_spawn_radius,
+)
+from segswarm.sim.maps import map_centres, resolve_map
+from segswarm.sim.obstacles import obstacle_distance
 from segswarm.sim.world import MAX_COORDINATE
 
 
@@ -92,11 +99,10 @@ class SpawnConfig(Protocol):
         """Disc radius, m."""
         ...
 
-
-# Lattice pitch and jitter, in units of spawn_spacing: pitch - 2*jitter = 1, so no
-# two robots are ever closer than spawn_spacing.
-_PITCH = 1.25
-_JITTER = 0.125
+    @property
+    def map(self) -> str:
+        """A built-in map name or a path to a map file."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -112,56 +118,6 @@ class Scene:
     positions: np.ndarray
     groups: np.ndarray
     goals: np.ndarray
-
-
-def group_disc_radius(robots_per_group: int, spacing: float) -> float:
-    """Upper bound of the radius of one group's spawn disc, m."""
-    pitch = _PITCH * spacing
-    # A hexagonal cell has area pitch^2*sqrt(3)/2; one extra pitch covers the
-    # boundary cells and the random shift of the lattice.
-    return pitch * (math.sqrt(robots_per_group * math.sqrt(3) / (2 * math.pi)) + 1.0)
-
-
-def min_spawn_radius(cfg: SpawnConfig) -> float:
-    """Smallest ``spawn_radius`` that keeps group discs ``spawn_spacing`` apart, m.
-
-    Circle layout: neighbouring centres are ``2 R sin(pi / n_groups)`` apart and
-    must be at least two disc radii plus the spacing. With one group, or in the
-    line layout (groups stacked a disc apart whatever R), any R > 0 is valid: 0.
-    """
-    if cfg.layout == "line" or cfg.n_groups == 1:
-        return 0.0
-    rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
-    return (rho + cfg.spawn_spacing / 2) / math.sin(math.pi / cfg.n_groups)
-
-
-def default_spawn_radius(cfg: SpawnConfig) -> float:
-    """R: just large enough that neighbouring group discs don't touch, >= 4 m."""
-    rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
-    if cfg.layout == "line" or cfg.n_groups == 1:
-        return max(4.0, rho + cfg.spawn_spacing)
-    return max(4.0, min_spawn_radius(cfg))
-
-
-def _round_up(x: float, digits: int = 6) -> float:
-    """``x`` rounded up to ``digits`` significant digits (safe to copy back)."""
-    if x <= 0.0:
-        return x
-    scale = 10.0 ** (digits - 1 - math.floor(math.log10(x)))
-    return math.ceil(x * scale) / scale
-
-
-def check_spawn_radius(cfg: SpawnConfig) -> None:
-    """Raise ValueError if ``spawn_radius`` would make groups spawn overlapping."""
-    low = min_spawn_radius(cfg)
-    if cfg.spawn_radius is not None and cfg.spawn_radius < low:
-        raise ValueError(
-            f"spawn_radius={cfg.spawn_radius:g} m is too small for {cfg.n_groups} "
-            f"groups of robots_per_group={cfg.robots_per_group} at spawn_spacing="
-            f"{cfg.spawn_spacing:g}: neighbouring groups would spawn overlapping. "
-            f"The smallest valid spawn_radius is {_round_up(low):g} m (None "
-            f"picks {_round_up(default_spawn_radius(cfg)):g} m)"
-        )
 
 
 def _lattice(count: int, spacing: float, rng: np.random.Generator) -> np.ndarray:
@@ -180,24 +136,6 @@ def _lattice(count: int, spacing: float, rng: np.random.Generator) -> np.ndarray
     return chosen + np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=1)
 
 
-def layout_centres(cfg: SpawnConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Group centres and goals, each (n_groups, 2), of the configured layout."""
-    radius = (
-        cfg.spawn_radius if cfg.spawn_radius is not None else default_spawn_radius(cfg)
-    )
-    m = cfg.n_groups
-    if cfg.layout == "circle":
-        ang = math.pi + 2 * math.pi * np.arange(m) / m
-        centres = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        return centres, -centres
-    rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
-    pitch = 2 * rho + cfg.spawn_spacing
-    y = (np.arange(m) - (m - 1) / 2) * pitch
-    centres = np.stack([np.full(m, -radius), y], axis=1)
-    goals = np.stack([np.full(m, radius), y], axis=1)
-    return centres, goals
-
-
 def spawn(cfg: SpawnConfig, rng: np.random.Generator) -> Scene:
     """Random initial condition of the configured layout; robot i in group i // r.
 
@@ -212,7 +150,7 @@ def spawn(cfg: SpawnConfig, rng: np.random.Generator) -> Scene:
 
 
 def _spawn(cfg: SpawnConfig, rng: np.random.Generator) -> Scene:
-    centres, goals = layout_centres(cfg)
+    centres, goals = map_centres(resolve_map(cfg), cfg)
     r = cfg.robots_per_group
     pos = np.concatenate(
         [centres[g] + _lattice(r, cfg.spawn_spacing, rng) for g in range(cfg.n_groups)]
@@ -271,6 +209,31 @@ def _check_apart(pos: np.ndarray, limit: float) -> None:
     )
 
 
+def _check_clear_of_obstacles(
+    cfg: SpawnConfig, pos: np.ndarray | None, goals: np.ndarray
+) -> None:
+    """Raise ValueError if a given robot touches, or a goal lies in, an obstacle."""
+    world_map = resolve_map(cfg)
+    if world_map.empty:
+        return
+    if pos is not None:
+        d, k = obstacle_distance(world_map, pos)
+        i = int(np.argmin(d))
+        if d[i] <= cfg.robot_radius:
+            raise ValueError(
+                f"options['positions']: robot {i} touches obstacles[{k[i]}] of map "
+                f"{world_map.name!r} (clearance {d[i]:.4g} <= robot_radius="
+                f"{cfg.robot_radius:g})"
+            )
+    d, k = obstacle_distance(world_map, goals)
+    g = int(np.argmin(d))
+    if d[g] <= cfg.robot_radius:
+        raise ValueError(
+            f"options['goals']: goal {g} lies in or within a robot radius of "
+            f"obstacles[{k[g]}] of map {world_map.name!r}"
+        )
+
+
 RESET_OPTIONS = ("positions", "groups", "goals", "learner_robots")
 
 
@@ -325,6 +288,7 @@ def scene_from_options(
             )
     if options.get("goals") is not None:
         goals = _as_array("goals", options["goals"], (m, 2), "float")
+    _check_clear_of_obstacles(cfg, pos if given else None, goals)
     learners = None
     if options.get("learner_robots") is not None:
         k = cfg.num_learners

@@ -51,6 +51,8 @@ import pymunk
 import pymunk.batch as pb
 from numba import njit
 
+from segswarm.sim.obstacles import Map, Obstacle, Polygon, Segment, shape_distance
+
 MAX_COORDINATE = 1e6
 """Largest |x| or |y| of a robot, m, that the world is made for.
 
@@ -107,6 +109,11 @@ def _speculate(
     tol: float,
     max_sweeps: int,
     hit: np.ndarray,
+    oi: np.ndarray,
+    onx: np.ndarray,
+    ony: np.ndarray,
+    ogap: np.ndarray,
+    ohit: np.ndarray,
 ) -> int:
     """Limit closing speeds so that no pair overlaps by more than ``overlap``.
 
@@ -122,6 +129,14 @@ def _speculate(
     of centres widens the gap the pass allowed for). An impulse to a pair that
     would have just missed (the pass looks along the line of centres only) is
     not a contact.
+
+    Robot-obstacle constraints (robot ``oi[c]``, unit normal ``(onx, ony)[c]``
+    pointing away from the obstacle, gap ``ogap[c]`` between the robot's disc
+    and the obstacle) join the same sweeps, after the pairs: the obstacle is
+    static (infinite mass), so the robot takes the whole impulse and may close
+    at most at ``(gap + overlap) / h``. ``ohit[c]`` flags the ones that
+    collided. Without obstacle constraints the pairs are solved exactly as
+    before they existed.
 
     Returns:
         The number of sweeps that changed a velocity (0: nothing to do).
@@ -161,6 +176,22 @@ def _speculate(
         rvx[q] = vel[j, 0] - vel[i, 0]
         rvy[q] = vel[j, 1] - vel[i, 1]
     lam = np.zeros(na)
+    # Obstacle constraints that the robot could reach within h.
+    mo = oi.shape[0]
+    oact = np.empty(mo, dtype=np.int64)
+    oallow = np.empty(mo)
+    oclose = np.empty(mo)
+    no = 0
+    for c in range(mo):
+        a = max(0.0, (ogap[c] + overlap) / h)
+        if a >= vmax:
+            continue
+        oact[no] = c
+        oallow[no] = a
+        i = oi[c]
+        oclose[no] = -(vel[i, 0] * onx[c] + vel[i, 1] * ony[c])
+        no += 1
+    olam = np.zeros(no)
     sweeps = 0
     for _ in range(max_sweeps):
         worst = 0.0
@@ -178,6 +209,19 @@ def _speculate(
             vel[i, 1] -= dl * ny[q]
             vel[j, 0] += dl * nx[q]
             vel[j, 1] += dl * ny[q]
+        for q in range(no):
+            c = oact[q]
+            i = oi[c]
+            close = -(vel[i, 0] * onx[c] + vel[i, 1] * ony[c])
+            excess = close - oallow[q]
+            new = max(olam[q] + excess, 0.0)
+            dl = new - olam[q]
+            if dl == 0.0:
+                continue
+            worst = max(worst, abs(excess))
+            olam[q] = new
+            vel[i, 0] += dl * onx[c]
+            vel[i, 1] += dl * ony[c]
         if worst == 0.0:
             break
         sweeps += 1
@@ -195,7 +239,51 @@ def _speculate(
             ex, ey = dx + rvx[q] * t, dy + rvy[q] * t
             if ex * ex + ey * ey < diameter * diameter:
                 hit[act[q]] = True
+    for q in range(no):
+        # Moving straight on, the robot would have reached the obstacle.
+        if olam[q] > 0.0 and oclose[q] * h > ogap[oact[q]]:
+            ohit[oact[q]] = True
     return sweeps
+
+
+@njit(cache=True)
+def _obstacle_gaps(
+    pos: np.ndarray,
+    radius: float,
+    verts: np.ndarray,
+    starts: np.ndarray,
+    radii: np.ndarray,
+    reach: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Robot-obstacle pairs whose gap is below ``reach``: robot, obstacle,
+    unit normal away from the obstacle (x, y) and gap (disc to obstacle), m.
+    """
+    n, k = pos.shape[0], radii.shape[0]
+    cap = max(16, 4 * n)
+    ri = np.empty(cap, dtype=np.int64)
+    ok = np.empty(cap, dtype=np.int64)
+    gx = np.empty(cap)
+    gy = np.empty(cap)
+    gap = np.empty(cap)
+    w = 0
+    for i in range(n):
+        for o in range(k):
+            d, nx, ny = shape_distance(
+                verts, starts[o], starts[o + 1], radii[o], pos[i, 0], pos[i, 1]
+            )
+            g = d - radius
+            if g >= reach:
+                continue
+            if w == cap:
+                cap *= 2
+                ri = np.concatenate((ri, np.empty(cap - w, dtype=np.int64)))
+                ok = np.concatenate((ok, np.empty(cap - w, dtype=np.int64)))
+                gx = np.concatenate((gx, np.empty(cap - w)))
+                gy = np.concatenate((gy, np.empty(cap - w)))
+                gap = np.concatenate((gap, np.empty(cap - w)))
+            ri[w], ok[w], gx[w], gy[w], gap[w] = i, o, nx, ny, g
+            w += 1
+    return ri[:w], ok[:w], gx[:w], gy[:w], gap[:w]
 
 
 @njit(cache=True, inline="always")
@@ -281,6 +369,20 @@ def _near_pairs(pos: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
     return np.minimum(a, b), np.maximum(a, b)
 
 
+def _static_shapes(body: pymunk.Body, ob: Obstacle) -> list[pymunk.Shape]:
+    """The pymunk shapes of one obstacle on its static ``body``."""
+    shape: pymunk.Shape
+    if isinstance(ob, Polygon):
+        shape = pymunk.Poly(body, list(ob.vertices), radius=0.0)
+    elif isinstance(ob, Segment):
+        shape = pymunk.Segment(body, ob.a, ob.b, ob.radius)
+    else:
+        shape = pymunk.Circle(body, ob.radius, ob.center)
+    shape.friction = 0.0
+    shape.elasticity = 0.0
+    return [shape]
+
+
 class World:
     """A pymunk space of n disc robots whose velocities are commanded.
 
@@ -288,16 +390,25 @@ class World:
         positions: (n, 2) initial positions, m.
         radius: Robot disc radius, m.
         collision_slop: pymunk's allowed overlap, m.
+        obstacles: Static obstacles (a :class:`~segswarm.sim.obstacles.Map`),
+            each a static pymunk body and shape; None: none.
 
     Attributes:
         positions: (n, 2) positions after the last step, m.
         velocities: (n, 2) velocities after the last step (the commands, less
             what contacts took), m/s.
         sweeps: Sweeps of the speculative pass in the last step (solver effort).
+        obstacle_contacts: (c, 2) sorted unique (robot, obstacle index) pairs in
+            contact in any substep of the last step: touching in pymunk, or
+            stopped from overlapping by the speculative pass.
     """
 
     def __init__(
-        self, positions: np.ndarray, radius: float, collision_slop: float
+        self,
+        positions: np.ndarray,
+        radius: float,
+        collision_slop: float,
+        obstacles: Map | None = None,
     ) -> None:
         self.n = int(positions.shape[0])
         self.radius = float(radius)
@@ -317,7 +428,16 @@ class World:
             shape.elasticity = 0.0
             self.space.add(body, shape)
             self._bodies.append(body)
+        self.map = obstacles if obstacles is not None and not obstacles.empty else None
+        self._obstacle_bodies: list[pymunk.Body] = []
+        if self.map is not None:
+            for ob in self.map.obstacles:
+                # One static body per obstacle: contacts name the obstacle.
+                body = pymunk.Body(body_type=pymunk.Body.STATIC)
+                self.space.add(body, *_static_shapes(body, ob))
+                self._obstacle_bodies.append(body)
         self._index_bodies()
+        self.obstacle_contacts = np.zeros((0, 2), dtype=np.intp)
         self.positions = np.array(positions, dtype=np.float64)
         self.velocities = np.zeros((self.n, 2), dtype=np.float64)
         self.sweeps = 0
@@ -344,10 +464,24 @@ class World:
         ids = np.array([b.id for b in self._bodies], dtype=np.uintp)
         self._robot_of_sorted = np.argsort(ids).astype(np.intp)
         self._sorted_ids = ids[self._robot_of_sorted]
+        obs = np.array([b.id for b in self._obstacle_bodies], dtype=np.uintp)
+        self._obstacle_of_sorted = np.argsort(obs).astype(np.intp)
+        self._sorted_obstacle_ids = obs[self._obstacle_of_sorted]
 
     def __getstate__(self) -> dict[str, object]:
         # Index maps hold body ids, which change on load: rebuilt there.
-        keep = ("n", "radius", "space", "_bodies", "positions", "velocities", "sweeps")
+        keep = (
+            "n",
+            "radius",
+            "space",
+            "_bodies",
+            "map",
+            "_obstacle_bodies",
+            "obstacle_contacts",
+            "positions",
+            "velocities",
+            "sweeps",
+        )
         return {k: self.__dict__[k] for k in keep}
 
     def __setstate__(self, state: dict[str, object]) -> None:
@@ -389,6 +523,8 @@ class World:
         ints = ints[ints[:, 2] > 0]
         if ints.shape[0] == 0:
             return np.zeros((0, 2), dtype=np.intp)
+        if self.map is not None:
+            self._found_obstacles.append(self._obstacle_pairs(ints))
         a = np.minimum(np.searchsorted(self._sorted_ids, ints[:, 0]), self.n - 1)
         b = np.minimum(np.searchsorted(self._sorted_ids, ints[:, 1]), self.n - 1)
         # Contacts with bodies that are not robots (obstacles) are not reported.
@@ -398,6 +534,26 @@ class World:
         a = self._robot_of_sorted[a[robots]]
         b = self._robot_of_sorted[b[robots]]
         return np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+
+    def _obstacle_pairs(self, ints: np.ndarray) -> np.ndarray:
+        """(robot, obstacle) rows of the arbiters ``ints`` (body ids, either order)."""
+        out = []
+        for ra, ob in ((0, 1), (1, 0)):
+            r = np.minimum(np.searchsorted(self._sorted_ids, ints[:, ra]), self.n - 1)
+            o = np.minimum(
+                np.searchsorted(self._sorted_obstacle_ids, ints[:, ob]),
+                len(self._obstacle_bodies) - 1,
+            )
+            hit = (self._sorted_ids[r] == ints[:, ra]) & (
+                self._sorted_obstacle_ids[o] == ints[:, ob]
+            )
+            out.append(
+                np.stack(
+                    [self._robot_of_sorted[r[hit]], self._obstacle_of_sorted[o[hit]]],
+                    axis=1,
+                )
+            )
+        return np.concatenate(out).astype(np.intp)
 
     def _candidates(self, vmax: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Robot pairs (i < j) that could touch during the coming control step."""
@@ -433,19 +589,59 @@ class World:
         found = []
         hit = np.zeros(pi.shape[0], dtype=np.bool_)
         self.sweeps = 0
+        self._found_obstacles: list[np.ndarray] = []
+        none_i = np.zeros(0, dtype=np.int64)
+        none_f = np.zeros(0)
+        oi, onx, ony, ogap, ohit = none_i, none_f, none_f, none_f, np.zeros(0, bool)
         for s in range(substeps):
             if s:
                 self._read()
                 pos, vel = self.positions, self.velocities
+            if self.map is not None:
+                # Obstacles within reach of this substep (the gaps move with
+                # the robots: taken afresh at every substep).
+                verts, starts, radii = self.map.packed
+                oi, ok, onx, ony, ogap = _obstacle_gaps(
+                    np.ascontiguousarray(pos),
+                    self.radius,
+                    verts,
+                    starts,
+                    radii,
+                    2.0 * vmax * h + 2.0 * self.space.collision_slop,
+                )
+                ohit = np.zeros(oi.shape[0], dtype=np.bool_)
             sweeps = _speculate(
-                pos, vel, pi, pj, 2.0 * self.radius, overlap, h, tol, _MAX_SWEEPS, hit
+                pos,
+                vel,
+                pi,
+                pj,
+                2.0 * self.radius,
+                overlap,
+                h,
+                tol,
+                _MAX_SWEEPS,
+                hit,
+                oi,
+                onx,
+                ony,
+                ogap,
+                ohit,
             )
+            if self.map is not None:
+                self._found_obstacles.append(
+                    np.stack([oi[ohit], ok[ohit]], axis=1).astype(np.intp)
+                )
             self.sweeps += sweeps
             if s == 0 or sweeps:
                 self._write_velocities(vel)
             self.space.step(h)
             found.append(self._contacts())
         self._read()
+        if self.map is not None:
+            both = np.concatenate(self._found_obstacles, axis=0)
+            self.obstacle_contacts = (
+                np.unique(both, axis=0) if both.shape[0] else both.reshape(0, 2)
+            )
         found.append(np.stack([pi[hit], pj[hit]], axis=1).astype(np.intp))
         pairs = np.concatenate(found, axis=0)
         if pairs.shape[0] == 0:

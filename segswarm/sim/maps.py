@@ -1,0 +1,484 @@
+"""Static obstacles: the map data model, the built-in maps and the map file format.
+
+A map is a frozen set of static obstacles plus, optionally, where each group
+starts and where its goal is. Three kinds of obstacle, all convex:
+
+* :class:`Circle` -- a disc (``center``, ``radius``);
+* :class:`Segment` -- a wall from ``a`` to ``b``, thickened by ``radius`` on
+  every side (a capsule; ``radius=0`` is a thin wall);
+* :class:`Polygon` -- a convex polygon (``vertices``, stored counter-clockwise).
+
+Geometrically every obstacle is a *rounded convex polygon*: the points within
+``radius`` of the convex hull of its vertices (a disc is one vertex, a capsule
+two). The signed distance from a point to it (negative inside) is computed by
+one compiled kernel, :func:`shape_distance`, used alike by validation, by
+spawning, by the world's speculative contact pass and by route planning.
+
+Built-in maps (:data:`BUILTIN_MAPS`) are scaled to the config's arena: the
+radius R of the layout (``spawn_radius``, or the derived default) and the group
+disc radius rho (:func:`segswarm.sim.spawn.group_disc_radius`):
+
+* ``"empty"`` -- no obstacles, the configured layout (segswarm 0.1's world);
+* ``"doorway"`` -- groups stacked on the left (x = -R), goals mirrored on the
+  right; a wall at x = 0 with one gap at y = 0, inside a walled box;
+* ``"corridor"`` -- even groups start on the left, odd ones on the right,
+  goals on the opposite side: all pass, in opposite directions, through one
+  corridor in the middle of a walled box;
+* ``"pillars"`` -- the configured layout with 24 round pillars drawn by a fixed
+  seed (the same map for every episode) between the starts and the goals;
+* ``"cross"`` -- two crossing corridors (a plus-shaped walled arena); group g
+  starts at the end of arm g (west, south, east, north) and its goal is at the
+  end of the opposite arm. At most 4 groups.
+
+User maps are JSON files (:func:`load_map_file`, format in ``docs/maps.md``)::
+
+    {
+      "obstacles": [
+        {"type": "circle", "center": [0.0, 1.0], "radius": 0.5},
+        {"type": "segment", "a": [-2.0, 3.0], "b": [2.0, 3.0], "radius": 0.05},
+        {"type": "polygon", "vertices": [[1, -1], [2, -1], [2, 0], [1, 0]]}
+      ],
+      "starts": [[-5.0, 0.0], [5.0, 0.0]],
+      "goals": [[5.0, 0.0], [-5.0, 0.0]]
+    }
+
+``starts`` and ``goals`` (group centres and goals, one per group, metres) are
+optional together: without them the configured layout's are used. A map is
+checked by :func:`check_map` against the config: every obstacle well formed
+(finite, positive radii, polygons simple and convex), every group's spawn disc
+clear of every obstacle by more than a robot radius, every goal outside every
+obstacle, and every goal reachable from its group's start by a robot (a path on
+the planning grid at least a robot radius from every obstacle). Errors are
+:class:`MapError`, a :class:`ValueError` naming the map and the item at fault.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from segswarm.sim.layout import (
+    LayoutConfig,
+    default_spawn_radius,
+    group_disc_radius,
+    layout_centres,
+)
+from segswarm.sim.obstacles import (
+    Circle,
+    Map,
+    MapError,
+    Obstacle,
+    Polygon,
+    Segment,
+    _point,
+    _radius,
+    obstacle_distance,
+    polygon,
+)
+from segswarm.sim.routes import plan_grid
+
+
+class MapConfig(LayoutConfig, Protocol):
+    """The config fields a map is built and checked with."""
+
+    @property
+    def map(self) -> str:
+        """A built-in map name or a path to a map file."""
+        ...
+
+    @property
+    def robot_radius(self) -> float:
+        """Disc radius, m."""
+        ...
+
+
+def _rect(x0: float, y0: float, x1: float, y1: float) -> Polygon:
+    return Polygon(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+
+
+# --- built-in maps --------------------------------------------------------------
+
+BUILTIN_MAPS = ("empty", "doorway", "corridor", "pillars", "cross")
+"""Names of the built-in maps (module doc)."""
+
+_WALL = 0.1  # half the thickness of built-in walls, m
+_PILLARS = 24
+_PILLAR_SEED = 20150815
+
+
+def _box(x: float, y: float) -> tuple[Segment, ...]:
+    """The four walls (capsules) of the box [-x, x] x [-y, y]."""
+    c = ((-x, -y), (x, -y), (x, y), (-x, y))
+    return tuple(Segment(c[i], c[(i + 1) % 4], _WALL) for i in range(4))
+
+
+@dataclass(frozen=True)
+class _Scaled:
+    """A layout config with another ``spawn_radius``."""
+
+    base: LayoutConfig
+    spawn_radius: float
+
+    @property
+    def n_groups(self) -> int:
+        return self.base.n_groups
+
+    @property
+    def robots_per_group(self) -> int:
+        return self.base.robots_per_group
+
+    @property
+    def layout(self) -> str:
+        return self.base.layout
+
+    @property
+    def spawn_spacing(self) -> float:
+        return self.base.spawn_spacing
+
+
+def _stack(m: int, pitch: float) -> np.ndarray:
+    return (np.arange(m) - (m - 1) / 2) * pitch
+
+
+def _builtin(cfg: MapConfig) -> Map:
+    name, m = cfg.map, cfg.n_groups
+    rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
+    big_r = (
+        cfg.spawn_radius if cfg.spawn_radius is not None else default_spawn_radius(cfg)
+    )
+    clear = rho + cfg.spawn_spacing + 2 * _WALL  # start disc to wall, centre-wise
+    if name == "empty":
+        return Map("empty")
+    if name == "pillars":
+        # The circle (or line) layout, at least 5 m out, pillars in between.
+        radius = max(big_r, 5.0)
+        centres, goals = layout_centres(_Scaled(cfg, radius))
+        ends = np.concatenate([centres, goals])
+        rng = np.random.default_rng(_PILLAR_SEED)
+        reach = float(np.abs(ends).max()) - 0.5 * rho
+        pillars: list[Circle] = []
+        gap = max(6 * cfg.robot_radius, 0.6)  # least free way between two pillars
+        scale = max(1.0, cfg.robot_radius / 0.1)
+        for _ in range(20_000):
+            if len(pillars) == _PILLARS:
+                break
+            r = float(rng.uniform(0.15, 0.35)) * scale
+            c = rng.uniform(-reach, reach, size=2)
+            if math.hypot(c[0], c[1]) > reach:
+                continue
+            near = np.min(np.hypot(ends[:, 0] - c[0], ends[:, 1] - c[1]))
+            if near < rho + r + cfg.spawn_spacing + 0.5 * gap:
+                continue
+            if any(math.dist(c, p.center) < r + p.radius + gap for p in pillars):
+                continue
+            pillars.append(Circle((float(c[0]), float(c[1])), r))
+        return Map(
+            "pillars",
+            tuple(pillars),
+            tuple((float(x), float(y)) for x, y in centres),
+            tuple((float(x), float(y)) for x, y in goals),
+        )
+    if name in ("doorway", "corridor"):
+        pitch = 2 * rho + cfg.spawn_spacing
+        y = _stack(m, pitch)
+        half_y = float(np.abs(y).max()) + rho + 1.0
+        if name == "doorway":
+            x = max(big_r, 2 * rho + 1.5)
+            starts = np.stack([np.full(m, -x), y], axis=1)
+            goals = np.stack([np.full(m, x), y], axis=1)
+            gap = max(1.2, 12 * cfg.robot_radius)
+            box_x = x + clear + 0.5
+            obstacles: tuple[Obstacle, ...] = (
+                _rect(-_WALL, gap / 2, _WALL, half_y),
+                _rect(-_WALL, -half_y, _WALL, -gap / 2),
+            )
+        else:
+            # Left groups (even g) and right groups (odd g), each side stacked.
+            side = np.where(np.arange(m) % 2 == 0, -1.0, 1.0)
+            rank = np.arange(m) // 2
+            per_side = (m + 1) // 2
+            y = _stack(per_side, pitch)[rank]
+            half_y = float(np.abs(y).max()) + rho + 1.0
+            width = max(2.4, 2 * rho + 0.4)
+            length = max(2.0, big_r)
+            x = length / 2 + rho + 2.0
+            starts = np.stack([side * x, y], axis=1)
+            goals = np.stack([-side * x, y], axis=1)
+            box_x = x + clear + 0.5
+            half_y = max(half_y, width / 2 + 1.0)
+            obstacles = (
+                _rect(-length / 2, width / 2, length / 2, half_y),
+                _rect(-length / 2, -half_y, length / 2, -width / 2),
+            )
+        obstacles = obstacles + _box(box_x, half_y)
+        return Map(
+            name,
+            obstacles,
+            tuple((float(a), float(b)) for a, b in starts),
+            tuple((float(a), float(b)) for a, b in goals),
+            (-box_x, -half_y, box_x, half_y),
+        )
+    if name == "cross":
+        if m > 4:
+            raise MapError(
+                f"map 'cross' has 4 arms: at most 4 groups, got n_groups={m}"
+            )
+        width = 2 * rho + 0.8
+        x = max(big_r, width / 2 + 2 * rho + 1.5)
+        arms = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
+        starts = x * arms[:m]
+        goals = -starts
+        edge = x + clear
+        w = width / 2
+        obstacles = (
+            _rect(-edge, -edge, -w, -w),
+            _rect(w, -edge, edge, -w),
+            _rect(w, w, edge, edge),
+            _rect(-edge, w, -w, edge),
+        ) + _box(edge, edge)
+        return Map(
+            "cross",
+            obstacles,
+            tuple((float(a), float(b)) for a, b in starts),
+            tuple((float(a), float(b)) for a, b in goals),
+            (-edge, -edge, edge, edge),
+        )
+    raise MapError(f"map must be one of {BUILTIN_MAPS} or a path to a .json map file")
+
+
+# --- map files --------------------------------------------------------------------
+
+
+def parse_map(data: Any, name: str = "map") -> Map:
+    """A :class:`Map` from a decoded map document (module doc); checked shapes.
+
+    Raises:
+        MapError: naming ``name`` and the entry at fault.
+    """
+    if not isinstance(data, dict):
+        raise MapError(f"{name}: a map is a JSON object with an 'obstacles' list")
+    unknown = set(data) - {"obstacles", "starts", "goals", "bounds", "comment"}
+    if unknown:
+        raise MapError(
+            f"{name}: unknown key(s) {sorted(unknown)} (valid: obstacles, starts, "
+            "goals, bounds, comment)"
+        )
+    raw = data.get("obstacles", [])
+    if not isinstance(raw, list):
+        raise MapError(f"{name}: 'obstacles' must be a list")
+    obstacles: list[Obstacle] = []
+    for i, ob in enumerate(raw):
+        where = f"{name}: obstacles[{i}]"
+        if not isinstance(ob, dict) or "type" not in ob:
+            raise MapError(f"{where} must be an object with a 'type'")
+        kind = ob["type"]
+        keys = {
+            "circle": {"center", "radius"},
+            "segment": {"a", "b", "radius"},
+            "polygon": {"vertices"},
+        }.get(kind)
+        if keys is None:
+            raise MapError(
+                f"{where}: type must be 'circle', 'segment' or 'polygon': got {kind!r}"
+            )
+        extra = set(ob) - keys - {"type"}
+        missing = keys - set(ob) - ({"radius"} if kind == "segment" else set())
+        if extra or missing:
+            raise MapError(
+                f"{where} ({kind}) takes {sorted(keys)}: "
+                + (
+                    f"unknown {sorted(extra)}"
+                    if extra
+                    else f"missing {sorted(missing)}"
+                )
+            )
+        if kind == "circle":
+            obstacles.append(
+                Circle(
+                    _point(f"{where}.center", ob["center"]),
+                    _radius(f"{where}.radius", ob["radius"], zero=False),
+                )
+            )
+        elif kind == "segment":
+            a = _point(f"{where}.a", ob["a"])
+            b = _point(f"{where}.b", ob["b"])
+            if a == b:
+                raise MapError(f"{where}: a segment needs distinct ends a and b")
+            r = _radius(f"{where}.radius", ob.get("radius", 0.0), zero=True)
+            obstacles.append(Segment(a, b, r))
+        else:
+            obstacles.append(polygon(ob["vertices"], f"{where} (polygon)"))
+    if ("starts" in data) != ("goals" in data):
+        raise MapError(f"{name}: give 'starts' and 'goals' together (or neither)")
+    starts = goals = None
+    if "starts" in data:
+        for key in ("starts", "goals"):
+            if not isinstance(data[key], list) or not data[key]:
+                raise MapError(f"{name}: '{key}' must be a list of points [x, y]")
+        starts = tuple(
+            _point(f"{name}: starts[{i}]", p) for i, p in enumerate(data["starts"])
+        )
+        goals = tuple(
+            _point(f"{name}: goals[{i}]", p) for i, p in enumerate(data["goals"])
+        )
+        if len(starts) != len(goals):
+            raise MapError(f"{name}: 'starts' and 'goals' must have the same length")
+    bounds = None
+    if "bounds" in data:
+        b = data["bounds"]
+        try:
+            arr = np.asarray(b, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = np.zeros(0)
+        if (
+            arr.shape != (4,)
+            or not np.all(np.isfinite(arr))
+            or not (arr[0] < arr[2] and arr[1] < arr[3])
+        ):
+            raise MapError(
+                f"{name}: 'bounds' must be [xmin, ymin, xmax, ymax] with min < max"
+            )
+        bounds = (float(arr[0]), float(arr[1]), float(arr[2]), float(arr[3]))
+    return Map(name, tuple(obstacles), starts, goals, bounds)
+
+
+def load_map_file(path: str | os.PathLike[str]) -> Map:
+    """Read and parse a JSON map file (shapes checked; see :func:`check_map`)."""
+    name = os.fspath(path)
+    try:
+        with open(name, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except OSError as exc:
+        raise MapError(f"map file {name!r} cannot be read: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise MapError(f"map file {name!r} is not valid JSON: {exc}") from None
+    return parse_map(data, f"map file {name!r}")
+
+
+def map_to_json(m: Map) -> dict[str, Any]:
+    """The map document of ``m`` (what :func:`parse_map` reads back)."""
+    obs: list[dict[str, Any]] = []
+    for ob in m.obstacles:
+        if isinstance(ob, Circle):
+            obs.append(
+                {"type": "circle", "center": list(ob.center), "radius": ob.radius}
+            )
+        elif isinstance(ob, Segment):
+            obs.append(
+                {
+                    "type": "segment",
+                    "a": list(ob.a),
+                    "b": list(ob.b),
+                    "radius": ob.radius,
+                }
+            )
+        else:
+            obs.append({"type": "polygon", "vertices": [list(v) for v in ob.vertices]})
+    out: dict[str, Any] = {"obstacles": obs}
+    if m.starts is not None and m.goals is not None:
+        out["starts"] = [list(p) for p in m.starts]
+        out["goals"] = [list(p) for p in m.goals]
+    if m.bounds is not None:
+        out["bounds"] = list(m.bounds)
+    return out
+
+
+# --- resolving and checking against a config ----------------------------------------
+
+
+def is_builtin(name: str) -> bool:
+    """Whether ``name`` is a built-in map (else it is a file path)."""
+    return name in BUILTIN_MAPS
+
+
+def _key(cfg: MapConfig) -> tuple[Any, ...]:
+    return (
+        cfg.map,
+        cfg.n_groups,
+        cfg.robots_per_group,
+        cfg.layout,
+        cfg.spawn_radius,
+        cfg.spawn_spacing,
+        cfg.robot_radius,
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _resolve(key: tuple[Any, ...], cfg: MapConfig) -> Map:
+    m = _builtin(cfg) if is_builtin(cfg.map) else load_map_file(cfg.map)
+    check_map(m, cfg)
+    return m
+
+
+def resolve_map(cfg: MapConfig) -> Map:
+    """The config's map, built (built-in) or read (file) and checked; cached.
+
+    A file is read once per config key: edit it and build a new config... or
+    call ``resolve_map.cache_clear()``.
+
+    Raises:
+        MapError: the map is malformed or unusable with ``cfg`` (:func:`check_map`).
+    """
+    if cfg.map == "empty":
+        return _EMPTY
+    return _resolve(_key(cfg), cfg)
+
+
+resolve_map.cache_clear = _resolve.cache_clear  # type: ignore[attr-defined]
+
+_EMPTY = Map("empty")
+
+
+def map_centres(m: Map, cfg: MapConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Group centres and goals, (n_groups, 2) each: the map's, else the layout's."""
+    if m.starts is None or m.goals is None:
+        return layout_centres(cfg)
+    return np.array(m.starts, dtype=np.float64), np.array(m.goals, dtype=np.float64)
+
+
+def check_map(m: Map, cfg: MapConfig) -> None:
+    """Check that ``m`` can host ``cfg``'s groups (module doc).
+
+    Raises:
+        MapError: wrong number of starts, a spawn disc or a goal touching an
+            obstacle, or a goal unreachable from its group's start.
+    """
+    if m.starts is not None and len(m.starts) != cfg.n_groups:
+        raise MapError(
+            f"{m.name}: has starts and goals for {len(m.starts)} groups, the "
+            f"config n_groups={cfg.n_groups}"
+        )
+    if m.empty:
+        return
+    starts, goals = map_centres(m, cfg)
+    rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
+    d, k = obstacle_distance(m, starts)
+    for g in range(cfg.n_groups):
+        if d[g] <= rho + cfg.robot_radius:
+            raise MapError(
+                f"{m.name}: group {g}'s start ({starts[g, 0]:g}, {starts[g, 1]:g}) "
+                f"is {max(d[g], 0.0):.3g} m from obstacles[{k[g]}]: its spawn disc "
+                f"(radius {rho:.3g} m) plus a robot radius must be clear of obstacles"
+            )
+    d, k = obstacle_distance(m, goals)
+    for g in range(cfg.n_groups):
+        if d[g] <= cfg.robot_radius:
+            raise MapError(
+                f"{m.name}: group {g}'s goal ({goals[g, 0]:g}, {goals[g, 1]:g}) lies "
+                f"inside or within a robot radius of obstacles[{k[g]}]"
+            )
+    grid = plan_grid(m, starts, goals, cfg.robot_radius)
+    for g in range(cfg.n_groups):
+        field = grid.field(goals[g])
+        if not math.isfinite(grid.value(field, starts[g])):
+            raise MapError(
+                f"{m.name}: group {g}'s goal ({goals[g, 0]:g}, {goals[g, 1]:g}) is "
+                f"unreachable from its start ({starts[g, 0]:g}, {starts[g, 1]:g}): no "
+                f"way at least 2*robot_radius={2 * cfg.robot_radius:g} m wide"
+            )

@@ -1,0 +1,316 @@
+"""Static obstacles: the frozen data model and the geometry kernel.
+
+Three kinds of obstacle, all convex: :class:`Circle` (a disc), :class:`Segment`
+(a wall from ``a`` to ``b`` thickened by ``radius`` on every side: a capsule) and
+:class:`Polygon` (convex, vertices counter-clockwise). Geometrically each is a
+*rounded convex polygon*: the points within ``radius`` of the convex hull of its
+vertices (a disc is one vertex, a capsule two). :func:`shape_distance`, one
+compiled kernel, gives the signed distance from a point to it and the direction
+away from it; validation, spawning, the world's speculative contact pass and the
+route planner all use it. :class:`Map` bundles obstacles with optional group
+starts and goals; :mod:`segswarm.sim.maps` builds and checks maps.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+
+class MapError(ValueError):
+    """A map that is malformed, or unusable with the config."""
+
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A round obstacle.
+
+    Attributes:
+        center: (x, y), m.
+        radius: m, > 0.
+    """
+
+    center: Point
+    radius: float
+
+    @property
+    def vertices(self) -> tuple[Point, ...]:
+        """The rounded polygon's vertices: the centre."""
+        return (self.center,)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A wall from ``a`` to ``b``, ``radius`` thick on every side (a capsule).
+
+    Attributes:
+        a: (x, y) one end, m.
+        b: (x, y) the other end, m (distinct from ``a``).
+        radius: Half the wall's thickness, m, >= 0.
+    """
+
+    a: Point
+    b: Point
+    radius: float = 0.0
+
+    @property
+    def vertices(self) -> tuple[Point, ...]:
+        """The rounded polygon's vertices: the two ends."""
+        return (self.a, self.b)
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A convex polygon, vertices counter-clockwise (:func:`polygon` orders them).
+
+    Attributes:
+        vertices: (x, y) corners, m, at least 3, counter-clockwise.
+    """
+
+    vertices: tuple[Point, ...]
+
+    @property
+    def radius(self) -> float:
+        """Polygons are not rounded: 0."""
+        return 0.0
+
+
+Obstacle = Circle | Segment | Polygon
+
+
+@dataclass(frozen=True)
+class Map:
+    """Static obstacles and, optionally, each group's start centre and goal.
+
+    Attributes:
+        name: The built-in name or the file path it came from.
+        obstacles: The obstacles, in a fixed order (contacts name them by index).
+        starts: (n_groups, 2) group centres as nested tuples, or None (the
+            configured layout's).
+        goals: (n_groups, 2) goals, or None (the layout's); given with starts.
+        bounds: (xmin, ymin, xmax, ymax) of the arena the route planner covers,
+            m; None: derived from the obstacles, starts and goals.
+    """
+
+    name: str
+    obstacles: tuple[Obstacle, ...] = ()
+    starts: tuple[Point, ...] | None = None
+    goals: tuple[Point, ...] | None = None
+    bounds: tuple[float, float, float, float] | None = None
+
+    @property
+    def empty(self) -> bool:
+        """No obstacles."""
+        return not self.obstacles
+
+    @functools.cached_property
+    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The obstacles for the compiled kernels: ``(verts, starts, radii)``.
+
+        ``verts`` (total, 2) holds every obstacle's vertices in turn; obstacle k
+        owns ``verts[starts[k]:starts[k + 1]]`` and is rounded by ``radii[k]``.
+        """
+        return pack(self.obstacles)
+
+
+def pack(obstacles: tuple[Obstacle, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(verts, starts, radii)`` of ``obstacles`` (see :attr:`Map.packed`)."""
+    verts = [v for ob in obstacles for v in ob.vertices]
+    starts = np.zeros(len(obstacles) + 1, dtype=np.int64)
+    starts[1:] = np.cumsum([len(ob.vertices) for ob in obstacles], dtype=np.int64)
+    radii = np.array([ob.radius for ob in obstacles], dtype=np.float64)
+    arr = np.array(verts, dtype=np.float64).reshape(-1, 2)
+    return np.ascontiguousarray(arr), starts, radii
+
+
+# --- geometry -----------------------------------------------------------------
+
+
+@njit(cache=True)
+def shape_distance(
+    verts: np.ndarray, lo: int, hi: int, radius: float, x: float, y: float
+) -> tuple[float, float, float]:
+    """Signed distance from (x, y) to one rounded convex polygon, and its normal.
+
+    The polygon is ``verts[lo:hi]`` (1 vertex: a disc, 2: a capsule, >= 3: a
+    counter-clockwise convex polygon), rounded by ``radius``.
+
+    Returns:
+        ``(d, nx, ny)``: d < 0 inside; (nx, ny) the unit direction in which d
+        grows fastest (away from the obstacle).
+    """
+    k = hi - lo
+    best = math.inf
+    bx = 0.0
+    by = 0.0
+    inside = k >= 3
+    for e in range(k if k >= 3 else max(k - 1, 1)):
+        ax, ay = verts[lo + e, 0], verts[lo + e, 1]
+        if k == 1:
+            qx, qy = ax, ay
+        else:
+            nxt = lo + (e + 1) % k
+            ex, ey = verts[nxt, 0] - ax, verts[nxt, 1] - ay
+            ll = ex * ex + ey * ey
+            t = 0.0 if ll == 0.0 else ((x - ax) * ex + (y - ay) * ey) / ll
+            t = min(max(t, 0.0), 1.0)
+            qx, qy = ax + t * ex, ay + t * ey
+            if k >= 3 and ex * (y - ay) - ey * (x - ax) < 0.0:
+                inside = False
+        dd = (x - qx) ** 2 + (y - qy) ** 2
+        if dd < best:
+            best = dd
+            bx, by = qx, qy
+    d = math.sqrt(best)
+    if d > 0.0:
+        nx, ny = (x - bx) / d, (y - by) / d
+        if inside:
+            nx, ny = -nx, -ny
+            d = -d
+    else:
+        # On the boundary (or a disc's centre): the nearest edge's outward normal.
+        nx, ny = 1.0, 0.0
+        if k >= 2:
+            best_e = math.inf
+            for e in range(k if k >= 3 else 1):
+                ax, ay = verts[lo + e, 0], verts[lo + e, 1]
+                nxt = lo + (e + 1) % k
+                ex, ey = verts[nxt, 0] - ax, verts[nxt, 1] - ay
+                ll = math.sqrt(ex * ex + ey * ey)
+                if ll == 0.0:
+                    continue
+                dist = abs(ex * (y - ay) - ey * (x - ax)) / ll
+                if dist < best_e:
+                    best_e = dist
+                    nx, ny = ey / ll, -ex / ll
+    return d - radius, nx, ny
+
+
+@njit(cache=True)
+def nearest_obstacle(
+    verts: np.ndarray, starts: np.ndarray, radii: np.ndarray, pts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance from each point to the nearest obstacle, and which one.
+
+    Returns:
+        ``(dist, index)``, each (p,): inf and -1 where there are no obstacles.
+    """
+    p = pts.shape[0]
+    dist = np.full(p, np.inf)
+    index = np.full(p, -1, dtype=np.int64)
+    for i in range(p):
+        for k in range(radii.shape[0]):
+            d, _, _ = shape_distance(
+                verts, starts[k], starts[k + 1], radii[k], pts[i, 0], pts[i, 1]
+            )
+            if d < dist[i]:
+                dist[i] = d
+                index[i] = k
+    return dist, index
+
+
+def obstacle_distance(m: Map, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance from points (p, 2) to ``m``'s nearest obstacle, and its index."""
+    verts, starts, radii = m.packed
+    pts = np.ascontiguousarray(np.asarray(pts, dtype=np.float64).reshape(-1, 2))
+    return nearest_obstacle(verts, starts, radii, pts)
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def _segments_cross(
+    p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray
+) -> bool:
+    """Whether closed segments p1p2 and q1q2 share a point."""
+    d1, d2 = _cross(q1, q2, p1), _cross(q1, q2, p2)
+    d3, d4 = _cross(p1, p2, q1), _cross(p1, p2, q2)
+    if ((d1 > 0) != (d2 > 0)) and d1 != 0 and d2 != 0:
+        if ((d3 > 0) != (d4 > 0)) and d3 != 0 and d4 != 0:
+            return True
+
+    def on(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: float) -> bool:
+        return (
+            d == 0
+            and min(a[0], b[0]) <= c[0] <= max(a[0], b[0])
+            and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
+        )
+
+    return (
+        on(q1, q2, p1, d1)
+        or on(q1, q2, p2, d2)
+        or on(p1, p2, q1, d3)
+        or on(p1, p2, q2, d4)
+    )
+
+
+def _point(where: str, value: Any) -> Point:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise MapError(f"{where} must be a point [x, y]: got {value!r}") from None
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+        raise MapError(f"{where} must be a finite point [x, y]: got {value!r}")
+    return (float(arr[0]), float(arr[1]))
+
+
+def _radius(where: str, value: Any, *, zero: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise MapError(f"{where} must be a real number: got {value!r}")
+    r = float(value)
+    if not math.isfinite(r) or r < 0 or (r == 0 and not zero):
+        bound = ">= 0" if zero else "> 0"
+        raise MapError(f"{where} must be finite and {bound}: got {value!r}")
+    return r
+
+
+def polygon(vertices: Any, where: str = "polygon") -> Polygon:
+    """A :class:`Polygon`, checked and ordered counter-clockwise.
+
+    Raises:
+        MapError: fewer than 3 vertices, a non-finite or repeated vertex, zero
+            area, crossing edges (self-intersecting) or a reflex corner
+            (not convex).
+    """
+    if not isinstance(vertices, (list, tuple, np.ndarray)) or len(vertices) < 3:
+        raise MapError(f"{where}: a polygon needs at least 3 vertices [[x, y], ...]")
+    pts = [_point(f"{where}.vertices[{i}]", v) for i, v in enumerate(vertices)]
+    arr = np.array(pts)
+    k = arr.shape[0]
+    for i in range(k):
+        if np.array_equal(arr[i], arr[(i + 1) % k]):
+            raise MapError(f"{where}: vertices {i} and {(i + 1) % k} coincide")
+    for i in range(k):
+        for j in range(i + 1, k):
+            if j == i + 1 or (i == 0 and j == k - 1):
+                continue  # neighbouring edges share a vertex
+            if _segments_cross(arr[i], arr[(i + 1) % k], arr[j], arr[(j + 1) % k]):
+                raise MapError(
+                    f"{where}: edges {i} and {j} cross (the polygon is "
+                    "self-intersecting)"
+                )
+    area = 0.5 * sum(
+        arr[i, 0] * arr[(i + 1) % k, 1] - arr[(i + 1) % k, 0] * arr[i, 1]
+        for i in range(k)
+    )
+    if abs(area) < 1e-12:
+        raise MapError(f"{where}: the polygon has zero area")
+    if area < 0:
+        arr = arr[::-1]
+    for i in range(k):
+        if _cross(arr[i - 1], arr[i], arr[(i + 1) % k]) <= 0:
+            raise MapError(
+                f"{where}: the polygon is not convex (reflex or straight corner "
+                f"at vertex {i if area > 0 else k - 1 - i}); split it into "
+                "convex parts"
+            )
+    return Polygon(tuple((float(x), float(y)) for x, y in arr))
