@@ -254,7 +254,7 @@ class SegregationVectorEnv(VectorEnv):
             env.close()
 
 
-def _stacked_learner_terms(views: Sequence[SwarmView]) -> dict[str, np.ndarray]:
+def _stacked_learner_terms(views: Sequence[SwarmView]) -> dict[str, Any]:
     """The worlds' learner-treatment arrays, stacked.
 
     The worlds share one config, so they set the same fields (the others stay

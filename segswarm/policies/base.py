@@ -19,7 +19,7 @@ Policies read them through :func:`flock_neighbors` and :func:`orca_step`.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol, TypedDict
 
 import numpy as np
 
@@ -95,19 +95,28 @@ LEARNER_IN_GROUP = ("local", "full", "none")
 LEARNER_IN_OTHERS = ("member", "none")
 
 
+class LearnerTerms(TypedDict, total=False):
+    """The :class:`SwarmView` fields :func:`learner_terms` may set."""
+
+    flock_mate: np.ndarray
+    flock_rival: np.ndarray
+    group_member: np.ndarray
+    avoidance: np.ndarray
+
+
 def learner_terms(
     controlled: np.ndarray,
     avoidance: str = "full",
     in_group: str = "local",
     in_others: str = "member",
-) -> dict[str, np.ndarray]:
+) -> LearnerTerms:
     """:class:`SwarmView` fields for the learners' treatment (module doc).
 
     The robots not ``controlled`` are the learners'. Only fields that differ
     from what the view's ``None`` stands for are returned, so the defaults
     return ``{}`` and the policies run exactly as before the switches existed.
     """
-    out: dict[str, np.ndarray] = {}
+    out: LearnerTerms = {}
     if in_group == "none":
         out["flock_mate"] = controlled.copy()
     if in_group == "full":

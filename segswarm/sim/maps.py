@@ -54,7 +54,6 @@ the planning grid at least a robot radius from every obstacle). Errors are
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import os
@@ -241,7 +240,8 @@ def _builtin(cfg: MapConfig) -> Map:
             _rect(w, -edge, edge, -w),
             _rect(w, w, edge, edge),
             _rect(-edge, w, -w, edge),
-        ) + _box(edge, edge)
+            *_box(edge, edge),
+        )
         return Map(
             "cross",
             obstacles,
@@ -409,18 +409,26 @@ def _key(cfg: MapConfig) -> tuple[Any, ...]:
     )
 
 
-@functools.lru_cache(maxsize=64)
+_CACHE: dict[tuple[Any, ...], Map] = {}
+_CACHE_SIZE = 64
+
+
 def _resolve(key: tuple[Any, ...], cfg: MapConfig) -> Map:
+    if key in _CACHE:
+        return _CACHE[key]
     m = _builtin(cfg) if is_builtin(cfg.map) else load_map_file(cfg.map)
     check_map(m, cfg)
+    if len(_CACHE) >= _CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = m
     return m
 
 
 def resolve_map(cfg: MapConfig) -> Map:
     """The config's map, built (built-in) or read (file) and checked; cached.
 
-    A file is read once per config key: edit it and build a new config... or
-    call ``resolve_map.cache_clear()``.
+    A file is read once per config key (the fields the map depends on); after
+    editing it, call :func:`clear_map_cache`.
 
     Raises:
         MapError: the map is malformed or unusable with ``cfg`` (:func:`check_map`).
@@ -430,7 +438,10 @@ def resolve_map(cfg: MapConfig) -> Map:
     return _resolve(_key(cfg), cfg)
 
 
-resolve_map.cache_clear = _resolve.cache_clear  # type: ignore[attr-defined]
+def clear_map_cache() -> None:
+    """Forget the maps built or read so far (re-read edited map files)."""
+    _CACHE.clear()
+
 
 _EMPTY = Map("empty")
 

@@ -234,9 +234,15 @@ def _segments_cross(
     """Whether closed segments p1p2 and q1q2 share a point."""
     d1, d2 = _cross(q1, q2, p1), _cross(q1, q2, p2)
     d3, d4 = _cross(p1, p2, q1), _cross(p1, p2, q2)
-    if ((d1 > 0) != (d2 > 0)) and d1 != 0 and d2 != 0:
-        if ((d3 > 0) != (d4 > 0)) and d3 != 0 and d4 != 0:
-            return True
+    if (
+        ((d1 > 0) != (d2 > 0))
+        and d1 != 0
+        and d2 != 0
+        and ((d3 > 0) != (d4 > 0))
+        and d3 != 0
+        and d4 != 0
+    ):
+        return True
 
     def on(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: float) -> bool:
         return (

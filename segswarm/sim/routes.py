@@ -142,8 +142,8 @@ class PlanGrid:
         cy = self.y0 + (np.arange(ny) + 0.5) * self.cell
         gi = np.flatnonzero(np.abs(cx - key[0]) <= 1.5 * self.cell)
         gj = np.flatnonzero(np.abs(cy - key[1]) <= 1.5 * self.cell)
-        ii, jj = np.meshgrid(gi, gj, indexing="ij")
-        ii, jj = ii.ravel(), jj.ravel()
+        mi, mj = np.meshgrid(gi, gj, indexing="ij")
+        ii, jj = mi.ravel(), mj.ravel()
         ok = self.free[ii, jj]
         ii, jj = ii[ok], jj[ok]
         seed_d = np.hypot(cx[ii] - key[0], cy[jj] - key[1]) / self.cell
@@ -211,16 +211,16 @@ def _sees(
 ) -> bool:
     """Whether the line a-b keeps ``need`` clearance (or the start's, if less)."""
     nx, ny = clearance.shape
-    i = int(math.floor((ax - x0) / cell))
-    j = int(math.floor((ay - y0) / cell))
+    i = math.floor((ax - x0) / cell)
+    j = math.floor((ay - y0) / cell)
     if 0 <= i < nx and 0 <= j < ny:
         need = min(need, clearance[i, j] - cell)
     length = math.sqrt((bx - ax) ** 2 + (by - ay) ** 2)
-    k = int(math.ceil(length / (0.5 * cell))) + 1
+    k = math.ceil(length / (0.5 * cell)) + 1
     for s in range(1, k + 1):
         t = s / k
-        i = int(math.floor((ax + t * (bx - ax) - x0) / cell))
-        j = int(math.floor((ay + t * (by - ay) - y0) / cell))
+        i = math.floor((ax + t * (bx - ax) - x0) / cell)
+        j = math.floor((ay + t * (by - ay) - y0) / cell)
         if i < 0 or j < 0 or i >= nx or j >= ny:
             continue  # beyond the grid: open space
         if clearance[i, j] < need:
@@ -254,8 +254,8 @@ def _steer(
         px, py = pos[r, 0], pos[r, 1]
         tx, ty = goals[g, 0], goals[g, 1]
         d = math.sqrt((tx - px) ** 2 + (ty - py) ** 2)
-        i = int(math.floor((px - x0) / cell))
-        j = int(math.floor((py - y0) / cell))
+        i = math.floor((px - x0) / cell)
+        j = math.floor((py - y0) / cell)
         inside = 0 <= i < nx and 0 <= j < ny
         if (
             inside

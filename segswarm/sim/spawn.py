@@ -37,6 +37,12 @@ from segswarm.sim.layout import (
     _PITCH,
     check_spawn_radius,
 )
+
+# Re-exported: the layout geometry lived here before it moved to layout.py.
+from segswarm.sim.layout import default_spawn_radius as default_spawn_radius
+from segswarm.sim.layout import group_disc_radius as group_disc_radius
+from segswarm.sim.layout import layout_centres as layout_centres
+from segswarm.sim.layout import min_spawn_radius as min_spawn_radius
 from segswarm.sim.maps import map_centres, resolve_map
 from segswarm.sim.obstacles import obstacle_distance
 from segswarm.sim.world import MAX_COORDINATE

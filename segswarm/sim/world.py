@@ -255,8 +255,11 @@ def _obstacle_gaps(
     radii: np.ndarray,
     reach: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Robot-obstacle pairs whose gap is below ``reach``: robot, obstacle,
-    unit normal away from the obstacle (x, y) and gap (disc to obstacle), m.
+    """Robot-obstacle pairs whose gap is below ``reach``.
+
+    Returns:
+        Robot, obstacle, unit normal away from the obstacle (x, y) and the gap
+        between the robot's disc and the obstacle, m; one entry per pair.
     """
     n, k = pos.shape[0], radii.shape[0]
     cap = max(16, 4 * n)
