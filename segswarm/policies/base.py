@@ -26,6 +26,7 @@ import numpy as np
 from segswarm._validate import reject_unknown
 from segswarm.policies.orca import orca_velocities
 from segswarm.sim.neighbors import Neighbors
+from segswarm.sim.obstacles import padded_gaps
 from segswarm.sim.routes import Navigator
 
 
@@ -277,10 +278,26 @@ def orca_neighbors(view: SwarmView) -> np.ndarray:
     return np.where(drop, -1, knn)
 
 
+OBSTACLE_HORIZON = 1.0
+"""Time horizon of the static obstacles' ORCA half-planes, s (RVO2's
+``timeHorizonObst``): shorter than the robots' so that robots may move along
+walls and through passages, long enough to stop at the speed limit."""
+
+
 def orca_step(
     view: SwarmView, pref: np.ndarray, tau: float, margin: float
 ) -> np.ndarray:
-    """Make preferred velocities collision-free with ORCA (learners as obstacles)."""
+    """Make preferred velocities collision-free with ORCA (learners as obstacles).
+
+    On a map (``view.nav``), the static obstacles within reach join every
+    robot's half-planes (:func:`segswarm.policies.orca.obstacle_half_planes`,
+    time horizon :data:`OBSTACLE_HORIZON`).
+    """
+    obstacles = None
+    if view.nav is not None:
+        radius = view.robot_radius + margin
+        reach = view.speed * OBSTACLE_HORIZON + view.speed * view.dt
+        obstacles = padded_gaps(view.positions, radius, view.nav.grid.map, reach)
     return orca_velocities(
         view.positions,
         view.velocities,
@@ -291,4 +308,6 @@ def orca_step(
         tau,
         view.dt,
         orca_responsibility(view),
+        obstacles=obstacles,
+        obstacle_horizon=OBSTACLE_HORIZON,
     )

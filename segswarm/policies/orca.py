@@ -82,7 +82,12 @@ from segswarm.policies.orca_common import (
 from segswarm.policies.orca_kernel import orca_kernel
 from segswarm.policies.orca_lp import solve_lp_xy
 
-__all__ = ["orca_half_planes", "orca_velocities", "solve_lp"]
+__all__ = [
+    "obstacle_half_planes",
+    "orca_half_planes",
+    "orca_velocities",
+    "solve_lp",
+]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -225,6 +230,55 @@ def orca_half_planes(
     return point, direction, valid.T.copy()
 
 
+def _obstacle_xy(
+    normals: np.ndarray,
+    gaps: np.ndarray,
+    valid: np.ndarray,
+    time_horizon: float,
+    dt: float,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]:
+    """Obstacle half-planes, line-major ``(K, n)`` (:func:`obstacle_half_planes`)."""
+    nx = np.asarray(normals[..., 0], dtype=np.float64).T
+    ny = np.asarray(normals[..., 1], dtype=np.float64).T
+    g = np.asarray(gaps, dtype=np.float64).T
+    lim = -g / np.where(g >= 0.0, time_horizon, dt)
+    return lim * nx, lim * ny, ny.copy(), -nx, np.asarray(valid, dtype=bool).T
+
+
+def obstacle_half_planes(
+    normals: np.ndarray,
+    gaps: np.ndarray,
+    valid: np.ndarray,
+    time_horizon: float,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ORCA half-planes of static obstacles (full responsibility).
+
+    A convex obstacle lies entirely behind the line tangent to it at the point
+    nearest the robot, so a robot whose velocity ``v`` keeps
+    ``v . n >= -gap / time_horizon`` (n: the unit normal from that point to the
+    robot, gap: the free distance between the robot's disc and the obstacle)
+    cannot touch it within ``time_horizon``: the velocity obstacle of that
+    half-space, which contains the obstacle's. The obstacle does not react, so
+    the robot takes the whole manoeuvre. A robot already overlapping one
+    (gap < 0) must leave it within one control period: ``v . n >= -gap / dt``.
+
+    Args:
+        normals: ``(n, K, 2)`` unit normals, pointing away from each obstacle.
+        gaps: ``(n, K)`` gaps, m (negative: overlapping).
+        valid: ``(n, K)`` bool; invalid entries are ignored.
+        time_horizon: obstacles' time horizon, s.
+        dt: control period, s.
+
+    Returns:
+        ``(point, direction, valid)`` as :func:`orca_half_planes` returns them.
+    """
+    px, py, dx, dy, ok = _obstacle_xy(normals, gaps, valid, time_horizon, dt)
+    point = np.stack([np.where(ok, px, 0.0).T, np.where(ok, py, 0.0).T], axis=-1)
+    direction = np.stack([np.where(ok, dx, 1.0).T, np.where(ok, dy, 0.0).T], axis=-1)
+    return point, direction, ok.T.copy()
+
+
 def solve_lp(
     point: np.ndarray,
     direction: np.ndarray,
@@ -277,6 +331,8 @@ def orca_velocities(
     dt: float,
     responsibility: np.ndarray | float = 0.5,
     backend: str = "numba",
+    obstacles: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    obstacle_horizon: float = 1.0,
 ) -> np.ndarray:
     """Compute collision-free velocities: :func:`orca_half_planes` + :func:`solve_lp`.
 
@@ -294,6 +350,11 @@ def orca_velocities(
         backend: ``"numba"`` (compiled, one robot at a time; the default) or
             ``"numpy"`` (this module's vectorised arrays). Same algorithm and
             conventions; tested to agree.
+        obstacles: Static obstacles near each robot, ``(normals, gaps,
+            valid)`` of shapes ``(n, K, 2)``, ``(n, K)``, ``(n, K)``
+            (:func:`obstacle_half_planes`); their lines follow the
+            neighbours' in every robot's linear program. None: no obstacles.
+        obstacle_horizon: the obstacles' time horizon, s.
 
     Returns:
         ``(n, 2)`` new velocities.
@@ -306,6 +367,14 @@ def orca_velocities(
     n = inputs.positions.shape[0]
     pref = np.asarray(pref_velocities, dtype=np.float64)
     r = per_robot(max_speed, n, "max_speed")
+    if obstacles is None:
+        o_n, o_g, o_v = np.zeros((n, 0, 2)), np.zeros((n, 0)), np.zeros((n, 0), bool)
+    else:
+        o_n = np.asarray(obstacles[0], dtype=np.float64).reshape(n, -1, 2)
+        o_g = np.asarray(obstacles[1], dtype=np.float64).reshape(n, -1)
+        o_v = np.asarray(obstacles[2], dtype=bool).reshape(n, -1)
+        if not obstacle_horizon > 0.0:
+            raise ValueError(f"obstacle_horizon must be > 0: got {obstacle_horizon}")
     if backend == "numba":
         out = np.empty((n, 2))
         orca_kernel(
@@ -323,7 +392,25 @@ def orca_velocities(
             COINCIDENT_SEP,
             TINY,
             out,
+            np.ascontiguousarray(o_n[..., 0]),
+            np.ascontiguousarray(o_n[..., 1]),
+            np.ascontiguousarray(o_g),
+            np.ascontiguousarray(o_v),
+            float(obstacle_horizon),
         )
         return out
     px, py, dx, dy, valid = _half_planes_xy(inputs)
-    return solve_lp_xy(px, py, dx, dy, valid, pref, r)
+    if o_g.shape[1]:
+        ox, oy, odx, ody, ov = _obstacle_xy(o_n, o_g, o_v, obstacle_horizon, inputs.dt)
+        px, py = np.concatenate([px, ox]), np.concatenate([py, oy])
+        dx, dy = np.concatenate([dx, odx]), np.concatenate([dy, ody])
+        valid = np.concatenate([valid, ov])
+    return solve_lp_xy(
+        np.ascontiguousarray(px),
+        np.ascontiguousarray(py),
+        np.ascontiguousarray(dx),
+        np.ascontiguousarray(dy),
+        np.ascontiguousarray(valid),
+        pref,
+        r,
+    )

@@ -175,17 +175,28 @@ def orca_kernel(
     coincident_sep: float,
     tiny: float,
     out: np.ndarray,
+    onx: np.ndarray,
+    ony: np.ndarray,
+    ogap: np.ndarray,
+    ovalid: np.ndarray,
+    obstacle_horizon: float,
 ) -> None:
     """Fill ``out`` (n, 2) with every robot's ORCA velocity (see ``orca.py``).
 
     ``parallel_eps``, ``coincident_sq``, ``coincident_sep`` and ``tiny`` are
-    the tolerances of :mod:`segswarm.policies.orca_common`.
+    the tolerances of :mod:`segswarm.policies.orca_common`. ``onx``, ``ony``,
+    ``ogap`` and ``ovalid`` (n, K) are the robots' obstacle constraints (unit
+    normal away from the obstacle, gap, validity), whose lines follow the
+    neighbours' (:func:`segswarm.policies.orca.obstacle_half_planes`); K may
+    be 0.
     """
     n, k = nbrs.shape
-    px = np.empty(k)
-    py = np.empty(k)
-    dx = np.empty(k)
-    dy = np.empty(k)
+    ko = onx.shape[1]
+    px = np.empty(k + ko)
+    py = np.empty(k + ko)
+    dx = np.empty(k + ko)
+    dy = np.empty(k + ko)
+    inv_tau_o = 1.0 / obstacle_horizon
     res = np.empty(2)
     inv_tau = 1.0 / time_horizon
     inv_dt = 1.0 / dt
@@ -239,6 +250,16 @@ def orca_kernel(
                 uy = dot2 * ldy - rvy
             px[m] = vel[i, 0] + resp[i, c] * ux
             py[m] = vel[i, 1] + resp[i, c] * uy
+            m += 1
+        for c in range(ko):
+            if not ovalid[i, c]:
+                continue
+            g = ogap[i, c]
+            lim = -g * (inv_tau_o if g >= 0.0 else inv_dt)
+            px[m] = lim * onx[i, c]
+            py[m] = lim * ony[i, c]
+            dx[m] = ony[i, c]
+            dy[m] = -onx[i, c]
             m += 1
         vi = max_speed[i]
         fail = _lp2(

@@ -320,3 +320,78 @@ def polygon(vertices: Any, where: str = "polygon") -> Polygon:
                 "convex parts"
             )
     return Polygon(tuple((float(x), float(y)) for x, y in arr))
+
+
+@njit(cache=True)
+def obstacle_gaps(
+    pos: np.ndarray,
+    radius: float,
+    verts: np.ndarray,
+    starts: np.ndarray,
+    radii: np.ndarray,
+    reach: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Robot-obstacle pairs whose gap is below ``reach``.
+
+    Returns:
+        Robot, obstacle, unit normal away from the obstacle (x, y) and the gap
+        between the robot's disc and the obstacle, m; one entry per pair.
+    """
+    n, k = pos.shape[0], radii.shape[0]
+    cap = max(16, 4 * n)
+    ri = np.empty(cap, dtype=np.int64)
+    ok = np.empty(cap, dtype=np.int64)
+    gx = np.empty(cap)
+    gy = np.empty(cap)
+    gap = np.empty(cap)
+    w = 0
+    for i in range(n):
+        for o in range(k):
+            d, nx, ny = shape_distance(
+                verts, starts[o], starts[o + 1], radii[o], pos[i, 0], pos[i, 1]
+            )
+            g = d - radius
+            if g >= reach:
+                continue
+            if w == cap:
+                cap *= 2
+                ri = np.concatenate((ri, np.empty(cap - w, dtype=np.int64)))
+                ok = np.concatenate((ok, np.empty(cap - w, dtype=np.int64)))
+                gx = np.concatenate((gx, np.empty(cap - w)))
+                gy = np.concatenate((gy, np.empty(cap - w)))
+                gap = np.concatenate((gap, np.empty(cap - w)))
+            ri[w], ok[w], gx[w], gy[w], gap[w] = i, o, nx, ny, g
+            w += 1
+    return ri[:w], ok[:w], gx[:w], gy[:w], gap[:w]
+
+
+def padded_gaps(
+    pos: np.ndarray, radius: float, m: Map, reach: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each robot's obstacles within ``reach`` of its disc, padded per robot.
+
+    Returns:
+        ``(normals, gaps, valid)`` of shapes (n, K, 2), (n, K), (n, K), K the
+        most obstacles any robot has within reach, in obstacle order; padding
+        is invalid (normal (1, 0), gap inf).
+    """
+    n = pos.shape[0]
+    verts, starts, radii = m.packed
+    ri, _, gx, gy, gap = obstacle_gaps(
+        np.ascontiguousarray(pos, dtype=np.float64), radius, verts, starts, radii, reach
+    )
+    counts = np.bincount(ri, minlength=n)
+    k = int(counts.max(initial=0))
+    normals = np.zeros((n, k, 2))
+    normals[..., 0] = 1.0
+    gaps = np.full((n, k), np.inf)
+    valid = np.zeros((n, k), dtype=bool)
+    if ri.shape[0]:
+        # Entries come robot by robot: the slot is the rank within the robot.
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        slot = np.arange(ri.shape[0]) - first[ri]
+        normals[ri, slot, 0] = gx
+        normals[ri, slot, 1] = gy
+        gaps[ri, slot] = gap
+        valid[ri, slot] = True
+    return normals, gaps, valid

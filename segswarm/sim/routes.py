@@ -113,6 +113,7 @@ class PlanGrid:
             obstacle, m (inf without obstacles).
         free: (nx, ny) a robot centred in the cell touches nothing.
         robot_radius: m.
+        map: The map the grid covers.
     """
 
     x0: float
@@ -121,6 +122,7 @@ class PlanGrid:
     clearance: np.ndarray
     free: np.ndarray
     robot_radius: float
+    map: Map
     _fields: dict[tuple[float, float], np.ndarray] = field(default_factory=dict)
 
     def index(self, p: np.ndarray) -> tuple[int, int] | None:
@@ -194,7 +196,7 @@ def plan_grid(
     )
     clearance = clear.reshape(nx, ny)
     free = clearance > robot_radius
-    return PlanGrid(float(x0), float(y0), float(cell), clearance, free, robot_radius)
+    return PlanGrid(float(x0), float(y0), float(cell), clearance, free, robot_radius, m)
 
 
 @njit(cache=True)

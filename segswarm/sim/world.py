@@ -51,7 +51,7 @@ import pymunk
 import pymunk.batch as pb
 from numba import njit
 
-from segswarm.sim.obstacles import Map, Obstacle, Polygon, Segment, shape_distance
+from segswarm.sim.obstacles import Map, Obstacle, Polygon, Segment, obstacle_gaps
 
 MAX_COORDINATE = 1e6
 """Largest |x| or |y| of a robot, m, that the world is made for.
@@ -244,49 +244,6 @@ def _speculate(
         if olam[q] > 0.0 and oclose[q] * h > ogap[oact[q]]:
             ohit[oact[q]] = True
     return sweeps
-
-
-@njit(cache=True)
-def _obstacle_gaps(
-    pos: np.ndarray,
-    radius: float,
-    verts: np.ndarray,
-    starts: np.ndarray,
-    radii: np.ndarray,
-    reach: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Robot-obstacle pairs whose gap is below ``reach``.
-
-    Returns:
-        Robot, obstacle, unit normal away from the obstacle (x, y) and the gap
-        between the robot's disc and the obstacle, m; one entry per pair.
-    """
-    n, k = pos.shape[0], radii.shape[0]
-    cap = max(16, 4 * n)
-    ri = np.empty(cap, dtype=np.int64)
-    ok = np.empty(cap, dtype=np.int64)
-    gx = np.empty(cap)
-    gy = np.empty(cap)
-    gap = np.empty(cap)
-    w = 0
-    for i in range(n):
-        for o in range(k):
-            d, nx, ny = shape_distance(
-                verts, starts[o], starts[o + 1], radii[o], pos[i, 0], pos[i, 1]
-            )
-            g = d - radius
-            if g >= reach:
-                continue
-            if w == cap:
-                cap *= 2
-                ri = np.concatenate((ri, np.empty(cap - w, dtype=np.int64)))
-                ok = np.concatenate((ok, np.empty(cap - w, dtype=np.int64)))
-                gx = np.concatenate((gx, np.empty(cap - w)))
-                gy = np.concatenate((gy, np.empty(cap - w)))
-                gap = np.concatenate((gap, np.empty(cap - w)))
-            ri[w], ok[w], gx[w], gy[w], gap[w] = i, o, nx, ny, g
-            w += 1
-    return ri[:w], ok[:w], gx[:w], gy[:w], gap[:w]
 
 
 @njit(cache=True, inline="always")
@@ -604,7 +561,7 @@ class World:
                 # Obstacles within reach of this substep (the gaps move with
                 # the robots: taken afresh at every substep).
                 verts, starts, radii = self.map.packed
-                oi, ok, onx, ony, ogap = _obstacle_gaps(
+                oi, ok, onx, ony, ogap = obstacle_gaps(
                     np.ascontiguousarray(pos),
                     self.radius,
                     verts,
