@@ -281,6 +281,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-steps", type=_positive_int, default=1000, help="episode length"
     )
     r.add_argument(
+        "--map",
+        default="empty",
+        help="the map: a built-in name (empty, doorway, corridor, pillars, "
+        "cross) or a .json map file",
+    )
+    r.add_argument(
         "--json",
         type=_file_out,
         default=None,
@@ -365,6 +371,7 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
         args.seeds,
         args.max_steps,
         progress=_progress,
+        world_map=args.map,
     )
     table = format_table(rows)
     print(table)

@@ -46,7 +46,7 @@ from segswarm.sim.maps import BUILTIN_MAPS, resolve_map
 
 LAYOUTS = ("circle", "line")
 SENSING = ("local", "global")
-OBSERVATIONS = ("paper", "paper+goal")
+OBSERVATIONS = ("paper", "paper+goal", "paper+obstacles", "paper+goal+obstacles")
 LEARNER_PLACEMENTS = ("random", "one-per-group", "one-group")
 FINISHED_AGENTS = ("leave", "stay")
 
@@ -87,7 +87,11 @@ class SegregationConfig:
         reward_scale: r, the terminal reward magnitude.
         sensing: ``"local"`` (sigma_1/sigma_2 discs) or ``"global"`` (every robot).
         observation: ``"paper"`` (2q sector counts) or ``"paper+goal"`` (plus the
-            unit vector to the goal and the distance to it).
+            unit vector to the goal and the distance to it); either with
+            ``"+obstacles"`` (``"paper+obstacles"``, ``"paper+goal+obstacles"``)
+            appends q values in [0, 1]: per sector, the nearest obstacle
+            within r2, as a fraction of r2 (1: none;
+            :func:`segswarm.sim.obstacles.sector_obstacle_distance`).
         scripted_policy: Name of the policy the non-learning robots run.
         max_neighbors: Neighbours (nearest first, within r2) the scripted policy
             and ORCA consider.
@@ -429,4 +433,6 @@ class SegregationConfig:
     @property
     def obs_size(self) -> int:
         """Length of one learner's observation vector."""
-        return 2 * self.n_sectors + (3 if self.observation == "paper+goal" else 0)
+        goal = 3 if "+goal" in self.observation else 0
+        obstacles = self.n_sectors if self.observation.endswith("+obstacles") else 0
+        return 2 * self.n_sectors + goal + obstacles

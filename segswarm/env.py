@@ -32,7 +32,10 @@ i) − (other-group robots there), float32. A robot exactly on a sector boundary
 belongs to the upper sector; at distance exactly `r1` it is in σ2, at `r2` it is
 not sensed. With `sensing="global"` every robot in the world is counted: region 1
 is `dist < r1` and region 2 everything else. `observation="paper+goal"` appends
-the unit vector to the goal and the distance to it.
+the unit vector to the goal and the distance to it. `"paper+obstacles"` and
+`"paper+goal+obstacles"` append q more values in [0, 1]: per sector, the distance
+to the nearest obstacle within `r2` (along 4 rays in the sector), divided by `r2`
+(1 where there is none; always 1 on the empty map).
 
 ### Actions
 
@@ -210,9 +213,11 @@ class SegregationEnv(EnvViews, ParallelEnv):
         self._agent_index = {a: i for i, a in enumerate(self.possible_agents)}
         low = np.full(cfg.obs_size, -(n - 1), dtype=np.float32)
         high = np.full(cfg.obs_size, n - 1, dtype=np.float32)
-        if cfg.observation == "paper+goal":
+        if "+goal" in cfg.observation:
             low[2 * q : 2 * q + 2], high[2 * q : 2 * q + 2] = -1.0, 1.0
-            low[-1], high[-1] = 0.0, np.inf
+            low[2 * q + 2], high[2 * q + 2] = 0.0, np.inf
+        if cfg.observation.endswith("+obstacles"):
+            low[-q:], high[-q:] = 0.0, 1.0
         obs_space = gymnasium.spaces.Box(low, high, dtype=np.float32)
         act_space = gymnasium.spaces.Discrete(cfg.n_actions)
         self.observation_spaces = dict.fromkeys(self.possible_agents, obs_space)

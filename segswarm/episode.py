@@ -40,6 +40,7 @@ from segswarm.sim.metrics import (
     segregation_subsample,
 )
 from segswarm.sim.neighbors import Neighbors, find_neighbors
+from segswarm.sim.obstacles import OBSTACLE_RAYS, sector_obstacle_distance
 from segswarm.sim.outcomes import Outcome, is_terminal, judge, reward
 from segswarm.sim.routes import Navigator, plan_grid
 from segswarm.sim.sensing import SensorReading, learner_sensor
@@ -409,12 +410,24 @@ class Episode:
         """(j, obs_size) float32 observations of the given learners."""
         cfg = self.config
         counts = self.sensing.sensor.counts[learners]
-        if cfg.observation == "paper+goal":
-            robots = self.learner_robots[learners]
+        robots = self.learner_robots[learners]
+        if "+goal" in cfg.observation:
             to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
             dist = np.linalg.norm(to_goal, axis=1)
             unit = to_goal / np.maximum(dist, 1e-12)[:, None]
             counts = np.concatenate([counts, unit, dist[:, None]], axis=1)
+        if cfg.observation.endswith("+obstacles"):
+            verts, starts, radii = self.map.packed
+            near = sector_obstacle_distance(
+                np.ascontiguousarray(self.world.positions[robots]),
+                verts,
+                starts,
+                radii,
+                cfg.n_sectors,
+                cfg.r2,
+                OBSTACLE_RAYS,
+            )
+            counts = np.concatenate([counts, near], axis=1)
         return counts.astype(np.float32)
 
     def learner_infos(

@@ -77,6 +77,7 @@ def run_episode(env: SegregationEnv, seed: int) -> dict[str, Any]:
         "mixing": float(np.mean(mix)),
         "integrity": float(np.mean(integ)),
         "contacts": int(env.collisions_so_far),
+        "obstacle_contacts": int(env.obstacle_contacts_so_far),
         "exposure": float(np.mean(expo)) if expo else 0.0,
         "centre_approach": float(np.mean(approach))
         if np.isfinite(approach).all()
@@ -100,8 +101,13 @@ def swarm_report(
     max_steps: int = 1000,
     policy_params: dict[str, dict[str, Any]] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    world_map: str = "empty",
 ) -> list[dict[str, Any]]:
-    """One summary row per (policy, groups, robots per group), ``seeds`` episodes."""
+    """One summary row per (policy, groups, robots per group), ``seeds`` episodes.
+
+    ``world_map`` is the config's ``map`` (a built-in name or a map file); rows
+    on a map other than ``"empty"`` also count robot-obstacle contacts.
+    """
     # Every setup's config first: a bad one fails before any episode runs.
     configs = {
         (policy, m, r): SegregationConfig(
@@ -111,6 +117,7 @@ def swarm_report(
             max_steps=max_steps,
             scripted_policy=policy,
             policy_params=(policy_params or {}).get(policy, {}),
+            map=world_map,
         )
         for policy in policies
         for m in groups
@@ -129,7 +136,11 @@ def swarm_report(
                     done += 1
                     if progress is not None:
                         progress(done, total, "swarm-report")
-                rows.append(summarise(policy, m, r, eps))
+                row = summarise(policy, m, r, eps)
+                if world_map != "empty":
+                    row["map"] = world_map
+                    row["obstacle_contacts"] = sum(e["obstacle_contacts"] for e in eps)
+                rows.append(row)
     return rows
 
 
@@ -182,12 +193,23 @@ COLUMNS = (
 )
 
 
+MAP_COLUMNS = (
+    ("map", "map", "{}"),
+    ("obstacle_contacts", "obstacle contacts", "{}"),
+)
+"""Columns added when a row ran on a map with obstacles."""
+
+
 def format_table(rows: list[dict[str, Any]]) -> str:
     """Markdown table of report rows."""
-    head = "| " + " | ".join(h for _, h, _ in COLUMNS) + " |"
-    sep = "| " + " | ".join("---" for _ in COLUMNS) + " |"
+    columns: tuple[tuple[str, str, str], ...] = COLUMNS
+    if any("map" in row for row in rows):
+        columns = MAP_COLUMNS + COLUMNS
+        rows = [{"map": "empty", "obstacle_contacts": 0, **row} for row in rows]
+    head = "| " + " | ".join(h for _, h, _ in columns) + " |"
+    sep = "| " + " | ".join("---" for _ in columns) + " |"
     body = [
-        "| " + " | ".join(fmt.format(row[k]) for k, _, fmt in COLUMNS) + " |"
+        "| " + " | ".join(fmt.format(row[k]) for k, _, fmt in columns) + " |"
         for row in rows
     ]
     return "\n".join([head, sep, *body])

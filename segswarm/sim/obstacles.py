@@ -395,3 +395,60 @@ def padded_gaps(
         gaps[ri, slot] = gap
         valid[ri, slot] = True
     return normals, gaps, valid
+
+
+OBSTACLE_RAYS = 4
+"""Rays per sector of the obstacle observation (:func:`sector_obstacle_distance`)."""
+
+
+@njit(cache=True)
+def sector_obstacle_distance(
+    pos: np.ndarray,
+    verts: np.ndarray,
+    starts: np.ndarray,
+    radii: np.ndarray,
+    n_sectors: int,
+    reach: float,
+    rays: int,
+) -> np.ndarray:
+    """Per robot and sector, the nearest obstacle within ``reach``, normalised.
+
+    Sector j covers angles [-pi + j 2pi/q, -pi + (j+1) 2pi/q) in the global
+    frame (the sensing sectors). ``rays`` rays from the robot's centre, evenly
+    spread inside each sector, are traced to the first obstacle surface they
+    meet (sphere tracing on the signed distance); the sector's value is the
+    shortest of them divided by ``reach``: 0 for a robot touching (or inside)
+    an obstacle in that direction, 1 when no ray meets one within ``reach``.
+
+    Returns:
+        (n, q) float64 in [0, 1].
+    """
+    n = pos.shape[0]
+    out = np.ones((n, n_sectors))
+    k = radii.shape[0]
+    if k == 0:
+        return out
+    width = 2.0 * math.pi / n_sectors
+    for i in range(n):
+        for j in range(n_sectors):
+            best = reach
+            for s in range(rays):
+                ang = -math.pi + (j + (s + 0.5) / rays) * width
+                ux, uy = math.cos(ang), math.sin(ang)
+                t = 0.0
+                for _ in range(100):
+                    x, y = pos[i, 0] + t * ux, pos[i, 1] + t * uy
+                    d = math.inf
+                    for o in range(k):
+                        dd, _, _ = shape_distance(
+                            verts, starts[o], starts[o + 1], radii[o], x, y
+                        )
+                        d = min(d, dd)
+                    if d <= 1e-9 * max(reach, 1.0):
+                        break
+                    t += d
+                    if t >= best:
+                        break
+                best = min(best, max(t, 0.0))
+            out[i, j] = best / reach
+    return out

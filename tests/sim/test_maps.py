@@ -273,3 +273,44 @@ def test_reset_positions_on_an_obstacle_are_refused():
     pos[3] = (0.0, 3.0)  # inside the doorway's upper wall
     with pytest.raises(ValueError, match="robot 3 touches obstacles"):
         env.reset(seed=0, options={"positions": pos})
+
+
+# --- the learner's obstacle sensor ---------------------------------------------
+
+
+def test_sector_obstacle_distance_hand_worked():
+    from segswarm.sim.obstacles import OBSTACLE_RAYS, sector_obstacle_distance
+
+    # A thin wall x = 1 (capsule radius 0.05), robot at the origin, q = 8,
+    # r2 = 1.5: a ray at angle a meets it at 0.95 / cos(a) where cos(a) > 0.
+    m = Map("wall", (Segment((1.0, -10.0), (1.0, 10.0), 0.05),))
+    verts, starts, radii = m.packed
+    q, r2 = 8, 1.5
+    got = sector_obstacle_distance(
+        np.zeros((1, 2)), verts, starts, radii, q, r2, OBSTACLE_RAYS
+    )[0]
+    want = np.ones(q)
+    for j in range(q):
+        for s in range(OBSTACLE_RAYS):
+            a = -np.pi + (j + (s + 0.5) / OBSTACLE_RAYS) * 2 * np.pi / q
+            if np.cos(a) > 0:
+                want[j] = min(want[j], min(0.95 / np.cos(a), r2) / r2)
+    np.testing.assert_allclose(got, want, atol=1e-7)
+    assert (want[[3, 4]] < 0.7).all() and (want[[0, 1, 6, 7]] == 1.0).all()
+
+
+def test_obstacle_observation_in_the_env():
+    import segswarm
+
+    kw = {"n_groups": 2, "robots_per_group": 5, "observation": "paper+obstacles"}
+    env = segswarm.parallel_env(**kw)
+    obs, _ = env.reset(seed=3)
+    (o,) = obs.values()
+    assert o.shape == (3 * 8,) and (o[16:] == 1.0).all()  # empty map: nothing
+    plain = segswarm.parallel_env(n_groups=2, robots_per_group=5)
+    (p,) = plain.reset(seed=3)[0].values()
+    np.testing.assert_array_equal(o[:16], p)  # the paper part is unchanged
+    env = segswarm.parallel_env(**kw, map="doorway")
+    obs, _ = env.reset(seed=3)
+    space = env.observation_space("learner_0")
+    assert all(space.contains(v) for v in obs.values())
