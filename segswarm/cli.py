@@ -153,6 +153,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         scripted_policy=args.policy,
         max_steps=args.steps,
         render_mode="rgb_array",
+        map=args.map,
     )
     control = _learner_controller(
         args.learner_policy, env.config.n_sectors, args.seed, env.config.obs_size
@@ -225,6 +226,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(ddqn-5x1, ddqn-5x2; numpy only)",
     )
     d.add_argument("--policy", default="fl-orca", help="scripted policy name")
+    d.add_argument(
+        "--map",
+        default="empty",
+        help="the map: a built-in name (empty, doorway, corridor, pillars, "
+        "cross) or a .json map file",
+    )
     d.add_argument("--steps", type=_positive_int, default=400, help="control steps")
     d.add_argument(
         "--every", type=_positive_int, default=2, help="keep every k-th frame"

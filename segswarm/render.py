@@ -17,6 +17,8 @@ import numpy as np
 
 from segswarm._validate import check_float
 from segswarm.config import SegregationConfig
+from segswarm.sim.maps import map_centres, resolve_map
+from segswarm.sim.obstacles import Circle, Map, Polygon
 from segswarm.sim.spawn import group_disc_radius, layout_centres
 
 # What write_gif writes, and so what ``segswarm demo --out`` must end in.
@@ -74,6 +76,9 @@ class Renderer:
         centres, goals = layout_centres(config)
         rho = group_disc_radius(config.robots_per_group, config.spawn_spacing)
         self.extent = float(np.abs(np.concatenate([centres, goals])).max() + rho + 1.0)
+        self.map = resolve_map(config)
+        if not self.map.empty:
+            self.extent = map_extent(self.map, config, self.extent)
         self.window: Any = None
         self.clock: Any = None
         if mode == "rgb_array":
@@ -96,6 +101,8 @@ class Renderer:
         scale = self.size / (2 * self.extent)
         surf = pg.Surface((self.size, self.size))
         surf.fill((255, 255, 255))
+        if not self.map.empty:
+            draw_obstacles(pg, surf, self.map, self._px, scale)
         shade = pg.Surface((self.size, self.size), pg.SRCALPHA)
         for r in snap["learners"]:
             c = self._px(snap["positions"][r])
@@ -186,3 +193,42 @@ def write_gif(
     tmp = f"{path}.tmp.gif"
     iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000 / fps, loop=0)
     os.replace(tmp, path)
+
+
+OBSTACLE_COLOUR = (90, 90, 90)
+
+
+def map_extent(world_map: Map, config: SegregationConfig, least: float) -> float:
+    """Half the side of a square view holding the map's starts, goals and obstacles."""
+    centres, goals = map_centres(world_map, config)
+    rho = group_disc_radius(config.robots_per_group, config.spawn_spacing)
+    verts, _, radii = world_map.packed
+    reach = float(np.abs(np.concatenate([centres, goals])).max() + rho + 1.0)
+    if world_map.bounds is not None:
+        reach = max(reach, *(abs(b) for b in world_map.bounds))
+    else:
+        reach = max(reach, float(np.abs(verts).max()) + float(radii.max()))
+    return max(least, reach + 0.2)
+
+
+def draw_obstacles(
+    pg: Any, surf: Any, world_map: Map, to_px: Any, scale: float
+) -> None:
+    """Draw a map's obstacles in grey (discs, capsules, polygons) onto ``surf``.
+
+    ``to_px`` maps (..., 2) metres to pixels and ``scale`` is pixels per metre.
+    """
+    for ob in world_map.obstacles:
+        if isinstance(ob, Circle):
+            pg.draw.circle(
+                surf, OBSTACLE_COLOUR, to_px(np.array(ob.center)), ob.radius * scale
+            )
+        elif isinstance(ob, Polygon):
+            pts = to_px(np.array(ob.vertices))
+            pg.draw.polygon(surf, OBSTACLE_COLOUR, [tuple(p) for p in pts])
+        else:
+            a, b = to_px(np.array(ob.a)), to_px(np.array(ob.b))
+            width = max(1, round(2 * ob.radius * scale))
+            pg.draw.line(surf, OBSTACLE_COLOUR, a, b, width)
+            for end in (a, b):
+                pg.draw.circle(surf, OBSTACLE_COLOUR, end, max(0.5, ob.radius * scale))
