@@ -1,6 +1,9 @@
 """Full env-step throughput with a per-stage breakdown and the bare-pymunk floor.
 
     python -m benchmarks.bench_env --sizes 8x10,8x25 --steps 500 --json bench.json
+    python -m benchmarks.bench_env --sizes 8x10 --maps empty,pillars
+
+``--maps`` runs every size on each map (a built-in name or a map file).
 
 Each size runs one learner (random actions) among the FL-ORCA swarm; the episode
 restarts whenever it ends (reset time is excluded); the best of ``--repeat`` runs
@@ -25,19 +28,29 @@ from segswarm.env import STAGES
 
 
 def bench_size(
-    groups: int, robots: int, steps: int, policy: str, repeat: int = 1
+    groups: int,
+    robots: int,
+    steps: int,
+    policy: str,
+    repeat: int = 1,
+    world_map: str = "empty",
 ) -> dict[str, Any]:
     """Best of ``repeat`` timed runs (the least disturbed by other load)."""
-    runs = [_bench_once(groups, robots, steps, policy) for _ in range(repeat)]
+    runs = [
+        _bench_once(groups, robots, steps, policy, world_map) for _ in range(repeat)
+    ]
     return min(runs, key=lambda row: row["us_per_step"])
 
 
-def _bench_once(groups: int, robots: int, steps: int, policy: str) -> dict[str, Any]:
+def _bench_once(
+    groups: int, robots: int, steps: int, policy: str, world_map: str = "empty"
+) -> dict[str, Any]:
     env = segswarm.parallel_env(
         n_groups=groups,
         robots_per_group=robots,
         scripted_policy=policy,
         max_steps=10**6,
+        map=world_map,
     )
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -64,6 +77,7 @@ def _bench_once(groups: int, robots: int, steps: int, policy: str) -> dict[str, 
         "robots_per_group": robots,
         "n": n,
         "policy": policy,
+        "map": world_map,
         "steps": steps,
         "steps_per_s": steps / busy,
         "robot_steps_per_s": steps * n / busy,
@@ -98,28 +112,34 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--policy", default="fl-orca", help="scripted policy")
     p.add_argument("--repeat", type=int, default=3, help="report the best of R runs")
     p.add_argument("--json", default=None, help="write results to this JSON file")
+    p.add_argument("--maps", default="empty", help="comma list of maps")
     args = p.parse_args(argv)
     rows = []
     print(
         f"machine: {platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cpus, python {platform.python_version()}"
     )
-    hdr = f"{'setup':>9} {'n':>6} {'steps/s':>9} {'robot-steps/s':>14} {'us/step':>9} "
+    hdr = f"{'map':>9} {'setup':>9} {'n':>6} {'steps/s':>9} {'robot-steps/s':>14} {'us/step':>9} "
     hdr += " ".join(f"{s:>12}" for s in STAGES) + f" {'floor us':>9} {'x floor':>8}"
     print(hdr)
     for part in args.sizes.split(","):
         g, r = (int(x) for x in part.lower().split("x"))
-        row = bench_size(g, r, args.steps, args.policy, args.repeat)
-        rows.append(row)
-        st = " ".join(f"{row['stage_us_per_step'][s]:12.1f}" for s in STAGES)
-        print(
-            f"{part:>9} {row['n']:>6} {row['steps_per_s']:9.1f} "
-            f"{row['robot_steps_per_s']:14.0f} {row['us_per_step']:9.1f} {st} "
-            f"{row['pymunk_floor_us_per_step']:9.1f} {row['ratio_to_floor']:8.2f}"
-        )
+        for world_map in args.maps.split(","):
+            row = bench_size(g, r, args.steps, args.policy, args.repeat, world_map)
+            rows.append(row)
+            _print_row(world_map, part, row)
     if args.json:
         atomic_write_json(args.json, {"machine": platform.platform(), "rows": rows})
     return 0
+
+
+def _print_row(world_map: str, part: str, row: dict[str, Any]) -> None:
+    st = " ".join(f"{row['stage_us_per_step'][s]:12.1f}" for s in STAGES)
+    print(
+        f"{world_map:>9} {part:>9} {row['n']:>6} {row['steps_per_s']:9.1f} "
+        f"{row['robot_steps_per_s']:14.0f} {row['us_per_step']:9.1f} {st} "
+        f"{row['pymunk_floor_us_per_step']:9.1f} {row['ratio_to_floor']:8.2f}"
+    )
 
 
 if __name__ == "__main__":

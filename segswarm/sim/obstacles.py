@@ -338,6 +338,23 @@ def obstacle_gaps(
         between the robot's disc and the obstacle, m; one entry per pair.
     """
     n, k = pos.shape[0], radii.shape[0]
+    # Bounding discs first: most robot-obstacle pairs are far apart.
+    bx = np.empty(k)
+    by = np.empty(k)
+    br = np.empty(k)
+    for o in range(k):
+        lo, hi = starts[o], starts[o + 1]
+        cx = 0.0
+        cy = 0.0
+        for v in range(lo, hi):
+            cx += verts[v, 0]
+            cy += verts[v, 1]
+        cx /= hi - lo
+        cy /= hi - lo
+        far = 0.0
+        for v in range(lo, hi):
+            far = max(far, math.sqrt((verts[v, 0] - cx) ** 2 + (verts[v, 1] - cy) ** 2))
+        bx[o], by[o], br[o] = cx, cy, far + radii[o]
     cap = max(16, 4 * n)
     ri = np.empty(cap, dtype=np.int64)
     ok = np.empty(cap, dtype=np.int64)
@@ -347,6 +364,10 @@ def obstacle_gaps(
     w = 0
     for i in range(n):
         for o in range(k):
+            ex, ey = pos[i, 0] - bx[o], pos[i, 1] - by[o]
+            lim = br[o] + radius + reach
+            if ex * ex + ey * ey >= lim * lim:
+                continue
             d, nx, ny = shape_distance(
                 verts, starts[o], starts[o + 1], radii[o], pos[i, 0], pos[i, 1]
             )
@@ -365,6 +386,32 @@ def obstacle_gaps(
     return ri[:w], ok[:w], gx[:w], gy[:w], gap[:w]
 
 
+@njit(cache=True)
+def _pad(
+    n: int, ri: np.ndarray, gx: np.ndarray, gy: np.ndarray, gap: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    counts = np.zeros(n, dtype=np.int64)
+    for c in range(ri.shape[0]):
+        counts[ri[c]] += 1
+    k = 0
+    for i in range(n):
+        k = max(k, counts[i])
+    normals = np.zeros((n, k, 2))
+    normals[:, :, 0] = 1.0
+    gaps = np.full((n, k), np.inf)
+    valid = np.zeros((n, k), dtype=np.bool_)
+    slot = np.zeros(n, dtype=np.int64)
+    for c in range(ri.shape[0]):
+        i = ri[c]
+        s = slot[i]
+        normals[i, s, 0] = gx[c]
+        normals[i, s, 1] = gy[c]
+        gaps[i, s] = gap[c]
+        valid[i, s] = True
+        slot[i] = s + 1
+    return normals, gaps, valid
+
+
 def padded_gaps(
     pos: np.ndarray, radius: float, m: Map, reach: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -375,26 +422,11 @@ def padded_gaps(
         most obstacles any robot has within reach, in obstacle order; padding
         is invalid (normal (1, 0), gap inf).
     """
-    n = pos.shape[0]
     verts, starts, radii = m.packed
     ri, _, gx, gy, gap = obstacle_gaps(
         np.ascontiguousarray(pos, dtype=np.float64), radius, verts, starts, radii, reach
     )
-    counts = np.bincount(ri, minlength=n)
-    k = int(counts.max(initial=0))
-    normals = np.zeros((n, k, 2))
-    normals[..., 0] = 1.0
-    gaps = np.full((n, k), np.inf)
-    valid = np.zeros((n, k), dtype=bool)
-    if ri.shape[0]:
-        # Entries come robot by robot: the slot is the rank within the robot.
-        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        slot = np.arange(ri.shape[0]) - first[ri]
-        normals[ri, slot, 0] = gx
-        normals[ri, slot, 1] = gy
-        gaps[ri, slot] = gap
-        valid[ri, slot] = True
-    return normals, gaps, valid
+    return _pad(pos.shape[0], ri, gx, gy, gap)
 
 
 OBSTACLE_RAYS = 4

@@ -282,14 +282,25 @@ def _steer(
                 ci, cj = bi, bj
                 path_x[w], path_y[w] = ci, cj
                 w += 1
-            # The farthest route cell in sight (the first hop if none is).
+            # The farthest route cell in sight (the first hop if none is),
+            # by bisection: along a route, sight is lost once and for all
+            # (near enough; a miss only picks a nearer waypoint).
             pick = min(1, w - 1)
-            for s in range(w - 1, 0, -1):
-                qx = x0 + (path_x[s] + 0.5) * cell
-                qy = y0 + (path_y[s] + 0.5) * cell
+            lo, hi = pick, w - 1
+            if hi > lo:
+                qx = x0 + (path_x[hi] + 0.5) * cell
+                qy = y0 + (path_y[hi] + 0.5) * cell
                 if _sees(clearance, x0, y0, cell, px, py, qx, qy, need):
-                    pick = s
-                    break
+                    lo = hi
+                while hi - lo > 1:
+                    mid = (lo + hi) // 2
+                    qx = x0 + (path_x[mid] + 0.5) * cell
+                    qy = y0 + (path_y[mid] + 0.5) * cell
+                    if _sees(clearance, x0, y0, cell, px, py, qx, qy, need):
+                        lo = mid
+                    else:
+                        hi = mid
+                pick = lo
             tx = x0 + (path_x[pick] + 0.5) * cell
             ty = y0 + (path_y[pick] + 0.5) * cell
             leg = math.sqrt((tx - px) ** 2 + (ty - py) ** 2)
