@@ -1,0 +1,121 @@
+"""Maps in the env: scripted swarms around obstacles, determinism, CLI, render."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import segswarm
+from segswarm.config import SegregationConfig
+from segswarm.sim.maps import map_centres, resolve_map
+from segswarm.sim.obstacles import obstacle_distance
+from segswarm.sim.routes import Navigator, plan_grid
+
+
+def _run(policy, world_map="doorway", steps=400, seed=0, nav=True):
+    env = segswarm.parallel_env(
+        n_groups=2, robots_per_group=5, n_learners=0, map=world_map,
+        scripted_policy=policy, max_steps=steps,
+    )  # fmt: skip
+    env.reset(seed=seed)
+    if not nav:
+        env._episode.navigator = None  # the straight-line pull of the empty map
+    cfg = env.config
+    worst = np.inf
+    arrived = np.zeros(cfg.n_groups, bool)
+    trace = []
+    while not env.episode_over:
+        env.step({})
+        pos = env.positions
+        trace.append(pos)
+        d, _ = obstacle_distance(env._episode.map, pos)
+        worst = min(worst, float(d.min()))
+        for g in range(cfg.n_groups):
+            mean = np.linalg.norm(pos[env.groups == g] - env.goals[g], axis=1).mean()
+            arrived[g] |= mean < cfg.r2
+        if arrived.all():
+            break
+    return env, arrived, worst, np.array(trace)
+
+
+@pytest.mark.parametrize("policy", ["fl-orca", "goal-orca"])
+def test_scripted_groups_pass_the_doorway_without_touching_it(policy):
+    env, arrived, worst, _ = _run(policy)
+    assert arrived.all()
+    assert env.obstacle_contacts_so_far == 0 and env.collisions_so_far == 0
+    assert worst > env.config.robot_radius  # clearance of every robot, every step
+
+
+def test_without_routes_the_groups_stay_behind_the_wall():
+    # The straight-line pull drives the groups into the wall beside the gap:
+    # the physics stops them there, and no group arrives.
+    env, arrived, worst, _ = _run("goal-orca", nav=False, steps=200)
+    assert not arrived.any()
+    assert worst > env.config.robot_radius - env.config.collision_slop
+
+
+def test_same_seed_same_trajectory_on_a_map():
+    a = _run("fl-orca", world_map="pillars", steps=60)[3]
+    b = _run("fl-orca", world_map="pillars", steps=60)[3]
+    assert np.array_equal(a, b)
+
+
+def test_navigator_goes_straight_in_the_open_and_around_walls():
+    cfg = SegregationConfig(n_groups=2, robots_per_group=10, n_learners=0,
+                            map="doorway")  # fmt: skip
+    m = resolve_map(cfg)
+    starts, goals = map_centres(m, cfg)
+    nav = Navigator(plan_grid(m, starts, goals, cfg.robot_radius), goals)
+    # Group 0's goal is at (x, y0) right of the wall; the gap is at y = 0.
+    gx, gy = goals[0]
+    pos = np.array([[gx - 1.0, gy + 0.3], [-2.0, gy], [-0.5, 0.0]])
+    unit, dist = nav.directions(pos, np.zeros(3, dtype=np.int64))
+    to_goal = goals[0] - pos
+    euclid = np.linalg.norm(to_goal, axis=1)
+    # In sight of the goal: exactly the straight line.
+    np.testing.assert_allclose(unit[0], to_goal[0] / euclid[0], atol=1e-12)
+    assert dist[0] == pytest.approx(euclid[0])
+    # Behind the wall (gy < 0): the route bends up towards the gap at y = 0,
+    # and is longer than the straight line.
+    assert gy < -0.5 and unit[1, 1] > 0.3 and dist[1] > euclid[1] + 0.1
+    # In front of the gap: through it, towards +x.
+    assert unit[2, 0] > 0.5
+    np.testing.assert_allclose(np.linalg.norm(unit, axis=1), 1.0, atol=1e-12)
+
+
+def test_swarm_report_on_a_map(tmp_path, capsys):
+    from segswarm.cli import main
+
+    js = tmp_path / "r.json"
+    argv = ["swarm-report", "--robots", "5", "--groups", "2", "--seeds", "1",
+            "--max-steps", "40", "--map", "pillars", "--policies", "goal-orca",
+            "--json", str(js)]  # fmt: skip
+    assert main(argv) == 0
+    (row,) = json.loads(js.read_text())
+    assert row["map"] == "pillars" and row["obstacle_contacts"] == 0
+    assert "| map | obstacle contacts |" in capsys.readouterr().out
+
+
+def test_demo_draws_the_map(tmp_path):
+    pytest.importorskip("pygame")
+    iio = pytest.importorskip("imageio.v3")
+    from segswarm.cli import main
+    from segswarm.render import OBSTACLE_COLOUR
+
+    out = tmp_path / "d.gif"
+    argv = ["demo", "--groups", "2", "--robots-per-group", "5", "--steps", "4",
+            "--map", "doorway", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    assert iio.imread(out).shape[0] >= 2
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, map="doorway",
+                                render_mode="rgb_array")  # fmt: skip
+    env.reset(seed=0)
+    frame = env.render()
+    r = env._renderer
+    # The wall at x = 0 above the gap is grey; the gap at (0, 0) is not.
+    x, y = r._px(np.array([0.0, 1.5])).astype(int)
+    assert tuple(frame[y, x]) == OBSTACLE_COLOUR
+    x, y = r._px(np.array([0.0, 0.0])).astype(int)
+    assert tuple(frame[y, x]) == (255, 255, 255)
