@@ -384,19 +384,24 @@ class FLOrcaPolicy:
         # The group decides from last step's flags (synchronous, order-free).
         frac = np.bincount(grp, share * self.conflict, m) / totals
         phi = -math.radians(cfg.veer_angle) * np.minimum(1.0, frac / cfg.veer_full)
+        cph, sph = np.cos(phi), np.sin(phi)
         if view.nav is None:
             to_goal = view.goals - centroid
             h = to_goal / np.maximum(np.linalg.norm(to_goal, axis=1), 1e-12)[:, None]
+            heading = np.stack(
+                [cph * h[:, 0] - sph * h[:, 1], sph * h[:, 0] + cph * h[:, 1]], axis=1
+            )[grp]
         else:
-            # Around obstacles: the members' mean route direction.
-            h = _group_mean(ghat, grp, share, totals)
-            h = h / np.maximum(np.linalg.norm(h, axis=1), 1e-12)[:, None]
-        cph, sph = np.cos(phi), np.sin(phi)
-        heading = np.stack(
-            [cph * h[:, 0] - sph * h[:, 1], sph * h[:, 0] + cph * h[:, 1]], axis=1
-        )
+            # Around obstacles each robot follows its own route (a member
+            # behind a wall would be driven into it by its group's heading),
+            # veered by its group's decision.
+            c, s_ = cph[grp], sph[grp]
+            heading = np.stack(
+                [c * ghat[:, 0] - s_ * ghat[:, 1], s_ * ghat[:, 0] + c * ghat[:, 1]],
+                axis=1,
+            )
         direction = (
-            heading[grp]
+            heading
             + cfg.group_cohesion * g
             + cfg.alignment * a
             + cfg.repulsion * q

@@ -9,10 +9,12 @@ keep to the middle of a passage) from a goal: the grid distance to the goal of
 every cell, inf where the goal cannot be reached.
 
 :class:`Navigator` turns the fields into goal directions for the scripted
-policies: a robot that sees its goal (the straight line to it keeps two robot
-radii off every obstacle) heads straight to it; any other walks down its
-cell's field for a few metres (the route of waypoints) and heads to the
-farthest route cell it sees, at the route's remaining length. On a map without
+policies: a robot whose cell sees its goal (the straight line from the cell's
+centre keeps two robot radii off every obstacle) heads straight to it; any
+other walks down its cell's field for a few metres (the route of waypoints)
+and heads to the farthest route cell its cell's centre sees, at the route's
+remaining length. A cell's waypoint depends on the cell alone, so it is
+computed once per goal and cached. On a map without
 obstacles none of this is used.
 """
 
@@ -124,6 +126,7 @@ class PlanGrid:
     robot_radius: float
     map: Map
     _fields: dict[tuple[float, float], np.ndarray] = field(default_factory=dict)
+    _waypoints: dict[tuple[float, ...], np.ndarray] = field(default_factory=dict)
 
     def index(self, p: np.ndarray) -> tuple[int, int] | None:
         """The cell holding point ``p``, or None outside the grid."""
@@ -231,6 +234,74 @@ def _sees(
 
 
 @njit(cache=True)
+def _waypoint(
+    f: np.ndarray,
+    i: int,
+    j: int,
+    gx: float,
+    gy: float,
+    clearance: np.ndarray,
+    x0: float,
+    y0: float,
+    cell: float,
+    need: float,
+    lookahead: int,
+    path_x: np.ndarray,
+    path_y: np.ndarray,
+) -> int:
+    """Where a robot in cell (i, j) heads: -1 the goal (in sight), else a cell.
+
+    A pure function of the cell (seen from its centre), so it can be cached.
+    """
+    nx, ny = f.shape
+    px = x0 + (i + 0.5) * cell
+    py = y0 + (j + 0.5) * cell
+    if _sees(clearance, x0, y0, cell, px, py, gx, gy, need):
+        return -1
+    # Walk down the field: the route's next cells.
+    path_x[0], path_y[0] = i, j
+    w = 1
+    ci, cj = i, j
+    for _ in range(lookahead):
+        best = f[ci, cj]
+        bi, bj = -1, -1
+        for k in range(8):
+            a = ci + _DXS[k]
+            b = cj + _DYS[k]
+            if 0 <= a < nx and 0 <= b < ny and f[a, b] < best:
+                best = f[a, b]
+                bi, bj = a, b
+        if bi < 0:
+            break
+        ci, cj = bi, bj
+        path_x[w], path_y[w] = ci, cj
+        w += 1
+    # The farthest route cell in sight (the first hop if none is), by
+    # bisection: along a route, sight is lost once and for all (near enough;
+    # a miss only picks a nearer waypoint).
+    lo = min(1, w - 1)
+    hi = w - 1
+    if hi > lo:
+        qx = x0 + (path_x[hi] + 0.5) * cell
+        qy = y0 + (path_y[hi] + 0.5) * cell
+        if _sees(clearance, x0, y0, cell, px, py, qx, qy, need):
+            lo = hi
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            qx = x0 + (path_x[mid] + 0.5) * cell
+            qy = y0 + (path_y[mid] + 0.5) * cell
+            if _sees(clearance, x0, y0, cell, px, py, qx, qy, need):
+                lo = mid
+            else:
+                hi = mid
+    return path_x[lo] * ny + path_y[lo]
+
+
+_DXS = np.array([1, -1, 0, 0, 1, 1, -1, -1])
+_DYS = np.array([0, 0, 1, -1, 1, -1, 1, -1])
+
+
+@njit(cache=True)
 def _steer(
     pos: np.ndarray,
     groups: np.ndarray,
@@ -242,13 +313,13 @@ def _steer(
     cell: float,
     need: float,
     lookahead: int,
+    cache: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
+    """Route directions and lengths; ``cache`` (m, nx, ny) memoises waypoints."""
     n = pos.shape[0]
     _, nx, ny = fields.shape
     unit = np.empty((n, 2))
     dist = np.empty(n)
-    dxs = np.array([1, -1, 0, 0, 1, 1, -1, -1])
-    dys = np.array([0, 0, 1, -1, 1, -1, 1, -1])
     path_x = np.empty(lookahead + 1, dtype=np.int64)
     path_y = np.empty(lookahead + 1, dtype=np.int64)
     for r in range(n):
@@ -258,61 +329,26 @@ def _steer(
         d = math.sqrt((tx - px) ** 2 + (ty - py) ** 2)
         i = math.floor((px - x0) / cell)
         j = math.floor((py - y0) / cell)
-        inside = 0 <= i < nx and 0 <= j < ny
-        if (
-            inside
-            and math.isfinite(fields[g, i, j])
-            and not _sees(clearance, x0, y0, cell, px, py, tx, ty, need)
-        ):
-            f = fields[g]
-            # Walk down the field: the route's next cells.
-            path_x[0], path_y[0] = i, j
-            w = 1
-            ci, cj = i, j
-            for _ in range(lookahead):
-                best = f[ci, cj]
-                bi, bj = -1, -1
-                for k in range(8):
-                    a, b = ci + dxs[k], cj + dys[k]
-                    if 0 <= a < nx and 0 <= b < ny and f[a, b] < best:
-                        best = f[a, b]
-                        bi, bj = a, b
-                if bi < 0:
-                    break
-                ci, cj = bi, bj
-                path_x[w], path_y[w] = ci, cj
-                w += 1
-            # The farthest route cell in sight (the first hop if none is),
-            # by bisection: along a route, sight is lost once and for all
-            # (near enough; a miss only picks a nearer waypoint).
-            pick = min(1, w - 1)
-            lo, hi = pick, w - 1
-            if hi > lo:
-                qx = x0 + (path_x[hi] + 0.5) * cell
-                qy = y0 + (path_y[hi] + 0.5) * cell
-                if _sees(clearance, x0, y0, cell, px, py, qx, qy, need):
-                    lo = hi
-                while hi - lo > 1:
-                    mid = (lo + hi) // 2
-                    qx = x0 + (path_x[mid] + 0.5) * cell
-                    qy = y0 + (path_y[mid] + 0.5) * cell
-                    if _sees(clearance, x0, y0, cell, px, py, qx, qy, need):
-                        lo = mid
-                    else:
-                        hi = mid
-                pick = lo
-            tx = x0 + (path_x[pick] + 0.5) * cell
-            ty = y0 + (path_y[pick] + 0.5) * cell
-            leg = math.sqrt((tx - px) ** 2 + (ty - py) ** 2)
-            d = leg + f[path_x[pick], path_y[pick]]
-            if leg < 1e-12:
-                tx, ty = goals[g, 0], goals[g, 1]
-                leg = math.sqrt((tx - px) ** 2 + (ty - py) ** 2)
-            scale = 1.0 / max(leg, 1e-12)
-            unit[r, 0], unit[r, 1] = (tx - px) * scale, (ty - py) * scale
-        else:
-            scale = 1.0 / max(d, 1e-12)
-            unit[r, 0], unit[r, 1] = (tx - px) * scale, (ty - py) * scale
+        code = -1
+        if 0 <= i < nx and 0 <= j < ny and math.isfinite(fields[g, i, j]):
+            code = cache[g, i, j]
+            if code == -2:
+                code = _waypoint(
+                    fields[g], i, j, tx, ty, clearance, x0, y0, cell, need,
+                    lookahead, path_x, path_y,
+                )  # fmt: skip
+                cache[g, i, j] = code
+        if code >= 0:
+            wi, wj = code // ny, code % ny
+            qx = x0 + (wi + 0.5) * cell
+            qy = y0 + (wj + 0.5) * cell
+            leg = math.sqrt((qx - px) ** 2 + (qy - py) ** 2)
+            if leg > 1e-12:
+                tx, ty = qx, qy
+                d = leg + fields[g, wi, wj]
+        leg = math.sqrt((tx - px) ** 2 + (ty - py) ** 2)
+        scale = 1.0 / max(leg, 1e-12)
+        unit[r, 0], unit[r, 1] = (tx - px) * scale, (ty - py) * scale
         dist[r] = d
     return unit, dist
 
@@ -332,6 +368,11 @@ class Navigator:
             np.stack([grid.field(g) for g in self.goals])
         )
         self._lookahead = max(1, round(_LOOKAHEAD / grid.cell))
+        # Waypoints per (group, cell), shared by every navigator to these goals.
+        key = tuple(float(x) for x in self.goals.ravel())
+        if key not in grid._waypoints:
+            grid._waypoints[key] = np.full(self.fields.shape, -2, dtype=np.int64)
+        self._cache = grid._waypoints[key]
 
     def directions(
         self, positions: np.ndarray, groups: np.ndarray
@@ -349,4 +390,5 @@ class Navigator:
             g.cell,
             2.0 * g.robot_radius,
             self._lookahead,
+            self._cache,
         )
