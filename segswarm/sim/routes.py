@@ -173,10 +173,29 @@ class PlanGrid:
         return math.inf if ij is None else float(values[ij])
 
 
+_GRIDS: dict[tuple[object, ...], PlanGrid] = {}
+_GRIDS_SIZE = 32
+
+
 def plan_grid(
     m: Map, starts: np.ndarray, goals: np.ndarray, robot_radius: float
 ) -> PlanGrid:
-    """The planning grid of map ``m`` for robots of ``robot_radius`` (module doc)."""
+    """The planning grid of map ``m`` for robots of ``robot_radius`` (module doc).
+
+    Grids are cached (with their fields and waypoints, which depend on the map,
+    the robot radius and the goal alone), so envs on one map share them.
+    """
+    key = (m, np.asarray(starts).tobytes(), np.asarray(goals).tobytes(), robot_radius)
+    if key not in _GRIDS:
+        if len(_GRIDS) >= _GRIDS_SIZE:
+            _GRIDS.pop(next(iter(_GRIDS)))
+        _GRIDS[key] = _plan_grid(m, starts, goals, robot_radius)
+    return _GRIDS[key]
+
+
+def _plan_grid(
+    m: Map, starts: np.ndarray, goals: np.ndarray, robot_radius: float
+) -> PlanGrid:
     if m.bounds is not None:
         x0, y0, x1, y1 = m.bounds
     else:
