@@ -119,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
         f"machine: {platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cpus, python {platform.python_version()}"
     )
-    hdr = f"{'map':>9} {'setup':>9} {'n':>6} {'steps/s':>9} {'robot-steps/s':>14} {'us/step':>9} "
+    hdr = f"{'map':>9} {'setup':>9} {'n':>6} {'steps/s':>9} "
+    hdr += f"{'robot-steps/s':>14} {'us/step':>9} "
     hdr += " ".join(f"{s:>12}" for s in STAGES) + f" {'floor us':>9} {'x floor':>8}"
     print(hdr)
     for part in args.sizes.split(","):
