@@ -1,4 +1,4 @@
-"""The simulation core: pymunk world, maps and routes, spawning, neighbours, sensing, metrics.
+"""The simulation core: pymunk world, maps, routes, spawning, sensing, metrics.
 
 Nothing here imports gymnasium or pettingzoo; the env is a thin layer on top.
 """
