@@ -10,7 +10,7 @@
 | Agents | `agents = ['learner_0', ..., 'learner_{k-1}']`, k = `n_learners` (default 1) |
 | Action shape | `()` |
 | Action values | `Discrete(q + 1)`: 0..q-1 sector directions, q = straight to the goal (`action_set`: `Discrete(q)` without it, or q = stay) |
-| Observation shape | `(2q,)` (`"paper"`), `(2q + 3,)` (`"paper+goal"`); q = `n_sectors` = 8 |
+| Observation shape | `(2q,)` (`"paper"`), `(2q + 3,)` (`"paper+goal"`), q more with `"+obstacles"`; q = `n_sectors` = 8 |
 | Observation values | sector counts in [-(n-1), n-1]; goal unit vector in [-1, 1]; distance >= 0 |
 | State shape | `(n, 4 + n_groups)`: x, y, vx, vy, one-hot group, per robot |
 

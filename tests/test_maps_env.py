@@ -119,3 +119,24 @@ def test_demo_draws_the_map(tmp_path):
     assert tuple(frame[y, x]) == OBSTACLE_COLOUR
     x, y = r._px(np.array([0.0, 0.0])).astype(int)
     assert tuple(frame[y, x]) == (255, 255, 255)
+
+
+def test_obstacle_contact_onsets_are_counted():
+    # Every robot driven at full speed towards +x: the doorway's wall stops
+    # most of them (onsets counted once per robot and obstacle while touching).
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=0,
+                                map="doorway")  # fmt: skip
+    env.reset(seed=0)
+    ep = env._episode
+    push = np.tile([env.config.speed, 0.0], (env.config.n_robots, 1))
+    touching = set()
+    for _ in range(70):
+        ep.advance(push)
+        touching |= {tuple(x) for x in ep.last_obstacle_contacts.tolist()}
+        d, _ = obstacle_distance(ep.map, ep.positions)
+        assert d.min() >= env.config.robot_radius - env.config.collision_slop
+    # Robots that do not line up with the gap meet the wall (obstacles 0 and
+    # 1, the two halves); every pair seen touching started once at least.
+    assert len(touching) >= 5
+    assert env.obstacle_contacts_so_far >= len(touching)
+    assert {o for _, o in touching} <= {0, 1}
