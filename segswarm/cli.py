@@ -153,6 +153,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         scripted_policy=args.policy,
         max_steps=args.steps,
         render_mode="rgb_array",
+        map=args.map,
     )
     control = _learner_controller(
         args.learner_policy, env.config.n_sectors, args.seed, env.config.obs_size
@@ -225,6 +226,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(ddqn-5x1, ddqn-5x2; numpy only)",
     )
     d.add_argument("--policy", default="fl-orca", help="scripted policy name")
+    d.add_argument(
+        "--map",
+        default="empty",
+        help="the map: a built-in name (empty, doorway, corridor, pillars, "
+        "cross) or a .json map file",
+    )
     d.add_argument("--steps", type=_positive_int, default=400, help="control steps")
     d.add_argument(
         "--every", type=_positive_int, default=2, help="keep every k-th frame"
@@ -279,6 +286,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument(
         "--max-steps", type=_positive_int, default=1000, help="episode length"
+    )
+    r.add_argument(
+        "--map",
+        default="empty",
+        help="the map: a built-in name (empty, doorway, corridor, pillars, "
+        "cross) or a .json map file",
     )
     r.add_argument(
         "--json",
@@ -365,6 +378,7 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
         args.seeds,
         args.max_steps,
         progress=_progress,
+        world_map=args.map,
     )
     table = format_table(rows)
     print(table)

@@ -31,6 +31,7 @@ from segswarm._validate import (
     check_choice,
     check_float,
     check_int,
+    check_map_name,
     check_type,
     reject_unknown,
 )
@@ -41,10 +42,11 @@ from segswarm.policies.base import (
     LEARNER_IN_GROUP,
     LEARNER_IN_OTHERS,
 )
+from segswarm.sim.maps import BUILTIN_MAPS, resolve_map
 
 LAYOUTS = ("circle", "line")
 SENSING = ("local", "global")
-OBSERVATIONS = ("paper", "paper+goal")
+OBSERVATIONS = ("paper", "paper+goal", "paper+obstacles", "paper+goal+obstacles")
 LEARNER_PLACEMENTS = ("random", "one-per-group", "one-group")
 FINISHED_AGENTS = ("leave", "stay")
 
@@ -85,7 +87,11 @@ class SegregationConfig:
         reward_scale: r, the terminal reward magnitude.
         sensing: ``"local"`` (sigma_1/sigma_2 discs) or ``"global"`` (every robot).
         observation: ``"paper"`` (2q sector counts) or ``"paper+goal"`` (plus the
-            unit vector to the goal and the distance to it).
+            unit vector to the goal and the distance to it); either with
+            ``"+obstacles"`` (``"paper+obstacles"``, ``"paper+goal+obstacles"``)
+            appends q values in [0, 1]: per sector, the nearest obstacle
+            within r2, as a fraction of r2 (1: none;
+            :func:`segswarm.sim.obstacles.sector_obstacle_distance`).
         scripted_policy: Name of the policy the non-learning robots run.
         max_neighbors: Neighbours (nearest first, within r2) the scripted policy
             and ORCA consider.
@@ -121,6 +127,12 @@ class SegregationConfig:
             generator at reset after the scene (``scripted_policy`` and
             ``policy_params`` must then keep their defaults). Empty: every
             episode runs ``scripted_policy``.
+        map: The static obstacles: a built-in map (``"empty"``, the default
+            and segswarm 0.1's world, ``"doorway"``, ``"corridor"``,
+            ``"pillars"``, ``"cross"``) or the path of a JSON map file
+            (:mod:`segswarm.sim.maps`, ``docs/maps.md``). Maps other than
+            ``"empty"`` and ``"pillars"`` place the groups' starts and goals
+            themselves (``layout`` is then unused).
     """
 
     n_groups: int = 2
@@ -153,6 +165,7 @@ class SegregationConfig:
     learner_in_others: str = "member"
     action_set: str = "sectors+goal"
     teammates: tuple[str, ...] = ()
+    map: str = "empty"
 
     def __post_init__(self) -> None:
         """Validate every field; raise naming the field and its valid range.
@@ -281,6 +294,12 @@ class SegregationConfig:
         )
         put("action_set", check_choice("action_set", self.action_set, ACTION_SETS))
         self._check_teammates()
+        put("map", check_map_name("map", self.map, BUILTIN_MAPS))
+        if self.map != "empty":
+            try:
+                resolve_map(self)
+            except ValueError as exc:
+                raise ValueError(f"map={self.map!r}: {exc}") from None
 
     def _checked_n_learners(self, n: int) -> int | Literal["all"]:
         valid = f"an int in [0, {n}] or 'all'"
@@ -414,4 +433,6 @@ class SegregationConfig:
     @property
     def obs_size(self) -> int:
         """Length of one learner's observation vector."""
-        return 2 * self.n_sectors + (3 if self.observation == "paper+goal" else 0)
+        goal = 3 if "+goal" in self.observation else 0
+        obstacles = self.n_sectors if self.observation.endswith("+obstacles") else 0
+        return 2 * self.n_sectors + goal + obstacles

@@ -19,13 +19,15 @@ Policies read them through :func:`flock_neighbors` and :func:`orca_step`.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol, TypedDict
 
 import numpy as np
 
 from segswarm._validate import reject_unknown
 from segswarm.policies.orca import orca_velocities
 from segswarm.sim.neighbors import Neighbors
+from segswarm.sim.obstacles import padded_gaps
+from segswarm.sim.routes import Navigator
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,10 @@ class SwarmView:
             the robot (0.5: it reciprocates, 1: it does not react, 0: it is
             left out of ORCA); ``None``: 0.5 for controlled robots, 1 for
             learners.
+        nav: Routes around the map's obstacles
+            (:class:`segswarm.sim.routes.Navigator`): the goal directions of
+            :func:`goal_directions` follow them; ``None`` (the empty map):
+            straight lines to the goals.
     """
 
     positions: np.ndarray
@@ -75,6 +81,7 @@ class SwarmView:
     flock_rival: np.ndarray | None = None
     group_member: np.ndarray | None = None
     avoidance: np.ndarray | None = None
+    nav: Navigator | None = None
 
 
 # How the scripted robots treat a learner's robot (``SegregationConfig`` fields).
@@ -89,19 +96,28 @@ LEARNER_IN_GROUP = ("local", "full", "none")
 LEARNER_IN_OTHERS = ("member", "none")
 
 
+class LearnerTerms(TypedDict, total=False):
+    """The :class:`SwarmView` fields :func:`learner_terms` may set."""
+
+    flock_mate: np.ndarray
+    flock_rival: np.ndarray
+    group_member: np.ndarray
+    avoidance: np.ndarray
+
+
 def learner_terms(
     controlled: np.ndarray,
     avoidance: str = "full",
     in_group: str = "local",
     in_others: str = "member",
-) -> dict[str, np.ndarray]:
+) -> LearnerTerms:
     """:class:`SwarmView` fields for the learners' treatment (module doc).
 
     The robots not ``controlled`` are the learners'. Only fields that differ
     from what the view's ``None`` stands for are returned, so the defaults
     return ``{}`` and the policies run exactly as before the switches existed.
     """
-    out: dict[str, np.ndarray] = {}
+    out: LearnerTerms = {}
     if in_group == "none":
         out["flock_mate"] = controlled.copy()
     if in_group == "full":
@@ -199,7 +215,13 @@ def clip_norm(v: np.ndarray, max_norm: float = 1.0) -> np.ndarray:
 
 
 def goal_directions(view: SwarmView) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors to each robot's goal and the distances, (n, 2) and (n,)."""
+    """Unit vectors to each robot's goal and the distances, (n, 2) and (n,).
+
+    On a map with obstacles (``view.nav``), the direction of the route to the
+    goal and its length.
+    """
+    if view.nav is not None:
+        return view.nav.directions(view.positions, view.groups)
     to_goal = view.goals[view.groups] - view.positions
     dist = np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2)
     unit = to_goal / np.maximum(dist, 1e-12)[:, None]
@@ -256,10 +278,26 @@ def orca_neighbors(view: SwarmView) -> np.ndarray:
     return np.where(drop, -1, knn)
 
 
+OBSTACLE_HORIZON = 1.0
+"""Time horizon of the static obstacles' ORCA half-planes, s (RVO2's
+``timeHorizonObst``): shorter than the robots' so that robots may move along
+walls and through passages, long enough to stop at the speed limit."""
+
+
 def orca_step(
     view: SwarmView, pref: np.ndarray, tau: float, margin: float
 ) -> np.ndarray:
-    """Make preferred velocities collision-free with ORCA (learners as obstacles)."""
+    """Make preferred velocities collision-free with ORCA (learners as obstacles).
+
+    On a map (``view.nav``), the static obstacles within reach join every
+    robot's half-planes (:func:`segswarm.policies.orca.obstacle_half_planes`,
+    time horizon :data:`OBSTACLE_HORIZON`).
+    """
+    obstacles = None
+    if view.nav is not None:
+        radius = view.robot_radius + margin
+        reach = view.speed * OBSTACLE_HORIZON + view.speed * view.dt
+        obstacles = padded_gaps(view.positions, radius, view.nav.grid.map, reach)
     return orca_velocities(
         view.positions,
         view.velocities,
@@ -270,4 +308,6 @@ def orca_step(
         tau,
         view.dt,
         orca_responsibility(view),
+        obstacles=obstacles,
+        obstacle_horizon=OBSTACLE_HORIZON,
     )
