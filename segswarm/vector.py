@@ -198,9 +198,10 @@ class SegregationVectorEnv(VectorEnv):
         self._extra_info = {"active": 1} if self._stay else {}
         # A lone env calls its scripted policy only while it drives a robot:
         # when every robot may be a learner, each world steps its own.
-        # With ``teammates`` each world draws its scripted policy per episode:
-        # each world steps its own then too.
-        self._batched_policy = k < self._n and not cfg.teammates
+        # With ``teammates`` each world draws its scripted policy per episode,
+        # and on a map each world's robots follow that map's routes around its
+        # obstacles: each world steps its own policy then too.
+        self._batched_policy = k < self._n and not cfg.teammates and cfg.map == "empty"
         if k > 1:
             self._team = _TeamArrays(num_envs, k, cfg.obs_size)
         # Wall time of the batched stages; the per-world ones are in envs[b].

@@ -88,10 +88,18 @@ def test_teammates_are_validated():
         segswarm.parallel_env(teammates=zoo.TRAIN, policy_params={"orca_tau": 2.0})
 
 
-def test_vector_worlds_with_teammates_equal_lone_envs():
-    # Each world draws its own teammate per episode (its scripted policy steps
-    # alone), so world b is the lone env seeded 5 + b, resets included.
-    kw = {"teammates": zoo.TRAIN, "robots_per_group": 4, "max_steps": 30}
+@pytest.mark.parametrize(
+    "kw",
+    [
+        # Each world draws its own teammate per episode (its scripted policy
+        # steps alone), so world b is the lone env seeded 5 + b, resets included.
+        {"teammates": zoo.TRAIN, "robots_per_group": 4, "max_steps": 30},
+        # On a map each world's robots follow its routes around its obstacles.
+        {"map": "doorway", "robots_per_group": 4, "max_steps": 30},
+    ],
+    ids=["teammates", "doorway"],
+)
+def test_vector_worlds_with_own_policies_equal_lone_envs(kw):
     venv = SegregationVectorEnv(2, **kw)
     solo = [segswarm.parallel_env(**kw) for _ in range(2)]
     obs, _ = venv.reset(seed=5)
@@ -110,7 +118,8 @@ def test_vector_worlds_with_teammates_equal_lone_envs():
             if not e.agents:
                 o, _ = e.reset()
             assert np.array_equal(obs[b], o["learner_0"])
-    assert len(drawn) > 1, "the episodes must draw different teammates"
+    if "teammates" in kw:
+        assert len(drawn) > 1, "the episodes must draw different teammates"
 
 
 def potential_view(positions, groups, goals):
