@@ -57,7 +57,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from baselines.nets import GreedyPolicy, policy_from_checkpoint
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("--setup", default="5x2")
+    parser.add_argument(
+        "--setup", default="5r×2g", help="ROBOTSr×GROUPSg (default 5r×2g)"
+    )
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=777, help="first test seed")
     parser.add_argument("--train-seed", type=int, default=11)
@@ -65,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--heuristics", default="goal,follow")
     parser.add_argument("--out", default=None, help="write results as JSON here")
     args = parser.parse_args(argv)
-    setup = Setup.parse(args.setup)
+    setup = Setup.from_input(args.setup)
     results: list[dict[str, Any]] = []
     policies: list[tuple[str, Any, str, dict[str, Any]]] = [
         (h, make_heuristic(h), "paper", {}) for h in args.heuristics.split(",") if h
@@ -103,7 +105,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=None,
     )
     print(
-        f"setup {setup.name}, {args.episodes} episodes from seed {args.seed}, "
+        f"setup {setup.label}, {args.episodes} episodes from seed {args.seed}, "
         f"env {env_version()}"
     )
     print(

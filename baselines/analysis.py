@@ -56,8 +56,8 @@ class Cell:
 
     @property
     def label(self) -> str:
-        """``"ddqn 5x1"``-style name of the policy and its training setup."""
-        return self.policy if self.train == NO_TRAINING else f"ddqn@{self.train}"
+        """``"ddqn@5r×1g"``-style name of the policy and its training setup."""
+        return self.policy if self.train == NO_TRAINING else f"ddqn@{_rg(self.train)}"
 
     @property
     def kind(self) -> str:
@@ -118,9 +118,19 @@ def _p(p: float) -> str:
 
 
 def _setups(names: Iterable[str]) -> list[str]:
-    return sorted(
-        set(names), key=lambda s: (Setup.parse(s).groups, Setup.parse(s).robots)
-    )
+    return sorted(set(names), key=_setup_order)
+
+
+def _setup_order(key: str) -> tuple[int, int]:
+    """Numeric order of setup keys: by groups, then robots (5x1 before 10x1)."""
+    s = Setup.parse(key)
+    return (s.groups, s.robots)
+
+
+def _cell_order(item: tuple[tuple[str, str, str, str], Cell]) -> tuple[Any, ...]:
+    (train, test, sensing, policy), _ = item
+    first = (0, 0) if train == NO_TRAINING else _setup_order(train)
+    return (first, _setup_order(test), sensing, policy)
 
 
 def matrix_table(
@@ -134,16 +144,25 @@ def matrix_table(
     sub = {k: c for k, c in cells.items() if k[2] == sensing}
     trains = _setups(k[0] for k in sub if k[3] == LEARNER)
     heur = sorted({k[3] for k in sub if k[0] == NO_TRAINING})
-    head = [f"ddqn@{t}" for t in trains] + heur
+    head = [f"ddqn@{_rg(t)}" for t in trains] + heur
+    # Heuristics run with local sensing only: no rival column where there is none.
+    rivalled = any(k[3] in ("goal", "follow") for k in sub)
     lines = [
         f"### Success rate (%), {sensing} sensing: policies x test setups",
         "",
         "**bold** = Fixed (trained on the test setup); other ddqn columns are "
-        "Extrapolation. Last column: Fixed learner vs the better of goal/follow "
-        "(Fisher's exact test, * = p <= 0.01).",
+        "Extrapolation."
+        + (
+            " Last column: Fixed learner vs the better of goal/follow "
+            "(Fisher's exact test, * = p <= 0.01)."
+            if rivalled
+            else ""
+        ),
         "",
-        "| test | " + " | ".join(head) + " | Fixed vs best heuristic |",
-        "| --- " * (len(head) + 2) + "|",
+        "| test | "
+        + " | ".join(head)
+        + (" | Fixed vs best heuristic |" if rivalled else " |"),
+        "| --- " * (len(head) + 1 + rivalled) + "|",
     ]
     for test in _setups(k[1] for k in sub):
         row = []
@@ -163,7 +182,8 @@ def matrix_table(
             a, b = _pct(fixed.rate), _pct(best.rate)
             sign = "=" if a == b else ">" if fixed.rate > best.rate else "<"
             verdict = f"{a} {sign} {best.policy} {b}, {_p(p)}"
-        lines.append(f"| {test} | " + " | ".join(row) + f" | {verdict} |")
+        tail = f" | {verdict} |" if rivalled else " |"
+        lines.append(f"| {_rg(test)} | " + " | ".join(row) + tail)
     return [*lines, ""]
 
 
@@ -178,7 +198,7 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
         lines += [
             f"### Success rate (%) with 99% Wilson CI — {sensing} sensing",
             "",
-            "`ddqn@S` = Double DQN trained on S (local sensing); Fixed when S is the "
+            "ddqn@S = Double DQN trained on S (local sensing); Fixed when S is the "
             "test setup, else Extrapolation. p: Fisher's exact test vs the Fixed "
             "learner of that test setup (* = p <= 0.01).",
             "",
@@ -203,7 +223,7 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
                 seg = _pct(float(np.mean(c.segregated)))
                 expl = f"{np.mean(c.explored):.0f}" if c.explored else "—"
                 lines.append(
-                    f"| {test} | {c.label} | {c.kind} | {_ci(c)} | {_pct(sd)} | "
+                    f"| {_rg(test)} | {c.label} | {c.kind} | {_ci(c)} | {_pct(sd)} | "
                     + " | ".join(_pct(c.failure_rate(f)) for f in FAILURE_COLUMNS)
                     + f" | {np.mean(c.steps):.0f} | {seg}"
                     + f" | {expl} | {_p(p)} |"
@@ -221,7 +241,7 @@ def _pairs_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[str]:
         "| train -> test | Fixed % | Extrapolation % | p (Fisher) | verdict |",
         "| --- | --- | --- | --- | --- |",
     ]
-    for (train, test, sensing, policy), c in sorted(cells.items()):
+    for (train, test, sensing, policy), c in sorted(cells.items(), key=_cell_order):
         if policy != LEARNER or sensing != "local" or c.kind != "extrapolation":
             continue
         fixed = cells.get((test, test, "local", LEARNER))
@@ -233,7 +253,8 @@ def _pairs_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[str]:
         else:
             verdict = "no significant difference"
         lines.append(
-            f"| {train} -> {test} | {_ci(fixed)} | {_ci(c)} | {_p(p)} | {verdict} |"
+            f"| {_rg(train)} -> {_rg(test)} | {_ci(fixed)} | {_ci(c)} | {_p(p)} "
+            f"| {verdict} |"
         )
     return [*lines, ""]
 
@@ -245,14 +266,14 @@ def _local_global_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[st
         "| train -> test | local % | global % | p (Fisher) |",
         "| --- | --- | --- | --- |",
     ]
-    for (train, test, sensing, policy), c in sorted(cells.items()):
+    for (train, test, sensing, policy), c in sorted(cells.items(), key=_cell_order):
         if policy != LEARNER or sensing != "local":
             continue
         g = cells.get((train, test, "global", LEARNER))
         if g is None:
             continue
         p = fisher_p(c.success, c.episodes, g.success, g.episodes)
-        lines.append(f"| {train} -> {test} | {_ci(c)} | {_ci(g)} | {_p(p)} |")
+        lines.append(f"| {_rg(train)} -> {_rg(test)} | {_ci(c)} | {_ci(g)} | {_p(p)} |")
     return [*lines, ""]
 
 
@@ -302,7 +323,11 @@ def plot_all(
             ("Fixed", [cells.get((t, t, "local", LEARNER)) for t in tests], "tab:blue"),
             (
                 "Extrapolation",
-                [cells.get((train, t, "local", LEARNER)) for t in tests],
+                # The learner on its own setup is the Fixed bar, not drawn twice.
+                [
+                    None if t == train else cells.get((train, t, "local", LEARNER))
+                    for t in tests
+                ],
                 "tab:red",
             ),
             (
@@ -316,9 +341,11 @@ def plot_all(
                 "0.8",
             ),
         ]
+        series = [s for s in series if any(c is not None for c in s[1])]
         w = 0.8 / len(series)
         for i, (name, cs, color) in enumerate(series):
-            _bars(ax, xs + (i - 1.5) * w, w, cs, label=name, color=color)
+            off = (i - (len(series) - 1) / 2) * w
+            _bars(ax, xs + off, w, cs, label=name, color=color)
         ax.set_xticks(xs, [_rg(t) for t in tests])
         ax.set_ylim(0, 105)
         ax.set_ylabel("success rate (%)")
@@ -372,13 +399,24 @@ def plot_all(
                     pooled[v][f] += c.counts[f]
             xs_v = sorted(pooled)
             xs = np.arange(len(xs_v))
-            for i, f in enumerate(FAILURE_COLUMNS):
+            # Only the failure kinds that occurred: no empty legend entries.
+            kinds = [f for f in FAILURE_COLUMNS if any(pooled[v][f] for v in xs_v)]
+            w = 0.8 / max(len(kinds), 1)
+            for i, f in enumerate(kinds):
                 rates = [100 * pooled[v][f] / pooled[v]["episodes"] for v in xs_v]
-                ax.bar(xs + (i - 1.5) * 0.2, rates, 0.2, label=f)
+                ax.bar(xs + (i - (len(kinds) - 1) / 2) * w, rates, w, label=f)
             ax.set_xticks(xs, [str(v) for v in xs_v])
-            ax.set_xlabel(xlabel + " (learners, local, pooled)")
+            ax.set_xlabel(xlabel)
             ax.set_ylabel("failure rate (%)")
-            ax.legend(fontsize=7)
+            if kinds:
+                ax.legend(fontsize=7)
+            else:
+                ax.text(0.5, 0.5, "no failures", ha="center", transform=ax.transAxes)
+        fig.suptitle(
+            "Failure causes of the learners (local sensing, Fixed and "
+            "Extrapolation pooled)",
+            fontsize=10,
+        )
         fig.tight_layout()
         paths.append(out / "failures.png")
         fig.savefig(paths[-1], dpi=120)
@@ -406,11 +444,16 @@ def plot_all(
                     [p[0] for p in pts],
                     [p[1] for p in pts],
                     "o-",
-                    label=f"{key} {other}",
+                    label=_count(key, other),
                 )
+            _integer_axis(ax, {p[0] for pts in lines.values() for p in pts})
             ax.set_xlabel(xlabel)
             ax.set_ylabel("explored states (distinct obs)")
-            ax.legend(fontsize=7)
+            if lines:
+                ax.legend(fontsize=7)
+        fig.suptitle(
+            "Explored states of the learners vs their training setup", fontsize=10
+        )
         fig.tight_layout()
         paths.append(out / "explored_states.png")
         fig.savefig(paths[-1], dpi=120)
@@ -418,9 +461,27 @@ def plot_all(
     return paths
 
 
+def _count(n: int, noun: str) -> str:
+    """``"1 group"``, ``"3 groups"`` (``noun`` is the plural)."""
+    return f"{n} {noun[:-1] if n == 1 and noun.endswith('s') else noun}"
+
+
+def _integer_axis(ax: Any, values: set[int]) -> None:
+    """Ticks at exactly the integer x values; a lone value gets a unit margin."""
+    if not values:
+        return
+    vs = sorted(values)
+    ax.set_xticks(vs, [str(v) for v in vs])
+    if len(vs) == 1:
+        ax.set_xlim(vs[0] - 1, vs[0] + 1)
+    else:
+        pad = 0.1 * (vs[-1] - vs[0])
+        ax.set_xlim(vs[0] - pad, vs[-1] + pad)
+
+
 def _rg(name: str) -> str:
-    s = Setup.parse(name)
-    return f"{s.robots}r {s.groups}gr"
+    """The display name (``10r×3g``) of a stored setup key."""
+    return Setup.parse(name).label
 
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:

@@ -119,7 +119,9 @@ def evaluate_ceiling(
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: the ceiling of a task (or of config fields) on one setup."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("--setup", default="5x2", help="ROBOTSxGROUPS (default 5x2)")
+    parser.add_argument(
+        "--setup", default="5r×2g", help="ROBOTSr×GROUPSg (default 5r×2g)"
+    )
     parser.add_argument("--episodes", type=int, default=20, help="K (default 20)")
     parser.add_argument("--seed", type=int, default=1000, help="first episode seed")
     parser.add_argument("--task", default=None, help="a task of segswarm.tasks")
@@ -135,7 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.task:
         fields.update(task=args.task, split=args.split)
     records = evaluate_ceiling(
-        Setup.parse(args.setup),
+        Setup.from_input(args.setup),
         args.episodes,
         seed=args.seed,
         discrete=args.discrete,

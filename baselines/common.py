@@ -11,7 +11,6 @@ import csv
 import dataclasses
 import json
 import random
-import re
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -24,6 +23,13 @@ import numpy as np
 import segswarm  # registers segswarm/Segregation-v1 on import
 from segswarm._io import atomic_write as atomic_write  # the baselines write with it
 from segswarm.config import SegregationConfig
+from segswarm.setups import (
+    ROBOTS_GROUPS,
+    format_setup,
+    parse_setup,
+    parse_setup_key,
+    setup_key,
+)
 from segswarm.sim.outcomes import Outcome
 from segswarm.tasks import task_config
 
@@ -39,8 +45,9 @@ T = TypeVar("T")
 class Setup:
     """One world size of the paper's grid: robots per group x groups.
 
-    Its name is ``"{robots}x{groups}"`` (robots *per group*, as the paper's "r"),
-    e.g. ``"5x2"``: two groups of five robots.
+    Shown as ``"5r×2g"`` (:attr:`label`, the notation of
+    :mod:`segswarm.setups`): two groups of five robots. Stored and named (result
+    rows, checkpoint files, seeds) by its key :attr:`name`, ``"5x2"``.
     """
 
     robots: int
@@ -48,16 +55,24 @@ class Setup:
 
     @property
     def name(self) -> str:
-        """``"{robots}x{groups}"``."""
-        return f"{self.robots}x{self.groups}"
+        """The stored key, ``"{robots}x{groups}"``."""
+        return setup_key(self.robots, self.groups)
+
+    @property
+    def label(self) -> str:
+        """The display name, ``"{robots}r×{groups}g"``."""
+        return format_setup(self.robots, self.groups)
 
     @classmethod
     def parse(cls, text: str) -> Setup:
-        """Parse ``"5x2"`` (robots per group x groups)."""
-        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
-        if m is None:
-            raise ValueError(f"a setup is ROBOTSxGROUPS, e.g. '5x2': got {text!r}")
-        return cls(int(m.group(1)), int(m.group(2)))
+        """Parse a stored key ``"5x2"`` or a display name ``"5r×2g"`` (no warning)."""
+        return cls(*parse_setup_key(text))
+
+    @classmethod
+    def from_input(cls, text: str) -> Setup:
+        """Parse what a user typed: ``"5r×2g"``; the untagged ``"5x2"`` (robots x
+        groups) with a :class:`~segswarm.setups.SetupNotationWarning`."""
+        return cls(*parse_setup(text, legacy_order=ROBOTS_GROUPS))
 
     def is_larger_or_equal(self, other: Setup) -> bool:
         """At least as many robots per group and as many groups as ``other``."""

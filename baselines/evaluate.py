@@ -134,7 +134,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="follow",
         help=f"one of {HEURISTICS} or a .pt/.npz checkpoint (default: follow)",
     )
-    parser.add_argument("--setup", default="5x2", help="ROBOTSxGROUPS (default 5x2)")
+    parser.add_argument(
+        "--setup", default="5r×2g", help="ROBOTSr×GROUPSg (default 5r×2g)"
+    )
     parser.add_argument("--episodes", type=int, default=20, help="K (default 20)")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
     parser.add_argument("--sensing", default="local", choices=("local", "global"))
@@ -150,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     t0 = time.perf_counter()
     records = evaluate(
         policy,
-        Setup.parse(args.setup),
+        Setup.from_input(args.setup),
         args.episodes,
         seed=args.seed,
         sensing=args.sensing,

@@ -59,13 +59,18 @@ class Team:
         """``"{setup}/k{learners}/{placement}"``."""
         return f"{self.setup.name}/k{self.learners}/{self.placement}"
 
+    @property
+    def label(self) -> str:
+        """The display name, ``"5r×2g/k2/one-per-group"``."""
+        return f"{self.setup.label}/k{self.learners}/{self.placement}"
+
     @classmethod
     def parse(cls, text: str) -> Team:
         """Parse ``"5x2/k2/one-per-group"`` (placement optional)."""
         m = re.fullmatch(r"\s*([^/]+)/k(\d+)(?:/([a-z-]+))?\s*", text)
         if m is None:
             raise ValueError(
-                f"a team is SETUP/kK[/PLACEMENT], e.g. '5x2/k2/one-per-group': {text!r}"
+                f"a team is SETUP/kK[/PLACEMENT], e.g. '5r×2g/k2/one-per-group': {text!r}"
             )
         return cls(
             Setup.parse(m.group(1)), int(m.group(2)), m.group(3) or "one-per-group"

@@ -85,10 +85,21 @@ def _teams(names: Iterable[str]) -> list[str]:
     """Distinct team names, by groups, robots per group, learners, placement."""
 
     def key(name: str) -> tuple[int, int, int, str]:
-        t = Team.parse(name)
+        try:
+            t = Team.parse(name)
+        except ValueError:  # "-": no training team
+            return (0, 0, 0, name)
         return (t.setup.groups, t.setup.robots, t.learners, t.placement)
 
     return sorted(set(names), key=key)
+
+
+def _tl(name: str) -> str:
+    """The display name (``5r×2g/k2/one-per-group``) of a stored team key."""
+    try:
+        return Team.parse(name).label
+    except ValueError:  # "-": no training team
+        return name
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
@@ -108,7 +119,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 
     for team in trained_teams:
         lines += [
-            f"### {team} (teammates: {TRAIN_TEAMMATES})",
+            f"### {_tl(team)} (teammates: {TRAIN_TEAMMATES})",
             "",
             "| policy | success % [99% CI] | vs random p | team success % "
             "| collision % | lost % | captured % | timeout % | segregated % "
@@ -148,7 +159,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
                 if all(v is None for v in vals):
                     continue
                 lines.append(
-                    f"| {pol} | {team} | "
+                    f"| {pol} | {_tl(team)} | "
                     + " | ".join(pct(v.rate) if v else "-" for v in vals)
                     + " |"
                 )
@@ -160,11 +171,11 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             "",
             "Rows: the policy and the team it trained on; columns: the test team.",
             "",
-            "| policy | trained on | " + " | ".join(extras) + " |",
+            "| policy | trained on | " + " | ".join(map(_tl, extras)) + " |",
             "| --- | --- | " + " | ".join("---" for _ in extras) + " |",
         ]
         for pol in policies:
-            trains = sorted(
+            trains = _teams(
                 {
                     r["train_team"]
                     for r in rows
@@ -180,7 +191,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
                     and r["test_team"] in extras
                 )
                 lines.append(
-                    f"| {pol} | {tr} | "
+                    f"| {pol} | {_tl(tr)} | "
                     + " | ".join(
                         pct(sub[(pol, t, TRAIN_TEAMMATES)].rate)
                         if (pol, t, TRAIN_TEAMMATES) in sub
@@ -242,7 +253,9 @@ def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
                 lw=0.7,
             )
         ax.set_xticks(xs + 0.4 - width / 2)
-        ax.set_xticklabels([t if mates else f"{t}\n{m}" for t, m in groups], fontsize=7)
+        ax.set_xticklabels(
+            [_tl(t) if mates else f"{_tl(t)}\n{m}" for t, m in groups], fontsize=7
+        )
         ax.set_ylabel("learner success %")
         ax.set_ylim(0, 105)
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))

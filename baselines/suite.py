@@ -172,7 +172,11 @@ def cmd_floors(args: argparse.Namespace) -> int:
     path = Path(args.out) / "floors.json"
     data = load_results(path)
     done = {(c["task"], c["setup"]) for c in data["cells"]}
-    setups = args.setups.split(",") if args.setups else None
+    setups = (
+        [Setup.from_input(s).name for s in args.setups.split(",")]
+        if args.setups
+        else None
+    )
     todo = [c for c in _cells(args.task.split(","), setups) if c not in done]
     jobs = [(t, s, args.episodes, args.seed) for t, s in todo]
     if args.workers > 1:

@@ -1,6 +1,6 @@
 """Full env-step throughput with a per-stage breakdown and the bare-pymunk floor.
 
-    python -m benchmarks.bench_env --sizes 8x10,8x25 --steps 500 --json bench.json
+    python -m benchmarks.bench_env --sizes 10r×8g,25r×8g --steps 500 --json bench.json
 
 Each size runs one learner (random actions) among the FL-ORCA swarm; the episode
 restarts whenever it ends (reset time is excluded); the best of ``--repeat`` runs
@@ -22,6 +22,7 @@ import numpy as np
 import segswarm
 from segswarm._io import atomic_write_json
 from segswarm.env import STAGES
+from segswarm.setups import GROUPS_ROBOTS, format_setup, parse_setup
 
 
 def bench_size(
@@ -93,7 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
     )
-    p.add_argument("--sizes", default="8x10,8x25", help="comma list of GROUPSxROBOTS")
+    p.add_argument(
+        "--sizes", default="10r×8g,25r×8g", help="comma list of setups, ROBOTSr×GROUPSg"
+    )
     p.add_argument("--steps", type=int, default=500, help="timed steps per size")
     p.add_argument("--policy", default="fl-orca", help="scripted policy")
     p.add_argument("--repeat", type=int, default=3, help="report the best of R runs")
@@ -108,12 +111,12 @@ def main(argv: list[str] | None = None) -> int:
     hdr += " ".join(f"{s:>12}" for s in STAGES) + f" {'floor us':>9} {'x floor':>8}"
     print(hdr)
     for part in args.sizes.split(","):
-        g, r = (int(x) for x in part.lower().split("x"))
+        r, g = parse_setup(part, legacy_order=GROUPS_ROBOTS, name="--sizes item")
         row = bench_size(g, r, args.steps, args.policy, args.repeat)
         rows.append(row)
         st = " ".join(f"{row['stage_us_per_step'][s]:12.1f}" for s in STAGES)
         print(
-            f"{part:>9} {row['n']:>6} {row['steps_per_s']:9.1f} "
+            f"{format_setup(r, g):>9} {row['n']:>6} {row['steps_per_s']:9.1f} "
             f"{row['robot_steps_per_s']:14.0f} {row['us_per_step']:9.1f} {st} "
             f"{row['pymunk_floor_us_per_step']:9.1f} {row['ratio_to_floor']:8.2f}"
         )

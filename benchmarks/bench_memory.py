@@ -1,9 +1,9 @@
 """Resident memory over long runs: does the env leak?
 
-    python -m benchmarks.bench_memory --size 8x10 --steps 100000 --every 10000
-    python -m benchmarks.bench_memory --size 8x1250 --steps 5000 --every 500
-    python -m benchmarks.bench_memory --size 8x10 --resets 10000 --every 1000
-    python -m benchmarks.bench_memory --size 8x1250 --resets 200 --every 20
+    python -m benchmarks.bench_memory --size 10r×8g --steps 100000 --every 10000
+    python -m benchmarks.bench_memory --size 1250r×8g --steps 5000 --every 500
+    python -m benchmarks.bench_memory --size 10r×8g --resets 10000 --every 1000
+    python -m benchmarks.bench_memory --size 1250r×8g --resets 200 --every 20
 
 Prints resident set size (RSS, from /proc/self/statm) every ``--every`` steps,
 with episodes reset whenever they end (and at least every 1,000 steps). With
@@ -25,6 +25,7 @@ import numpy as np
 
 import segswarm
 from segswarm._io import atomic_write_json
+from segswarm.setups import GROUPS_ROBOTS, parse_setup
 
 
 class _MallInfo2(ctypes.Structure):
@@ -110,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
     )
-    p.add_argument("--size", default="8x10", help="GROUPSxROBOTS")
+    p.add_argument("--size", default="10r×8g", help="setup, ROBOTSr×GROUPSg")
     p.add_argument("--steps", type=int, default=100_000, help="steps in all")
     p.add_argument("--every", type=int, default=10_000, help="report interval")
     p.add_argument("--resets", type=int, default=0, help="short episodes instead")
@@ -119,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--json", default=None, help="write the samples to this file")
     args = p.parse_args(argv)
-    g, r = (int(x) for x in args.size.lower().split("x"))
+    r, g = parse_setup(args.size, legacy_order=GROUPS_ROBOTS, name="--size")
     env = segswarm.parallel_env(n_groups=g, robots_per_group=r, max_steps=1000)
     if args.resets:
         samples = resets(env, args.resets, args.episode_steps, args.every)

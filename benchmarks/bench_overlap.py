@@ -1,7 +1,7 @@
 """How deep robots overlap: two robots driven head-on, and goal-seeking crowds.
 
     python -m benchmarks.bench_overlap --headon
-    python -m benchmarks.bench_overlap --crowd 8x25,8x125 --steps 600
+    python -m benchmarks.bench_overlap --crowd 25r×8g,125r×8g --steps 600
 
 ``--headon`` drives two robots straight at each other for every speed/substeps
 pair the config accepts (``speed*dt/substeps <= robot_radius/2``, dt = 0.1,
@@ -26,6 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 import segswarm
+from segswarm.setups import GROUPS_ROBOTS, format_setup, parse_setup
 from segswarm.sim.world import World
 
 RADIUS = 0.1
@@ -128,14 +129,16 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
     )
     p.add_argument("--headon", action="store_true", help="the head-on table")
-    p.add_argument("--crowd", default="", help="GROUPSxROBOTS,... crowds to run")
+    p.add_argument(
+        "--crowd", default="", help="setups ROBOTSr×GROUPSg,... crowds to run"
+    )
     p.add_argument("--steps", type=int, default=600, help="crowd step limit")
     p.add_argument("--seeds", type=int, default=1, help="crowd episodes per row")
     args = p.parse_args(argv)
     if args.headon:
         headon_table()
     for size in filter(None, args.crowd.split(",")):
-        g, r = (int(x) for x in size.lower().split("x"))
+        r, g = parse_setup(size, legacy_order=GROUPS_ROBOTS, name="--crowd")
         rows: tuple[tuple[str, dict[str, Any]], ...] = (
             ("default speed", {}),
             ("speed limit", {"speed": 2.5, "substeps": 5}),
@@ -144,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
             for seed in range(args.seeds):
                 row = crowd(g, r, args.steps, seed, **over)
                 print(
-                    f"{size:>7} {label:<13} seed {seed}: deepest overlap "
+                    f"{format_setup(r, g):>7} {label:<13} seed {seed}: deepest overlap "
                     f"{100 * row['deepest']:6.2f}% of a radius, "
                     f"{row['steps']:.0f} steps, arrived {row['arrived']:.0f}, "
                     f"contact onsets {row['contacts']:.0f}, "

@@ -1,6 +1,6 @@
 """Batched worlds throughput: robot-steps/s of SegregationVectorEnv.
 
-    python -m benchmarks.bench_vector --worlds 64 --size 8x10 --steps 200 --procs 2
+    python -m benchmarks.bench_vector --worlds 64 --size 10r×8g --steps 200 --procs 2
 
 With ``--procs P`` the worlds are split over P processes (one vector env each),
 the way a trainer would use the machine's cores; robot-steps/s is the sum.
@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from segswarm._io import atomic_write_json
+from segswarm.setups import GROUPS_ROBOTS, parse_setup
 from segswarm.vector import SegregationVectorEnv
 
 
@@ -45,14 +46,14 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
     )
     p.add_argument("--worlds", type=int, default=64, help="worlds in all")
-    p.add_argument("--size", default="8x10", help="GROUPSxROBOTS per world")
+    p.add_argument("--size", default="10r×8g", help="setup per world, ROBOTSr×GROUPSg")
     p.add_argument("--steps", type=int, default=200, help="timed batched steps")
     p.add_argument(
         "--procs", type=int, default=1, help="processes to split worlds over"
     )
     p.add_argument("--json", default=None, help="write results to this JSON file")
     args = p.parse_args(argv)
-    g, r = (int(x) for x in args.size.lower().split("x"))
+    r, g = parse_setup(args.size, legacy_order=GROUPS_ROBOTS, name="--size")
     per = args.worlds // args.procs
     jobs = [(per, g, r, args.steps, 1000 * i) for i in range(args.procs)]
     if args.procs == 1:

@@ -37,17 +37,18 @@ from typing import Any
 
 from segswarm.config import SegregationConfig
 from segswarm.policies import zoo
+from segswarm.setups import parse_setup_key, setup_key
 
 SPLITS = ("train", "test")
 SCORES_FILE = "task_scores.json"
 
 
 def parse_setup(text: str) -> tuple[int, int]:
-    """``"10x3"`` -> (robots per group, groups), the baselines' setup names."""
-    robots, sep, groups = text.lower().partition("x")
-    if not sep or not robots.isdigit() or not groups.isdigit():
-        raise ValueError(f"a setup is ROBOTSxGROUPS, e.g. '10x3': got {text!r}")
-    return int(robots), int(groups)
+    """``"10x3"`` (a stored key) or ``"10r×3g"`` -> (robots per group, groups).
+
+    See :mod:`segswarm.setups` for the notation.
+    """
+    return parse_setup_key(text)
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,8 @@ class Task:
         tests: What the task tests (the card's body).
         cite_for: What a paper should cite it for.
         fields: Config fields of the task (training split).
-        setups: Setups it is scored on, ``"ROBOTSxGROUPS"``; the first is the
+        setups: Setups it is scored on, by key (``"10x3"`` is ``10r×3g``, see
+            :mod:`segswarm.setups`); the first is the
             default size of its env.
         train_frames: Recommended training budget (env steps) per learner.
         test_fields: Config fields that replace ``fields`` for scoring (the
@@ -136,7 +138,7 @@ class Task:
 
     def normalised(self, setup: str, success: float) -> float:
         """(success - floor) / (ceiling - floor) at ``setup`` (NaN if unmeasured)."""
-        s = self.scores.get(setup)
+        s = self.scores.get(setup_key(*parse_setup_key(setup)))
         if s is None:
             return math.nan
         return normalised_score(success, s.floor, s.ceiling)

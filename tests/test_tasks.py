@@ -103,7 +103,7 @@ def test_normalised_score():
 
 def test_parse_setup():
     assert parse_setup("25x8") == (25, 8)
-    with pytest.raises(ValueError, match="ROBOTSxGROUPS"):
+    with pytest.raises(ValueError, match="ROBOTSr×GROUPSg"):
         parse_setup("8 groups")
 
 

@@ -53,11 +53,11 @@ def test_aggregate_pools_repetitions_and_tables_flag_significance():
     cells = aggregate(ROWS)
     fixed = cells[("5x2", "5x2", "local", "ddqn")]
     assert (fixed.success, fixed.episodes) == (84, 100)
-    assert fixed.kind == "fixed" and fixed.label == "ddqn@5x2"
+    assert fixed.kind == "fixed" and fixed.label == "ddqn@5r×2g"
     assert cells[("5x1", "5x2", "local", "ddqn")].kind == "extrapolation"
     assert cells[("-", "5x2", "local", "goal")].kind == "heuristic"
     text = markdown_tables(cells)
-    assert "| 5x1 -> 5x2 | 84 [" in text
+    assert "| 5r×1g -> 5r×2g | 84 [" in text
     assert "Fixed better" in text
 
 

@@ -32,10 +32,14 @@ from segswarm.sim.outcomes import Outcome
 def test_setups_parse_name_and_order_by_size():
     assert Setup.parse(" 10 x 3 ") == Setup(10, 3)
     assert Setup(5, 2).name == "5x2"
+    assert Setup(5, 2).label == "5r×2g"
+    assert Setup.parse("5r×2g") == Setup.parse("2gx5r") == Setup(5, 2)
+    with pytest.warns(DeprecationWarning, match="5r×2g"):
+        assert Setup.from_input("5x2") == Setup(5, 2)
     assert Setup(5, 2).env_fields() == {"robots_per_group": 5, "n_groups": 2}
     assert Setup(10, 2).is_larger_or_equal(Setup(5, 2))
     assert not Setup(10, 1).is_larger_or_equal(Setup(5, 2))
-    with pytest.raises(ValueError, match="ROBOTSxGROUPS"):
+    with pytest.raises(ValueError, match="ROBOTSr×GROUPSg"):
         Setup.parse("5by2")
 
 

@@ -77,8 +77,10 @@ def test_tables_pool_reps_test_against_random_and_split_ad_hoc_and_compositions(
     assert float(cells[2]) < 0.01  # vs random's 0 of 20
     assert cells[4:8] == ["5", "15", "8", "2"]  # collision, lost, captured, timeout %
     assert cells[-1] == "80/60"
-    assert "| iql | 5x2/k2/one-per-group | 70 | 25 |" in text  # ad hoc
-    assert f"| iql | {TEAM} | 45 |" in text  # composition: 9 of 20 on the solo team
+    assert "| iql | 5r×2g/k2/one-per-group | 70 | 25 |" in text  # ad hoc
+    assert (
+        "| iql | 5r×2g/k2/one-per-group | 45 |" in text
+    )  # composition: 9 of 20 on the solo team
     assert "Rows: 6; env version(s): v." in text
 
 
