@@ -70,8 +70,11 @@ class Setup:
 
     @classmethod
     def from_input(cls, text: str) -> Setup:
-        """Parse what a user typed: ``"5r×2g"``; the untagged ``"5x2"`` (robots x
-        groups) with a :class:`~segswarm.setups.SetupNotationWarning`."""
+        """Parse a typed setup, ``"5r×2g"``.
+
+        The untagged ``"5x2"`` (robots x groups) is read with a
+        :class:`~segswarm.setups.SetupNotationWarning`.
+        """
         return cls(*parse_setup(text, legacy_order=ROBOTS_GROUPS))
 
     def is_larger_or_equal(self, other: Setup) -> bool:

@@ -70,7 +70,8 @@ class Team:
         m = re.fullmatch(r"\s*([^/]+)/k(\d+)(?:/([a-z-]+))?\s*", text)
         if m is None:
             raise ValueError(
-                f"a team is SETUP/kK[/PLACEMENT], e.g. '5r×2g/k2/one-per-group': {text!r}"
+                "a team is SETUP/kK[/PLACEMENT], e.g. '5r×2g/k2/one-per-group': "
+                f"{text!r}"
             )
         return cls(
             Setup.parse(m.group(1)), int(m.group(2)), m.group(3) or "one-per-group"

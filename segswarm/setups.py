@@ -22,8 +22,8 @@ import re
 import warnings
 
 __all__ = [
-    "ROBOTS_GROUPS",
     "GROUPS_ROBOTS",
+    "ROBOTS_GROUPS",
     "SetupNotationWarning",
     "format_setup",
     "parse_setup",

@@ -14,7 +14,8 @@ from segswarm.setups import (
     parse_setup_key,
     setup_key,
 )
-from segswarm.tasks import get_task, parse_setup as task_parse_setup
+from segswarm.tasks import get_task
+from segswarm.tasks import parse_setup as task_parse_setup
 
 
 @pytest.mark.parametrize(
