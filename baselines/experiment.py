@@ -39,6 +39,7 @@ from baselines import (
     paper_study,
     results,
 )
+from segswarm.cli import HelpFormatter
 
 
 @dataclass(frozen=True)
@@ -63,10 +64,13 @@ def entries() -> dict[str, Entry]:
     return out
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``python -m baselines.experiment``."""
+def build_parser(
+    prog: str = "python -m baselines.experiment",
+) -> argparse.ArgumentParser:
+    """The argument parser of ``python -m baselines.experiment`` (or ``prog``)."""
     parser = argparse.ArgumentParser(
-        prog="python -m baselines.experiment",
+        prog=prog,
+        formatter_class=HelpFormatter,
         description="Run an experiment preset end to end (resumable): train, "
         "test, store the rows in SQLite, print and write the tables and figures.",
     )
@@ -77,8 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="single-learner grids: "
         + ", ".join(sorted(paper_study.PRESETS))
         + "; multi-agent studies: "
-        + ", ".join(sorted(marl_study.MARL_PRESETS))
-        + " (default: quick)",
+        + ", ".join(sorted(marl_study.MARL_PRESETS)),
     )
     parser.add_argument("--out", default=None, help="output folder (results/PRESET)")
     parser.add_argument("--db", default=None, help="SQLite path (OUT/segswarm.sqlite)")
@@ -102,15 +105,14 @@ def build_parser() -> argparse.ArgumentParser:
         default="retrain",
         help="a saved learner that does not match its task (another preset, "
         "config or seed; a foreign or broken file): retrain it, or stop with an "
-        "error naming the file and the fields (default: retrain)",
+        "error naming the file and the fields",
     )
     parser.add_argument(
         "--lease-seconds",
         type=float,
         default=leases.SECONDS,
         help="lifetime of this runner's task leases, renewed while it runs: "
-        "another host's runner takes a task over that long after this one dies "
-        f"(default: {leases.SECONDS:.0f})",
+        "another host's runner takes a task over that long after this one dies",
     )
     parser.add_argument(
         "--no-report", action="store_true", help="skip the tables and figures"
@@ -134,9 +136,9 @@ def _require_training_extra() -> None:
         ) from None
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     """Command line: run a preset end to end and print its tables."""
-    args = build_parser().parse_args(argv)
+    args = (build_parser(prog) if prog else build_parser()).parse_args(argv)
     entry = entries()[args.preset]
     _require_training_extra()
     out = Path(args.out or f"results/{args.preset}")

@@ -1,6 +1,7 @@
-"""The ``segswarm`` command line: demo, bench, swarm-report.
+"""The segswarm command line: demo, bench, swarm-report, experiment.
 
-Run ``segswarm --help`` or ``segswarm <command> --help``.
+Run segswarm --help or segswarm COMMAND --help. Setups are written
+ROBOTSr×GROUPSg (10r×3g: 10 robots per group × 3 groups; ASCII 10rx3g).
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import argparse
 import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -67,19 +69,33 @@ def _name_list(text: str) -> list[str]:
     return names
 
 
+def _note_deprecations(caught: list[warnings.WarningMessage]) -> None:
+    """Show caught notation warnings as one plain line each on stderr."""
+    for w in caught:
+        sys.stderr.write(f"segswarm: deprecated: {w.message}\n")
+
+
 def _sizes(text: str) -> list[tuple[int, int]]:
-    """An argparse type: a comma list of GROUPSxROBOTS sizes (``8x10,8x25``)."""
+    """An argparse type: a comma list of setups (``10r×8g,25r×8g``).
+
+    Returns (groups, robots per group) pairs. The untagged ``8x10`` of earlier
+    versions (groups x robots) is read so, with a deprecation note.
+    """
+    from segswarm.setups import GROUPS_ROBOTS, SetupNotationWarning, parse_setup
+
     out = []
-    for part in text.split(","):
-        try:
-            g, r = (int(x) for x in part.lower().split("x"))
-        except ValueError:
-            g = r = 0
-        if g < 1 or r < 1:
-            raise argparse.ArgumentTypeError(
-                f"expected GROUPSxROBOTS items of positive ints like 8x10, got {part!r}"
-            )
-        out.append((g, r))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SetupNotationWarning)
+        for part in text.split(","):
+            try:
+                r, g = parse_setup(part, legacy_order=GROUPS_ROBOTS, name="size")
+            except ValueError:
+                raise argparse.ArgumentTypeError(
+                    "expected a comma list of setups ROBOTSr×GROUPSg like "
+                    f"10r×8g,25r×8g (or 10rx8g), got {part!r}"
+                ) from None
+            out.append((g, r))
+    _note_deprecations(caught)
     return out
 
 
@@ -92,14 +108,26 @@ def _file_out(text: str) -> str:
     return text
 
 
-def _gif_out(text: str) -> str:
-    """An argparse type: the path of the GIF to write."""
-    from segswarm.render import check_gif_path
+def _frames_out(text: str) -> str:
+    """An argparse type: the .gif, .mp4 or .png to write."""
+    from segswarm.render import check_out_path
 
     try:
-        return check_gif_path(text, "the output")
+        return check_out_path(text, "the output")
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _shipped_names() -> list[str]:
+    from segswarm.policies.learned import shipped_checkpoints
+
+    return sorted(shipped_checkpoints())
+
+
+def _policy_names() -> list[str]:
+    from segswarm.policies import POLICIES
+
+    return sorted(POLICIES)
 
 
 def _learner_policy(text: str) -> str:
@@ -141,10 +169,14 @@ def _learner_controller(name: str, q: int, seed: int, obs_size: int) -> Any:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """Run an episode and write an animated GIF (learners in black)."""
+    """Run a whole crossing and write it as a GIF, MP4 or PNG strip.
+
+    The episode runs until every learner finished, then the scripted swarm goes
+    on until every group arrived or ``--steps`` ran out (:mod:`segswarm.demo`).
+    """
     import segswarm
-    from segswarm.env import OUTCOMES
-    from segswarm.render import write_gif
+    from segswarm.demo import run_crossing
+    from segswarm.render import write_frames
 
     env = segswarm.parallel_env(
         n_groups=args.groups,
@@ -157,23 +189,30 @@ def cmd_demo(args: argparse.Namespace) -> int:
     control = _learner_controller(
         args.learner_policy, env.config.n_sectors, args.seed, env.config.obs_size
     )
-    obs, infos = env.reset(seed=args.seed)
-    frames = [env.render()]
-    for t in range(args.steps):
-        obs, _, _, _, step_infos = env.step({a: control(obs[a]) for a in env.agents})
-        infos.update(step_infos)
-        if t % args.every == 0:
-            frames.append(env.render())
-        _progress(t + 1, args.steps, "demo")
-        if env.episode_over:
-            break
-    write_gif([f for f in frames if f is not None], args.out, fps=args.fps)
+    crossing = run_crossing(
+        env,
+        control,
+        args.steps,
+        every=args.every,
+        seed=args.seed,
+        legend=not args.no_legend,
+        progress=lambda done, total: _progress(done, total, "demo"),
+    )
+    if crossing.steps < args.steps:  # stopped early: every group arrived
+        _progress(args.steps, args.steps, "demo")
+    write_frames(crossing.frames, args.out, fps=args.fps)
     outcomes = ", ".join(
-        f"{a}: {OUTCOMES[int(info['outcome'])]}" for a, info in sorted(infos.items())
+        f"{a}: {name} at step {step}"
+        for a, (name, step) in sorted(crossing.outcomes.items())
+    )
+    arrival = (
+        f"every group arrived by step {crossing.steps}"
+        if crossing.arrived
+        else f"not every group arrived in {crossing.steps} steps"
     )
     print(
-        f"wrote {args.out}: {len(frames)} frames, {env.step_count} steps, "
-        f"{env.collisions_so_far} contacts" + (f"; {outcomes}" if outcomes else "")
+        f"wrote {args.out}: {len(crossing.frames)} frames, {arrival}, "
+        f"{crossing.contacts} contacts" + (f"; {outcomes}" if outcomes else "")
     )
     env.close()
     return 0
@@ -195,15 +234,45 @@ def _experiment(argv: list[str]) -> int:
             "python -m baselines.experiment (the same options), or put the "
             f"checkout on PYTHONPATH (import failed: {exc})"
         ) from None
-    return int(experiment_main(argv))
+    return int(experiment_main(argv, prog="segswarm experiment"))
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Help that shows each option's default (none for flags and unset options)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "%(default)" in text
+            or default is None
+            or isinstance(default, bool)
+            or default is argparse.SUPPRESS
+            or not action.option_strings
+        ):
+            return text
+        return text + " (default: %(default)s)"
+
+
+_Help = HelpFormatter
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``segswarm`` command."""
-    p = argparse.ArgumentParser(prog="segswarm", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+    p = argparse.ArgumentParser(
+        prog="segswarm", description=__doc__, formatter_class=_Help
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    d = sub.add_parser("demo", help="animate a swarm crossing and write a GIF")
+    d = sub.add_parser(
+        "demo",
+        help="animate a whole swarm crossing: GIF, MP4 or PNG strip",
+        description="Run an episode with learners, then the scripted swarm until "
+        "every group arrived (or --steps ran out), and write it. The learners are "
+        "ringed in black, with their outcome and step; a legend explains the "
+        "marks.",
+        formatter_class=_Help,
+    )
     d.add_argument("--groups", type=_positive_int, default=8, help="number of groups")
     d.add_argument(
         "--robots-per-group",
@@ -221,32 +290,62 @@ def build_parser() -> argparse.ArgumentParser:
         "--learner-policy",
         type=_learner_policy,
         default="goal",
-        help="what the learners do: goal, random, or a shipped trained learner "
-        "(ddqn-5x1, ddqn-5x2; numpy only)",
+        metavar="NAME",
+        help="what the learners do: goal (head for the goal), random, or a "
+        "shipped trained learner: " + ", ".join(_shipped_names()) + " (ddqn-5x2: "
+        "trained on 5r×2g; numpy only)",
     )
-    d.add_argument("--policy", default="fl-orca", help="scripted policy name")
-    d.add_argument("--steps", type=_positive_int, default=400, help="control steps")
+    d.add_argument(
+        "--policy",
+        default="fl-orca",
+        choices=_policy_names(),
+        metavar="NAME",
+        help="scripted policy of the other robots: " + ", ".join(_policy_names()),
+    )
+    d.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=400,
+        help="step budget: the episode's max_steps, and the demo's",
+    )
     d.add_argument(
         "--every", type=_positive_int, default=2, help="keep every k-th frame"
     )
-    d.add_argument("--fps", type=_gif_fps, default=15, help="GIF frame rate (1 to 100)")
+    d.add_argument("--fps", type=_gif_fps, default=15, help="frame rate, 1 to 100")
     d.add_argument("--seed", type=_non_negative_int, default=0, help="episode seed")
     d.add_argument(
-        "--out", type=_gif_out, default="demo.gif", help="output path (a .gif)"
+        "--out",
+        type=_frames_out,
+        default="demo.gif",
+        help="output: .gif, .mp4 (needs imageio-ffmpeg) or .png (a strip of frames)",
     )
+    d.add_argument("--no-legend", action="store_true", help="draw no legend")
     d.set_defaults(func=cmd_demo)
 
-    b = sub.add_parser("bench", help="time full env steps (steps/s) at several sizes")
+    b = sub.add_parser(
+        "bench",
+        help="time full env steps (steps/s) at several setups",
+        description="Time full env steps (one learner, random actions, the "
+        "scripted swarm, physics and sensing) at each setup.",
+        formatter_class=_Help,
+    )
     b.add_argument(
         "--sizes",
         type=_sizes,
-        default="8x10,8x25",
-        help="comma list of GROUPSxROBOTS",
+        default="10r×8g,25r×8g",
+        help="comma list of setups ROBOTSr×GROUPSg (10r×8g: 10 robots per "
+        "group × 8 groups; ASCII 10rx8g)",
     )
     b.add_argument(
-        "--steps", type=_positive_int, default=300, help="timed steps per size"
+        "--steps", type=_positive_int, default=300, help="timed steps per setup"
     )
-    b.add_argument("--policy", default="fl-orca", help="scripted policy name")
+    b.add_argument(
+        "--policy",
+        default="fl-orca",
+        choices=_policy_names(),
+        metavar="NAME",
+        help="scripted policy: " + ", ".join(_policy_names()),
+    )
     b.add_argument(
         "--json",
         type=_file_out,
@@ -256,7 +355,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_bench_inline)
 
     r = sub.add_parser(
-        "swarm-report", help="quality of the scripted swarm over the paper grid"
+        "swarm-report",
+        help="quality of the scripted swarm over the paper grid",
+        description="Run the scripted swarm alone (no learner) on every setup "
+        "of the grid and tabulate how well it keeps groups apart; the columns "
+        "are explained under the table.",
+        formatter_class=_Help,
     )
     r.add_argument(
         "--robots",
@@ -275,7 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--policies",
         type=_name_list,
         default="fl-orca,goal-orca",
-        help="policies to compare, comma list",
+        help="policies to compare, comma list of: " + ", ".join(_policy_names()),
     )
     r.add_argument(
         "--max-steps", type=_positive_int, default=1000, help="episode length"
@@ -296,9 +400,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser(
         "experiment",
-        help="the experiment presets of the baselines (single-learner and MARL "
-        "studies), i.e. python -m baselines.experiment: segswarm experiment "
-        "--preset quick; see segswarm experiment --help",
+        help="run the baselines' experiment presets (single-learner and MARL "
+        "studies); see segswarm experiment --help",
         add_help=False,
     )
     return p
@@ -340,12 +443,14 @@ def bench_steps(
 
 def cmd_bench_inline(args: argparse.Namespace) -> int:
     """``segswarm bench``: print steps/s per size (and write JSON)."""
+    from segswarm.setups import format_setup
+
     rows = []
     for g, r in args.sizes:
         row = bench_steps(g, r, args.steps, args.policy)
         rows.append(row)
         print(
-            f"{g:>3} groups x {r:>3} robots  n={g * r:>6}  "
+            f"{format_setup(r, g):>9}  n={g * r:>6}  "
             f"{row['steps_per_s']:9.1f} steps/s"
             f"  {row['robot_steps_per_s']:11.0f} robot-steps/s"
         )
@@ -356,7 +461,7 @@ def cmd_bench_inline(args: argparse.Namespace) -> int:
 
 def cmd_swarm_report(args: argparse.Namespace) -> int:
     """``segswarm swarm-report``: scripted-swarm quality table over a grid."""
-    from segswarm.report import format_table, swarm_report
+    from segswarm.report import format_table, format_terminal, swarm_report
 
     rows = swarm_report(
         args.robots,
@@ -367,7 +472,7 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
         progress=_progress,
     )
     table = format_table(rows)
-    print(table)
+    print(format_terminal(rows))
     if args.json:
         atomic_write_json(args.json, rows)
     if args.markdown:

@@ -4,6 +4,12 @@ Groups are drawn in distinct colours, learners in black, each group's goal as a
 square in its colour, the learners' sensing regions (σ1 disc, σ2 ring, sector
 lines) shaded, and the step counter in a corner. ``rgb_array`` works headless;
 ``human`` opens a window. pygame is imported lazily: install ``segswarm[render]``.
+
+An :class:`Overlay` adds what a demo shows on top: a ring around every learner's
+robot (kept after it finished, when the robot is drawn in its group's colour),
+text lines (outcomes) under the step counter, and a legend.
+:func:`write_frames` writes frames by the output's suffix: ``.gif``, ``.mp4``
+(needs ``imageio-ffmpeg``) or ``.png`` (a strip of evenly spaced frames).
 """
 
 from __future__ import annotations
@@ -11,6 +17,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,8 +26,12 @@ from segswarm._validate import check_float
 from segswarm.config import SegregationConfig
 from segswarm.sim.spawn import group_disc_radius, layout_centres
 
-# What write_gif writes, and so what ``segswarm demo --out`` must end in.
+# What write_gif writes.
 GIF_SUFFIX = ".gif"
+# What write_frames writes, by the output's suffix (``segswarm demo --out``).
+OUT_SUFFIXES = (".gif", ".mp4", ".png")
+# Frames in a .png strip.
+STRIP_FRAMES = 6
 
 PALETTE = (
     (46, 160, 67),  # green
@@ -41,6 +52,21 @@ def group_colour(g: int) -> tuple[int, int, int]:
     base = PALETTE[g % len(PALETTE)]
     shade = 0.75 ** (g // len(PALETTE))
     return (int(base[0] * shade), int(base[1] * shade), int(base[2] * shade))
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """What a demo draws over a snapshot.
+
+    Attributes:
+        marked: Robots ringed as learners (finished learners included).
+        notes: Text lines under the step counter (e.g. each learner's outcome).
+        legend: Draw the legend (groups, goals, learner, sensor rings).
+    """
+
+    marked: Sequence[int] = ()
+    notes: Sequence[str] = ()
+    legend: bool = False
 
 
 def _import_pygame() -> Any:
@@ -89,7 +115,9 @@ class Renderer:
         out[..., 1] = (self.extent - xy[..., 1]) * scale
         return out
 
-    def draw(self, snap: dict[str, Any]) -> np.ndarray | None:
+    def draw(
+        self, snap: dict[str, Any], overlay: Overlay | None = None
+    ) -> np.ndarray | None:
         """Draw one snapshot; return an (H, W, 3) uint8 array in ``rgb_array``."""
         pg = self.pygame
         cfg = self.config
@@ -123,6 +151,8 @@ class Renderer:
             pg.draw.circle(surf, colour, p, rad)
         label = self.font.render(f"step {snap['step']}", True, (0, 0, 0))
         surf.blit(label, (8, 8))
+        if overlay is not None:
+            self._draw_overlay(surf, snap, overlay, rad)
         if self.mode == "human":
             if self.window is None:
                 pg.display.init()
@@ -135,6 +165,51 @@ class Renderer:
             self.clock.tick(self.fps)
             return None
         return np.transpose(pg.surfarray.array3d(surf), (1, 0, 2)).copy()
+
+    def _draw_overlay(
+        self, surf: Any, snap: dict[str, Any], overlay: Overlay, rad: float
+    ) -> None:
+        """Learner rings, note lines and the legend."""
+        pg = self.pygame
+        pos = self._px(snap["positions"])
+        for r in overlay.marked:
+            pg.draw.circle(surf, (0, 0, 0), pos[int(r)], rad + 4, 2)
+        for i, line in enumerate(overlay.notes):
+            surf.blit(self.font.render(line, True, (0, 0, 0)), (8, 28 + 18 * i))
+        if overlay.legend:
+            self._draw_legend(surf, len(snap["goals"]), rad)
+
+    def _draw_legend(self, surf: Any, n_groups: int, rad: float) -> None:
+        """A boxed legend in the bottom-left corner."""
+        pg = self.pygame
+        rows = ("groups", "goals", "learner", "learner, finished", "sensor r1 / r2")
+        line, pad = 18, 6
+        w, h = 190, pad * 2 + line * len(rows)
+        x0, y0 = 8, self.size - h - 8
+        box = pg.Surface((w, h), pg.SRCALPHA)
+        box.fill((255, 255, 255, 220))
+        surf.blit(box, (x0, y0))
+        pg.draw.rect(surf, (120, 120, 120), pg.Rect(x0, y0, w, h), 1)
+        r = max(3.0, min(rad, 5.0))
+        for i, text in enumerate(rows):
+            cy = y0 + pad + line * i + line / 2
+            cx = x0 + 14
+            if i == 0:
+                for g in range(min(n_groups, 4)):
+                    pg.draw.circle(surf, group_colour(g), (cx + 8 * g, cy), r)
+                cx += 8 * (min(n_groups, 4) - 1)
+            elif i == 1:
+                pg.draw.rect(surf, group_colour(0), pg.Rect(cx - 4, cy - 4, 8, 8))
+            elif i == 2:
+                pg.draw.circle(surf, (0, 0, 0), (cx, cy), r)
+            elif i == 3:
+                pg.draw.circle(surf, group_colour(0), (cx, cy), r)
+                pg.draw.circle(surf, (0, 0, 0), (cx, cy), r + 4, 2)
+            else:
+                pg.draw.circle(surf, (205, 205, 205), (cx, cy), 8)
+                pg.draw.circle(surf, (170, 170, 170), (cx, cy), 4)
+            label = self.font.render(text, True, (0, 0, 0))
+            surf.blit(label, (x0 + 48, cy - label.get_height() / 2))
 
     def close(self) -> None:
         """Close the window of ``human`` mode."""
@@ -169,13 +244,7 @@ def write_gif(
     """
     path = check_gif_path(path)
     fps = check_float("fps", fps, 0.01, 100.0, low_open=False)
-    if len(frames) == 0:
-        raise ValueError("frames must hold at least one frame: got none")
-    shapes = {np.shape(f) for f in frames}
-    if len(shapes) != 1 or len(next(iter(shapes))) != 3:
-        raise ValueError(
-            f"frames must be (H, W, 3) arrays of one shape: got shapes {sorted(shapes)}"
-        )
+    _check_frames(frames)
     try:
         import imageio.v3 as iio
     except ImportError as exc:  # pragma: no cover - depends on the install
@@ -185,4 +254,85 @@ def write_gif(
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     tmp = f"{path}.tmp.gif"
     iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000 / fps, loop=0)
+    os.replace(tmp, path)
+
+
+def _check_frames(frames: Sequence[np.ndarray]) -> None:
+    if len(frames) == 0:
+        raise ValueError("frames must hold at least one frame: got none")
+    shapes = {np.shape(f) for f in frames}
+    if len(shapes) != 1 or len(next(iter(shapes))) != 3:
+        raise ValueError(
+            f"frames must be (H, W, 3) arrays of one shape: got shapes {sorted(shapes)}"
+        )
+
+
+def check_out_path(path: str | os.PathLike[str], name: str = "path") -> str:
+    """``path`` as a str if :func:`write_frames` can write it, else ValueError.
+
+    It must end in ``.gif``, ``.mp4`` or ``.png`` and not be a directory; an
+    ``.mp4`` needs the ``imageio-ffmpeg`` package (checked here, before any work).
+    """
+    text = os.fspath(path)
+    suffix = os.path.splitext(text)[1].lower() if isinstance(text, str) else ""
+    if suffix not in OUT_SUFFIXES:
+        raise ValueError(
+            f"{name} must end in {', '.join(OUT_SUFFIXES)} (an animated GIF, an "
+            f"MP4 video or a PNG strip of frames): got {text!r}"
+        )
+    if os.path.isdir(text):
+        raise ValueError(f"{name} must be a file path, not a directory: got {text!r}")
+    if suffix == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401 - probing the optional encoder
+        except ImportError:
+            raise ValueError(
+                f"{name}: writing .mp4 needs the ffmpeg encoder: pip install "
+                f"imageio-ffmpeg (or write a .gif or .png): got {text!r}"
+            ) from None
+    return text
+
+
+def strip(frames: Sequence[np.ndarray], count: int = STRIP_FRAMES) -> np.ndarray:
+    """Up to ``count`` evenly spaced frames (first and last kept), side by side.
+
+    Each frame is halved (every second pixel) and frames are parted by 4 white
+    columns.
+    """
+    _check_frames(frames)
+    idx = np.unique(np.linspace(0, len(frames) - 1, min(count, len(frames))).round())
+    tiles = [np.asarray(frames[int(i)])[::2, ::2] for i in idx]
+    gap = np.full((tiles[0].shape[0], 4, 3), 255, dtype=np.uint8)
+    parts: list[np.ndarray] = []
+    for t in tiles:
+        parts += [t, gap]
+    return np.concatenate(parts[:-1], axis=1).astype(np.uint8)
+
+
+def write_frames(
+    frames: Sequence[np.ndarray], path: str | os.PathLike[str], fps: float = 10
+) -> None:
+    """Write frames atomically, by ``path``'s suffix (see :func:`check_out_path`).
+
+    ``.gif``: :func:`write_gif`; ``.mp4``: an H.264 video at ``fps`` (frame
+    sizes rounded down to even pixels, as the codec needs); ``.png``: the
+    :func:`strip` of the frames.
+    """
+    path = check_out_path(path)
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix == ".gif":
+        write_gif(frames, path, fps=fps)
+        return
+    fps = check_float("fps", fps, 0.01, 100.0, low_open=False)
+    _check_frames(frames)
+    import imageio.v3 as iio
+
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    tmp = f"{path}.tmp{suffix}"
+    if suffix == ".png":
+        iio.imwrite(tmp, strip(frames), extension=".png")
+    else:
+        h, w = (np.shape(frames[0])[0] // 2) * 2, (np.shape(frames[0])[1] // 2) * 2
+        video = np.stack([np.asarray(f)[:h, :w] for f in frames]).astype(np.uint8)
+        iio.imwrite(tmp, video, extension=".mp4", fps=fps, plugin="FFMPEG")
     os.replace(tmp, path)

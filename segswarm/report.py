@@ -26,6 +26,7 @@ import numpy as np
 
 from segswarm.config import SegregationConfig
 from segswarm.env import SegregationEnv
+from segswarm.setups import format_setup
 from segswarm.sim.metrics import (
     group_goal_distance,
     integrity,
@@ -164,30 +165,112 @@ def summarise(policy: str, m: int, r: int, eps: list[dict[str, Any]]) -> dict[st
     }
 
 
+# (row key, Markdown header, short terminal header, format, meaning)
 COLUMNS = (
-    ("policy", "policy", "{}"),
-    ("groups", "m", "{}"),
-    ("robots_per_group", "r", "{}"),
-    ("all_groups_arrived", "all arrived", "{:.2f}"),
-    ("median_arrival_steps", "median steps", "{:.0f}"),
-    ("all_pairs_segregated", "all-pairs seg", "{:.2f}"),
-    ("pairwise_segregation", "pairwise seg", "{:.3f}"),
-    ("mixing", "mixing", "{:.3f}"),
-    ("integrity", "integrity", "{:.3f}"),
-    ("exposure", "exposure", "{:.2f}"),
-    ("centre_approach", "centre approach", "{:.2f}"),
-    ("contacts", "contacts", "{}"),
-    ("contacts_per_10k_robot_steps", "per 10k r-steps", "{:.2f}"),
-    ("steps_per_s", "steps/s", "{:.0f}"),
+    ("policy", "policy", "policy", "{}", "scripted policy"),
+    ("setup", "setup", "setup", "{}", "robots per group × groups (10r×3g)"),
+    (
+        "all_groups_arrived",
+        "all arrived",
+        "arr",
+        "{:.2f}",
+        "fraction of episodes in which every group reached its goal",
+    ),
+    (
+        "median_arrival_steps",
+        "median steps",
+        "steps",
+        "{:.0f}",
+        "median step at which the last group arrived",
+    ),
+    (
+        "all_pairs_segregated",
+        "all-pairs seg",
+        "seg",
+        "{:.2f}",
+        "fraction of steps with all pairs of groups segregated at once",
+    ),
+    (
+        "pairwise_segregation",
+        "pairwise seg",
+        "pseg",
+        "{:.3f}",
+        "mean fraction of group pairs segregated per step",
+    ),
+    (
+        "mixing",
+        "mixing",
+        "mix",
+        "{:.3f}",
+        "mean share of other-group robots among a robot's r1-neighbours",
+    ),
+    (
+        "integrity",
+        "integrity",
+        "integ",
+        "{:.3f}",
+        "mean fraction of robots with a group-mate within r2",
+    ),
+    (
+        "exposure",
+        "exposure",
+        "expo",
+        "{:.2f}",
+        "fraction of robot-steps with another group's robot within r2",
+    ),
+    (
+        "centre_approach",
+        "centre approach",
+        "ctr",
+        "{:.2f}",
+        "closest approach to the crossing point (0 through it, 1 never left)",
+    ),
+    ("contacts", "contacts", "cont", "{}", "robot-robot contact onsets, all episodes"),
+    (
+        "contacts_per_10k_robot_steps",
+        "per 10k r-steps",
+        "c/10k",
+        "{:.2f}",
+        "contacts per 10,000 robot-steps",
+    ),
+    ("steps_per_s", "steps/s", "st/s", "{:.0f}", "env steps per second (speed)"),
 )
 
 
+def _cell(row: dict[str, Any], key: str, fmt: str) -> str:
+    if key == "setup":
+        return format_setup(int(row["robots_per_group"]), int(row["groups"]))
+    return fmt.format(row[key])
+
+
+def legend(markdown: bool = False) -> str:
+    """What each column means, one line each (a Markdown list if ``markdown``)."""
+    if markdown:
+        return "\n".join(f"- **{h}**: {m}" for _, h, _, _, m in COLUMNS[1:])
+    width = max(len(s) for _, _, s, _, _ in COLUMNS)
+    return "\n".join(f"  {s:<{width}}  {m}" for _, _, s, _, m in COLUMNS[1:])
+
+
 def format_table(rows: list[dict[str, Any]]) -> str:
-    """Markdown table of report rows."""
-    head = "| " + " | ".join(h for _, h, _ in COLUMNS) + " |"
+    """Markdown table of report rows, the column legend below it."""
+    head = "| " + " | ".join(h for _, h, _, _, _ in COLUMNS) + " |"
     sep = "| " + " | ".join("---" for _ in COLUMNS) + " |"
     body = [
-        "| " + " | ".join(fmt.format(row[k]) for k, _, fmt in COLUMNS) + " |"
+        "| " + " | ".join(_cell(row, k, f) for k, _, _, f, _ in COLUMNS) + " |"
         for row in rows
     ]
-    return "\n".join([head, sep, *body])
+    return "\n".join([head, sep, *body, "", legend(markdown=True)])
+
+
+def format_terminal(rows: list[dict[str, Any]]) -> str:
+    """The table as aligned text (short headers, 100 columns), legend below."""
+    cells = [[_cell(row, k, f) for k, _, _, f, _ in COLUMNS] for row in rows]
+    heads = [s for _, _, s, _, _ in COLUMNS]
+    widths = [max(len(h), *(len(r[i]) for r in cells)) for i, h in enumerate(heads)]
+
+    def line(values: list[str]) -> str:
+        first = values[0].ljust(widths[0])
+        rest = (v.rjust(w) for v, w in zip(values[1:], widths[1:], strict=True))
+        return " ".join([first, *rest]).rstrip()
+
+    return "\n".join([line(heads), *(line(r) for r in cells), "", legend()])

@@ -89,8 +89,19 @@ def test_swarm_report_and_bench(tmp_path, capsys):
     # Goal-seeking groups drive straight through the crossing point.
     goal = next(r for r in rows if r["policy"] == "goal-orca")
     assert goal["centre_approach"] < 0.2 and 0.0 < goal["exposure"] <= 1.0
-    assert "| policy |" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    # A plain table that fits 100 columns, each column explained under it.
+    assert "| " not in out and max(len(line) for line in out.splitlines()) <= 100
+    assert out.splitlines()[0].split()[:3] == ["policy", "setup", "arr"]
+    assert "fl-orca   5r×2g" in out and "  expo    fraction of robot-steps" in out
+    capsys.readouterr()
+    assert main(["bench", "--sizes", "5r×2g", "--steps", "5"]) == 0
+    out = capsys.readouterr()
+    assert "5r×2g" in out.out and "n=    10" in out.out and not out.err
+    # The old spelling (groups x robots) reads the same setup, with a note.
     assert main(["bench", "--sizes", "2x5", "--steps", "5"]) == 0
+    out = capsys.readouterr()
+    assert "5r×2g" in out.out and "deprecated" in out.err and "5r×2g" in out.err
 
 
 def test_cli_rejects_bad_arguments(capsys):
@@ -140,13 +151,15 @@ def test_shipped_learner_acts_on_observations():
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
-        (["demo", "--out", "x.mp4"], "--out: the output must end in .gif"),
-        (["demo", "--out", "."], "--out: the output must end in .gif"),
+        (["demo", "--out", "x.txt"], "--out: the output must end in .gif, .mp4, .png"),
+        (["demo", "--out", "."], "--out: the output must end in .gif, .mp4, .png"),
         (["demo", "--fps", "0"], r"--fps: expected an int in \[1, 100\], got 0"),
         (["demo", "--learners", "-1"], "--learners: expected an int >= 0, got -1"),
         (["demo", "--seed", "-2"], "--seed: expected an int >= 0, got -2"),
         (["demo", "--learner-policy", "x"], "--learner-policy: expected one of goal"),
-        (["bench", "--sizes", "8x"], "--sizes: expected GROUPSxROBOTS"),
+        (["bench", "--sizes", "8x"], "--sizes: expected a comma list of setups"),
+        (["bench", "--sizes", "10r×8r"], "--sizes: expected a comma list of setups"),
+        (["demo", "--policy", "boids"], "--policy: invalid choice: 'boids'"),
         (["bench", "--json", "."], "--json: expected a file path"),
         (["swarm-report", "--robots", "5,,6"], "--robots: expected a comma list"),
         (["swarm-report", "--policies", ","], "--policies: expected a comma list"),
