@@ -25,6 +25,8 @@ from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Generic, Protocol, TypeVar
 
+from baselines.progress import plain_torchrl_logs
+
 T = TypeVar("T")
 R = TypeVar("R")
 T_contra = TypeVar("T_contra", contravariant=True)
@@ -63,6 +65,12 @@ def _worker_init(driver_pid: int) -> None:
     )
     watch.daemon = True
     watch.start()
+    # torchrl colours its log lines whatever the stream; a worker whose output
+    # goes to a log file gets plain ones (torchrl only where it is installed).
+    with contextlib.suppress(ImportError):
+        import torchrl  # noqa: F401 - installs the handler plain_torchrl_logs edits
+
+        plain_torchrl_logs()
 
 
 def _watch_driver(driver_pid: int) -> None:

@@ -37,6 +37,7 @@ from baselines import (
     marl_report,
     marl_study,
     paper_study,
+    progress,
     results,
 )
 from segswarm.cli import HelpFormatter
@@ -117,7 +118,71 @@ def build_parser(
     parser.add_argument(
         "--no-report", action="store_true", help="skip the tables and figures"
     )
+    parser.add_argument(
+        "--full-tables",
+        action="store_true",
+        help="print every table as Markdown (default: the first table as "
+        "plain text; all of them are in OUT's results file either way)",
+    )
     return parser
+
+
+def _written(out: Path, db: Path, since: float) -> list[Path]:
+    """The database and every file under ``out`` modified since ``since``."""
+    files = [
+        db,
+        *sorted(
+            p for p in out.rglob("*") if p.is_file() and p.stat().st_mtime >= since - 1
+        ),
+    ]
+    return [p for p in files if not p.name.endswith(("-wal", "-shm", "-journal"))]
+
+
+def terminal_view(markdown: str, sections: int = 1) -> str:
+    """The first ``sections`` tables of a report as aligned plain text.
+
+    Markdown emphasis is dropped, ``ddqn@S`` headers shortened to ``S`` (said in
+    a line above), columns aligned with single spaces; the rest of the report is
+    in its results file.
+    """
+    out: list[str] = []
+    seen = 0
+    table: list[list[str]] = []
+
+    def flush() -> None:
+        if not table:
+            return
+        widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
+        for row in table:
+            cells = [row[0].ljust(widths[0])]
+            cells += [c.rjust(w) for c, w in zip(row[1:], widths[1:], strict=True)]
+            out.append(" ".join(cells).rstrip())
+        table.clear()
+
+    for line in markdown.splitlines():
+        if line.startswith("### "):
+            flush()
+            seen += 1
+            if seen > sections:
+                break
+            out.append(line[4:])
+            continue
+        if line.startswith("|"):
+            cells = [c.strip().replace("**", "") for c in line.strip("|").split("|")]
+            if all(set(c) <= {"-", " "} for c in cells):
+                continue
+            if not table and any(c.startswith("ddqn@") for c in cells):
+                out.append("ddqn columns: the learner trained on that setup")
+                cells = [c.removeprefix("ddqn@") for c in cells]
+            table.append(cells)
+        elif seen <= sections:
+            flush()
+            out.append(line.replace("**", "").replace("`", ""))
+    flush()
+    rest = seen > sections
+    if rest:
+        out.append("(more tables in the results file, or run with --full-tables)")
+    return "\n".join(out).strip() + "\n"
 
 
 def _interrupt(signum: int, frame: Any) -> None:
@@ -141,9 +206,11 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     args = (build_parser(prog) if prog else build_parser()).parse_args(argv)
     entry = entries()[args.preset]
     _require_training_extra()
+    progress.plain_torchrl_logs()
     out = Path(args.out or f"results/{args.preset}")
     db = Path(args.db) if args.db else out / grid.DB_NAME
     t0 = time.perf_counter()
+    started = time.time()
     # A kill (SIGTERM) stops the workers and keeps every committed row, as Ctrl-C.
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
@@ -163,7 +230,12 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
             file=sys.stderr,
         )
         if not args.no_report:
-            print(entry.report(db, out, preset=args.preset))
+            text = entry.report(db, out, preset=args.preset)
+            print(text if args.full_tables else terminal_view(text))
+        print(
+            progress.written_summary(_written(out, db, started), args.preset),
+            file=sys.stderr,
+        )
     except results.NotAResultsDatabase as err:
         raise SystemExit(f"error: {err}") from None
     finally:

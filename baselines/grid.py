@@ -60,8 +60,10 @@ from baselines.executors import (
     PoolExecutor,
     RayExecutor,
 )
+from baselines.progress import Progress
 from baselines.results import GridWarning, Table, connect, transaction
 from segswarm._io import clean_stale_temps
+from segswarm.setups import format_setup
 
 DB_NAME = "segswarm.sqlite"  # the default database, in the output folder
 ON_MISMATCH = ("retrain", "refuse")
@@ -396,7 +398,7 @@ def _loop(
     paths: dict[tuple[str, str, int], str | None] = {}
     stats = {"tasks": 0, "inserted": 0, "skipped_duplicates": 0}
     said_waiting = False
-    t0 = time.perf_counter()
+    bar = Progress(total, preset.name, stream=log)
     aborted = True
     try:
         while True:
@@ -414,11 +416,9 @@ def _loop(
                 if not busy or (max_tasks is not None and stats["tasks"] >= max_tasks):
                     break
                 if not said_waiting:
-                    print(
+                    bar.message(
                         f"[{preset.name}] waiting for {busy} task(s) leased by "
-                        "another runner",
-                        file=log,
-                        flush=True,
+                        "another runner"
                     )
                     said_waiting = True
                 time.sleep(poll)
@@ -435,15 +435,22 @@ def _loop(
             inserted, skipped = claims.finish(task, res.rows)
             stats["inserted"] += inserted
             stats["skipped_duplicates"] += skipped
-            print(
-                f"[{preset.name}] {stats['tasks'] - executor.in_flight}/{total} "
-                f"{task.policy} train={task.train} rep={task.repetition}: "
-                f"{len(res.rows)} runs ({time.perf_counter() - t0:.0f} s)",
-                file=log,
-                flush=True,
+            bar.update(
+                note=f"{task.policy} train={_shown(task.train)} "
+                f"rep={task.repetition}: {len(res.rows)} runs"
             )
         aborted = False
     finally:
+        bar.close()
         # An interruption (Ctrl-C, SIGTERM, an error) stops the workers at once.
         executor.close(abort=aborted)
     return stats
+
+
+def _shown(key: str) -> str:
+    """A stored setup or team key as shown (``5x2/k2`` -> ``5r×2g/k2``)."""
+    head, sep, rest = key.partition("/")
+    r, x, g = head.partition("x")
+    if x and r.isdigit() and g.isdigit():
+        return format_setup(int(r), int(g)) + sep + rest
+    return key

@@ -8,10 +8,17 @@ PettingZoo's ``api_test`` on a fresh AEC env.
 
 from __future__ import annotations
 
+import warnings
+
 from _common import parser  # examples/ is on sys.path when a script runs
-from pettingzoo.test import api_test
 
 import segswarm
+
+with warnings.catch_warnings():
+    # Importing pettingzoo.test loads PettingZoo's classic games, which warn
+    # about PettingZoo's old env creation API; segswarm does not use it.
+    warnings.filterwarnings("ignore", "The old environment", DeprecationWarning)
+    from pettingzoo.test import api_test
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,11 +8,18 @@ PettingZoo's own ``parallel_api_test`` on a fresh env.
 
 from __future__ import annotations
 
+import warnings
+
 from _common import parser  # examples/ is on sys.path when a script runs
-from pettingzoo.test import parallel_api_test
 
 import segswarm
 from segswarm import OUTCOMES
+
+with warnings.catch_warnings():
+    # Importing pettingzoo.test loads PettingZoo's classic games, which warn
+    # about PettingZoo's old env creation API; segswarm does not use it.
+    warnings.filterwarnings("ignore", "The old environment", DeprecationWarning)
+    from pettingzoo.test import parallel_api_test
 
 
 def main(argv: list[str] | None = None) -> dict[str, str]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium
 import numpy as np
 import pettingzoo
@@ -18,6 +20,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 import segswarm
 from segswarm.env import INFO_KEYS, STAGES
+from segswarm.sim.spawn import UnknownOptionWarning
 
 SETUPS = [
     dict(n_groups=2, robots_per_group=5),
@@ -33,7 +36,20 @@ def test_parallel_api(kw):
     parallel_api_test(segswarm.parallel_env(max_steps=150, **kw), num_cycles=300)
 
 
-@pytest.mark.parametrize("kw", SETUPS[:2], ids=["2x5", "3x4-3l"])
+def test_unknown_reset_options_warn_but_the_api_checkers_probe_does_not():
+    # parallel_api_test resets with options={"options": 1}: no warning there
+    # (the suite turns segswarm's warnings into errors), one for a typo.
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env.reset(seed=0, options={"options": 1})
+    with pytest.warns(UnknownOptionWarning, match="'posiitons'"):
+        env.reset(seed=0, options={"posiitons": None})
+    with pytest.warns(UnknownOptionWarning, match="'options'"):
+        env.reset(seed=0, options={"options": {"positions": None}})
+
+
+@pytest.mark.parametrize("kw", SETUPS[:2], ids=["5r×2g", "4r×3g-3l"])
 def test_aec_api(kw):
     api_test(segswarm.env(max_steps=150, **kw), num_cycles=300)
 

@@ -25,7 +25,7 @@ def test_the_swarm_goes_on_after_the_learner_finishes_until_every_group_arrives(
     env = _env()
     q = env.config.n_sectors
     c = run_crossing(env, lambda obs: q, steps=300, seed=0)  # q: head for the goal
-    name, step = c.outcomes["learner_0"]
+    _, step = c.outcomes["learner_0"]
     assert step == c.episode_steps < c.steps  # the epilogue ran
     assert c.arrived and c.steps < 300
     # Independently: every group's mean distance to its goal is under r2.

@@ -36,7 +36,8 @@ def test_rgb_array_draws_groups_learner_and_goals():
 def test_render_without_mode_warns_and_returns_none():
     env = segswarm.parallel_env()
     env.reset(seed=0)
-    assert env.render() is None
+    with pytest.warns(UserWarning, match="without a render_mode"):
+        assert env.render() is None
 
 
 def test_demo_writes_gif(tmp_path):

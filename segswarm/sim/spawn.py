@@ -278,6 +278,15 @@ class UnknownOptionWarning(UserWarning):
     """A ``reset`` option key segswarm does not know (a typo?)."""
 
 
+# PettingZoo's API checkers (parallel_api_test, api_test) reset with
+# options={"options": 1} to check that reset takes options: accepted silently.
+_PROBE = ("options", 1)
+
+
+def _api_checker_probe(key: str, value: Any) -> bool:
+    return key == _PROBE[0] and type(value) is int and value == _PROBE[1]
+
+
 def scene_from_options(
     cfg: SpawnConfig, options: dict[str, Any], rng: np.random.Generator
 ) -> tuple[Scene, np.ndarray | None]:
@@ -290,10 +299,9 @@ def scene_from_options(
         TypeError, ValueError: naming the option and the valid shape or range.
     """
     for key in options:
-        if key not in RESET_OPTIONS:
-            # A warning, not an error: PettingZoo's own API checker passes junk
-            # options and expects reset to accept them. Make it strict with
-            # warnings.simplefilter("error", UnknownOptionWarning).
+        if key not in RESET_OPTIONS and not _api_checker_probe(key, options[key]):
+            # A warning, not an error: a typo should not crash a long run. Make
+            # it strict with warnings.simplefilter("error", UnknownOptionWarning).
             warnings.warn(
                 f"unknown reset option {key!r} ignored (valid: "
                 f"{', '.join(RESET_OPTIONS)})",

@@ -41,13 +41,22 @@ def test_a_partial_run_then_the_rest_and_the_report(tmp_path, capsys):
     out = tmp_path / "tiny"
     args = ["--preset", "tiny", "--out", str(out), "--workers", "0"]
     assert experiment.main([*args, "--max-tasks", "1", "--no-report"]) == 0
-    assert "1/1 ddqn train=5x1 rep=0" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "[tiny] 1/1 tasks (100%)" in err and "ddqn train=5r×1g rep=0" in err
+    assert "\x1b" not in err and "\r" not in err  # not a terminal: plain lines
+    ckpt = out / "checkpoints" / "tiny-ddqn-5x1-r0.pt"
+    assert f"[tiny] wrote 2 file(s):\n  {out / grid.DB_NAME}  (" in err
+    assert f"\n  {ckpt}  (" in err
     assert not (out / "results.md").exists()
     assert experiment.main(args) == 0
     captured = capsys.readouterr()
     assert "'skipped_duplicates': 0" in captured.err
-    assert "ddqn@5x1" in captured.out
-    assert (out / "results.md").read_text().strip() in captured.out
+    # The terminal gets the first table as plain text; the file has them all.
+    assert "ddqn columns: the learner trained on that setup" in captured.out
+    assert "| " not in captured.out and "--full-tables" in captured.out
+    assert "ddqn@5r×1g" in (out / "results.md").read_text()
+    for name in ("results.md", "failures.png", "explored_states.png"):
+        assert f"  {out / name}  (" in captured.err
     rows = results.read_rows(out / grid.DB_NAME, paper_study.RUNS)
     assert len(rows) == 12
     assert signal.getsignal(signal.SIGTERM) == handler  # restored after the run
@@ -64,6 +73,20 @@ def test_old_runner_command_forwards_here():
     from baselines import runner
 
     assert runner.main is experiment.main
+
+
+def test_terminal_view_aligns_the_first_table():
+    md = (
+        "### Success, local\n\n**bold** = Fixed\n\n| test | ddqn@5r×1g | goal |\n"
+        "| --- | --- | --- |\n| 5r×1g | **95** | 100 |\n| 10r×1g | 99 | 7 |\n\n"
+        "### Second\n\n| a | b |\n"
+    )
+    assert experiment.terminal_view(md) == (
+        "Success, local\n\nbold = Fixed\n\n"
+        "ddqn columns: the learner trained on that setup\n"
+        "test   5r×1g goal\n5r×1g     95  100\n10r×1g    99    7\n\n"
+        "(more tables in the results file, or run with --full-tables)\n"
+    )
 
 
 def test_segswarm_experiment_reaches_this_command_line(capsys):

@@ -152,7 +152,10 @@ def test_killed_run_resumes_with_every_key_exactly_once(tmp_path):
 def test_pool_and_inline_executors_write_identical_rows(tmp_path):
     log = io.StringIO()
     grid.run(STUDY, TOY, tmp_path, db=tmp_path / "inline.sqlite", workers=0, log=log)
-    assert log.getvalue().count("runs (") == 6
+    lines = log.getvalue().splitlines()
+    assert [ln.split(" tasks")[0] for ln in lines if ln.endswith(" runs")] == [
+        f"[{TOY.name}] {i}/6" for i in range(1, 7)
+    ]
     # A pool killed after its first result: the rest is finished by a new pool.
     with pytest.raises(KeyboardInterrupt):
         grid.run(
