@@ -35,6 +35,8 @@ def test_every_example_is_tested():
         "torchrl_pettingzoo",
         "supersuit_wrappers",
         "record_video",
+        "torchrl_ddqn",
+        "torchrl_marl_iql",
     }
     scripts = {p.stem for p in EXAMPLES.glob("*.py") if not p.stem.startswith("_")}
     assert scripts == tested
@@ -89,3 +91,21 @@ def test_record_video(tmp_path, monkeypatch):
     out = load("record_video").main([*SMALL, "--out", str(tmp_path / "ep.gif")])
     frames = iio.imread(out, index=None)
     assert frames.ndim == 4 and frames.shape[0] >= 2 and frames.shape[-1] in (3, 4)
+
+
+def test_torchrl_ddqn_trains_and_evaluates():
+    pytest.importorskip("torchrl", reason="torchrl is in the train extra")
+    small = ["--groups", "2", "--robots-per-group", "3", "--max-steps", "30"]
+    out = load("torchrl_ddqn").main([*small, "--frames", "600", "--episodes", "2"])
+    # 3 batches of 200; updates from the second on (buffer >= 300): 10 each.
+    assert out["updates"] == 20 and out["episodes"] == 2
+    assert 0.0 <= out["success_rate"] <= 1.0
+
+
+def test_torchrl_marl_iql_trains_over_the_pettingzoo_wrapper():
+    pytest.importorskip("torchrl", reason="torchrl is in the train extra")
+    small = ["--groups", "2", "--robots-per-group", "3", "--max-steps", "30"]
+    out = load("torchrl_marl_iql").main([*small, "--learners", "2", "--frames", "400"])
+    # 2 batches of 200 env steps; the first already fills the buffer to 200.
+    assert out["updates"] == 20
+    assert np.isfinite(out["last_reward"])
