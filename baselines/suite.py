@@ -230,7 +230,7 @@ def format_table(cells: Sequence[dict[str, Any]]) -> str:
             + " | ".join(
                 [
                     cell["task"],
-                    cell["setup"],
+                    Setup.parse(cell["setup"]).label,
                     *vals,
                     f"{s['floor']:.2f} ({s['floor_policy']})",
                     f"{gap:+.2f}",
@@ -264,7 +264,7 @@ def format_outcomes(cells: Sequence[dict[str, Any]]) -> str:
                 + " | ".join(
                     [
                         cell["task"],
-                        cell["setup"],
+                        Setup.parse(cell["setup"]).label,
                         name,
                         *(str(counts[k]) for k in labels),
                     ]

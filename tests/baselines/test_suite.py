@@ -48,6 +48,7 @@ def test_stored_scores_and_table(cell, tmp_path):
     assert set(content["tasks"]["tiny-no-goal"]) == {"3x2"}
     table = suite.format_table([cell])
     assert "tiny-no-goal" in table and "—" in table  # goal column empty
+    assert "| tiny-no-goal | 3r×2g |" in table
 
 
 def test_floors_command_resumes_and_store_writes_the_scores(tmp_path, monkeypatch):
