@@ -1,5 +1,7 @@
 """Load the built docs site in headless Chromium: no console errors, images load,
-internal links resolve, and the search finds the env page.
+internal links resolve, nothing overflows the page at 1280 px, and the search
+finds the env page. A screenshot of every page is kept in ``SHOTS`` (CI keeps
+them as artefacts).
 
 Needs the built site (``sphinx-build -W --keep-going -b html docs docs/_build/html``),
 a ``chromium`` binary (Debian: ``apt-get install -y chromium``) and the
@@ -9,6 +11,7 @@ is driven over the Chrome DevTools Protocol (CDP) on one websocket, no driver.
 
 from __future__ import annotations
 
+import base64
 import functools
 import http.server
 import json
@@ -44,6 +47,33 @@ CHROMIUM_FLAGS = [
 # Pages a reader reaches from the navigation; genindex/py-modindex come with them.
 SKIP_PAGES = {"genindex.html", "py-modindex.html", "search.html"}
 TIMEOUT = 30.0
+WIDTH, HEIGHT = 1280, 900
+SHOTS = Path(os.environ.get("SEGSWARM_DOCS_SHOTS", SITE.parent / "screenshots"))
+# Elements of the content column that stick out of it, unless a scrolling (or
+# clipping) box between them and the column holds them; and how far the whole
+# page is wider than the window.
+OVERFLOW_JS = """
+(() => {
+  const col = document.querySelector('.content') || document.body;
+  const limit = col.getBoundingClientRect().right + 1;
+  const held = el => {
+    for (let p = el.parentElement; p && p !== col; p = p.parentElement) {
+      const o = getComputedStyle(p).overflowX;
+      if (o !== 'visible' && p.getBoundingClientRect().right <= limit) return true;
+    }
+    return false;
+  };
+  const bad = [];
+  for (const el of col.querySelectorAll('*')) {
+    const r = el.getBoundingClientRect();
+    if (r.width > 0 && r.right > limit && !held(el)) {
+      bad.push(`${el.tagName.toLowerCase()}.${el.className}: ` +
+               `${(el.textContent || '').trim().slice(0, 50)}`);
+    }
+  }
+  return [document.documentElement.scrollWidth - window.innerWidth, bad.slice(0, 5)];
+})()
+"""
 
 
 def _chromium() -> str | None:
@@ -185,6 +215,14 @@ def open_page(cdp: CDP, url: str) -> tuple[str, list[str]]:
     ]
     for domain in ("Page", "Runtime", "Log"):
         cdp.send(f"{domain}.enable", session)
+    cdp.send(
+        "Emulation.setDeviceMetricsOverride",
+        session,
+        width=WIDTH,
+        height=HEIGHT,
+        deviceScaleFactor=1,
+        mobile=False,
+    )
     start = len(cdp.events)
     cdp.send("Page.navigate", session, url=url)
     cdp.wait_event("Page.loadEventFired", session)
@@ -264,8 +302,15 @@ def test_page_renders(site_url, browser, page):
             session,
             "Array.from(document.querySelectorAll('a[href]')).map(a => a.href)",
         )
+        wider, sticking_out = browser.evaluate(session, OVERFLOW_JS)
+        shot = browser.send("Page.captureScreenshot", session, format="png")
+        SHOTS.mkdir(parents=True, exist_ok=True)
+        name = page.removesuffix(".html").replace("/", "__") + ".png"
+        (SHOTS / name).write_bytes(base64.b64decode(shot["data"]))
     finally:
         close_page(browser, session)
+    assert wider <= 0, f"{page}: {wider} px wider than a {WIDTH} px window"
+    assert sticking_out == [], f"{page}: overflows the content column: {sticking_out}"
     internal = {href for href in links if href.startswith(site_url)}
     assert internal, f"{page}: no internal links"
     bad = []
@@ -315,3 +360,29 @@ def test_search_finds_the_env_page(site_url, browser):
         close_page(browser, session)
     assert errors == []
     assert any(re.match(r"(\./)?env\.html", h or "") for h in hits), hits
+
+
+def test_the_overflow_check_sees_a_wide_element_but_not_a_scrolled_table(
+    site_url, browser
+):
+    session, _ = open_page(browser, site_url + "performance.html")
+    try:
+        wider, bad = browser.evaluate(session, OVERFLOW_JS)
+        assert wider <= 0 and bad == []
+        browser.evaluate(
+            session,
+            "document.querySelector('.content article').insertAdjacentHTML("
+            "'beforeend', '<p id=wide style=\"width:3000px\">wide</p>')",
+        )
+        wider, bad = browser.evaluate(session, OVERFLOW_JS)
+        assert wider > 0 and any(b.startswith("p.: wide") for b in bad)
+        # The same width inside a table wrapper scrolls there: not an overflow.
+        browser.evaluate(
+            session,
+            "const w = document.querySelector('.table-wrapper');"
+            "w.appendChild(document.getElementById('wide'));",
+        )
+        wider, bad = browser.evaluate(session, OVERFLOW_JS)
+        assert wider <= 0 and bad == []
+    finally:
+        close_page(browser, session)
