@@ -350,7 +350,7 @@ def plot_all(
         ax.set_ylim(0, 105)
         ax.set_ylabel("success rate (%)")
         ax.set_title(f"trained on {_rg(train)} (local sense), 99% Wilson CI")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         fig.tight_layout()
         paths.append(out / f"fixed_vs_extrapolation_{train}.png")
         fig.savefig(paths[-1], dpi=120)
@@ -444,7 +444,8 @@ def plot_all(
                     [p[0] for p in pts],
                     [p[1] for p in pts],
                     "o-",
-                    label=_count(key, other),
+                    label=_count(key, other)
+                    + (" per group" if other == "robots" else ""),
                 )
             _integer_axis(ax, {p[0] for pts in lines.values() for p in pts})
             ax.set_xlabel(xlabel)

@@ -22,8 +22,10 @@ leased by the runner that runs it.
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
+import textwrap
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -141,9 +143,9 @@ def _written(out: Path, db: Path, since: float) -> list[Path]:
 def terminal_view(markdown: str, sections: int = 1) -> str:
     """The first ``sections`` tables of a report as aligned plain text.
 
-    Markdown emphasis is dropped, ``ddqn@S`` headers shortened to ``S`` (said in
-    a line above), columns aligned with single spaces; the rest of the report is
-    in its results file.
+    Bold cells become ``[82]``, ``ddqn@S`` headers are shortened to ``S`` (said
+    in a line above), columns are aligned with single spaces, prose is wrapped at
+    100 columns; the rest of the report is in its results file.
     """
     out: list[str] = []
     seen = 0
@@ -168,7 +170,7 @@ def terminal_view(markdown: str, sections: int = 1) -> str:
             out.append(line[4:])
             continue
         if line.startswith("|"):
-            cells = [c.strip().replace("**", "") for c in line.strip("|").split("|")]
+            cells = [_unbold(c.strip()) for c in line.strip("|").split("|")]
             if all(set(c) <= {"-", " "} for c in cells):
                 continue
             if not table and any(c.startswith("ddqn@") for c in cells):
@@ -177,12 +179,17 @@ def terminal_view(markdown: str, sections: int = 1) -> str:
             table.append(cells)
         elif seen <= sections:
             flush()
-            out.append(line.replace("**", "").replace("`", ""))
+            text = _unbold(line).replace("`", "")
+            out += textwrap.wrap(text, 100) or [""]
     flush()
     rest = seen > sections
     if rest:
         out.append("(more tables in the results file, or run with --full-tables)")
     return "\n".join(out).strip() + "\n"
+
+
+def _unbold(text: str) -> str:
+    return re.sub(r"\*\*(.+?)\*\*", r"[\1]", text)
 
 
 def _interrupt(signum: int, frame: Any) -> None:

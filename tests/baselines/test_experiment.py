@@ -82,9 +82,9 @@ def test_terminal_view_aligns_the_first_table():
         "### Second\n\n| a | b |\n"
     )
     assert experiment.terminal_view(md) == (
-        "Success, local\n\nbold = Fixed\n\n"
+        "Success, local\n\n[bold] = Fixed\n\n"
         "ddqn columns: the learner trained on that setup\n"
-        "test   5r×1g goal\n5r×1g     95  100\n10r×1g    99    7\n\n"
+        "test   5r×1g goal\n5r×1g   [95]  100\n10r×1g    99    7\n\n"
         "(more tables in the results file, or run with --full-tables)\n"
     )
 
