@@ -45,6 +45,7 @@ html_title = f"segswarm {release}"
 html_static_path = ["_static"]
 html_favicon = "_static/favicon.svg"
 html_css_files = ["segswarm.css"]
+html_js_files = ["viewer.js"]
 html_theme_options = {
     "source_repository": "https://github.com/segswarm/segswarm",
     "source_branch": "main",

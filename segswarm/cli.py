@@ -1,4 +1,4 @@
-"""The segswarm command line: demo, bench, swarm-report, experiment.
+"""The segswarm command line: demo, record, bench, swarm-report, experiment.
 
 Run segswarm --help or segswarm COMMAND --help. Setups are written
 ROBOTSr×GROUPSg (10r×3g: 10 robots per group × 3 groups; ASCII 10rx3g).
@@ -218,6 +218,54 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _json_out(text: str) -> str:
+    """An argparse type: the .json file to write."""
+    path = _file_out(text)
+    if not path.lower().endswith(".json"):
+        raise argparse.ArgumentTypeError(f"expected a .json file, got {text!r}")
+    return path
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    """Record a whole crossing as JSON (positions per step, learners, outcomes)."""
+    import json
+
+    import segswarm
+    from segswarm.demo import episode_record, record_frame, run_crossing
+
+    env = segswarm.parallel_env(
+        n_groups=args.groups,
+        robots_per_group=args.robots_per_group,
+        n_learners=args.learners,
+        scripted_policy=args.policy,
+        max_steps=args.steps,
+    )
+    control = _learner_controller(
+        args.learner_policy, env.config.n_sectors, args.seed, env.config.obs_size
+    )
+    crossing = run_crossing(
+        env, control, args.steps, every=args.every, seed=args.seed, capture=record_frame
+    )
+    doc = episode_record(
+        env,
+        crossing,
+        seed=args.seed,
+        policy=args.policy,
+        learner_policy=args.learner_policy,
+    )
+    atomic_write_text(args.out, json.dumps(doc, separators=(",", ":")) + "\n")
+    outcomes = ", ".join(
+        f"{a}: {o['outcome']} at step {o['step']}"
+        for a, o in sorted(doc["outcomes"].items())
+    )
+    print(
+        f"wrote {args.out}: {len(crossing.frames)} frames of {doc['setup']}, "
+        f"{crossing.steps} steps" + (f"; {outcomes}" if outcomes else "")
+    )
+    env.close()
+    return 0
+
+
 def _experiment(argv: list[str]) -> int:
     """``segswarm experiment ...``: ``python -m baselines.experiment ...``.
 
@@ -235,6 +283,49 @@ def _experiment(argv: list[str]) -> int:
             f"checkout on PYTHONPATH (import failed: {exc})"
         ) from None
     return int(experiment_main(argv, prog="segswarm experiment"))
+
+
+def _episode_args(p: argparse.ArgumentParser) -> None:
+    """The options of an episode (demo, record): sizes, policies, budget, seed."""
+    p.add_argument("--groups", type=_positive_int, default=8, help="number of groups")
+    p.add_argument(
+        "--robots-per-group",
+        type=_positive_int,
+        default=10,
+        help="robots in each group (>= 2)",
+    )
+    p.add_argument(
+        "--learners",
+        type=_non_negative_int,
+        default=1,
+        help="learning robots (0: none)",
+    )
+    p.add_argument(
+        "--learner-policy",
+        type=_learner_policy,
+        default="goal",
+        metavar="NAME",
+        help="what the learners do: goal (head for the goal), random, or a "
+        "shipped trained learner: " + ", ".join(_shipped_names()) + " (ddqn-5x2: "
+        "trained on 5r×2g; numpy only)",
+    )
+    p.add_argument(
+        "--policy",
+        default="fl-orca",
+        choices=_policy_names(),
+        metavar="NAME",
+        help="scripted policy of the other robots: " + ", ".join(_policy_names()),
+    )
+    p.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=400,
+        help="step budget: the episode's max_steps, and the demo's",
+    )
+    p.add_argument(
+        "--every", type=_positive_int, default=2, help="keep every k-th frame"
+    )
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="episode seed")
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -273,46 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
         "marks.",
         formatter_class=_Help,
     )
-    d.add_argument("--groups", type=_positive_int, default=8, help="number of groups")
-    d.add_argument(
-        "--robots-per-group",
-        type=_positive_int,
-        default=10,
-        help="robots in each group (>= 2)",
-    )
-    d.add_argument(
-        "--learners",
-        type=_non_negative_int,
-        default=1,
-        help="learning robots (0: none)",
-    )
-    d.add_argument(
-        "--learner-policy",
-        type=_learner_policy,
-        default="goal",
-        metavar="NAME",
-        help="what the learners do: goal (head for the goal), random, or a "
-        "shipped trained learner: " + ", ".join(_shipped_names()) + " (ddqn-5x2: "
-        "trained on 5r×2g; numpy only)",
-    )
-    d.add_argument(
-        "--policy",
-        default="fl-orca",
-        choices=_policy_names(),
-        metavar="NAME",
-        help="scripted policy of the other robots: " + ", ".join(_policy_names()),
-    )
-    d.add_argument(
-        "--steps",
-        type=_positive_int,
-        default=400,
-        help="step budget: the episode's max_steps, and the demo's",
-    )
-    d.add_argument(
-        "--every", type=_positive_int, default=2, help="keep every k-th frame"
-    )
+    _episode_args(d)
     d.add_argument("--fps", type=_gif_fps, default=15, help="frame rate, 1 to 100")
-    d.add_argument("--seed", type=_non_negative_int, default=0, help="episode seed")
     d.add_argument(
         "--out",
         type=_frames_out,
@@ -321,6 +374,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     d.add_argument("--no-legend", action="store_true", help="draw no legend")
     d.set_defaults(func=cmd_demo)
+
+    rec = sub.add_parser(
+        "record",
+        help="record a whole crossing as JSON, for the docs' episode viewer",
+        description="Run a crossing as segswarm demo does and write every kept "
+        "step's positions, the groups, goals, learners and their outcomes as "
+        "JSON (format segswarm-episode/1); docs/_static/viewer.js plays it.",
+        formatter_class=_Help,
+    )
+    _episode_args(rec)
+    rec.add_argument(
+        "--out", type=_json_out, default="episode.json", help="output .json file"
+    )
+    rec.set_defaults(func=cmd_record, every=1)
 
     b = sub.add_parser(
         "bench",

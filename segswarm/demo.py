@@ -6,6 +6,11 @@ policy's, as in the episode (see :doc:`design`), so the scripted swarm keeps
 moving until every group has arrived (its mean distance to its goal under
 ``r2``, the success rule) or the step budget is spent. The learners stay
 marked (a ring) with their outcome and the step it came at.
+
+:func:`run_crossing` renders the frames (``rgb_array``); with
+``capture=record_frame`` it keeps each step's positions instead, and
+:func:`episode_record` turns that into the JSON document ``segswarm record``
+writes (format ``segswarm-episode/1``) and the docs' episode viewer plays.
 """
 
 from __future__ import annotations
@@ -18,6 +23,9 @@ import numpy as np
 
 from segswarm.env import OUTCOMES, SegregationEnv
 from segswarm.render import Overlay
+from segswarm.setups import format_setup
+
+EPISODE_FORMAT = "segswarm-episode/1"
 
 
 @dataclass
@@ -25,7 +33,8 @@ class Crossing:
     """What :func:`run_crossing` saw.
 
     Attributes:
-        frames: The rendered frames (every ``every``-th step, first and last).
+        frames: What ``capture`` returned (every ``every``-th step, first and
+            last): rendered frames by default.
         outcomes: Each learner's outcome name and the step it finished at.
         steps: Control steps run (episode and epilogue).
         episode_steps: Steps until the PettingZoo episode ended.
@@ -33,7 +42,7 @@ class Crossing:
         contacts: Contact onsets over the whole run.
     """
 
-    frames: list[np.ndarray] = field(default_factory=list)
+    frames: list[Any] = field(default_factory=list)
     outcomes: dict[str, tuple[str, int]] = field(default_factory=dict)
     steps: int = 0
     episode_steps: int = 0
@@ -66,6 +75,67 @@ def _notes(outcomes: dict[str, tuple[str, int]], agents: list[str]) -> list[str]
     return lines
 
 
+def _picture(
+    env: SegregationEnv, agents: list[str], legend: bool
+) -> Callable[[SegregationEnv, Crossing], np.ndarray]:
+    """The rendering capture: the frame with rings, outcome notes and legend."""
+    env.render()  # builds the renderer
+    renderer = env._renderer
+    robots = [int(r) for r in env.episode.learner_robots]
+
+    def draw(env: SegregationEnv, out: Crossing) -> np.ndarray:
+        notes = _notes(out.outcomes, agents)
+        overlay = Overlay(marked=robots, notes=notes, legend=legend)
+        return np.asarray(renderer.draw(env.snapshot(), overlay))
+
+    return draw
+
+
+def record_frame(env: SegregationEnv, out: Crossing) -> dict[str, Any]:
+    """A recorded frame: the step, every robot's position (mm), live learners."""
+    pos = np.round(env.positions, 3)
+    return {
+        "step": int(env.step_count),
+        "pos": pos.tolist(),
+        "active": [bool(a) for a in env.episode.active],
+    }
+
+
+def episode_record(
+    env: SegregationEnv, crossing: Crossing, **meta: Any
+) -> dict[str, Any]:
+    """The JSON document of a crossing recorded with :func:`record_frame`.
+
+    Holds the sensor geometry, groups, goals, the learners' robots and agent
+    ids, their outcomes and every frame; ``meta`` (seed, policies) is added.
+    """
+    cfg = env.config
+    frames = crossing.frames
+    xy = np.array([f["pos"] for f in frames]).reshape(-1, 2)
+    extent = float(np.abs(np.concatenate([xy, env.goals])).max() + cfg.r2 + 0.25)
+    return {
+        "format": EPISODE_FORMAT,
+        "setup": format_setup(cfg.robots_per_group, cfg.n_groups),
+        **meta,
+        "r1": cfg.r1,
+        "r2": cfg.r2,
+        "n_sectors": cfg.n_sectors,
+        "robot_radius": cfg.robot_radius,
+        "extent": round(extent, 3),
+        "groups": [int(g) for g in env.groups],
+        "goals": np.round(env.goals, 3).tolist(),
+        "learners": [int(r) for r in env.episode.learner_robots],
+        "agents": list(env.possible_agents),
+        "outcomes": {
+            a: {"outcome": name, "step": step}
+            for a, (name, step) in crossing.outcomes.items()
+        },
+        "arrived": crossing.arrived,
+        "steps": crossing.steps,
+        "frames": frames,
+    }
+
+
 def run_crossing(
     env: SegregationEnv,
     control: Callable[[np.ndarray], Any],
@@ -74,8 +144,9 @@ def run_crossing(
     seed: int | None = None,
     legend: bool = True,
     progress: Callable[[int, int], None] | None = None,
+    capture: Callable[[SegregationEnv, Crossing], Any] | None = None,
 ) -> Crossing:
-    """Run an episode of ``env`` (``render_mode="rgb_array"``), then its epilogue.
+    """Run an episode of ``env``, then its epilogue; capture frames on the way.
 
     Args:
         env: A fresh env in ``rgb_array`` mode; it is reset with ``seed``.
@@ -85,24 +156,22 @@ def run_crossing(
         seed: The reset seed.
         legend: Draw the legend on every frame.
         progress: Called with (step, steps) after every step.
+        capture: (env, crossing so far) -> a frame; default: the rendered
+            picture (needs ``render_mode="rgb_array"``); :func:`record_frame`
+            keeps positions instead.
     """
-    if env.render_mode != "rgb_array":
+    if capture is None and env.render_mode != "rgb_array":
         raise ValueError(
             f"run_crossing needs render_mode='rgb_array': got {env.render_mode!r}"
         )
     out = Crossing()
     obs, _ = env.reset(seed=seed)
     agents = list(env.possible_agents)
-    robots = [int(r) for r in env.episode.learner_robots]
+    if capture is None:
+        capture = _picture(env, agents, legend)
 
-    env.render()  # builds the renderer
-    renderer = env._renderer
-
-    def frame() -> np.ndarray:
-        overlay = Overlay(
-            marked=robots, notes=_notes(out.outcomes, agents), legend=legend
-        )
-        return np.asarray(renderer.draw(env.snapshot(), overlay))
+    def frame() -> Any:
+        return capture(env, out)
 
     out.frames.append(frame())
     for t in range(steps):
@@ -134,4 +203,11 @@ def run_crossing(
     return out
 
 
-__all__ = ["Crossing", "all_arrived", "run_crossing"]
+__all__ = [
+    "EPISODE_FORMAT",
+    "Crossing",
+    "all_arrived",
+    "episode_record",
+    "record_frame",
+    "run_crossing",
+]

@@ -122,3 +122,43 @@ def test_demo_cli_reports_the_whole_crossing(tmp_path, capsys):
         "every group arrived by step" in text and "learner_0: success at step" in text
     )
     assert out.stat().st_size > 1000
+
+
+def test_record_writes_the_crossing_as_json_the_viewer_reads(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "ep.json"
+    argv = ["record", "--groups", "2", "--robots-per-group", "4", "--steps", "300"]
+    assert main([*argv, "--seed", "3", "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["format"] == "segswarm-episode/1" and doc["setup"] == "4r×2g"
+    assert [f["step"] for f in doc["frames"]] == list(range(doc["steps"] + 1))
+    outcome = doc["outcomes"]["learner_0"]
+    assert f"learner_0: {outcome['outcome']} at step {outcome['step']}" in (
+        capsys.readouterr().out
+    )
+    # The learner acts until its outcome's step, not after.
+    active = [f["active"][0] for f in doc["frames"]]
+    assert active == [True] * outcome["step"] + [False] * (
+        len(active) - outcome["step"]
+    )
+    # The positions are the env's own: a rendered run of the same seed agrees.
+    env = _env()
+    seen = []
+    run_crossing(
+        env,
+        lambda obs: env.config.n_sectors,
+        steps=300,
+        seed=3,
+        capture=lambda e, c: seen.append(e.positions.copy()),
+    )
+    assert len(seen) == len(doc["frames"])
+    np.testing.assert_allclose(doc["frames"][-1]["pos"], seen[-1], atol=5e-4)
+    r = doc["robot_radius"]
+    assert doc["extent"] >= np.abs(np.array(doc["frames"][0]["pos"])).max() + r
+
+
+def test_record_refuses_a_non_json_output(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["record", "--out", str(tmp_path / "ep.gif")])
+    assert "--out: expected a .json file" in capsys.readouterr().err

@@ -386,3 +386,63 @@ def test_the_overflow_check_sees_a_wide_element_but_not_a_scrolled_table(
         assert wider <= 0 and bad == []
     finally:
         close_page(browser, session)
+
+
+def test_the_episode_viewer_loads_plays_and_scrubs(site_url, browser):
+    session, errors = open_page(browser, site_url + "baselines.html")
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        state: dict = {}
+        query = (
+            "Array.from(document.querySelectorAll('.segswarm-viewer'))"
+            ".map(v => [v.dataset.src, v.dataset.ready, v.dataset.frame,"
+            " v.dataset.error || ''])"
+        )
+        while time.monotonic() < deadline:
+            state = {src: rest for src, *rest in browser.evaluate(session, query)}
+            if state and all(r[0] == "1" for r in state.values()):
+                break
+            time.sleep(0.2)
+        kinds = {src.rsplit("/", 1)[-1] for src in state}
+        assert kinds == {f"{k}.json" for k in segswarm_outcomes()}, state
+        assert all(r == ["1", "0", ""] for r in state.values()), state
+        # Play the first: the frame advances; pause; scrub to the end.
+        first = "document.querySelector('.segswarm-viewer')"
+        browser.evaluate(session, f"{first}.querySelector('button').click()")
+        time.sleep(1.0)
+        browser.evaluate(session, f"{first}.querySelector('button').click()")
+        played = int(browser.evaluate(session, f"{first}.dataset.frame"))
+        assert played > 3
+        last = browser.evaluate(
+            session,
+            f"(() => {{ const s = {first}.querySelector('input');"
+            " s.value = s.max; s.dispatchEvent(new Event('input'));"
+            f" return [Number(s.max), Number({first}.dataset.frame)]; }})()",
+        )
+        assert last[0] == last[1] > played
+        # At the last frame the learner has finished: it is still ringed (dark
+        # pixels on the circle of radius rad + 3 around its robot).
+        ring = browser.evaluate(
+            session,
+            f"(() => {{ const v = {first}, doc = v.segswarmViewer.doc;"
+            " const c = v.querySelector('canvas'), ctx = c.getContext('2d');"
+            " const f = doc.frames[Number(v.dataset.frame)];"
+            " const s = c.width / (2 * doc.extent), p = f.pos[doc.learners[0]];"
+            " const x = (p[0] + doc.extent) * s, y = (doc.extent - p[1]) * s;"
+            " const r = Math.max(2, doc.robot_radius * s) + 3; let n = 0;"
+            " for (let k = 0; k < 64; k++) { const a = k / 64 * 2 * Math.PI;"
+            " const d = ctx.getImageData(Math.round(x + r * Math.cos(a)),"
+            " Math.round(y + r * Math.sin(a)), 1, 1).data;"
+            " if (d[0] < 90 && d[1] < 90 && d[2] < 90) n++; }"
+            " return [n, f.active[0]]; })()",
+        )
+        assert ring[1] is False and ring[0] > 40, ring
+    finally:
+        close_page(browser, session)
+    assert errors == [], errors
+
+
+def segswarm_outcomes() -> list[str]:
+    from segswarm import OUTCOMES
+
+    return [o for o in OUTCOMES if o != "running"]
