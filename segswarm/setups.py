@@ -106,7 +106,8 @@ def parse_setup(
         warnings.warn(
             f"the untagged {name} {text.strip()!r} is deprecated, read as "
             f"{format_setup(robots, groups)} ({robots} robots per group × "
-            f"{groups} groups); write {format_setup(robots, groups)!r} "
+            f"{groups} group{'s' if groups != 1 else ''}); write "
+            f"{format_setup(robots, groups)!r} "
             f"(or {robots}rx{groups}g)",
             SetupNotationWarning,
             stacklevel=2,

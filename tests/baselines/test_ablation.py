@@ -33,7 +33,7 @@ def test_variants_and_heuristics_are_tested_on_the_same_episodes(tmp_path, capsy
         "tiny:total_frames=200,init_random_frames=50,frames_per_batch=50,"
         "updates_per_batch=1,batch_size=16"
     )
-    args = ["--setup", "5x1", "--episodes", "2", "--variants", small]
+    args = ["--setup", "5r×1g", "--episodes", "2", "--variants", small]
     assert main([*args, "--heuristics", "goal", "--out", str(out)]) == 0
     table = capsys.readouterr().out
     assert "| tiny |" in table and "| goal | 100 [" in table

@@ -66,7 +66,7 @@ def test_command_line_prints_a_json_summary(tmp_path, capsys):
                 "--policy",
                 "goal",
                 "--setup",
-                "5x1",
+                "5r×1g",
                 "--episodes",
                 "2",
                 "--episodes-out",
