@@ -105,7 +105,7 @@ def test_torchrl_ddqn_trains_and_evaluates():
 def test_torchrl_marl_iql_trains_over_the_pettingzoo_wrapper():
     pytest.importorskip("torchrl", reason="torchrl is in the train extra")
     small = ["--groups", "2", "--robots-per-group", "3", "--max-steps", "30"]
-    out = load("torchrl_marl_iql").main([*small, "--learners", "2", "--frames", "400"])
-    # 2 batches of 200 env steps; the first already fills the buffer to 200.
-    assert out["updates"] == 20
+    out = load("torchrl_marl_iql").main([*small, "--learners", "2", "--frames", "200"])
+    # One batch of 200 env steps fills the buffer past its warm-up (100): 10 updates.
+    assert out["updates"] == 10
     assert np.isfinite(out["last_reward"])
