@@ -25,8 +25,10 @@ leased by the runner that runs it.
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
+import textwrap
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -40,10 +42,12 @@ from baselines import (
     marl_report,
     marl_study,
     paper_study,
+    progress,
     results,
     suite_report,
     suite_study,
 )
+from segswarm.cli import HelpFormatter
 
 
 @dataclass(frozen=True)
@@ -72,10 +76,13 @@ def entries() -> dict[str, Entry]:
     return out
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``python -m baselines.experiment``."""
+def build_parser(
+    prog: str = "python -m baselines.experiment",
+) -> argparse.ArgumentParser:
+    """The argument parser of ``python -m baselines.experiment`` (or ``prog``)."""
     parser = argparse.ArgumentParser(
-        prog="python -m baselines.experiment",
+        prog=prog,
+        formatter_class=HelpFormatter,
         description="Run an experiment preset end to end (resumable): train, "
         "test, store the rows in SQLite, print and write the tables and figures.",
     )
@@ -113,20 +120,88 @@ def build_parser() -> argparse.ArgumentParser:
         default="retrain",
         help="a saved learner that does not match its task (another preset, "
         "config or seed; a foreign or broken file): retrain it, or stop with an "
-        "error naming the file and the fields (default: retrain)",
+        "error naming the file and the fields",
     )
     parser.add_argument(
         "--lease-seconds",
         type=float,
         default=leases.SECONDS,
         help="lifetime of this runner's task leases, renewed while it runs: "
-        "another host's runner takes a task over that long after this one dies "
-        f"(default: {leases.SECONDS:.0f})",
+        "another host's runner takes a task over that long after this one dies",
     )
     parser.add_argument(
         "--no-report", action="store_true", help="skip the tables and figures"
     )
+    parser.add_argument(
+        "--full-tables",
+        action="store_true",
+        help="print every table as Markdown (default: the first table as "
+        "plain text; all of them are in OUT's results file either way)",
+    )
     return parser
+
+
+def _written(out: Path, db: Path, since: float) -> list[Path]:
+    """The database and every file under ``out`` modified since ``since``."""
+    files = [
+        db,
+        *sorted(
+            p for p in out.rglob("*") if p.is_file() and p.stat().st_mtime >= since - 1
+        ),
+    ]
+    return [p for p in files if not p.name.endswith(("-wal", "-shm", "-journal"))]
+
+
+def terminal_view(markdown: str, sections: int = 1) -> str:
+    """The first ``sections`` tables of a report as aligned plain text.
+
+    Bold cells become ``[82]``, ``ddqn@S`` headers are shortened to ``S`` (said
+    in a line above), columns are aligned with single spaces, prose is wrapped at
+    100 columns; the rest of the report is in its results file.
+    """
+    out: list[str] = []
+    seen = 0
+    table: list[list[str]] = []
+
+    def flush() -> None:
+        if not table:
+            return
+        widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
+        for row in table:
+            cells = [row[0].ljust(widths[0])]
+            cells += [c.rjust(w) for c, w in zip(row[1:], widths[1:], strict=True)]
+            out.append(" ".join(cells).rstrip())
+        table.clear()
+
+    for line in markdown.splitlines():
+        if line.startswith("### "):
+            flush()
+            seen += 1
+            if seen > sections:
+                break
+            out.append(line[4:])
+            continue
+        if line.startswith("|"):
+            cells = [_unbold(c.strip()) for c in line.strip("|").split("|")]
+            if all(set(c) <= {"-", " "} for c in cells):
+                continue
+            if not table and any(c.startswith("ddqn@") for c in cells):
+                out.append("ddqn columns: the learner trained on that setup")
+                cells = [c.removeprefix("ddqn@") for c in cells]
+            table.append(cells)
+        elif seen <= sections:
+            flush()
+            text = _unbold(line).replace("`", "")
+            out += textwrap.wrap(text, 100) or [""]
+    flush()
+    rest = seen > sections
+    if rest:
+        out.append("(more tables in the results file, or run with --full-tables)")
+    return "\n".join(out).strip() + "\n"
+
+
+def _unbold(text: str) -> str:
+    return re.sub(r"\*\*(.+?)\*\*", r"[\1]", text)
 
 
 def _interrupt(signum: int, frame: Any) -> None:
@@ -145,14 +220,16 @@ def _require_training_extra() -> None:
         ) from None
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     """Command line: run a preset end to end and print its tables."""
-    args = build_parser().parse_args(argv)
+    args = (build_parser(prog) if prog else build_parser()).parse_args(argv)
     entry = entries()[args.preset]
     _require_training_extra()
+    progress.plain_torchrl_logs()
     out = Path(args.out or f"results/{args.preset}")
     db = Path(args.db) if args.db else out / grid.DB_NAME
     t0 = time.perf_counter()
+    started = time.time()
     # A kill (SIGTERM) stops the workers and keeps every committed row, as Ctrl-C.
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
@@ -172,7 +249,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         if not args.no_report:
-            print(entry.report(db, out, preset=args.preset))
+            text = entry.report(db, out, preset=args.preset)
+            print(text if args.full_tables else terminal_view(text))
+        print(
+            progress.written_summary(_written(out, db, started), args.preset),
+            file=sys.stderr,
+        )
     except results.NotAResultsDatabase as err:
         raise SystemExit(f"error: {err}") from None
     finally:

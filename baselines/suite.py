@@ -173,7 +173,11 @@ def cmd_floors(args: argparse.Namespace) -> int:
     path = Path(args.out) / "floors.json"
     data = load_results(path)
     done = {(c["task"], c["setup"]) for c in data["cells"]}
-    setups = args.setups.split(",") if args.setups else None
+    setups = (
+        [Setup.from_input(s).name for s in args.setups.split(",")]
+        if args.setups
+        else None
+    )
     todo = [c for c in _cells(args.task.split(","), setups) if c not in done]
     jobs = [(t, s, args.episodes, args.seed) for t, s in todo]
     if args.workers > 1:
@@ -227,7 +231,7 @@ def format_table(cells: Sequence[dict[str, Any]]) -> str:
             + " | ".join(
                 [
                     cell["task"],
-                    cell["setup"],
+                    Setup.parse(cell["setup"]).label,
                     *vals,
                     f"{s['floor']:.2f} ({s['floor_policy']})",
                     f"{gap:+.2f}",
@@ -261,7 +265,7 @@ def format_outcomes(cells: Sequence[dict[str, Any]]) -> str:
                 + " | ".join(
                     [
                         cell["task"],
-                        cell["setup"],
+                        Setup.parse(cell["setup"]).label,
                         name,
                         *(str(counts[k]) for k in labels),
                     ]

@@ -1,7 +1,7 @@
 """Full env-step throughput with a per-stage breakdown and the bare-pymunk floor.
 
-    python -m benchmarks.bench_env --sizes 8x10,8x25 --steps 500 --json bench.json
-    python -m benchmarks.bench_env --sizes 8x10 --maps empty,pillars
+    python -m benchmarks.bench_env --sizes 10r×8g,25r×8g --steps 500 --json bench.json
+    python -m benchmarks.bench_env --sizes 10r×8g --maps empty,pillars
 
 ``--maps`` runs every size on each map (a built-in name or a map file).
 
@@ -25,6 +25,7 @@ import numpy as np
 import segswarm
 from segswarm._io import atomic_write_json
 from segswarm.env import STAGES
+from segswarm.setups import GROUPS_ROBOTS, format_setup, parse_setup
 
 
 def bench_size(
@@ -107,7 +108,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
     )
-    p.add_argument("--sizes", default="8x10,8x25", help="comma list of GROUPSxROBOTS")
+    p.add_argument(
+        "--sizes", default="10r×8g,25r×8g", help="comma list of setups, ROBOTSr×GROUPSg"
+    )
     p.add_argument("--steps", type=int, default=500, help="timed steps per size")
     p.add_argument("--policy", default="fl-orca", help="scripted policy")
     p.add_argument("--repeat", type=int, default=3, help="report the best of R runs")
@@ -124,11 +127,11 @@ def main(argv: list[str] | None = None) -> int:
     hdr += " ".join(f"{s:>12}" for s in STAGES) + f" {'floor us':>9} {'x floor':>8}"
     print(hdr)
     for part in args.sizes.split(","):
-        g, r = (int(x) for x in part.lower().split("x"))
+        r, g = parse_setup(part, legacy_order=GROUPS_ROBOTS, name="--sizes item")
         for world_map in args.maps.split(","):
             row = bench_size(g, r, args.steps, args.policy, args.repeat, world_map)
             rows.append(row)
-            _print_row(world_map, part, row)
+            _print_row(world_map, format_setup(r, g), row)
     if args.json:
         atomic_write_json(args.json, {"machine": platform.platform(), "rows": rows})
     return 0

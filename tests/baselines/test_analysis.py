@@ -54,11 +54,11 @@ def test_aggregate_pools_repetitions_and_tables_flag_significance():
     cells = aggregate(ROWS)
     fixed = cells[("5x2", "5x2", "local", "ddqn")]
     assert (fixed.success, fixed.episodes) == (84, 100)
-    assert fixed.kind == "fixed" and fixed.label == "ddqn@5x2"
+    assert fixed.kind == "fixed" and fixed.label == "ddqn@5r×2g"
     assert cells[("5x1", "5x2", "local", "ddqn")].kind == "extrapolation"
     assert cells[("-", "5x2", "local", "goal")].kind == "heuristic"
     text = markdown_tables(cells)
-    assert "| 5x1 -> 5x2 | 84 [" in text
+    assert "| 5r×1g -> 5r×2g | 84 [" in text
     # 84 % vs 22 % pooled, but 2 repetitions: the exact two-sided signed-rank
     # test over repetitions gives p = 2 / 2^2 = 0.5, not an episode-level p.
     assert "| 0.500 | no significant difference |" in text
