@@ -48,7 +48,6 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
-from tqdm import tqdm
 
 from baselines.common import (
     DistinctCounter,
@@ -71,6 +70,7 @@ from baselines.nets import (
     parse_hidden,
     save_checkpoint,
 )
+from baselines.progress import TrainingProgress
 from baselines.torchrl_env import SegregationTorchEnv
 
 # Worlds per collector batch by default: collection per CPU-second levels off
@@ -127,7 +127,7 @@ class DDQNConfig:
     explored_cap: int = field_(2_000_000, "memory cap of the explored-state set")
     torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
     out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
-    progress: bool = field_(True, "show a tqdm progress bar")
+    progress: bool = field_(True, "progress: a bar on a terminal, else plain lines")
     tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
 
     def __post_init__(self) -> None:
@@ -293,7 +293,9 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     clock = dict.fromkeys(("collect", "replay", "update", "eval"), 0.0)
     outcomes: list[int] = []
     returns: list[float] = []
-    pbar = tqdm(total=total_frames, disable=not cfg.progress, desc=setup.name)
+    pbar = TrainingProgress(
+        total_frames, f"ddqn {setup.label} seed {cfg.seed}", enabled=cfg.progress
+    )
     t_collect = time.perf_counter()
     setup_s, env_setup_s = t_collect - t_start, train_env.env_seconds
     for data in collector:
@@ -338,10 +340,7 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
             rates = outcome_rates(outcomes)
             metrics.update({f"train/{k}": v for k, v in rates.items()})
             metrics["train/episode_reward"] = float(np.mean(returns))
-            pbar.set_postfix(
-                succ=f"{metrics['train/success_rate']:.2f}",
-                eps=f"{epsilon(frames):.2f}",
-            )
+            pbar.note(succ=metrics["train/success_rate"], eps=epsilon(frames))
             outcomes, returns = [], []
         metrics["time/fps"] = frames / (time.perf_counter() - t_start)
         if cfg.eval_episodes and frames >= next_eval:

@@ -43,7 +43,6 @@ import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.collectors import Collector
-from tqdm import tqdm
 
 from baselines.common import (
     ForwardClock,
@@ -71,6 +70,7 @@ from baselines.nets import (
     save_checkpoint,
     team_policy_from_checkpoint,
 )
+from baselines.progress import TrainingProgress
 from baselines.torchrl_env import TeamTorchEnv
 
 ALGOS = ("mappo", "ippo")
@@ -115,7 +115,7 @@ class MARLPPOConfig:
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
     torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
     out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
-    progress: bool = field_(True, "show a tqdm progress bar")
+    progress: bool = field_(True, "progress: a bar on a terminal, else plain lines")
     tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
 
     def __post_init__(self) -> None:
@@ -286,8 +286,8 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     # Training loop.
     frames, iterations, episodes = 0, 0, 0
     clock = dict.fromkeys(("collect", "advantages", "update"), 0.0)
-    pbar = tqdm(
-        total=total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}"
+    pbar = TrainingProgress(
+        total_frames, f"{cfg.algo} {team.label} seed {cfg.seed}", enabled=cfg.progress
     )
     t_collect = time.perf_counter()
     setup_s, env_setup_s = t_collect - t_start, env.env_seconds
@@ -361,7 +361,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
             rates = outcome_rates(np.asarray(outcomes))
             metrics.update({f"train/{k}": v for k, v in rates.items()})
             metrics["train/episode_reward"] = float(np.mean(returns))
-            pbar.set_postfix(succ=f"{metrics['train/success_rate']:.2f}")
+            pbar.note(succ=metrics["train/success_rate"])
         metrics["time/fps"] = frames / (time.perf_counter() - t_start)
         logger.log(metrics, frames)
         t_collect = time.perf_counter()

@@ -383,7 +383,7 @@ def _settings(task: Task) -> dict[str, Any]:
 
 def _config(task: Task) -> Any:
     """The algorithm config of a task's learner."""
-    settings = {**_settings(task), "progress": False, "tensorboard": False}
+    settings = {**_settings(task), "progress": True, "tensorboard": False}
     if task.policy in VALUE_ALGOS:
         from baselines.marl_value import MARLValueConfig
 

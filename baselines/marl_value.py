@@ -50,7 +50,6 @@ from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.modules import EGreedyModule, QMixer, QValueActor, VDNMixer
-from tqdm import tqdm
 
 from baselines.common import (
     ForwardClock,
@@ -78,6 +77,7 @@ from baselines.nets import (
     save_checkpoint,
     team_policy_from_checkpoint,
 )
+from baselines.progress import TrainingProgress
 from baselines.torchrl_env import TeamTorchEnv
 
 ALGOS = ("iql", "vdn", "qmix")
@@ -130,7 +130,7 @@ class MARLValueConfig:
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
     torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
     out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
-    progress: bool = field_(True, "show a tqdm progress bar")
+    progress: bool = field_(True, "progress: a bar on a terminal, else plain lines")
     tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
 
     def __post_init__(self) -> None:
@@ -346,8 +346,8 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     clock = dict.fromkeys(("collect", "replay", "update"), 0.0)
     outcomes: list[list[int]] = []
     returns: list[list[float]] = []
-    pbar = tqdm(
-        total=total_frames, disable=not cfg.progress, desc=f"{cfg.algo} {team.name}"
+    pbar = TrainingProgress(
+        total_frames, f"{cfg.algo} {team.label} seed {cfg.seed}", enabled=cfg.progress
     )
     t_collect = time.perf_counter()
     setup_s, env_setup_s = t_collect - t_start, env.env_seconds
@@ -408,10 +408,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
             rates = outcome_rates(np.asarray(outcomes))
             metrics.update({f"train/{k}": v for k, v in rates.items()})
             metrics["train/episode_reward"] = float(np.mean(returns))
-            pbar.set_postfix(
-                succ=f"{metrics['train/success_rate']:.2f}",
-                eps=f"{epsilon(frames):.2f}",
-            )
+            pbar.note(succ=metrics["train/success_rate"], eps=epsilon(frames))
             outcomes, returns = [], []
         metrics["time/fps"] = frames / (time.perf_counter() - t_start)
         logger.log(metrics, frames)

@@ -358,7 +358,7 @@ def run_task(task: Task) -> Result:
 def _config(settings: dict[str, Any]) -> Any:
     from baselines.ddqn import DDQNConfig
 
-    return DDQNConfig(**settings, progress=False)
+    return DDQNConfig(**settings, progress=True)  # plain lines from workers
 
 
 def _train(cfg: Any) -> dict[str, Any]:

@@ -150,6 +150,75 @@ class Progress:
             self.stream.flush()
 
 
+class TrainingProgress:
+    """A training run's progress in frames, with its latest success rate.
+
+    On a terminal (and in the driver's own process) it is a :class:`Progress`
+    bar redrawn every batch; elsewhere - a log file, an experiment's worker
+    process, whose lines share the driver's stream - one plain line at most
+    every ``every`` seconds, and the last. Disabled (``enabled=False``) it
+    writes nothing.
+
+        >>> import io
+        >>> log = io.StringIO()
+        >>> clock = iter(range(0, 100, 10)).__next__
+        >>> p = TrainingProgress(300, "ddqn 5r×1g", stream=log, clock=clock)
+        >>> p.update(100)
+        >>> p.note(succ=0.25)
+        >>> p.update(200)
+        >>> print(log.getvalue(), end="")
+        [ddqn 5r×1g] 100/300 frames (33%), 10 s elapsed, ETA 20 s
+        [ddqn 5r×1g] 300/300 frames (100%), 20 s elapsed, ETA 0 s: succ 0.25
+    """
+
+    def __init__(
+        self,
+        total: int,
+        label: str,
+        enabled: bool = True,
+        stream: TextIO | None = None,
+        every: float = 30.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        import multiprocessing
+
+        stream = stream if stream is not None else sys.stderr
+        # A worker's lines interleave with its siblings': never redraw there.
+        worker = multiprocessing.parent_process() is not None
+        tty = is_tty(stream) and not worker
+        self.bar = (
+            Progress(
+                total,
+                label,
+                unit="frames",
+                stream=stream,
+                tty=tty,
+                every=0.0 if tty else every,
+                clock=clock,
+            )
+            if enabled
+            else None
+        )
+        self._note = ""
+
+    def note(self, **values: float | str) -> None:
+        """What the next lines show after the counts (``succ 0.42, eps 0.05``)."""
+        self._note = ", ".join(
+            f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}"
+            for k, v in values.items()
+        )
+
+    def update(self, frames: int) -> None:
+        """``frames`` more frames done."""
+        if self.bar is not None:
+            self.bar.update(frames, self._note)
+
+    def close(self) -> None:
+        """End the bar's line."""
+        if self.bar is not None:
+            self.bar.close()
+
+
 def plain_torchrl_logs() -> int:
     """Give torchrl's log handlers a plain format where they write to no terminal.
 

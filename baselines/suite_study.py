@@ -492,11 +492,11 @@ def _config(learner: str, setup: str, seed: int, overrides: dict[str, Any]) -> A
             algo="ippo",
             team=f"{setup}/k1/random",  # placed as the single-learner env places it
             seed=seed,
-            progress=False,
+            progress=True,  # plain lines from workers
         )
     from baselines.ddqn import DDQNConfig
 
-    return DDQNConfig(**overrides, setup=setup, seed=seed, progress=False)
+    return DDQNConfig(**overrides, setup=setup, seed=seed, progress=True)
 
 
 def _train(cfg: Any) -> dict[str, Any]:

@@ -7,6 +7,7 @@ import logging
 
 from baselines.progress import (
     Progress,
+    TrainingProgress,
     duration,
     plain_torchrl_logs,
     strip_ansi,
@@ -100,3 +101,53 @@ def test_written_summary_lists_existing_files_once_with_sizes(tmp_path):
         f"  {a}  (10 B)",
         f"  {b}  (2.5 kB)",
     ]
+
+
+class _Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_training_progress_counts_frames_and_shows_the_last_success():
+    log = io.StringIO()
+    clock = iter(range(0, 1000, 10)).__next__
+    p = TrainingProgress(1000, "ddqn 5r×2g seed 0", stream=log, every=25.0, clock=clock)
+    for i in range(10):  # 100 frames every 10 s; a line at most every 25 s
+        if i == 4:
+            p.note(succ=0.5, eps=0.1)
+        p.update(100)
+    lines = log.getvalue().splitlines()
+    assert (
+        lines[0]
+        == "[ddqn 5r×2g seed 0] 100/1000 frames (10%), 10 s elapsed, ETA 1 min 30 s"
+    )
+    assert len(lines) == 4  # at 10, 40, 70 s and the last (100 s)
+    assert lines[-1].endswith(
+        "1000/1000 frames (100%), 1 min 40 s elapsed, ETA 0 s: succ 0.50, eps 0.10"
+    )
+
+
+def test_training_progress_redraws_on_a_terminal_but_not_in_a_worker(monkeypatch):
+    import multiprocessing
+
+    tty = _Tty()
+    p = TrainingProgress(200, "x", stream=tty, clock=iter(range(99)).__next__)
+    p.update(100)
+    p.update(100)
+    assert tty.getvalue().startswith("\r[x] [") and tty.getvalue().endswith("\n")
+    # In a worker process the same terminal gets plain, throttled lines.
+    monkeypatch.setattr(multiprocessing, "parent_process", lambda: object())
+    tty = _Tty()
+    p = TrainingProgress(200, "x", stream=tty, clock=iter(range(99)).__next__)
+    p.update(100)
+    p.update(100)
+    assert "\r" not in tty.getvalue() and len(tty.getvalue().splitlines()) == 2
+
+
+def test_disabled_training_progress_writes_nothing():
+    log = io.StringIO()
+    p = TrainingProgress(10, "x", enabled=False, stream=log)
+    p.note(succ=1.0)
+    p.update(10)
+    p.close()
+    assert log.getvalue() == ""
