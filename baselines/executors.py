@@ -23,6 +23,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from pathlib import Path
 from typing import Any, Generic, Protocol, TypeVar
 
 T = TypeVar("T")
@@ -180,33 +181,80 @@ class PoolExecutor(Generic[T, R]):
             proc.terminate()  # no public API stops a running task
 
 
+# Retries of a Ray task whose worker process (or node) died: Ray reruns it from
+# the start, and the driver gets one result, so nothing is lost or written twice.
+RAY_MAX_RETRIES = 3
+
+
+def ray_runtime_env() -> dict[str, Any]:
+    """The runtime env of a Ray job of ours: this driver's code, shipped.
+
+    ``segswarm`` and ``baselines`` are uploaded from wherever this process
+    imports them (Ray ``py_modules``), so every node runs the driver's code -
+    the same rows, the same ``env_version`` - and needs only the dependencies.
+    """
+    import baselines
+    import segswarm
+
+    return {
+        "py_modules": [
+            str(Path(module.__file__ or "").parent) for module in (segswarm, baselines)
+        ]
+    }
+
+
 class RayExecutor(Generic[T, R]):
     """A Ray cluster, one CPU per task, as many in flight as it has CPUs.
 
     ``ship(task)`` is what is sent: a task as a worker without this disk needs
-    it (the engine puts the saved learner inside).
+    it (the engine puts the saved learner inside); results come back to the
+    driver, which writes every file.
+
+    ``address`` is Ray's: ``"auto"`` reads ``RAY_ADDRESS``, else finds the
+    cluster ``ray start`` runs on this machine; ``"local"`` starts a private
+    one for this run (stopped at :meth:`close`); ``"HOST:PORT"`` is a head
+    node. A Ray session this process already has (``ray.init`` called by the
+    caller) is used as it is, and left running.
+
+    A task whose worker dies (killed, out of memory, its node lost) is rerun by
+    Ray up to ``max_retries`` times; an error raised by the task itself is not
+    retried (it is deterministic: it would fail again).
     """
 
     def __init__(
-        self, fn: Callable[[T], R], address: str, ship: Callable[[T], T]
+        self,
+        fn: Callable[[T], R],
+        address: str,
+        ship: Callable[[T], T],
+        max_retries: int = RAY_MAX_RETRIES,
     ) -> None:
         try:
             import ray
         except ImportError as err:
             raise SystemExit(
                 "--ray needs Ray on this machine and the cluster: "
-                "pip install 'ray>=2.9'"
+                "pip install 'segswarm[ray]' (or 'ray>=2.9')"
             ) from err
+        if max_retries < 0:
+            raise ValueError(f"max_retries must be >= 0: {max_retries!r}")
         self._ray: Any = ray
         self._ship = ship
-        ray.init(
-            address=None if address == "local" else address, ignore_reinit_error=True
-        )
-        self._remote = ray.remote(num_cpus=1)(fn)
-        resources = getattr(ray, "cluster_resources", None)
-        cpus = resources().get("CPU", 1) if resources is not None else 1
-        self.capacity = max(1, int(cpus))
-        self._pending: list[Any] = []
+        self.max_retries = max_retries
+        self._owns = not ray.is_initialized()
+        if self._owns:
+            options: dict[str, Any] = {"runtime_env": ray_runtime_env()}
+            if address == "local":
+                options["include_dashboard"] = False
+            try:
+                ray.init(address=address, **options)
+            except ConnectionError as err:
+                raise SystemExit(
+                    f"--ray {address}: no Ray cluster found ({err}); start one "
+                    "with 'ray start --head', set RAY_ADDRESS, or use --ray local"
+                ) from None
+        self._remote = ray.remote(num_cpus=1, max_retries=max_retries)(fn)
+        self.capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self._pending: dict[Any, T] = {}
 
     @property
     def in_flight(self) -> int:
@@ -215,20 +263,37 @@ class RayExecutor(Generic[T, R]):
 
     def submit(self, task: T) -> None:
         """Send ``ship(task)`` to the cluster."""
-        self._pending.append(self._remote.remote(self._ship(task)))
+        self._pending[self._remote.remote(self._ship(task))] = task
 
     def next_result(self, timeout: float) -> R | None:
-        """The first result to finish within ``timeout``."""
-        finished, _ = self._ray.wait(self._pending, num_returns=1, timeout=timeout)
+        """The first result to finish within ``timeout``.
+
+        Raises:
+            RuntimeError: A task whose worker died more than ``max_retries``
+                times (the cause chained); the run stops, its rows so far kept.
+        """
+        refs = list(self._pending)
+        finished, _ = self._ray.wait(refs, num_returns=1, timeout=timeout)
         if not finished:
             return None
-        self._pending.remove(finished[0])
-        result: R = self._ray.get(finished[0])
+        task = self._pending.pop(finished[0])
+        try:
+            result: R = self._ray.get(finished[0])
+        except self._ray.exceptions.RayTaskError:
+            raise  # the task's own error, as raised on the worker
+        except self._ray.exceptions.RayError as err:
+            raise RuntimeError(
+                f"a Ray task failed {self.max_retries + 1} times "
+                f"(its worker or node died): {task!r}"
+            ) from err
         return result
 
     def close(self, abort: bool) -> None:
-        """Cancel what is still running when aborting."""
+        """Stop; ``abort``: kill the tasks still running. A private Ray stops."""
         if abort:
             for ref in self._pending:
-                self._ray.cancel(ref)
+                with contextlib.suppress(Exception):
+                    self._ray.cancel(ref, force=True)
         self._pending.clear()
+        if self._owns:
+            self._ray.shutdown()

@@ -19,16 +19,38 @@ class Ref:
 class FakeRay:
     """Just enough of Ray's API, run synchronously, to drive the --ray path."""
 
+    class exceptions:  # stands in for the module ray.exceptions
+        class RayError(Exception):
+            pass
+
+        class RayTaskError(RayError):
+            pass
+
     def __init__(self):
         self.address = None
         self.cpus = None
+        self.retries = None
+        self.runtime_env = None
+        self.running = False
         self.shipped = []  # every task sent to a "remote" worker
 
-    def init(self, address=None, ignore_reinit_error=False):
-        self.address = address
+    def is_initialized(self):
+        return self.running
 
-    def remote(self, num_cpus):
+    def init(self, address=None, runtime_env=None, include_dashboard=None):
+        self.address = address
+        self.runtime_env = runtime_env
+        self.running = True
+
+    def shutdown(self):
+        self.running = False
+
+    def cluster_resources(self):
+        return {"CPU": 1.0}
+
+    def remote(self, num_cpus, max_retries):
         self.cpus = num_cpus
+        self.retries = max_retries
         shipped = self.shipped
 
         def wrap(fn):
@@ -48,7 +70,7 @@ class FakeRay:
     def get(self, ref):
         return ref.value
 
-    def cancel(self, ref):
+    def cancel(self, ref, force=False):
         pass
 
 

@@ -15,10 +15,11 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
-from baselines import grid, leases, paper_study, results
+from baselines import executors, grid, leases, paper_study, results
 from baselines.common import Setup
 
 TOY = paper_study.Preset(
@@ -190,8 +191,20 @@ def test_ray_executor_runs_every_task_remotely(tmp_path, fake_ray):
     db = tmp_path / "ray.sqlite"
     grid.run(STUDY, TOY, tmp_path, db=db, ray_address="auto", log=io.StringIO())
     assert fake_ray.address == "auto" and fake_ray.cpus == 1
+    assert fake_ray.retries == executors.RAY_MAX_RETRIES
     assert len(fake_ray.shipped) == 6
     assert set(keys_in(db)) == expected_keys(TOY)
+    # The driver's own code goes with the job; the session it started is stopped.
+    shipped = sorted(Path(d).name for d in fake_ray.runtime_env["py_modules"])
+    assert shipped == ["baselines", "segswarm"]
+    assert not fake_ray.running
+
+
+def test_ray_path_uses_a_session_it_did_not_start_and_leaves_it(tmp_path, fake_ray):
+    fake_ray.init(address="10.0.0.1:6379", runtime_env=None)
+    grid.run(STUDY, TOY, tmp_path, ray_address="auto", log=io.StringIO())
+    assert fake_ray.address == "10.0.0.1:6379" and fake_ray.running
+    assert len(fake_ray.shipped) == 6
 
 
 def test_ray_path_explains_a_missing_install(tmp_path, monkeypatch):
