@@ -199,7 +199,9 @@ def ray_runtime_env() -> dict[str, Any]:
     return {
         "py_modules": [
             str(Path(module.__file__ or "").parent) for module in (segswarm, baselines)
-        ]
+        ],
+        # Compiled caches are this machine's (numba's are per CPU): not shipped.
+        "excludes": ["__pycache__"],
     }
 
 
