@@ -9,11 +9,13 @@ with the figures into ``OUT``::
 
     python -m baselines.experiment --preset quick --out results/quick
     python -m baselines.experiment --preset marl --out results/marl --workers 2
-    python -m baselines.experiment --preset paper --ray auto --out results/paper
+    python -m baselines.experiment --preset paper --ray --out results/paper
 
 ``--workers N`` runs N tasks at once on a local process pool (0: in this
-process); ``--ray [ADDRESS]`` sends them to a Ray cluster instead (``pip install
-ray``; every node needs segswarm installed with the ``[train]`` extra). A killed
+process); ``--ray [ADDRESS]`` sends them to a Ray cluster instead (the ``[ray]``
+extra; a bare ``--ray`` reads ``RAY_ADDRESS`` or finds the cluster ``ray
+start`` runs here, ``local`` starts a private one; the driver's code is shipped
+with the job, so every node needs only the dependencies, ``[train,ray]``). A killed
 run resumes where it stopped when the same command is run again - even after
 ``kill -9`` - and several runners may share one ``--db``: each task runs once,
 leased by the runner that runs it.
@@ -91,7 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
         const="auto",
         default=None,
         metavar="ADDRESS",
-        help="run on a Ray cluster (default address: auto; 'local' starts one)",
+        help="run on a Ray cluster: HOST:PORT of its head, 'auto' (the default: "
+        "RAY_ADDRESS, else the cluster 'ray start' runs here) or 'local' (a "
+        "private Ray for this run)",
     )
     parser.add_argument(
         "--max-tasks", type=int, default=None, help="stop after N tasks (partial run)"
