@@ -213,7 +213,8 @@ class RayExecutor(Generic[T, R]):
     driver, which writes every file.
 
     ``address`` is Ray's: ``"auto"`` reads ``RAY_ADDRESS``, else finds the
-    cluster ``ray start`` runs on this machine; ``"local"`` starts a private
+    cluster ``ray start`` runs on this machine (or any Ray running here, even
+    another program's ``ray.init``); ``"local"`` starts a private
     one for this run (stopped at :meth:`close`); ``"HOST:PORT"`` is a head
     node. A Ray session this process already has (``ray.init`` called by the
     caller) is used as it is, and left running.
