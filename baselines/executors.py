@@ -285,9 +285,10 @@ class RayExecutor(Generic[T, R]):
         except self._ray.exceptions.RayTaskError:
             raise  # the task's own error, as raised on the worker
         except self._ray.exceptions.RayError as err:
+            name = getattr(task, "ident", task)  # a Task: (policy, train, repetition)
             raise RuntimeError(
                 f"a Ray task failed {self.max_retries + 1} times "
-                f"(its worker or node died): {task!r}"
+                f"(its worker or node died): {name!r}"
             ) from err
         return result
 
