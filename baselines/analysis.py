@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.common import FAILURE_COLUMNS, Setup, atomic_write
+from baselines.common import FAILURE_COLUMNS, OUTCOME_DEFAULTS, Setup, atomic_write
 from baselines.paper_study import LEARNER, NO_TRAINING, RUNS
 from baselines.results import invalid_note, read_rows, split_rows
 from baselines.stats import (
@@ -105,7 +105,8 @@ def aggregate(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str, str],
         c.episodes += r["episodes"]
         c.success += r["success"]
         for f in FAILURE_COLUMNS:
-            c.counts[f] += r[f]
+            # A later column an older row lacks counts its default (0).
+            c.counts[f] += r[f] if f not in OUTCOME_DEFAULTS else r.get(f) or 0
         c.rep_rates.append(r["success"] / r["episodes"])
         c.rep_success[r["repetition"]] = r["success"] / r["episodes"]
         c.steps.append(r["mean_steps"])
@@ -115,6 +116,19 @@ def aggregate(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str, str],
         if r["train_fps"] is not None:
             c.fps.append(r["train_fps"])
     return cells
+
+
+def shown_failures(cells: dict[tuple[str, str, str, str], Cell]) -> tuple[str, ...]:
+    """The failure columns a report shows: a later outcome only where it occurs.
+
+    An outcome column added after a study began (``obstacle``) is 0 in every
+    older row; the tables and figures show it once some cell has one.
+    """
+    return tuple(
+        f
+        for f in FAILURE_COLUMNS
+        if f not in OUTCOME_DEFAULTS or any(c.counts[f] for c in cells.values())
+    )
 
 
 def _pct(x: float) -> str:
@@ -236,6 +250,7 @@ def matrix_table(
 def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
     """The results as Markdown: the matrix, per test setup every policy, pairs."""
     lines: list[str] = []
+    failures = shown_failures(cells)
     for sensing in sorted({k[2] for k in cells}, key=lambda s: s != "local"):
         lines += matrix_table(cells, sensing)
     sensings = sorted({k[2] for k in cells}, key=lambda s: s != "local")
@@ -249,11 +264,10 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
             "signed-rank test vs the Fixed learner of that test setup "
             "(* = Holm p <= 0.01 over this table).",
             "",
-            "| test | policy | kind | success % [99% CI] | rep sd | collision % "
-            "| lost % | captured % | timeout % | steps | segregated % "
-            "| explored states | p vs Fixed |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
-            "| --- |",
+            "| test | policy | kind | success % [99% CI] | rep sd | "
+            + "".join(f"{f} % | " for f in failures)
+            + "steps | segregated % | explored states | p vs Fixed |",
+            "|" + " --- |" * (9 + len(failures)),
         ]
         entries: list[tuple[str, Cell, float]] = []
         for test in _setups(k[1] for k in sub):
@@ -277,7 +291,7 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
             expl = f"{np.mean(c.explored):.0f}" if c.explored else "—"
             lines.append(
                 f"| {test} | {c.label} | {c.kind} | {_ci(c)} | {_pct(sd)} | "
-                + " | ".join(_pct(c.failure_rate(f)) for f in FAILURE_COLUMNS)
+                + " | ".join(_pct(c.failure_rate(f)) for f in failures)
                 + f" | {np.mean(c.steps):.0f} | {seg}"
                 + f" | {expl} | {mark} |"
             )
@@ -365,6 +379,8 @@ def plot_all(
 ) -> list[Path]:
     """Write the paper-style figures as PNG into ``out``; return their paths."""
     import matplotlib
+
+    failures = shown_failures(cells)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -455,9 +471,12 @@ def plot_all(
                     pooled[v][f] += c.counts[f]
             xs_v = sorted(pooled)
             xs = np.arange(len(xs_v))
-            for i, f in enumerate(FAILURE_COLUMNS):
+            width = 0.8 / len(failures)
+            for i, f in enumerate(failures):
                 rates = [100 * pooled[v][f] / pooled[v]["episodes"] for v in xs_v]
-                ax.bar(xs + (i - 1.5) * 0.2, rates, 0.2, label=f)
+                ax.bar(
+                    xs + (i - (len(failures) - 1) / 2) * width, rates, width, label=f
+                )
             ax.set_xticks(xs, [str(v) for v in xs_v])
             ax.set_xlabel(xlabel + " (learners, local, pooled)")
             ax.set_ylabel("failure rate (%)")

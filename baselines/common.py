@@ -80,10 +80,20 @@ def make_gym_env(setup: Setup, **fields: Any) -> gymnasium.Env:
 # -- outcomes -------------------------------------------------------------------
 
 # The results tables' outcome columns, in code order: success, then every way
-# an episode can fail (collision, lost, captured - a loss among other groups -
-# and the timeout).
+# an episode can fail (collision, lost, captured - a loss among other groups -,
+# the timeout and an obstacle contact).
 OUTCOME_COLUMNS = tuple(o.label for o in Outcome if o is not Outcome.RUNNING)
 FAILURE_COLUMNS = OUTCOME_COLUMNS[1:]
+# Outcome columns added after databases were written without them: an older
+# row (the column absent, or NULL after ALTER TABLE) holds 0 such episodes -
+# the code did not exist, and the maps that can produce it neither.
+LATER_OUTCOME_COLUMNS = ("obstacle",)
+OUTCOME_DEFAULTS = dict.fromkeys(LATER_OUTCOME_COLUMNS, 0)
+
+
+def outcome_column_type(name: str) -> str:
+    """The SQL type of outcome column ``name`` (later ones default to 0)."""
+    return "INTEGER DEFAULT 0" if name in OUTCOME_DEFAULTS else "INTEGER"
 
 
 def outcome_counts(codes: Iterable[int] | np.ndarray) -> dict[str, int]:
@@ -102,7 +112,8 @@ def outcome_rates(codes: Iterable[int] | np.ndarray) -> dict[str, float]:
 
     ``lost_rate`` counts every loss, captured ones included (a captured robot
     is a lost one that other groups surround); ``captured_rate`` is that part of
-    it. A timeout is neither a loss nor a collision.
+    it. A timeout is neither a loss nor a collision; ``obstacle_rate`` counts
+    contacts with a map's obstacles (0 on the empty map).
     """
     counts = outcome_counts(codes)
     n = sum(counts.values())
@@ -116,6 +127,7 @@ def outcome_rates(codes: Iterable[int] | np.ndarray) -> dict[str, float]:
         "lost_rate": rate(counts["lost"] + counts["captured"]),
         "captured_rate": rate(counts["captured"]),
         "timeout_rate": rate(counts["timeout"]),
+        "obstacle_rate": rate(counts["obstacle"]),
     }
 
 

@@ -108,6 +108,7 @@ def scripted_outcomes(
 
     The same inputs the env gives :func:`~segswarm.sim.outcomes.judge` for its
     learners: the pairs in contact during the step (``env.last_contacts``), the
+    robots touching an obstacle (``env.last_obstacle_contacts``), the
     public sensor on this step's neighbour search (own-group mate within r2,
     sectors holding other groups), and whether each robot's group has arrived.
     Robots not ``running`` get ``RUNNING`` (0).
@@ -117,6 +118,8 @@ def scripted_outcomes(
     groups = env.groups
     in_contact = np.zeros(cfg.n_robots, dtype=bool)
     in_contact[env.last_contacts.ravel()] = True
+    on_obstacle = np.zeros(cfg.n_robots, dtype=bool)
+    on_obstacle[env.last_obstacle_contacts[:, 0]] = True
     sensed = learner_sensor(robots, groups, env.neighbors, cfg.r1, cfg.n_sectors)
     gdist = group_goal_distance(env.positions, groups, env.goals)
     out = judge(
@@ -125,6 +128,7 @@ def scripted_outcomes(
         other_sectors=sensed.other_sectors,
         group_arrived=gdist[groups[robots]] < cfg.r2,
         n_sectors=cfg.n_sectors,
+        obstacle_contact=on_obstacle[robots],
     )
     return np.where(np.asarray(running, dtype=bool), out, Outcome.RUNNING)
 

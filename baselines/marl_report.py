@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.common import OUTCOME_COLUMNS, atomic_write
+from baselines.common import OUTCOME_COLUMNS, OUTCOME_DEFAULTS, atomic_write
 from baselines.marl_common import Team
 from baselines.marl_study import (
     ALGOS,
@@ -44,6 +44,7 @@ class Pooled:
     lost: int = 0
     captured: int = 0
     timeout: int = 0
+    obstacle: int = 0
     team_success: list[float] = field(default_factory=list)
     segregated: list[float] = field(default_factory=list)
     contacts: list[float] = field(default_factory=list)
@@ -64,7 +65,9 @@ def pool(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str], Pooled]:
         n = int(r["learner_episodes"])
         c.n += n
         for k in OUTCOME_COLUMNS:
-            setattr(c, k, getattr(c, k) + int(r[k]))
+            # A later column an older row lacks counts its default (0).
+            v = r[k] if k not in OUTCOME_DEFAULTS else r.get(k) or 0
+            setattr(c, k, getattr(c, k) + int(v))
         c.team_success.append(float(r["team_success"]))
         c.segregated.append(float(r["mean_segregated"]))
         c.contacts.append(float(r["mean_contacts"]))
@@ -106,14 +109,18 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             return "-"
         return "<1e-300" if p == 0 else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
 
+    # The obstacle column (an outcome newer than some databases: 0 in their
+    # rows) only where some learner-episode ended so.
+    obstacles = any(c.obstacle for c in cells.values())
     for team in trained_teams:
         lines += [
             f"### {team} (teammates: {TRAIN_TEAMMATES})",
             "",
             "| policy | success % [99% CI] | vs random p | team success % "
-            "| collision % | lost % | captured % | timeout % | segregated % "
-            "| contacts/ep | train s | per rep % |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+            "| collision % | lost % | captured % | timeout % | "
+            + ("obstacle % | " if obstacles else "")
+            + "segregated % | contacts/ep | train s | per rep % |",
+            "|" + " --- |" * (12 + obstacles),
         ]
         rnd = cells.get(("random", team, TRAIN_TEAMMATES))
         for pol in policies:
@@ -130,7 +137,8 @@ def markdown(rows: list[dict[str, Any]]) -> str:
                 f"{pct(float(np.mean(c.team_success)))} | {pct(c.collision / c.n)} | "
                 f"{pct(c.lost / c.n)} | {pct(c.captured / c.n)} | "
                 f"{pct(c.timeout / c.n)} | "
-                f"{pct(float(np.mean(c.segregated)))} | {np.mean(c.contacts):.2f} | "
+                + (f"{pct(c.obstacle / c.n)} | " if obstacles else "")
+                + f"{pct(float(np.mean(c.segregated)))} | {np.mean(c.contacts):.2f} | "
                 f"{train_s} | {'/'.join(pct(x) for x in c.rep_rates)} |"
             )
         lines.append("")

@@ -37,9 +37,11 @@ from typing import Any
 from baselines.checkpoints import learner_checkpoint
 from baselines.common import (
     OUTCOME_COLUMNS,
+    OUTCOME_DEFAULTS,
     Setup,
     derive_seed,
     negative_columns,
+    outcome_column_type,
     outcome_row_problems,
     parse_outcomes,
     training_config,
@@ -252,7 +254,7 @@ MARL_RUNS = Table(
         ("teammates", "TEXT"),
         ("episodes", "INTEGER"),
         ("learner_episodes", "INTEGER"),
-        *((name, "INTEGER") for name in OUTCOME_COLUMNS),
+        *((name, outcome_column_type(name)) for name in OUTCOME_COLUMNS),
         ("team_success", "REAL"),
         ("mean_steps", "REAL"),
         ("mean_return", "REAL"),
@@ -280,6 +282,7 @@ MARL_RUNS = Table(
         "outcomes",
     ),
     check=check_marl_run,
+    defaults=OUTCOME_DEFAULTS,
 )
 
 

@@ -28,9 +28,11 @@ from typing import Any
 from baselines.checkpoints import learner_checkpoint
 from baselines.common import (
     OUTCOME_COLUMNS,
+    OUTCOME_DEFAULTS,
     Setup,
     derive_seed,
     negative_columns,
+    outcome_column_type,
     outcome_row_problems,
     parse_outcomes,
     training_config,
@@ -195,7 +197,7 @@ RUNS = Table(
         ("sensing", "TEXT NOT NULL"),
         ("policy", "TEXT NOT NULL"),
         ("episodes", "INTEGER"),
-        *((name, "INTEGER") for name in OUTCOME_COLUMNS),
+        *((name, outcome_column_type(name)) for name in OUTCOME_COLUMNS),
         ("mean_steps", "REAL"),
         ("mean_return", "REAL"),
         ("mean_segregated", "REAL"),
@@ -220,6 +222,7 @@ RUNS = Table(
         "outcomes",
     ),
     check=check_run,
+    defaults=OUTCOME_DEFAULTS,
 )
 
 

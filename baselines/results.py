@@ -16,7 +16,7 @@ import functools
 import hashlib
 import sqlite3
 from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +45,9 @@ class Table:
         required: Columns besides the key that a valid row has (not NULL).
         check: ``check(row) -> [problem]``: the study's consistency rules of a
             row whose required columns are there and of their SQL types.
+        defaults: Columns added after databases were written without them, and
+            the value an older row reads as where the column is absent or NULL
+            (:meth:`fill`): such a row stays valid and is not redone.
     """
 
     name: str
@@ -52,6 +55,15 @@ class Table:
     key: tuple[str, ...]
     required: tuple[str, ...] = ()
     check: Callable[[Mapping[str, Any]], list[str]] | None = None
+    defaults: Mapping[str, Any] = field(default_factory=dict, hash=False)
+
+    def fill(self, row: Mapping[str, Any]) -> dict[str, Any]:
+        """``row`` with each :attr:`defaults` column that is absent or NULL set."""
+        out = dict(row)
+        for name, value in self.defaults.items():
+            if out.get(name) is None:
+                out[name] = value
+        return out
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -77,6 +89,7 @@ class Table:
 
     def problems(self, row: Mapping[str, Any]) -> list[str]:
         """Why ``row`` is not a valid result (nothing: it is)."""
+        row = self.fill(row)
         missing = [
             n for n in dict.fromkeys((*self.key, *self.required)) if row.get(n) is None
         ]
@@ -252,7 +265,8 @@ def read_rows(
     """Every row of ``table`` (of ``preset``, if given) as a dict, valid or not.
 
     The database is opened read-only: reading a stored database for a report
-    never changes it. A missing file or table has no rows.
+    never changes it. A missing file or table has no rows. Columns an older
+    database lacks read as their :attr:`Table.defaults` (:meth:`Table.fill`).
 
     Raises:
         NotAResultsDatabase: The file is not SQLite.
@@ -263,7 +277,8 @@ def read_rows(
     con.row_factory = sqlite3.Row
     try:
         sql = f"SELECT * FROM {table.name}" + (" WHERE preset = ?" if preset else "")
-        return [dict(r) for r in con.execute(sql, (preset,) if preset else ())]
+        cur = con.execute(sql, (preset,) if preset else ())
+        return [table.fill(dict(r)) for r in cur]
     except sqlite3.OperationalError as err:
         if "no such table" in str(err):
             return []

@@ -241,7 +241,13 @@ def format_table(cells: Sequence[dict[str, Any]]) -> str:
 def format_outcomes(cells: Sequence[dict[str, Any]]) -> str:
     """Markdown: how the floor heuristic's and the ceiling's episodes ended."""
     order = {name: i for i, name in enumerate(TASKS)}
-    labels = ("success", "collision", "lost", "captured", "timeout")
+    labels: tuple[str, ...] = ("success", "collision", "lost", "captured", "timeout")
+    # The obstacle column only where a map made such episodes (older files
+    # have no count of them: 0).
+    if any(
+        p["outcomes"].get("obstacle", 0) for c in cells for p in c["policies"].values()
+    ):
+        labels = (*labels, "obstacle")
     head = ["task", "setup", "policy", *labels]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for cell in sorted(
@@ -263,7 +269,7 @@ def format_outcomes(cells: Sequence[dict[str, Any]]) -> str:
                         cell["task"],
                         cell["setup"],
                         name,
-                        *(str(counts[k]) for k in labels),
+                        *(str(counts.get(k, 0)) for k in labels),
                     ]
                 )
                 + " |"

@@ -43,9 +43,11 @@ from baselines.ceiling import evaluate_ceiling
 from baselines.checkpoints import learner_checkpoint
 from baselines.common import (
     OUTCOME_COLUMNS,
+    OUTCOME_DEFAULTS,
     Setup,
     derive_seed,
     negative_columns,
+    outcome_column_type,
     outcome_row_problems,
     parse_outcomes,
     training_config,
@@ -291,7 +293,7 @@ SUITE_RUNS = Table(
         ("repetition", "INTEGER NOT NULL"),
         ("policy", "TEXT NOT NULL"),
         ("episodes", "INTEGER"),
-        *((name, "INTEGER") for name in OUTCOME_COLUMNS),
+        *((name, outcome_column_type(name)) for name in OUTCOME_COLUMNS),
         ("mean_steps", "REAL"),
         ("mean_return", "REAL"),
         ("mean_segregated", "REAL"),
@@ -317,6 +319,7 @@ SUITE_RUNS = Table(
         "outcomes",
     ),
     check=check_run,
+    defaults=OUTCOME_DEFAULTS,
 )
 
 

@@ -103,6 +103,11 @@ class EnvViews:
         """(c, 2) robot pairs (i < j) in contact during the last step."""
         return self._episode.last_contacts.copy()
 
+    @property
+    def last_obstacle_contacts(self) -> np.ndarray:
+        """(c, 2) (robot, obstacle index) pairs in contact during the last step."""
+        return self._episode.last_obstacle_contacts.copy()
+
     def snapshot(self) -> dict[str, Any]:
         """Everything a renderer or logger needs about the current step."""
         ep = self._episode

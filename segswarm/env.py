@@ -59,7 +59,7 @@ in the group's shared quantities (`learner_in_group="local"`; `"full"`,
 
 ### Rewards
 
-`+r` on success; `−r` on collision or lost (captured included); otherwise `+r/ω`
+`+r` on success; `−r` on collision, obstacle or lost (captured included); otherwise `+r/ω`
 if the learner's distance to its goal decreased this step, `−r/ω` if it increased
 and 0 if unchanged (r = `reward_scale`, ω = `max_steps`).
 
@@ -69,7 +69,9 @@ A learner terminates on *success* (its group's mean distance to the goal, the
 learner included, is < r2), *collision* (its disc touched another robot: a pymunk
 contact in any substep or centre distance < 2·radius), or *lost* (no robot of its
 group within r2; *captured* when, at that step, other-group robots lie within r2 in
-at least half of its q angular sectors). Priority: collision > lost > success.
+at least half of its q angular sectors), or *obstacle* (on a map with obstacles:
+its disc touched a static obstacle, a pymunk contact in any substep). Priority:
+collision > obstacle > lost > success.
 All learners are truncated at `max_steps`. A finished learner leaves `env.agents`
 and its robot is handed to the scripted policy. With `finished_agents="stay"` (a
 fixed agent count, for algorithms that need one) it stays in `env.agents` and in
@@ -81,7 +83,8 @@ trajectories. `env.agents` is empty once the episode is over, in both modes.
 follow PettingZoo's "done agents leave `agents`" rule; under torchrl's
 `PettingZooWrapper` its `mask` stays true for frozen learners: mask with
 `("learner", "info", "active")` instead. `infos[agent]["outcome"]`:
-0 running, 1 success, 2 collision, 3 lost, 4 captured, 5 timeout.
+0 running, 1 success, 2 collision, 3 lost, 4 captured, 5 timeout, 6 obstacle
+(never on the empty map).
 
 Infos (the same numeric keys at reset and every step): `outcome`,
 `distance_to_goal`, `group_distance_to_goal`, `swarm_segregated` (0/1),
@@ -139,7 +142,7 @@ from segswarm.sim.spawn import Scene
 from segswarm.tasks import task_config
 
 # Bare names kept for code that imported them from here; use Outcome.
-RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = tuple(Outcome)
+RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = tuple(Outcome)[:6]
 
 
 class _Start(NamedTuple):

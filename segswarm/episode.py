@@ -367,6 +367,12 @@ class Episode:
         clock["neighbors"] += t2 - t1
         return pairs
 
+    def obstacle_touching(self) -> np.ndarray:
+        """(n,) bool: the robot touched a static obstacle in the last step."""
+        out = np.zeros(self.config.n_robots, dtype=bool)
+        out[self.last_obstacle_contacts[:, 0]] = True
+        return out
+
     def judge(self, learners: np.ndarray) -> Verdict:
         """Outcomes and rewards of the given learners after :meth:`advance`.
 
@@ -386,6 +392,7 @@ class Episode:
             other_sectors=sensor.other_sectors[learners],
             group_arrived=now.group_goal_distance[self.groups[robots]] < cfg.r2,
             n_sectors=cfg.n_sectors,
+            obstacle_contact=self.obstacle_touching()[robots],
         )
         rewards = reward(
             outcomes,

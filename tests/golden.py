@@ -128,6 +128,11 @@ def vector_case_hash(steps: int = 150) -> str:
 
 # Columns that measure the machine, not the behaviour.
 _TIMING = {"created", "env_version", "train_seconds", "train_fps", "eval_seconds"}
+# Outcome columns added after the hashes were recorded, with the value every
+# row held before them: a column holding only that value is left out, so rows
+# that are the same apart from it hash the same (an episode ending so changes
+# the hash).
+_LATER_COLUMNS = {"obstacle": 0}
 
 
 def rows_hash(db: Path) -> dict[str, str]:
@@ -147,6 +152,15 @@ def rows_hash(db: Path) -> dict[str, str]:
         for table in sorted(tables):
             cols = [r[1] for r in con.execute(f"PRAGMA table_info({table})")]
             keep = [c for c in cols if c not in _TIMING and not c.startswith("lease")]
+            keep = [
+                c
+                for c in keep
+                if c not in _LATER_COLUMNS
+                or con.execute(
+                    f"SELECT COUNT(*) FROM {table} WHERE {c} IS NOT ?",
+                    (_LATER_COLUMNS[c],),
+                ).fetchone()[0]
+            ]
             rows = sorted(
                 con.execute(f"SELECT {', '.join(keep)} FROM {table}").fetchall(),
                 key=repr,

@@ -140,3 +140,46 @@ def test_obstacle_contact_onsets_are_counted():
     assert len(touching) >= 5
     assert env.obstacle_contacts_so_far >= len(touching)
     assert {o for _, o in touching} <= {0, 1}
+
+
+# Robots 2-9 wait in two rows far from the scene (out of its r2).
+OTHERS = [[-2.5 - 0.5 * i, y] for y in (-1.0, -1.8) for i in range(4)]
+
+
+def _wall_scene(mate: bool):
+    # The doorway's upper wall fills x in [-0.1, 0.1], y in [0.6, 2.78]. The
+    # learner (robot 0, radius 0.1) waits at x = -0.25, y = 1.5 and is driven
+    # straight to a goal beyond the wall at 1 m/s: 0.1 m in the step, past the
+    # x = -0.2 where its disc meets the wall's face. Its mate (robot 1) waits
+    # 0.65 m behind it (within r2), or, without one, 2 m away (not).
+    pos = np.array([[-0.25, 1.5], [-0.9 if mate else -2.25, 1.5], *OTHERS])
+    goals = np.array([[4.0, 1.5], [4.0, -1.5]])
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=1,
+                                map="doorway", scripted_policy="goal-orca")  # fmt: skip
+    env.reset(seed=0, options={"positions": pos, "goals": goals,
+                               "learner_robots": [0]})  # fmt: skip
+    goal_action = env.config.n_sectors  # the action straight to the goal
+    _, rew, term, _, info = env.step({"learner_0": goal_action})
+    return env, rew["learner_0"], term["learner_0"], info["learner_0"]
+
+
+@pytest.mark.parametrize("mate", [True, False], ids=["with-mate", "lost-too"])
+def test_a_learner_touching_a_wall_fails_by_obstacle(mate):
+    env, rew, term, info = _wall_scene(mate)
+    # Obstacle outranks lost (no mate within r2 in the second scene).
+    assert info["outcome"] == segswarm.Outcome.OBSTACLE
+    assert term and rew == -env.config.reward_scale
+    assert env.agents == []  # a terminal failure: the learner left
+    assert env.obstacle_contacts_so_far >= 1
+
+
+def test_obstacle_outcome_never_happens_on_the_empty_map():
+    # The same drive on the empty map: no wall, the learner runs on.
+    pos = np.array([[-0.25, 1.5], [-0.9, 1.5], *OTHERS])
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=1)
+    goals = np.array([[4.0, 1.5], [4.0, -1.5]])
+    env.reset(seed=0, options={"positions": pos, "learner_robots": [0],
+                               "goals": goals})  # fmt: skip
+    _, _, term, _, info = env.step({"learner_0": env.config.n_sectors})
+    assert info["learner_0"]["outcome"] == segswarm.Outcome.RUNNING
+    assert not term["learner_0"]

@@ -5,16 +5,21 @@ the vector env, the baselines' evaluation and the multi-agent study's scoring
 of scripted robots - uses :func:`judge`, so the rule lives in one place:
 
 * **collision**: the robot's disc touched another robot's disc this step;
+* **obstacle**: its disc touched a static obstacle of the map this step (never
+  on the empty map, which has none);
 * **lost**: no robot of its own group within r2; **captured** is a loss where,
   at that step, other-group robots lie within r2 in at least half of its q
   angular sectors (surrounded by robots that are not its group's);
 * **success**: its group's mean distance to the goal (the robot included) < r2.
 
-Priority when several hold in one step: collision > lost/captured > success.
+Priority when several hold in one step: collision > obstacle > lost/captured >
+success.
 **timeout** is given by the episode's clock (``max_steps``), not by this rule.
 
 :func:`reward` is what a learner earns at a step, from its outcome (``+r``
-success, ``-r`` a failure) or else from its progress towards the goal.
+success, ``-r`` a failure, an obstacle contact included: like a collision, it
+is a crash the learner could have avoided) or else from its progress towards
+the goal.
 
 >>> import numpy as np
 >>> judge(
@@ -44,6 +49,7 @@ class Outcome(IntEnum):
     LOST = 3
     CAPTURED = 4
     TIMEOUT = 5
+    OBSTACLE = 6
 
     @property
     def label(self) -> str:
@@ -52,7 +58,7 @@ class Outcome(IntEnum):
 
     @property
     def is_failure(self) -> bool:
-        """True for collision, lost and captured (the terminal failures)."""
+        """True for collision, obstacle, lost and captured (the terminal failures)."""
         return self in FAILURES
 
     @property
@@ -61,10 +67,13 @@ class Outcome(IntEnum):
         return self in TERMINAL
 
 
-FAILURES = frozenset({Outcome.COLLISION, Outcome.LOST, Outcome.CAPTURED})
+FAILURES = frozenset(
+    {Outcome.COLLISION, Outcome.OBSTACLE, Outcome.LOST, Outcome.CAPTURED}
+)
 TERMINAL = frozenset({Outcome.SUCCESS, *FAILURES})
 # Plain-int codes for array work (numpy converts an enum member on every use).
 _RUNNING, _SUCCESS, _COLLISION, _LOST, _CAPTURED = (int(o) for o in tuple(Outcome)[:5])
+_OBSTACLE = int(Outcome.OBSTACLE)
 # Lookup tables indexed by code: whether it is a failure / ends the episode.
 _FAILURE_TABLE = np.array([o in FAILURES for o in Outcome])
 _TERMINAL_TABLE = np.array([o in TERMINAL for o in Outcome])
@@ -84,6 +93,7 @@ def judge(
     other_sectors: np.ndarray,
     group_arrived: np.ndarray,
     n_sectors: int,
+    obstacle_contact: np.ndarray | None = None,
 ) -> np.ndarray:
     """The outcome of each judged robot at this step (0 while it runs on).
 
@@ -95,10 +105,12 @@ def judge(
         group_arrived: (k,) bool, the robot's group mean distance to its goal
             is below r2.
         n_sectors: q.
+        obstacle_contact: (k,) bool, the robot touched a static obstacle this
+            step; None (the empty map): no robot did.
 
     Returns:
-        (k,) int64 :class:`Outcome` codes (RUNNING, SUCCESS, COLLISION, LOST or
-        CAPTURED; never TIMEOUT).
+        (k,) int64 :class:`Outcome` codes (RUNNING, SUCCESS, COLLISION,
+        OBSTACLE, LOST or CAPTURED; never TIMEOUT).
     """
     contact = np.asarray(in_contact, dtype=bool)
     mate = np.asarray(has_mate, dtype=bool)
@@ -107,12 +119,14 @@ def judge(
     lost = np.where(captured, _CAPTURED, _LOST)
     out = np.where(arrived, _SUCCESS, _RUNNING)
     out = np.where(~mate, lost, out)
+    if obstacle_contact is not None:
+        out = np.where(np.asarray(obstacle_contact, dtype=bool), _OBSTACLE, out)
     out = np.where(contact, _COLLISION, out)
     return out.astype(np.int64)
 
 
 def is_failure(outcomes: np.ndarray) -> np.ndarray:
-    """Elementwise: the code is collision, lost or captured."""
+    """Elementwise: the code is collision, obstacle, lost or captured."""
     return _FAILURE_TABLE[np.asarray(outcomes)]
 
 
@@ -129,10 +143,10 @@ def reward(
 ) -> np.ndarray:
     """(k,) float64 rewards of a step (the paper's §3.2, r = ``reward_scale``).
 
-    ``+r`` on success, ``-r`` on collision, lost or captured; otherwise ``+r/ω``
-    when the robot's distance to its goal decreased this step
-    (``distance_change < 0``), ``-r/ω`` when it increased and 0 when it did not
-    change (ω = ``max_steps``).
+    ``+r`` on success, ``-r`` on collision, obstacle, lost or captured;
+    otherwise ``+r/ω`` when the robot's distance to its goal decreased this
+    step (``distance_change < 0``), ``-r/ω`` when it increased and 0 when it did
+    not change (ω = ``max_steps``).
     """
     r, omega = reward_scale, max_steps
     delta = np.asarray(distance_change)

@@ -87,7 +87,14 @@ def test_each_failure_cause_is_pooled_in_its_own_column():
         row("5x1", "5x1", "ddqn", 10, episodes=20, rep=1, collision=1, timeout=1),
     ]
     c = aggregate(rows)[("5x1", "5x1", "local", "ddqn")]
-    assert c.counts == {"collision": 2, "lost": 12, "captured": 2, "timeout": 4}
+    # Rows without an obstacle count (as older rows) pool 0 there.
+    assert c.counts == {
+        "collision": 2,
+        "lost": 12,
+        "captured": 2,
+        "timeout": 4,
+        "obstacle": 0,
+    }
     assert c.failure_rate("collision") == 2 / 40
     assert c.failure_rate("lost") == 12 / 40
     assert c.failure_rate("captured") == c.failure_rate("collision")

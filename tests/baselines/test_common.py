@@ -40,7 +40,14 @@ def test_setups_parse_name_and_order_by_size():
 
 
 def test_outcome_columns_follow_the_codes():
-    assert OUTCOME_COLUMNS == ("success", "collision", "lost", "captured", "timeout")
+    assert OUTCOME_COLUMNS == (
+        "success",
+        "collision",
+        "lost",
+        "captured",
+        "timeout",
+        "obstacle",
+    )
     assert OUTCOME_COLUMNS[1:] == FAILURE_COLUMNS
     assert [Outcome[c.upper()] for c in OUTCOME_COLUMNS] == list(Outcome)[1:]
 
@@ -55,6 +62,7 @@ def test_one_episode_of_each_outcome_is_counted_in_its_column(outcome):
     assert rates["captured_rate"] == (0.5 if outcome is Outcome.CAPTURED else 0.0)
     assert rates["collision_rate"] == (0.5 if outcome is Outcome.COLLISION else 0.0)
     assert rates["timeout_rate"] == (0.5 if outcome is Outcome.TIMEOUT else 0.0)
+    assert rates["obstacle_rate"] == (0.5 if outcome is Outcome.OBSTACLE else 0.0)
     assert rates["success_rate"] == (1.0 if outcome is Outcome.SUCCESS else 0.5)
 
 
@@ -66,6 +74,7 @@ def test_rates_of_a_mixed_batch_and_of_nothing():
         "lost": 1,
         "captured": 1,
         "timeout": 3,
+        "obstacle": 0,
     }
     rates = outcome_rates(codes)
     assert rates["lost_rate"] == 2 / 8  # timeouts are not losses

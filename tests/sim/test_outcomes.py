@@ -146,27 +146,34 @@ def test_collision_beats_lost_and_success():
 
 
 def test_judge_every_combination_by_priority():
-    rows = []  # (contact, mate, other sectors, arrived) -> expected
+    rows = []  # (contact, obstacle, mate, other sectors, arrived) -> expected
     for contact in (False, True):
-        for mate in (False, True):
-            for sectors in (0, 3, 4, 8):
-                for arrived in (False, True):
-                    if contact:
-                        want = Outcome.COLLISION
-                    elif not mate:
-                        want = Outcome.CAPTURED if sectors >= 4 else Outcome.LOST
-                    else:
-                        want = Outcome.SUCCESS if arrived else Outcome.RUNNING
-                    rows.append((contact, mate, sectors, arrived, int(want)))
+        for wall in (False, True):
+            for mate in (False, True):
+                for sectors in (0, 3, 4, 8):
+                    for arrived in (False, True):
+                        if contact:
+                            want = Outcome.COLLISION
+                        elif wall:
+                            want = Outcome.OBSTACLE
+                        elif not mate:
+                            want = Outcome.CAPTURED if sectors >= 4 else Outcome.LOST
+                        else:
+                            want = Outcome.SUCCESS if arrived else Outcome.RUNNING
+                        rows.append((contact, wall, mate, sectors, arrived, int(want)))
     arr = np.array(rows)
-    got = judge(
+    kw = dict(
         in_contact=arr[:, 0].astype(bool),
-        has_mate=arr[:, 1].astype(bool),
-        other_sectors=arr[:, 2],
-        group_arrived=arr[:, 3].astype(bool),
+        has_mate=arr[:, 2].astype(bool),
+        other_sectors=arr[:, 3],
+        group_arrived=arr[:, 4].astype(bool),
         n_sectors=8,
     )
-    assert got.dtype == np.int64 and got.tolist() == arr[:, 4].tolist()
+    got = judge(**kw, obstacle_contact=arr[:, 1].astype(bool))
+    assert got.dtype == np.int64 and got.tolist() == arr[:, 5].tolist()
+    # Without obstacle contacts (the empty map) the rule is the one before.
+    free = arr[:, 1] == 0
+    assert judge(**kw)[free].tolist() == arr[free, 5].tolist()
 
 
 @pytest.mark.parametrize(("q", "want"), [(8, 4), (7, 4), (1, 1), (12, 6)])
@@ -175,12 +182,12 @@ def test_captured_threshold_is_half_rounded_up(q, want):
 
 
 def test_reward_rule():
-    o = np.array([0, 0, 0, 1, 2, 3, 4, 5])
-    delta = np.array([-0.1, 0.1, 0.0, 0.3, -0.1, -0.1, -0.1, -0.1])
+    o = np.array([0, 0, 0, 1, 2, 3, 4, 5, 6])
+    delta = np.array([-0.1, 0.1, 0.0, 0.3, -0.1, -0.1, -0.1, -0.1, -0.1])
     got = reward(o, delta, reward_scale=2.0, max_steps=100)
     # running: +-r/ω by the sign of the change, 0 if none; success +r;
-    # collision, lost, captured -r; a timeout row is shaped like running.
-    assert got.tolist() == [0.02, -0.02, 0.0, 2.0, -2.0, -2.0, -2.0, 0.02]
+    # collision, lost, captured, obstacle -r; a timeout row is shaped like running.
+    assert got.tolist() == [0.02, -0.02, 0.0, 2.0, -2.0, -2.0, -2.0, 0.02, -2.0]
 
 
 def test_outcome_codes_and_sets():
@@ -191,12 +198,14 @@ def test_outcome_codes_and_sets():
         "lost",
         "captured",
         "timeout",
+        "obstacle",
     )
-    assert [int(o) for o in Outcome] == [0, 1, 2, 3, 4, 5]
-    assert {Outcome.COLLISION, Outcome.LOST, Outcome.CAPTURED} == FAILURES
+    assert [int(o) for o in Outcome] == [0, 1, 2, 3, 4, 5, 6]
+    want = {Outcome.COLLISION, Outcome.LOST, Outcome.CAPTURED, Outcome.OBSTACLE}
+    assert want == FAILURES
     assert {Outcome.SUCCESS} | FAILURES == TERMINAL
     assert Outcome.CAPTURED.is_failure and not Outcome.TIMEOUT.terminates
     assert Outcome.SUCCESS.label == "success"
-    codes = np.arange(6)
-    assert is_failure(codes).tolist() == [False, False, True, True, True, False]
-    assert is_terminal(codes).tolist() == [False, True, True, True, True, False]
+    codes = np.arange(7)
+    assert is_failure(codes).tolist() == [0, 0, 1, 1, 1, 0, 1]
+    assert is_terminal(codes).tolist() == [0, 1, 1, 1, 1, 0, 1]
