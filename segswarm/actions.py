@@ -47,7 +47,7 @@ def action_velocities(
     actions: np.ndarray,
     to_goal: np.ndarray,
     directions: np.ndarray,
-    speed: float,
+    speed: float | np.ndarray,
     action_set: str = "sectors+goal",
 ) -> np.ndarray:
     """(j, 2) velocities of learners taking ``actions``.
@@ -56,7 +56,7 @@ def action_velocities(
         actions: (j,) ints in [0, q] ([0, q) for ``"sectors"``).
         to_goal: (j, 2) each learner's offset to its goal (used by action q).
         directions: (q, 2) :func:`sector_directions`.
-        speed: w, m/s.
+        speed: w, m/s; scalar, or (j,) each learner's (its group's speed).
         action_set: What action q is (:data:`ACTION_SETS`).
     """
     q = directions.shape[0]
@@ -70,6 +70,8 @@ def action_velocities(
         off = to_goal[is_goal]
         dist = np.sqrt(off[:, 0] ** 2 + off[:, 1] ** 2)
         vel[is_goal] = off / np.maximum(dist, 1e-12)[:, None]
+    if np.ndim(speed):
+        return np.asarray(speed, dtype=np.float64)[:, None] * vel
     return speed * vel
 
 

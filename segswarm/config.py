@@ -76,7 +76,8 @@ class SegregationConfig:
         r1: Radius of the inner sensing disc sigma_1, m.
         r2: Outer radius of the sensing ring sigma_2, m (also the "lost" radius).
         n_sectors: Angular sectors q of each sensing region (global frame).
-        speed: Constant speed w of every robot, m/s.
+        speed: Constant speed w of every robot, m/s (the reference speed when
+            ``group_speeds`` is set).
         dt: Control period, s.
         substeps: Physics (pymunk) steps per control step.
         layout: Spawn layout, ``"circle"`` or ``"line"``.
@@ -133,6 +134,15 @@ class SegregationConfig:
             (:mod:`segswarm.sim.maps`, ``docs/maps.md``). Maps other than
             ``"empty"`` and ``"pillars"`` place the groups' starts and goals
             themselves (``layout`` is then unused).
+        group_speeds: Heterogeneous robots: each group's speed, m/s, one per
+            group (``None``: every robot moves at ``speed``). A learner moves
+            at its group's speed; the scripted policies prefer and ORCA caps
+            each robot at its own.
+        group_radii: Heterogeneous robots: each group's disc radius, m, one
+            per group (``None``: every robot has ``robot_radius``). Physics,
+            contacts, ORCA and rendering use each robot's own; spawn spacing,
+            map clearance and ``r1`` are checked against the largest,
+            tunnelling and ``collision_slop`` against the smallest.
     """
 
     n_groups: int = 2
@@ -166,6 +176,8 @@ class SegregationConfig:
     action_set: str = "sectors+goal"
     teammates: tuple[str, ...] = ()
     map: str = "empty"
+    group_speeds: tuple[float, ...] | None = None
+    group_radii: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         """Validate every field; raise naming the field and its valid range.
@@ -204,33 +216,46 @@ class SegregationConfig:
             check_choice("finished_agents", self.finished_agents, FINISHED_AGENTS),
         )
         put("robot_radius", check_float("robot_radius", self.robot_radius, 0.0, 10.0))
+        if self.group_radii is not None:
+            put("group_radii", self._checked_per_group("group_radii", 10.0))
+        # The largest disc bounds what must fit (sensing, spacing), the
+        # smallest what may tunnel (one name for messages: the field's own).
+        big, big_name = self.max_robot_radius, "robot_radius"
+        small, small_name = self.min_robot_radius, "robot_radius"
+        if self.group_radii is not None:
+            big_name, small_name = "max(group_radii)", "min(group_radii)"
         put("r2", check_float("r2", self.r2, 0.0, 1e4))
         put("r1", check_float("r1", self.r1, 0.0, None))
         if self.r1 >= self.r2:
             raise ValueError(f"r1 must be in (0, r2={self.r2}): got {self.r1}")
-        if self.r1 <= 2 * self.robot_radius:
+        if self.r1 <= 2 * big:
             raise ValueError(
-                f"r1 must be > 2*robot_radius={2 * self.robot_radius:g} (a touching "
+                f"r1 must be > 2*{big_name}={2 * big:g} (a touching "
                 f"neighbour must be sensed in sigma_1): got {self.r1}"
             )
         put("n_sectors", check_int("n_sectors", self.n_sectors, 1, 360))
         put("speed", check_float("speed", self.speed, 0.0, 1e3))
+        if self.group_speeds is not None:
+            put("group_speeds", self._checked_per_group("group_speeds", 1e3))
+        fast, fast_name = self.max_speed, "speed"
+        if self.group_speeds is not None:
+            fast_name = "max(group_speeds)"
         put("dt", check_float("dt", self.dt, 0.0, 10.0))
         put("substeps", check_int("substeps", self.substeps, 1, 1000))
-        if self.speed * self.dt / self.substeps > 0.5 * self.robot_radius + 1e-12:
+        if fast * self.dt / self.substeps > 0.5 * small + 1e-12:
             # inf for a robot_radius so small that the ratio overflows.
-            needed = self.speed * self.dt / (0.5 * self.robot_radius)
+            needed = fast * self.dt / (0.5 * small)
             fix = (
                 f"raise substeps to at least {math.ceil(needed)}"
                 if needed <= 1000
                 else "more substeps than their maximum 1000 would be needed: "
-                "lower speed*dt or raise robot_radius"
+                f"lower {fast_name}*dt or raise {small_name}"
             )
             raise ValueError(
-                "substeps must make speed*dt/substeps <= robot_radius/2 "
+                f"substeps must make {fast_name}*dt/substeps <= {small_name}/2 "
                 "(no tunnelling):"
-                f" speed*dt/substeps = {self.speed * self.dt / self.substeps:g} > "
-                f"{0.5 * self.robot_radius:g}; {fix}"
+                f" {fast_name}*dt/substeps = {fast * self.dt / self.substeps:g} > "
+                f"{0.5 * small:g}; {fix}"
             )
         put("layout", check_choice("layout", self.layout, LAYOUTS))
         if self.spawn_radius is not None:
@@ -243,10 +268,10 @@ class SegregationConfig:
             check_float(
                 "spawn_spacing",
                 self.spawn_spacing,
-                2 * self.robot_radius,
+                2 * big,
                 1e3,
                 low_open=False,
-                low_name="2*robot_radius",
+                low_name=f"2*{big_name}",
             ),
         )
         put("max_steps", check_int("max_steps", self.max_steps, 1, 10_000_000))
@@ -266,9 +291,9 @@ class SegregationConfig:
                 "collision_slop",
                 self.collision_slop,
                 0.0,
-                self.robot_radius,
+                small,
                 low_open=False,
-                high_name="robot_radius",
+                high_name=small_name,
             ),
         )
         put(
@@ -295,6 +320,12 @@ class SegregationConfig:
         put("action_set", check_choice("action_set", self.action_set, ACTION_SETS))
         self._check_teammates()
         put("map", check_map_name("map", self.map, BUILTIN_MAPS))
+        if self.group_radii is not None and self.map != "empty":
+            # Maps are scaled, planned and checked for one robot_radius.
+            raise ValueError(
+                f"group_radii is not supported on maps other than 'empty' (map="
+                f"{self.map!r}): leave group_radii None there (group_speeds works)"
+            )
         if self.map != "empty":
             try:
                 resolve_map(self)
@@ -309,6 +340,57 @@ class SegregationConfig:
             return "all"
         check_type("n_learners", self.n_learners, (int,), valid)
         return check_int("n_learners", self.n_learners, 0, n)
+
+    def _checked_per_group(self, name: str, high: float) -> tuple[float, ...]:
+        """``group_speeds`` / ``group_radii``: one float in (0, high] per group."""
+        vals: Any = getattr(self, name)
+        if isinstance(vals, np.ndarray):
+            vals = vals.tolist() if vals.ndim == 1 else vals
+        check_type(
+            name, vals, (tuple, list), "a tuple of floats (one per group) or None"
+        )
+        if len(vals) != self.n_groups:
+            raise ValueError(
+                f"{name} must have one entry per group (n_groups={self.n_groups}): "
+                f"got {len(vals)}"
+            )
+        return tuple(
+            check_float(f"{name}[{g}]", v, 0.0, high) for g, v in enumerate(vals)
+        )
+
+    @property
+    def speeds_by_group(self) -> tuple[float, ...]:
+        """Each group's speed: ``group_speeds``, or ``speed`` for every group."""
+        if self.group_speeds is None:
+            return (self.speed,) * self.n_groups
+        return self.group_speeds
+
+    @property
+    def radii_by_group(self) -> tuple[float, ...]:
+        """Each group's disc radius: ``group_radii``, or ``robot_radius``."""
+        if self.group_radii is None:
+            return (self.robot_radius,) * self.n_groups
+        return self.group_radii
+
+    @property
+    def max_speed(self) -> float:
+        """The fastest robot's speed (``speed`` without ``group_speeds``)."""
+        return self.speed if self.group_speeds is None else max(self.group_speeds)
+
+    @property
+    def max_robot_radius(self) -> float:
+        """The largest disc radius (``robot_radius`` without ``group_radii``)."""
+        return self.robot_radius if self.group_radii is None else max(self.group_radii)
+
+    @property
+    def min_robot_radius(self) -> float:
+        """The smallest disc radius (``robot_radius`` without ``group_radii``)."""
+        return self.robot_radius if self.group_radii is None else min(self.group_radii)
+
+    @property
+    def heterogeneous(self) -> bool:
+        """Groups differ in speed or radius (``group_speeds`` / ``group_radii``)."""
+        return self.group_speeds is not None or self.group_radii is not None
 
     def _checked_learner_groups(self, k: int) -> tuple[int, ...]:
         lg: Any = self.learner_groups

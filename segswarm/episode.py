@@ -217,10 +217,24 @@ class Episode:
         """
         cfg = self.config
         self.rng = rng
-        self._world = World(
-            scene.positions, cfg.robot_radius, cfg.collision_slop, self.map
-        )
         self.groups = scene.groups.astype(np.int64).copy()
+        # Per-robot speeds and radii of heterogeneous groups (None: the scalars).
+        self.speeds = (
+            None
+            if cfg.group_speeds is None
+            else np.asarray(cfg.group_speeds, dtype=np.float64)[self.groups]
+        )
+        self.radii = (
+            None
+            if cfg.group_radii is None
+            else np.asarray(cfg.group_radii, dtype=np.float64)[self.groups]
+        )
+        self._world = World(
+            scene.positions,
+            cfg.robot_radius if self.radii is None else self.radii,
+            cfg.collision_slop,
+            self.map,
+        )
         self.goals = scene.goals.astype(np.float64).copy()
         # Routes around the map's obstacles to this episode's goals (the
         # planning grid and its fields are shared by the episodes).
@@ -284,6 +298,8 @@ class Episode:
             controlled=self.controlled,
             speed=cfg.speed,
             robot_radius=cfg.robot_radius,
+            speeds=self.speeds,
+            radii=self.radii,
             r1=cfg.r1,
             r2=cfg.r2,
             dt=cfg.dt,
@@ -310,8 +326,9 @@ class Episode:
         cfg = self.config
         robots = self.learner_robots[learners]
         to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
+        speed = cfg.speed if self.speeds is None else self.speeds[robots]
         return action_velocities(
-            actions, to_goal, self._directions, cfg.speed, cfg.action_set
+            actions, to_goal, self._directions, speed, cfg.action_set
         )
 
     def command(
@@ -351,7 +368,8 @@ class Episode:
         self.step_count += 1
         self.before, self.now = self.now, self.sense()
         t2 = time.perf_counter()
-        pairs = touching_pairs(physics_pairs, self.now.neighbors, cfg.robot_radius)
+        radius = cfg.robot_radius if self.radii is None else self.radii
+        pairs = touching_pairs(physics_pairs, self.now.neighbors, radius)
         # Contact onsets: pairs touching now that did not touch at the last step.
         codes = pair_codes(pairs, cfg.n_robots)
         self.collisions_so_far += len(codes - self._contact_codes)

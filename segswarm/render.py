@@ -121,13 +121,13 @@ class Renderer:
             pg.draw.rect(
                 surf, group_colour(g), pg.Rect(x - half, y - half, 2 * half, 2 * half)
             )
-        rad = max(2.0, cfg.robot_radius * scale)
+        radii = cfg.radii_by_group  # each group's disc radius
         learners = set(np.asarray(snap["learners"]).tolist())
         for i, (p, g) in enumerate(
             zip(self._px(snap["positions"]), snap["groups"], strict=True)
         ):
             colour = (0, 0, 0) if i in learners else group_colour(int(g))
-            pg.draw.circle(surf, colour, p, rad)
+            pg.draw.circle(surf, colour, p, max(2.0, radii[int(g)] * scale))
         label = self.font.render(f"step {snap['step']}", True, (0, 0, 0))
         surf.blit(label, (8, 8))
         if self.mode == "human":

@@ -411,6 +411,12 @@ class SegregationVectorEnv(VectorEnv):
             controlled=np.concatenate([v.controlled for v in views]),
             speed=v0.speed,
             robot_radius=v0.robot_radius,
+            speeds=None
+            if v0.speeds is None
+            else np.concatenate([v.robot_speeds for v in views]),
+            radii=None
+            if v0.radii is None
+            else np.concatenate([v.robot_radii for v in views]),
             r1=v0.r1,
             r2=v0.r2,
             dt=v0.dt,

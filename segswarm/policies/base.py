@@ -63,6 +63,10 @@ class SwarmView:
             (:class:`segswarm.sim.routes.Navigator`): the goal directions of
             :func:`goal_directions` follow them; ``None`` (the empty map):
             straight lines to the goals.
+        speeds: (n,) each robot's speed limit, m/s, where groups differ
+            (``SegregationConfig.group_speeds``); ``None``: ``speed`` for all.
+        radii: (n,) each robot's disc radius, m, where groups differ
+            (``group_radii``); ``None``: ``robot_radius`` for all.
     """
 
     positions: np.ndarray
@@ -82,6 +86,18 @@ class SwarmView:
     group_member: np.ndarray | None = None
     avoidance: np.ndarray | None = None
     nav: Navigator | None = None
+    speeds: np.ndarray | None = None
+    radii: np.ndarray | None = None
+
+    @property
+    def robot_speeds(self) -> float | np.ndarray:
+        """Each robot's speed limit: ``speeds``, or the scalar ``speed``."""
+        return self.speed if self.speeds is None else self.speeds
+
+    @property
+    def robot_radii(self) -> float | np.ndarray:
+        """Each robot's disc radius: ``radii``, or the scalar ``robot_radius``."""
+        return self.robot_radius if self.radii is None else self.radii
 
 
 # How the scripted robots treat a learner's robot (``SegregationConfig`` fields).
@@ -232,15 +248,20 @@ def arrival_velocity(
     direction: np.ndarray,
     goal_unit: np.ndarray,
     goal_dist: np.ndarray,
-    speed: float,
+    speed: float | np.ndarray,
     arrival_radius: float,
 ) -> np.ndarray:
     """Preferred velocity with arrival at the goal.
 
     Inside ``arrival_radius`` head straight to the goal, slowing linearly to a stop
     on it; elsewhere ``speed * direction`` (direction clipped to norm 1).
+    ``speed``: scalar or (n,) per robot.
     """
-    v = speed * clip_norm(direction)
+    if np.ndim(speed):
+        speed = np.asarray(speed, dtype=np.float64)
+        v = speed[:, None] * clip_norm(direction)
+    else:
+        v = speed * clip_norm(direction)
     inside = goal_dist < arrival_radius
     slow = goal_unit * (speed * goal_dist / arrival_radius)[:, None]
     return np.where(inside[:, None], slow, v)
@@ -295,16 +316,17 @@ def orca_step(
     """
     obstacles = None
     if view.nav is not None:
-        radius = view.robot_radius + margin
-        reach = view.speed * OBSTACLE_HORIZON + view.speed * view.dt
+        radius = view.robot_radii + margin
+        top = view.speed if view.speeds is None else float(view.speeds.max())
+        reach = top * OBSTACLE_HORIZON + top * view.dt
         obstacles = padded_gaps(view.positions, radius, view.nav.grid.map, reach)
     return orca_velocities(
         view.positions,
         view.velocities,
         pref,
         orca_neighbors(view),
-        view.robot_radius + margin,
-        view.speed,
+        view.robot_radii + margin,
+        view.robot_speeds,
         tau,
         view.dt,
         orca_responsibility(view),

@@ -410,7 +410,7 @@ class FLOrcaPolicy:
         self.conflict = conflict
         arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
         return arrival_velocity(
-            direction, ghat, gdist, view.speed * cfg.speed_factor, arrive
+            direction, ghat, gdist, view.robot_speeds * cfg.speed_factor, arrive
         )
 
     def _paper(self, view: SwarmView) -> np.ndarray:

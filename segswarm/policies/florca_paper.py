@@ -140,6 +140,6 @@ def paper_preferred(
     direction = np.stack(choices, axis=0)[idx, np.arange(n)]
     arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
     pref = arrival_velocity(
-        direction, ghat, gdist, view.speed * cfg.speed_factor, arrive
+        direction, ghat, gdist, view.robot_speeds * cfg.speed_factor, arrive
     )
     return pref, free_view, follower

@@ -113,5 +113,5 @@ class GoalOrcaPolicy:
             direction = unit + cfg.cohesion * clip_norm(c)
         arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
         return arrival_velocity(
-            direction, unit, dist, view.speed * cfg.speed_factor, arrive
+            direction, unit, dist, view.robot_speeds * cfg.speed_factor, arrive
         )

@@ -137,7 +137,7 @@ class PotentialPolicy:
         )
         arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
         return arrival_velocity(
-            direction, ghat, gdist, view.speed * cfg.speed_factor, arrive
+            direction, ghat, gdist, view.robot_speeds * cfg.speed_factor, arrive
         )
 
     def avoid(self, view: SwarmView, pref: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ from segswarm.sim.neighbors import Neighbors
 
 
 def touching_pairs(
-    physics_pairs: np.ndarray, neighbors: Neighbors, radius: float
+    physics_pairs: np.ndarray, neighbors: Neighbors, radius: float | np.ndarray
 ) -> np.ndarray:
     """(c, 2) sorted unique robot pairs (i < j) whose discs touch at this step.
 
@@ -28,9 +28,14 @@ def touching_pairs(
         physics_pairs: (p, 2) pairs (i < j) in contact in any substep, as
             :meth:`segswarm.sim.world.World.step` returns them.
         neighbors: The neighbour search of the positions after the step.
-        radius: Robot disc radius, m.
+        radius: Robot disc radius, m: scalar, or (n,) each robot's (a pair
+            touches below the sum of its two radii).
     """
-    close = neighbors.knn_dist < 2 * radius
+    if np.ndim(radius):
+        r = np.asarray(radius, dtype=np.float64)
+        close = neighbors.knn_dist < r[:, None] + r[neighbors.knn]
+    else:
+        close = neighbors.knn_dist < 2 * radius
     rows, cols = np.nonzero(close)
     centre = np.stack([rows, neighbors.knn[rows, cols]], axis=1)
     centre = centre[centre[:, 0] < centre[:, 1]]

@@ -325,13 +325,15 @@ def polygon(vertices: Any, where: str = "polygon") -> Polygon:
 @njit(cache=True)
 def obstacle_gaps(
     pos: np.ndarray,
-    radius: float,
+    radius: np.ndarray,
     verts: np.ndarray,
     starts: np.ndarray,
     radii: np.ndarray,
     reach: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Robot-obstacle pairs whose gap is below ``reach``.
+
+    ``radius``: (n,) each robot's disc radius (the obstacles' own are ``radii``).
 
     Returns:
         Robot, obstacle, unit normal away from the obstacle (x, y) and the gap
@@ -365,13 +367,13 @@ def obstacle_gaps(
     for i in range(n):
         for o in range(k):
             ex, ey = pos[i, 0] - bx[o], pos[i, 1] - by[o]
-            lim = br[o] + radius + reach
+            lim = br[o] + radius[i] + reach
             if ex * ex + ey * ey >= lim * lim:
                 continue
             d, nx, ny = shape_distance(
                 verts, starts[o], starts[o + 1], radii[o], pos[i, 0], pos[i, 1]
             )
-            g = d - radius
+            g = d - radius[i]
             if g >= reach:
                 continue
             if w == cap:
@@ -413,9 +415,11 @@ def _pad(
 
 
 def padded_gaps(
-    pos: np.ndarray, radius: float, m: Map, reach: float
+    pos: np.ndarray, radius: float | np.ndarray, m: Map, reach: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each robot's obstacles within ``reach`` of its disc, padded per robot.
+
+    ``radius``: the robots' disc radius, scalar or (n,).
 
     Returns:
         ``(normals, gaps, valid)`` of shapes (n, K, 2), (n, K), (n, K), K the
@@ -423,8 +427,17 @@ def padded_gaps(
         is invalid (normal (1, 0), gap inf).
     """
     verts, starts, radii = m.packed
+    n = pos.shape[0]
+    per_robot = np.ascontiguousarray(
+        np.broadcast_to(np.asarray(radius, dtype=np.float64), (n,))
+    )
     ri, _, gx, gy, gap = obstacle_gaps(
-        np.ascontiguousarray(pos, dtype=np.float64), radius, verts, starts, radii, reach
+        np.ascontiguousarray(pos, dtype=np.float64),
+        per_robot,
+        verts,
+        starts,
+        radii,
+        reach,
     )
     return _pad(pos.shape[0], ri, gx, gy, gap)
 

@@ -106,6 +106,11 @@ class SpawnConfig(Protocol):
         ...
 
     @property
+    def max_robot_radius(self) -> float:
+        """The largest robot's disc radius, m (``robot_radius`` if all alike)."""
+        ...
+
+    @property
     def map(self) -> str:
         """A built-in map name or a path to a map file."""
         ...
@@ -278,7 +283,7 @@ def scene_from_options(
     pos, groups, goals = base.positions, base.groups, base.goals
     if given:
         pos = _as_array("positions", options["positions"], (n, 2), "float")
-        _check_apart(pos, 2 * cfg.robot_radius)
+        _check_apart(pos, 2 * cfg.max_robot_radius)
     if options.get("groups") is not None:
         groups = _as_array("groups", options["groups"], (n,), "int")
         if groups.min() < 0 or groups.max() >= m:

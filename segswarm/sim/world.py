@@ -103,7 +103,7 @@ def _speculate(
     vel: np.ndarray,
     pi: np.ndarray,
     pj: np.ndarray,
-    diameter: float,
+    radii: np.ndarray,
     overlap: float,
     h: float,
     tol: float,
@@ -156,7 +156,7 @@ def _speculate(
         dx = pos[j, 0] - pos[i, 0]
         dy = pos[j, 1] - pos[i, 1]
         d = math.sqrt(dx * dx + dy * dy)
-        a = max(0.0, (d - diameter + overlap) / h)
+        a = max(0.0, (d - (radii[i] + radii[j]) + overlap) / h)
         if a >= 2.0 * vmax:
             continue
         act[na] = k
@@ -232,11 +232,13 @@ def _speculate(
             i, j = pi[act[q]], pj[act[q]]
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]
-            # Smallest distance of d + rv t over t in [0, h], against diameter.
+            # Smallest distance of d + rv t over t in [0, h], against the
+            # pair's combined radius.
             rr = rvx[q] * rvx[q] + rvy[q] * rvy[q]
             t = 0.0 if rr == 0.0 else -(dx * rvx[q] + dy * rvy[q]) / rr
             t = min(max(t, 0.0), h)
             ex, ey = dx + rvx[q] * t, dy + rvy[q] * t
+            diameter = radii[i] + radii[j]
             if ex * ex + ey * ey < diameter * diameter:
                 hit[act[q]] = True
     for q in range(no):
@@ -366,12 +368,20 @@ class World:
     def __init__(
         self,
         positions: np.ndarray,
-        radius: float,
+        radius: float | np.ndarray,
         collision_slop: float,
         obstacles: Map | None = None,
     ) -> None:
         self.n = int(positions.shape[0])
-        self.radius = float(radius)
+        # Every robot's disc radius; ``radius`` is the largest (the reach of
+        # candidate pairs), ``min_radius`` the smallest.
+        self.radii = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(radius, dtype=np.float64), (self.n,))
+        )
+        if self.n and not (np.all(np.isfinite(self.radii)) and self.radii.min() > 0):
+            raise ValueError(f"radius must be > 0 and finite: got {radius!r}")
+        self.radius = float(self.radii.max(initial=0.0))
+        self.min_radius = float(self.radii.min()) if self.n else 0.0
         self.space = pymunk.Space()
         self.space.collision_slop = float(collision_slop)
         self.space.collision_bias = _COLLISION_BIAS
@@ -380,10 +390,10 @@ class World:
         # are always the listed ones plus this one.
         _ = self.space.static_body
         self._bodies: list[pymunk.Body] = []
-        for x, y in positions:
+        for (x, y), r in zip(positions, self.radii.tolist(), strict=True):
             body = pymunk.Body(1.0, float("inf"))
             body.position = (float(x), float(y))
-            shape = pymunk.Circle(body, self.radius)
+            shape = pymunk.Circle(body, r)
             shape.friction = 0.0
             shape.elasticity = 0.0
             self.space.add(body, shape)
@@ -433,6 +443,8 @@ class World:
         keep = (
             "n",
             "radius",
+            "radii",
+            "min_radius",
             "space",
             "_bodies",
             "map",
@@ -543,7 +555,7 @@ class World:
         pi, pj = self._candidates(vmax, dt)
         # Pairs may end a substep overlapping by half the slop: enough for pymunk
         # to see the contact, too little for its positional correction to act.
-        overlap = 0.5 * self.space.collision_slop + 1e-6 * self.radius
+        overlap = 0.5 * self.space.collision_slop + 1e-6 * self.min_radius
         tol = 0.2 * overlap / h
         pos = self.positions
         found = []
@@ -563,7 +575,7 @@ class World:
                 verts, starts, radii = self.map.packed
                 oi, ok, onx, ony, ogap = obstacle_gaps(
                     np.ascontiguousarray(pos),
-                    self.radius,
+                    self.radii,
                     verts,
                     starts,
                     radii,
@@ -575,7 +587,7 @@ class World:
                 vel,
                 pi,
                 pj,
-                2.0 * self.radius,
+                self.radii,
                 overlap,
                 h,
                 tol,

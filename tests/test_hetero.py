@@ -1,0 +1,186 @@
+"""Heterogeneous robots: per-group speeds and radii (``group_speeds``, ``group_radii``).
+
+Default sizes: r2 = 1.5, dt = 0.1 s, 2 substeps; the circle layout puts the two
+groups' starts and goals on opposite sides, so the groups cross head-on.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import segswarm
+from segswarm.config import SegregationConfig
+from segswarm.sim.contacts import touching_pairs
+from segswarm.sim.metrics import group_goal_distance
+from segswarm.sim.neighbors import find_neighbors
+from segswarm.sim.world import World
+
+FAST, SLOW = 1.0, 0.5
+
+
+def cross(policy, speeds, radii=(0.1, 0.15), steps=400):
+    """Run the scripted swarm; (arrival step per group, start distances, env)."""
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=0,
+                                scripted_policy=policy, group_speeds=speeds,
+                                group_radii=radii)  # fmt: skip
+    env.reset(seed=0)
+    cfg = env.config
+    d0 = group_goal_distance(env.positions, env.groups, env.goals)
+    arrived = [None, None]
+    top = np.asarray(speeds)[env.groups] * cfg.dt * (1 + 1e-9)
+    moved = np.zeros(cfg.n_robots)
+    for t in range(1, steps + 1):
+        before = env.positions.copy()
+        env.step({})
+        step = np.linalg.norm(env.positions - before, axis=1)
+        # No robot moves faster than its group's speed.
+        assert np.all(step <= top), (t, step / top)
+        moved = np.maximum(moved, step)
+        g = group_goal_distance(env.positions, env.groups, env.goals)
+        for k in range(2):
+            if arrived[k] is None and g[k] < cfg.r2:
+                arrived[k] = t
+        if None not in arrived:
+            break
+    return arrived, d0, moved, env
+
+
+@pytest.mark.parametrize("policy", ["goal-orca", "fl-orca"])
+def test_a_fast_and_a_slow_group_cross_and_the_fast_one_arrives_first(policy):
+    (fast, slow), d0, moved, env = cross(policy, (FAST, SLOW))
+    cfg = env.config
+    assert fast is not None and slow is not None  # both arrive
+    assert env.collisions_so_far == 0
+    # A group's mean distance to its goal falls by at most its speed * dt per
+    # step: the slow group needs at least ceil((d0 - r2) / (0.5 * 0.1)) steps
+    # (129 on this scene, d0 = 7.95 m).
+    slow_bound = math.ceil((d0[1] - cfg.r2) / (SLOW * cfg.dt))
+    fast_bound = math.ceil((d0[0] - cfg.r2) / (FAST * cfg.dt))
+    assert slow_bound == 129 and fast_bound == 66
+    assert slow >= slow_bound
+    # The fast group takes at most 50 % longer than its straight-line bound
+    # (detours round the slow group, flocking): it arrives 129 - 99 = 30 steps
+    # (3 s) earlier at least.
+    assert fast <= 1.5 * fast_bound
+    assert slow - fast >= slow_bound - math.floor(1.5 * fast_bound) == 30
+    # Each group did travel at its own speed.
+    g = env.groups
+    assert moved[g == 0].max() > 0.95 * FAST * cfg.dt
+    assert moved[g == 1].max() > 0.95 * SLOW * cfg.dt
+
+
+def test_equal_speeds_arrive_together():
+    # The control: the same scene at one speed, the groups arrive within a few
+    # steps of each other (the speed field is what separates them above).
+    (a, b), *_ = cross("goal-orca", (FAST, FAST))
+    assert a is not None and b is not None and abs(a - b) <= 5
+
+
+def test_unset_fields_are_todays_scalars():
+    cfg = SegregationConfig(n_groups=3)
+    assert cfg.speeds_by_group == (1.0, 1.0, 1.0)
+    assert cfg.radii_by_group == (0.1, 0.1, 0.1)
+    assert not cfg.heterogeneous
+    h = SegregationConfig(n_groups=2, group_speeds=[1.0, 0.5], group_radii=(0.1, 0.12))
+    assert h.group_speeds == (1.0, 0.5) and h.max_speed == 1.0
+    assert (h.max_robot_radius, h.min_robot_radius) == (0.12, 0.1)
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"group_speeds": (1.0,)}, r"group_speeds must have one entry per group"),
+        ({"group_speeds": (1.0, 0.0)}, r"group_speeds\[1\] must be in \(0, 1000\]"),
+        ({"group_radii": "ab"}, r"group_radii must be a tuple"),
+        ({"group_radii": (0.1, -1.0)}, r"group_radii\[1\] must be in \(0, 10\]"),
+        ({"group_speeds": (1.0, 3.0)}, r"max\(group_speeds\)\*dt/substeps"),
+        ({"group_radii": (0.1, 0.3)}, r"r1 must be > 2\*max\(group_radii\)"),
+        ({"group_radii": (0.1, 0.2)}, r"spawn_spacing must be in \[2\*max\(group_ra"),
+        (
+            {"group_radii": (0.1, 0.06), "substeps": 4, "collision_slop": 0.08},
+            r"collision_slop must be in \[0, min\(group_radii\)",
+        ),
+        ({"group_radii": (0.1, 0.12), "map": "doorway"}, r"not supported on maps"),
+    ],
+)
+def test_bad_group_fields_are_refused_naming_the_field(fields, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        SegregationConfig(n_groups=2, **fields)
+
+
+def test_discs_of_different_radii_stop_at_the_sum_of_their_radii():
+    # Radii 0.1 and 0.2 driven head-on at 1 m/s from 1 m apart: they stop at
+    # centre distance 0.3 (to the slop), not 0.2 (two small discs) or 0.4.
+    w = World(np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([0.1, 0.2]), 1e-3)
+    touched = False
+    for _ in range(10):
+        touched |= w.step(np.array([[1.0, 0.0], [-1.0, 0.0]]), 0.1, 2).size > 0
+    d = float(np.linalg.norm(w.positions[1] - w.positions[0]))
+    assert touched and 0.3 - 1e-3 <= d <= 0.3 + 1e-3
+    # The contact threshold is per pair: 0.25 apart touches (< 0.1 + 0.2)
+    # with these radii, not with two discs of 0.1.
+    pos = np.array([[0.0, 0.0], [0.25, 0.0]])
+    nb = find_neighbors(pos, 1.5, 1)
+    none = np.zeros((0, 2), dtype=np.intp)
+    assert touching_pairs(none, nb, np.array([0.1, 0.2])).tolist() == [[0, 1]]
+    assert touching_pairs(none, nb, 0.1).size == 0
+
+
+def test_a_learner_moves_at_its_groups_speed():
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=2,
+                                learner_groups=(0, 1), group_speeds=(FAST, SLOW),
+                                learner_avoidance="none")  # fmt: skip
+    env.reset(seed=0)
+    robots = env.learner_robots
+    before = env.positions[robots].copy()
+    env.step(dict.fromkeys(env.agents, env.config.n_sectors))  # straight to goal
+    step = np.linalg.norm(env.positions[robots] - before, axis=1)
+    np.testing.assert_allclose(step, [FAST * 0.1, SLOW * 0.1], rtol=1e-6)
+
+
+def test_robots_are_drawn_at_their_groups_radius():
+    pytest.importorskip("pygame")
+    env = segswarm.parallel_env(
+        n_groups=2,
+        robots_per_group=2,
+        n_learners=0,
+        group_radii=(0.1, 0.15),
+        render_mode="rgb_array",
+    )
+    pos = np.array([[-2.0, -1.0], [-1.0, -1.0], [1.0, 1.0], [2.0, 1.0]])
+    env.reset(seed=0, options={"positions": pos})
+    frame = env.render()
+    r = env._renderer
+    for i in range(4):
+        g = int(env.groups[i])
+        x, y = r._px(env.positions[i]).astype(int)
+        # A point 0.125 m right of the centre: inside a 0.15 m disc, not 0.1.
+        px, _ = r._px(env.positions[i] + [0.125, 0.0]).astype(int)
+        inside = tuple(frame[y, px]) == tuple(frame[y, x])
+        assert inside == (g == 1)
+
+
+@pytest.mark.parametrize("policy", ["goal-orca", "fl-orca"])
+def test_batched_vector_worlds_equal_lone_envs(policy):
+    from segswarm.vector import SegregationVectorEnv
+
+    kw = dict(n_groups=2, robots_per_group=5, max_steps=40, scripted_policy=policy,
+              group_speeds=(FAST, SLOW), group_radii=(0.1, 0.14))  # fmt: skip
+    venv = SegregationVectorEnv(2, **kw)
+    assert venv._batched_policy  # the batched scripted policy, speeds stacked
+    solo = [segswarm.parallel_env(**kw) for _ in range(2)]
+    venv.reset(seed=3)
+    for i, e in enumerate(solo):
+        e.reset(seed=3 + i)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        acts = rng.integers(0, 9, size=2)
+        venv.step(acts)
+        for i, e in enumerate(solo):
+            e.step({"learner_0": acts[i]})
+            if not e.agents:  # the vector env resets a finished world
+                e.reset()
+            assert np.array_equal(venv.envs[i].positions, e.positions)
