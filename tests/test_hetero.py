@@ -184,3 +184,43 @@ def test_batched_vector_worlds_equal_lone_envs(policy):
             if not e.agents:  # the vector env resets a finished world
                 e.reset()
             assert np.array_equal(venv.envs[i].positions, e.positions)
+
+
+def test_orca_backends_agree_with_per_robot_radii_and_speed_limits():
+    from segswarm.policies.orca import orca_velocities
+
+    rng = np.random.default_rng(7)
+    n, k = 24, 6
+    radius = rng.uniform(0.08, 0.2, n)
+    top = rng.uniform(0.4, 1.2, n)
+    for _ in range(20):
+        pos = rng.uniform(-1.5, 1.5, (n, 2))
+        vel = rng.normal(0, 0.5, (n, 2))
+        pref = rng.normal(0, 1.0, (n, 2))
+        d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        np.fill_diagonal(d, np.inf)
+        nbrs = np.argsort(d, axis=1)[:, :k]
+        args = (pos, vel, pref, nbrs, radius, top, 2.0, 0.1)
+        a = orca_velocities(*args, backend="numba")
+        b = orca_velocities(*args, backend="numpy")
+        np.testing.assert_allclose(a, b, atol=1e-8)
+        # Each robot keeps its own speed limit.
+        assert np.all(np.linalg.norm(a, axis=1) <= top * (1 + 1e-9))
+
+
+def test_orca_keeps_a_small_and_a_large_disc_apart():
+    from segswarm.policies.orca import orca_velocities
+
+    # Head-on at 1 m/s, 0.5 m apart, radii 0.1 and 0.2: the ORCA velocities,
+    # integrated for 1 s, never bring the centres closer than 0.1 + 0.2.
+    pos = np.array([[0.0, 0.0], [0.5, 0.01]])
+    vel = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    radius = np.array([0.1, 0.2])
+    nbrs = np.array([[1], [0]])
+    closest = np.inf
+    for _ in range(100):
+        vel = orca_velocities(pos, vel, vel * 0 + [[1.0, 0], [-1.0, 0]], nbrs,
+                              radius, 1.0, 2.0, 0.01)  # fmt: skip
+        pos = pos + 0.01 * vel
+        closest = min(closest, float(np.linalg.norm(pos[1] - pos[0])))
+    assert closest >= 0.3 - 1e-6
