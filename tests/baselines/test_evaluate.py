@@ -18,14 +18,15 @@ def record(outcome, steps=10, ret=0.5, segregated=1.0):
 
 
 def test_summary_counts_one_episode_of_each_outcome_in_its_column():
-    outcomes = list(Outcome)[1:]  # success, collision, lost, captured, timeout
+    # success, collision, lost, captured, timeout, obstacle
+    outcomes = list(Outcome)[1:]
     s = summarise([record(o, steps=10 * i) for i, o in enumerate(outcomes, 1)])
-    assert s["episodes"] == 5
+    assert s["episodes"] == 6
     assert {o.label: s[o.label] for o in outcomes} == dict.fromkeys(
         (o.label for o in outcomes), 1
     )
-    assert s["success_rate"] == 0.2
-    assert s["mean_steps"] == 30
+    assert s["success_rate"] == 1 / 6
+    assert s["mean_steps"] == 35
     assert [record(o).outcome_name for o in outcomes] == [o.label for o in outcomes]
 
 
