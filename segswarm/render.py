@@ -159,6 +159,8 @@ class Renderer:
         label = self.font.render(f"step {snap['step']}", True, (0, 0, 0))
         surf.blit(label, (8, 8))
         if overlay is not None:
+            # Rings and legend discs sized by the largest robot.
+            rad = max(2.0, max(radii) * scale)
             self._draw_overlay(surf, snap, overlay, rad)
         if self.mode == "human":
             if self.window is None:
