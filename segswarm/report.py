@@ -279,10 +279,11 @@ def _columns(
 
 def legend(markdown: bool = False, columns: Any = None) -> str:
     """What each column means, one line each (a Markdown list if ``markdown``)."""
-    cols = [c for c in (columns or COLUMNS) if c[0] != "policy"]
+    every = columns or COLUMNS
+    cols = [c for c in every if c[0] != "policy"]
     if markdown:
         return "\n".join(f"- **{h}**: {m}" for _, h, _, _, m in cols)
-    width = max(len(s) for _, _, s, _, _ in cols)
+    width = max(len(s) for _, _, s, _, _ in every)
     return "\n".join(f"  {s:<{width}}  {m}" for _, _, s, _, m in cols)
 
 

@@ -95,7 +95,11 @@ def test_swarm_report_on_a_map(tmp_path, capsys):
     assert main(argv) == 0
     (row,) = json.loads(js.read_text())
     assert row["map"] == "pillars" and row["obstacle_contacts"] == 0
-    assert "| map | obstacle contacts |" in capsys.readouterr().out
+    head = capsys.readouterr().out.splitlines()[0].split()
+    assert head[:3] == ["map", "obst", "policy"]  # the map's columns first
+    from segswarm.report import format_table
+
+    assert "| map | obstacle contacts |" in format_table([row])
 
 
 def test_demo_draws_the_map(tmp_path):
