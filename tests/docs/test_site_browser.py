@@ -443,6 +443,9 @@ def test_the_episode_viewer_loads_plays_and_scrubs(site_url, browser):
 
 
 def segswarm_outcomes() -> list[str]:
+    """The outcomes an episode on the empty map can end with (the page's)."""
     from segswarm import OUTCOMES
 
-    return [o for o in OUTCOMES if o != "running"]
+    # "obstacle" needs a map with obstacles: the baselines page records the
+    # default (empty) world.
+    return [o for o in OUTCOMES if o not in ("running", "obstacle")]
