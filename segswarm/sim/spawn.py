@@ -35,6 +35,7 @@ from scipy.spatial import cKDTree
 from segswarm.sim.layout import (
     _JITTER,
     _PITCH,
+    LayoutConfig,
     check_spawn_radius,
 )
 
@@ -48,22 +49,12 @@ from segswarm.sim.obstacles import obstacle_distance
 from segswarm.sim.world import MAX_COORDINATE
 
 
-class SpawnConfig(Protocol):
-    """The fields of the task config that spawning reads.
+class SpawnConfig(LayoutConfig, Protocol):
+    """The fields of the task config that spawning reads (the layout's and more).
 
     :class:`segswarm.SegregationConfig` has them all; the simulation core names
     them here instead of importing the config, so it depends on nothing above it.
     """
-
-    @property
-    def n_groups(self) -> int:
-        """Groups m."""
-        ...
-
-    @property
-    def robots_per_group(self) -> int:
-        """Robots in each group."""
-        ...
 
     @property
     def n_robots(self) -> int:
@@ -83,21 +74,6 @@ class SpawnConfig(Protocol):
     @property
     def learner_placement(self) -> str:
         """How learners are spread over groups."""
-        ...
-
-    @property
-    def layout(self) -> str:
-        """``"circle"`` or ``"line"``."""
-        ...
-
-    @property
-    def spawn_radius(self) -> float | None:
-        """Layout radius, m (None: derived)."""
-        ...
-
-    @property
-    def spawn_spacing(self) -> float:
-        """Least distance between robots at t = 0, m."""
         ...
 
     @property
