@@ -396,6 +396,32 @@ class ForwardClock:
         self.seconds += time.perf_counter() - self._t0
 
 
+def stage_seconds(
+    total: float,
+    setup: float,
+    env: float,
+    policy: float,
+    collect: float,
+    **own: float,
+) -> dict[str, float]:
+    """Where a training run's wall time went, for its checkpoint's ``stage_seconds``.
+
+    ``collect`` is the collector's whole time; its env and policy shares are
+    split off, the rest is torchrl's plumbing (``collector``). ``own`` are the
+    algorithm's own stages (replay, update...), in order; ``other`` is what no
+    stage covers.
+    """
+    stages = {
+        "setup": setup,
+        "env": env,
+        "policy": policy,
+        "collector": collect - env - policy,
+        **own,
+    }
+    stages["other"] = total - sum(stages.values())
+    return stages
+
+
 # -- explored states -------------------------------------------------------------
 
 

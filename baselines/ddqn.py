@@ -59,6 +59,7 @@ from baselines.common import (
     field_,
     outcome_rates,
     seed_everything,
+    stage_seconds,
     world_fields,
 )
 from baselines.evaluate import evaluate, summarise
@@ -355,16 +356,16 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     train_env.close()
     train_seconds = time.perf_counter() - t_start
     env_s = train_env.env_seconds - env_setup_s
-    stages = {
-        "setup": setup_s,
-        "env": env_s,
-        "policy": policy_clock.seconds,
-        "collector": clock["collect"] - env_s - policy_clock.seconds,
-        "replay": clock["replay"],
-        "update": clock["update"],
-        "eval": clock["eval"],
-    }
-    stages["other"] = train_seconds - sum(stages.values())
+    stages = stage_seconds(
+        train_seconds,
+        setup_s,
+        env_s,
+        policy_clock.seconds,
+        clock["collect"],
+        replay=clock["replay"],
+        update=clock["update"],
+        eval=clock["eval"],
+    )
 
     # Deterministic eval.
     final: dict[str, float] = {}

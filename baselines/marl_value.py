@@ -59,6 +59,7 @@ from baselines.common import (
     field_,
     outcome_rates,
     seed_everything,
+    stage_seconds,
     world_fields,
 )
 from baselines.marl_common import (
@@ -418,15 +419,15 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     env.close()
     train_seconds = time.perf_counter() - t_start
     env_s = env.env_seconds - env_setup_s
-    stages = {
-        "setup": setup_s,
-        "env": env_s,
-        "policy": policy_clock.seconds,
-        "collector": clock["collect"] - env_s - policy_clock.seconds,
-        "replay": clock["replay"],
-        "update": clock["update"],
-    }
-    stages["other"] = train_seconds - sum(stages.values())
+    stages = stage_seconds(
+        train_seconds,
+        setup_s,
+        env_s,
+        policy_clock.seconds,
+        clock["collect"],
+        replay=clock["replay"],
+        update=clock["update"],
+    )
 
     ckpt = {
         "format": MARL_FORMAT,
