@@ -15,6 +15,15 @@ Where a heuristic wants "the goal" but the action set has no goal action, it
 heads for the sector nearest the goal direction when the observation holds
 one; without it ``goal`` is not applicable (:func:`applicable`) and the others
 fall back as their docstrings say.
+
+On maps (``"+obstacles"`` observations, whose last q values are each sector's
+nearest obstacle as a fraction of r2) every heuristic but ``random`` steers
+clear: a move into a sector whose obstacle is nearer than :data:`CLEARANCE`
+is replaced by the unblocked sector closest in direction (ties to the lower
+sector; kept when every sector is blocked). The goal move (which on a map
+follows the route around the obstacles, ``goal_direction="route"``) counts as
+a move into the sector of the observed goal direction; without the goal in the
+observation it is kept.
 """
 
 from __future__ import annotations
@@ -27,7 +36,11 @@ import numpy as np
 Policy = Callable[[np.ndarray], int]
 
 ACTION_SETS = ("sectors+goal", "sectors", "sectors+stay")
-OBSERVATIONS = ("paper", "paper+goal")
+OBSERVATIONS = ("paper", "paper+goal", "paper+obstacles", "paper+goal+obstacles")
+
+#: With ``"+obstacles"``, a sector move is *blocked* when the nearest obstacle in
+#: that sector is closer than this fraction of r2 (r1 = 0.5 m at the defaults).
+CLEARANCE = 1 / 3
 
 
 def sector_units(q: int) -> np.ndarray:
@@ -59,11 +72,38 @@ class _SectorPolicy:
     @property
     def knows_goal(self) -> bool:
         """The goal action exists or the observation holds the goal direction."""
-        return self.action_set == "sectors+goal" or self.observation == "paper+goal"
+        return self.action_set == "sectors+goal" or "+goal" in self.observation
+
+    def __call__(self, obs: np.ndarray) -> int:
+        """The heuristic's action, steered clear of obstacles (module doc)."""
+        return self.clear(obs, self.choose(obs))
+
+    def choose(self, obs: np.ndarray) -> int:
+        """The heuristic's action before obstacles are considered."""
+        raise NotImplementedError
+
+    def clear(self, obs: np.ndarray, action: int) -> int:
+        """``action``, or the nearest unblocked sector if it heads into an obstacle."""
+        if not self.observation.endswith("+obstacles"):
+            return action
+        if action < self.q:
+            heading = self.units[action]
+        else:
+            unit = self.goal_unit(obs)
+            if unit is None or self.action_set != "sectors+goal":
+                return action  # standing still, or a goal move it cannot see
+            heading = unit
+        near = np.asarray(obs[-self.q :], dtype=np.float64)
+        free = near >= CLEARANCE
+        # Rounded so that sectors at equal angles tie exactly (lowest wins).
+        cos = np.round(self.units @ heading, 9)
+        if free[int(np.argmax(cos))] or not free.any():
+            return action
+        return int(np.argmax(np.where(free, cos, -np.inf)))
 
     def goal_unit(self, obs: np.ndarray) -> np.ndarray | None:
         """The unit vector to the goal, if the observation has it."""
-        if self.observation != "paper+goal":
+        if "+goal" not in self.observation:
             return None
         return np.asarray(obs[2 * self.q : 2 * self.q + 2], dtype=np.float64)
 
@@ -120,7 +160,7 @@ class GoalPolicy(_SectorPolicy):
                 "'sectors+goal') or the goal in the observation ('paper+goal')"
             )
 
-    def __call__(self, obs: np.ndarray) -> int:
+    def choose(self, obs: np.ndarray) -> int:
         """The goal move."""
         move = self.goal_move(obs)
         assert move is not None  # checked in __init__
@@ -142,8 +182,8 @@ class FollowGroupPolicy(_SectorPolicy):
       e.g. nobody sensed) the fallback: the goal move; without one, standing
       still (``"sectors+stay"``), else the best sector all the same.
 
-    Only the first 2q entries and the goal direction are read, so it runs on
-    ``paper`` and ``paper+goal``.
+    Only the first 2q entries and the goal direction are read (and, with
+    ``"+obstacles"``, the obstacle values to steer clear: module doc).
     """
 
     def __init__(
@@ -165,7 +205,7 @@ class FollowGroupPolicy(_SectorPolicy):
             return self.q
         return int(np.argmax(score))
 
-    def __call__(self, obs: np.ndarray) -> int:
+    def choose(self, obs: np.ndarray) -> int:
         """The follow-the-group action for one observation."""
         _, _, score = self.scores(obs)
         best = int(np.argmax(score))
@@ -194,7 +234,7 @@ class KeeperPolicy(FollowGroupPolicy):
     4. **Nobody to follow.** Else the fallback of ``follow``.
     """
 
-    def __call__(self, obs: np.ndarray) -> int:
+    def choose(self, obs: np.ndarray) -> int:
         """The keeper action for one observation."""
         s1, s2, score = self.scores(obs)
         hazard = s1 < 0
@@ -232,7 +272,7 @@ def applicable(
     """Whether heuristic ``name`` can act under this action set and observation."""
     if name not in HEURISTICS:
         raise ValueError(f"unknown heuristic {name!r}: choose from {HEURISTICS}")
-    return name != "goal" or action_set == "sectors+goal" or observation == "paper+goal"
+    return name != "goal" or action_set == "sectors+goal" or "+goal" in observation
 
 
 def make_heuristic(

@@ -115,9 +115,7 @@ def measure_cell(
                 size,
                 episodes,
                 seed=seed,
-                sensing=cfg.sensing,
-                observation=cfg.observation,
-                **env,
+                **{**env, "sensing": cfg.sensing, "observation": cfg.observation},
             )
         else:
             continue

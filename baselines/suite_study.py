@@ -239,6 +239,8 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
                 "no-goal",
                 "unassisted",
                 "crowded",
+                "doorway",
+                "pillars",
             )
             for s in get_task(t).setups
         ),

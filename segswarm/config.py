@@ -49,6 +49,7 @@ SENSING = ("local", "global")
 OBSERVATIONS = ("paper", "paper+goal", "paper+obstacles", "paper+goal+obstacles")
 LEARNER_PLACEMENTS = ("random", "one-per-group", "one-group")
 FINISHED_AGENTS = ("leave", "stay")
+GOAL_DIRECTIONS = ("route", "straight")
 
 
 @dataclass(frozen=True)
@@ -134,6 +135,13 @@ class SegregationConfig:
             (:mod:`segswarm.sim.maps`, ``docs/maps.md``). Maps other than
             ``"empty"`` and ``"pillars"`` place the groups' starts and goals
             themselves (``layout`` is then unused).
+        goal_direction: Where a learner's goal lies for action q and for the
+            ``"+goal"`` observation: ``"route"`` (the default: along the map's
+            precomputed route around its obstacles, with the route's length as
+            the distance -- the direction the scripted robots are pulled in) or
+            ``"straight"`` (the straight line, into a wall if one is in the
+            way). The same on the empty map, where the route is the straight
+            line. The shaping reward and ``distance_to_goal`` stay straight-line.
         group_speeds: Heterogeneous robots: each group's speed, m/s, one per
             group (``None``: every robot moves at ``speed``). A learner moves
             at its group's speed; the scripted policies prefer and ORCA caps
@@ -176,6 +184,7 @@ class SegregationConfig:
     action_set: str = "sectors+goal"
     teammates: tuple[str, ...] = ()
     map: str = "empty"
+    goal_direction: str = "route"
     group_speeds: tuple[float, ...] | None = None
     group_radii: tuple[float, ...] | None = None
 
@@ -320,6 +329,10 @@ class SegregationConfig:
         put("action_set", check_choice("action_set", self.action_set, ACTION_SETS))
         self._check_teammates()
         put("map", check_map_name("map", self.map, BUILTIN_MAPS))
+        put(
+            "goal_direction",
+            check_choice("goal_direction", self.goal_direction, GOAL_DIRECTIONS),
+        )
         if self.group_radii is not None and self.map != "empty":
             # Maps are scaled, planned and checked for one robot_radius.
             raise ValueError(

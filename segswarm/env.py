@@ -98,8 +98,10 @@ Infos (the same numeric keys at reset and every step): `outcome`,
 `n_learners=1`, `r1=0.5`, `r2=1.5`, `n_sectors=8`, `speed=1.0`, `dt=0.1`,
 `substeps=2`, `layout="circle"`, `max_steps=1000`, `reward_scale=1.0`,
 `sensing="local"`, `observation="paper"`, `scripted_policy="fl-orca"`,
-`group_speeds=None`, `group_radii=None` (heterogeneous robots: one speed /
-disc radius per group), ...).
+`map="empty"`, `goal_direction="route"` (on a map, action q and the goal in the
+observation follow the route around its obstacles), `group_speeds=None`,
+`group_radii=None` (heterogeneous robots: one speed / disc radius per group),
+...).
 `reset(seed=None, options=None)` options: `positions` (n×2), `groups` (n),
 `goals` (n_groups×2), `learner_robots` (k robot indices, in agent order).
 `task="NAME"` starts from a task's config (the fields then override it) and

@@ -325,11 +325,34 @@ class Episode:
         """(j, 2) velocities of the given learners under their actions."""
         cfg = self.config
         robots = self.learner_robots[learners]
-        to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
+        if self._routed:
+            to_goal, _ = self.goal_heading(robots)
+        else:
+            to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
         speed = cfg.speed if self.speeds is None else self.speeds[robots]
         return action_velocities(
             actions, to_goal, self._directions, speed, cfg.action_set
         )
+
+    @property
+    def _routed(self) -> bool:
+        """Learners' goal directions follow the map's routes."""
+        return self.navigator is not None and self.config.goal_direction == "route"
+
+    def goal_heading(self, robots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Unit vectors (j, 2) to the robots' goals and the distances (j,), m.
+
+        Along the map's route with ``goal_direction="route"`` on a map with
+        obstacles (the route's length as the distance), else the straight line.
+        """
+        pos = self.world.positions[robots]
+        groups = self.groups[robots]
+        nav = self.navigator
+        if nav is not None and self.config.goal_direction == "route":
+            return nav.directions(pos, groups)
+        to_goal = self.goals[groups] - pos
+        dist = np.linalg.norm(to_goal, axis=1)
+        return to_goal / np.maximum(dist, 1e-12)[:, None], dist
 
     def command(
         self, scripted: np.ndarray, learners: np.ndarray, actions: np.ndarray
@@ -437,9 +460,7 @@ class Episode:
         counts = self.sensing.sensor.counts[learners]
         robots = self.learner_robots[learners]
         if "+goal" in cfg.observation:
-            to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
-            dist = np.linalg.norm(to_goal, axis=1)
-            unit = to_goal / np.maximum(dist, 1e-12)[:, None]
+            unit, dist = self.goal_heading(robots)
             counts = np.concatenate([counts, unit, dist[:, None]], axis=1)
         if cfg.observation.endswith("+obstacles"):
             verts, starts, radii = self.map.packed

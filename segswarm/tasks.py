@@ -311,6 +311,56 @@ _DEFINITIONS: tuple[Task, ...] = (
         setups=("25x8",),
         train_frames=300_000,
     ),
+    Task(
+        name="doorway",
+        title="Doorway",
+        rung=8,
+        summary="Three groups queue through one 1.2 m gap in a wall.",
+        tests=(
+            "The reciprocal task on the doorway map: a wall between the "
+            "groups' starts and goals with one gap, which every group must "
+            "pass in turn, in a walled box. The learner sees each sector's "
+            "nearest obstacle and its goal along the map's route; touching a "
+            "wall ends its episode (outcome obstacle). Keeping with the group "
+            "means queueing, yielding to the other groups at the gap and "
+            "re-forming behind it."
+        ),
+        cite_for=(
+            "Cohesion through a bottleneck: claims that a learner queues and "
+            "re-forms with its group where no simple rule does."
+        ),
+        fields={
+            "learner_avoidance": "reciprocal",
+            "map": "doorway",
+            "observation": "paper+goal+obstacles",
+        },
+        setups=("10x3",),
+        train_frames=300_000,
+    ),
+    Task(
+        name="pillars",
+        title="Pillars",
+        rung=9,
+        summary="Three groups cross a field of 24 round pillars.",
+        tests=(
+            "The reciprocal task on the pillars map: 24 pillars (the same "
+            "field in every episode) between the starts and the goals, which "
+            "split and squeeze the groups as they cross. The learner sees "
+            "each sector's nearest obstacle and its goal along the map's "
+            "route; touching a pillar ends its episode (outcome obstacle)."
+        ),
+        cite_for=(
+            "Cohesion in clutter: keeping with a group that splits around "
+            "obstacles, without being pushed into them."
+        ),
+        fields={
+            "learner_avoidance": "reciprocal",
+            "map": "pillars",
+            "observation": "paper+goal+obstacles",
+        },
+        setups=("10x3",),
+        train_frames=300_000,
+    ),
 )
 
 

@@ -150,7 +150,7 @@ def test_obstacle_contact_onsets_are_counted():
 OTHERS = [[-2.5 - 0.5 * i, y] for y in (-1.0, -1.8) for i in range(4)]
 
 
-def _wall_scene(mate: bool):
+def _wall_scene(mate: bool, goal_direction: str = "straight"):
     # The doorway's upper wall fills x in [-0.1, 0.1], y in [0.6, 2.78]. The
     # learner (robot 0, radius 0.1) waits at x = -0.25, y = 1.5 and is driven
     # straight to a goal beyond the wall at 1 m/s: 0.1 m in the step, past the
@@ -159,10 +159,11 @@ def _wall_scene(mate: bool):
     pos = np.array([[-0.25, 1.5], [-0.9 if mate else -2.25, 1.5], *OTHERS])
     goals = np.array([[4.0, 1.5], [4.0, -1.5]])
     env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=1,
-                                map="doorway", scripted_policy="goal-orca")  # fmt: skip
+                                map="doorway", scripted_policy="goal-orca",
+                                goal_direction=goal_direction)  # fmt: skip
     env.reset(seed=0, options={"positions": pos, "goals": goals,
                                "learner_robots": [0]})  # fmt: skip
-    goal_action = env.config.n_sectors  # the action straight to the goal
+    goal_action = env.config.n_sectors  # the action to the goal
     _, rew, term, _, info = env.step({"learner_0": goal_action})
     return env, rew["learner_0"], term["learner_0"], info["learner_0"]
 
@@ -175,6 +176,51 @@ def test_a_learner_touching_a_wall_fails_by_obstacle(mate):
     assert term and rew == -env.config.reward_scale
     assert env.agents == []  # a terminal failure: the learner left
     assert env.obstacle_contacts_so_far >= 1
+
+
+def test_the_goal_action_follows_the_route_around_the_wall():
+    # The wall scene with goal_direction="route" (the default): the goal
+    # action heads along the route towards the gap at y = 0 (down and right),
+    # not into the wall, so the learner runs on; its velocity is the
+    # navigator's direction at its start, at full speed.
+    pos = np.array([[-0.25, 1.5], [-0.9, 1.5], *OTHERS])
+    goals = np.array([[4.0, 1.5], [4.0, -1.5]])
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=1,
+                                map="doorway", scripted_policy="goal-orca",
+                                observation="paper+goal")  # fmt: skip
+    obs, _ = env.reset(seed=0, options={"positions": pos, "goals": goals,
+                                        "learner_robots": [0]})  # fmt: skip
+    unit, dist = env._episode.navigator.directions(pos[:1], np.array([0]))
+    q = env.config.n_sectors
+    # The observation's goal part is the route's direction and length.
+    np.testing.assert_allclose(obs["learner_0"][2 * q : 2 * q + 2], unit[0], atol=1e-6)
+    assert obs["learner_0"][2 * q + 2] == pytest.approx(dist[0], rel=1e-6)
+    assert dist[0] > np.linalg.norm(goals[0] - pos[0]) + 0.5  # a detour
+    assert unit[0, 1] < -0.5 and unit[0, 0] > 0  # towards the gap below
+    np.testing.assert_allclose(
+        env._episode.learner_velocities(np.array([0]), np.array([q]))[0],
+        env.config.speed * unit[0],
+    )
+    _, _, term, _, info = env.step({"learner_0": q})
+    assert info["learner_0"]["outcome"] == segswarm.Outcome.RUNNING
+    assert not term["learner_0"]
+
+
+def test_goal_direction_is_the_same_on_the_empty_map():
+    # No obstacles, no route: "route" and "straight" run bit-identical episodes.
+    def run(goal_direction):
+        env = segswarm.parallel_env(n_groups=2, robots_per_group=5,
+                                    observation="paper+goal",
+                                    goal_direction=goal_direction)  # fmt: skip
+        obs, _ = env.reset(seed=4)
+        out = [obs["learner_0"]]
+        while env.agents:
+            obs, *_ = env.step({"learner_0": env.config.n_sectors})
+            out.extend(obs.values())
+        return np.array(out), env.positions
+
+    (a, pa), (b, pb) = run("route"), run("straight")
+    assert a.tobytes() == b.tobytes() and pa.tobytes() == pb.tobytes()
 
 
 def test_obstacle_outcome_never_happens_on_the_empty_map():

@@ -148,3 +148,54 @@ def test_keeper_prefers_mates_towards_the_goal_when_it_sees_the_goal():
 def test_keeper_surrounded_stays_if_it_can():
     everywhere = obs(dict.fromkeys(range(Q), -1))
     assert make_heuristic("keeper", action_set="sectors+stay")(everywhere) == Q
+
+
+def obs_on_map(ring2, near, goal=None):
+    """A "+obstacles" observation: counts, optionally the goal, q obstacle values."""
+    parts = [obs(None, ring2)]
+    if goal is not None:
+        parts.append(np.array([*goal, 5.0], dtype=np.float32))
+    parts.append(np.asarray(near, dtype=np.float32))
+    return np.concatenate(parts)
+
+
+def test_heuristics_steer_clear_of_a_blocked_sector():
+    # follow wants sector 2 (two mates in the ring there); an obstacle at 0.2 r2
+    # in sector 2 (< CLEARANCE = 1/3) blocks it. Sectors 1 and 3 are 45° off
+    # and free: the tie goes to the lower one, 1.
+    near = np.ones(Q)
+    near[2] = 0.2
+    policy = make_heuristic("follow", Q, observation="paper+obstacles")
+    assert policy.choose(obs_on_map({2: 2}, near)) == 2
+    assert policy(obs_on_map({2: 2}, near)) == 1
+    near[1] = 0.3  # sector 1 blocked too: 3 is the nearest free one
+    assert policy(obs_on_map({2: 2}, near)) == 3
+    near[2] = 0.5  # far enough: sector 2 again
+    assert policy(obs_on_map({2: 2}, near)) == 2
+    # Every sector blocked: the wanted move is kept.
+    assert policy(obs_on_map({2: 2}, np.full(Q, 0.1))) == 2
+
+
+def test_the_goal_move_counts_as_a_move_along_the_goal_direction():
+    # Goal along sector 5's centre; sector 5 blocked -> the nearest free
+    # sector by angle (4 and 6 tie at 45°: 4). Free -> action q.
+    q_units = np.array([[np.cos(a), np.sin(a)] for a in
+                        np.pi / Q + np.arange(Q) * 2 * np.pi / Q - np.pi])  # fmt: skip
+    near = np.ones(Q)
+    goal = make_heuristic("goal", Q, observation="paper+goal+obstacles")
+    assert goal(obs_on_map({}, near, q_units[5])) == Q
+    near[5] = 0.1
+    assert goal(obs_on_map({}, near, q_units[5])) == 4
+    # Without the goal in the observation the goal move cannot be checked: kept.
+    assert (
+        make_heuristic("goal", Q, observation="paper+obstacles")(obs_on_map({}, near))
+        == Q
+    )
+
+
+def test_without_obstacles_in_the_observation_nothing_changes():
+    for name in ("goal", "follow", "follow-goal", "keeper"):
+        policy = make_heuristic(name, Q)
+        for ring2 in ({}, {2: 2}, {5: 1, 6: 3}):
+            o = obs(None, ring2)
+            assert policy(o) == policy.choose(o)
