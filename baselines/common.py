@@ -22,7 +22,7 @@ import numpy as np
 
 import segswarm  # registers segswarm/Segregation-v1 on import
 from segswarm._io import atomic_write as atomic_write  # the baselines write with it
-from segswarm.config import SegregationConfig
+from segswarm.config import OBSERVATIONS, SegregationConfig
 from segswarm.setups import (
     ROBOTS_GROUPS,
     format_setup,
@@ -269,6 +269,26 @@ def world_fields(task: str, env: Mapping[str, Any], **fields: Any) -> dict[str, 
     out.update(env)
     world_config(out)
     return out
+
+
+#: A training config's ``observation``: '' (the task's, ``"paper"`` without a
+#: task) or one of the env's observations.
+OBSERVATION_CHOICES = ("", *OBSERVATIONS)
+
+
+def resolve_observation(task: str, env: Mapping[str, Any], observation: str) -> str:
+    """A training config's observation: ``observation``, or its world's if ''.
+
+    ``''`` takes the observation the task (and the ``env`` overrides) define,
+    so that a task on a map trains on its ``"+obstacles"`` observation.
+    """
+    if observation not in OBSERVATION_CHOICES:
+        raise ValueError(
+            f"observation must be one of {OBSERVATION_CHOICES}: {observation!r}"
+        )
+    if observation:
+        return observation
+    return world_config(world_fields(task, env)).observation
 
 
 def world_config(fields: Mapping[str, Any]) -> SegregationConfig:

@@ -58,6 +58,7 @@ from baselines.common import (
     dataclass_from_args,
     field_,
     outcome_rates,
+    resolve_observation,
     seed_everything,
     stage_seconds,
     world_fields,
@@ -90,7 +91,9 @@ class DDQNConfig:
         metadata={"help": "more env config fields (JSON), over task and options"},
     )
     sensing: str = field_("local", "sensing while training: local or global")
-    observation: str = field_("paper", "observation: paper or paper+goal")
+    observation: str = field_(
+        "", "observation: '' (the task's; paper without one) or an env observation"
+    )
     seed: int = field_(0, "seeds torch, numpy, random and the env")
     total_frames: int = field_(60_000, "environment steps to train for")
     init_random_frames: int = field_(
@@ -132,11 +135,15 @@ class DDQNConfig:
     tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
 
     def __post_init__(self) -> None:
-        """Validate the choices and ranges once, naming the field."""
+        """Validate the choices and ranges once, naming the field.
+
+        An empty ``observation`` becomes the world's (the task's, with the
+        ``env`` overrides), so the stored config names what was trained on.
+        """
+        self.observation = resolve_observation(self.task, self.env, self.observation)
         Setup.parse(self.setup)
         choices = {
             "sensing": ("local", "global"),
-            "observation": ("paper", "paper+goal"),
             "loss_function": ("l2", "l1", "smooth_l1"),
             "target_update": ("hard", "soft"),
             "obs_transform": ("symlog", "none"),

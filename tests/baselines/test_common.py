@@ -156,3 +156,20 @@ def test_gym_env_of_a_setup():
     cfg = env.unwrapped.config
     assert (cfg.robots_per_group, cfg.n_groups, cfg.sensing) == (5, 2, "global")
     env.close()
+
+
+def test_a_training_config_takes_its_tasks_observation_unless_told():
+    from baselines.common import resolve_observation
+    from baselines.ddqn import DDQNConfig
+
+    # The doorway task defines its observation; '' takes it, a value wins.
+    assert resolve_observation("doorway", {}, "") == "paper+goal+obstacles"
+    assert resolve_observation("doorway", {}, "paper+goal") == "paper+goal"
+    assert resolve_observation("", {}, "") == "paper"
+    assert resolve_observation("", {"observation": "paper+goal"}, "") == "paper+goal"
+    assert DDQNConfig(task="doorway", setup="10x3").observation == (
+        "paper+goal+obstacles"
+    )
+    assert DDQNConfig().observation == "paper"
+    with pytest.raises(ValueError, match="observation must be one of"):
+        DDQNConfig(observation="goal")
