@@ -137,6 +137,11 @@ def _order(policy: str) -> tuple[int, int]:
     return (2, 0)
 
 
+def _label(setup: str) -> str:
+    """A stored setup key as the pages show it (``"10x3"`` -> ``"10r×3g"``)."""
+    return Setup.parse(setup).label
+
+
 def _setup_key(setup: str) -> tuple[int, int]:
     s = Setup.parse(setup)
     return (s.groups, s.robots)
@@ -324,7 +329,14 @@ def task_page(task: str, cells: Sequence[Cell], preset: str | None) -> str:
             if floor and ceil
             else ""
         )
-        lines += [f"## {cell.setup}, {split}", "", gap, "", *policy_table(cell), ""]
+        lines += [
+            f"## {_label(cell.setup)}, {split}",
+            "",
+            gap,
+            "",
+            *policy_table(cell),
+            "",
+        ]
         if cell.comparisons:
             lines += [*comparison_table(cell), ""]
     lines += [
@@ -368,7 +380,8 @@ def index_page(pages: dict[str, list[Cell]], preset: str | None) -> str:
                 )
                 lo, hi = ln.ci
                 lines.append(
-                    f"| [{task}]({task}.md) | {cell.setup} | {cell.split} | {fl} "
+                    f"| [{task}]({task}.md) | {_label(cell.setup)} "
+                    f"| {cell.split} | {fl} "
                     f"| {ce} | {ln.policy} | {len(ln.scores)} "
                     f"| {_pct(ln.iqm)} [{_pct(lo)}, {_pct(hi)}] "
                     f"| {_num(cell.normalised(ln))} "
@@ -407,7 +420,7 @@ def plot_task(task: str, cells: Sequence[Cell], out: Path) -> list[Path]:
         ax.set_yticks(ys, [ln.policy for ln in cell.lines])
         ax.set_xlim(-2, 102)
         ax.set_xlabel("IQM success % (95% CI)")
-        ax.set_title(f"{cell.setup}, {cell.split}", fontsize=9)
+        ax.set_title(f"{_label(cell.setup)}, {cell.split}", fontsize=9)
     fig.tight_layout()
     paths.append(out / f"{task}-iqm.png")
     fig.savefig(paths[-1], dpi=110)
@@ -431,7 +444,7 @@ def plot_task(task: str, cells: Sequence[Cell], out: Path) -> list[Path]:
             )
         ax.set_xlabel("success % threshold τ")
         ax.set_ylabel("fraction of repetitions > τ")
-        ax.set_title(f"{cell.setup}, {cell.split}", fontsize=9)
+        ax.set_title(f"{_label(cell.setup)}, {cell.split}", fontsize=9)
         ax.legend(fontsize=6)
     fig.tight_layout()
     paths.append(out / f"{task}-profiles.png")

@@ -177,7 +177,7 @@ def test_the_page_regenerates_every_number_from_the_database(db, tmp_path):
     idx = _table(index, "| task | setup")
     assert len(idx) == 1
     r = idx[0]
-    assert r[:3] == ["[paper](paper.md)", "10x3", "test"]
+    assert r[:3] == ["[paper](paper.md)", "10r×3g", "test"]
     assert r[3] == f"{100 * means['goal']:.1f} (goal)"
     assert float(r[4]) == pytest.approx(100 * means["ceiling"], abs=0.05)
     assert r[5:7] == ["ddqn", "10"]
@@ -230,6 +230,6 @@ def test_the_suite_command_line_writes_the_same_pages(db, tmp_path, capsys):
     a, b = tmp_path / "a", tmp_path / "b"
     suite_report.report(db, a)
     assert suite.main(["report", "--db", str(db), "--out", str(b)]) == 0
-    assert "| [paper](paper.md) | 10x3 | test |" in capsys.readouterr().out
+    assert "| [paper](paper.md) | 10r×3g | test |" in capsys.readouterr().out
     for name in ("index.md", "paper.md"):
         assert (a / name).read_text() == (b / name).read_text()
