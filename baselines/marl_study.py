@@ -45,6 +45,7 @@ from baselines.common import (
     outcome_row_problems,
     parse_outcomes,
     training_config,
+    world_config,
 )
 from baselines.grid import Result, Study, Task
 from baselines.marl_common import Team
@@ -58,6 +59,7 @@ from baselines.marl_evaluate import (
 from baselines.paper_study import RUNS
 from baselines.results import Table, env_version
 from segswarm.sim.outcomes import Outcome
+from segswarm.tasks import get_task
 
 VALUE_ALGOS = ("iql", "vdn", "qmix")
 PPO_ALGOS = ("mappo", "ippo")
@@ -92,6 +94,11 @@ class MARLPreset:
         ppo: Overrides of :class:`baselines.marl_ppo.MARLPPOConfig`.
         ddqn: Overrides of :class:`baselines.ddqn.DDQNConfig` (the single learner).
         seed: Base seed.
+        task: The suite task (:mod:`segswarm.tasks`) whose world every team
+            trains and is tested in, its observation and action set included
+            (``""``: the default world). A teammate condition's fields apply
+            over the task's (``"fl-orca"``, the empty condition, keeps the
+            task's own swarm).
     """
 
     name: str
@@ -106,9 +113,12 @@ class MARLPreset:
     ppo: dict[str, Any] = field(default_factory=dict)
     ddqn: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
+    task: str = ""
 
     def __post_init__(self) -> None:
         """Validate names early."""
+        if self.task:
+            get_task(self.task)  # a ValueError naming the valid tasks
         for t in (*self.teams, *self.extra_tests):
             Team.parse(t)
         bad = [a for a in self.algos if a not in ALGOS]
@@ -302,6 +312,8 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[Task
             if (preset.name, policy, train, rep, t, c) not in done
         )
 
+    # The preset's task reaches every learner's config and every test's env.
+    world = {"task": preset.task} if preset.task else {}
     for rep in range(preset.repetitions):
         for team in preset.teams:
             for algo in preset.algos:
@@ -319,9 +331,10 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[Task
                             seed=derive_seed(
                                 "marl-train", preset.seed, algo, team, rep
                             ),
-                            overrides=dict(
-                                preset.value if algo in VALUE_ALGOS else preset.ppo
-                            ),
+                            overrides={
+                                **(preset.value if algo in VALUE_ALGOS else preset.ppo),
+                                **world,
+                            },
                             checkpoint=str(
                                 out
                                 / "checkpoints"
@@ -349,7 +362,7 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[Task
                             seed=derive_seed(
                                 "marl-train", preset.seed, "ddqn", train, rep
                             ),
-                            overrides=dict(preset.ddqn),
+                            overrides={**preset.ddqn, **world},
                             checkpoint=str(
                                 out
                                 / "checkpoints"
@@ -371,6 +384,7 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[Task
                         tests=tests,
                         episodes=preset.episodes,
                         seed=derive_seed("marl-heuristic", preset.seed, name, rep),
+                        overrides=dict(world),
                     )
                 )
     return tasks
@@ -414,14 +428,31 @@ def _train(task: Task, cfg: Any) -> dict[str, Any]:
     return train_ddqn(cfg)
 
 
-def _policy(task: Task, ckpt: dict[str, Any] | None, seed: int) -> TeamPolicy | None:
-    """The team policy of a test (``None``: the scripted swarm)."""
+def _test_fields(task: Task, mates: str) -> dict[str, Any]:
+    """The env fields of a test among teammates ``mates``: the task's world."""
+    world = {"task": task.overrides["task"]} if task.overrides.get("task") else {}
+    return {**world, **TEAMMATES[mates]}
+
+
+def _policy(
+    task: Task, ckpt: dict[str, Any] | None, seed: int, fields: dict[str, Any]
+) -> TeamPolicy | None:
+    """The team policy of a test in the world of ``fields`` (``None``: scripted)."""
     if task.policy == "scripted":
         return None
     if task.policy in ("random", "follow"):
         from baselines.heuristics import make_heuristic
 
-        return per_learner(make_heuristic(task.policy, seed=seed))
+        cfg = world_config(fields)
+        return per_learner(
+            make_heuristic(
+                task.policy,
+                cfg.n_sectors,
+                seed,
+                action_set=cfg.action_set,
+                observation=cfg.observation,
+            )
+        )
     assert ckpt is not None
     if task.policy == "ddqn":
         from baselines.nets import policy_from_checkpoint
@@ -452,13 +483,13 @@ def run_task(task: Task) -> Result:
     for (test, mates), seed in zip(task.tests, task.seeds, strict=True):
         t0 = time.perf_counter()
         team = Team.parse(test)
-        fields = dict(TEAMMATES[mates])
+        fields = _test_fields(task, mates)
         if ckpt is not None:  # test under the sensing and observation it trained on
             fields.update(
                 sensing=ckpt["config"]["sensing"],
                 observation=ckpt["config"]["observation"],
             )
-        policy = _policy(task, ckpt, derive_seed("act", task.seed, test, mates))
+        policy = _policy(task, ckpt, derive_seed("act", task.seed, test, mates), fields)
         if policy is None:
             records = evaluate_scripted(team, task.episodes, seed=seed, **fields)
         else:

@@ -153,3 +153,36 @@ def test_a_checkpoint_trained_otherwise_is_retrained_or_refused(tmp_path):
     with pytest.warns(results.GridWarning, match="total_frames"):
         run(other, tmp_path, db=tmp_path / "b.sqlite", workers=0, max_tasks=1)
     assert {r["train_frames"] for r in rows(tmp_path / "b.sqlite")} == {200}
+
+
+def test_a_presets_task_reaches_training_and_every_test(tmp_path):
+    # The no-goal task has only the q sector actions: a heuristic made for the
+    # default world would take action q (the goal move) and the env would
+    # refuse it, so the follow rows exist only if the task's action set reached
+    # the heuristic; the learners' configs carry the task.
+    from baselines.marl_study import _config, _test_fields, run_task
+
+    with pytest.raises(ValueError, match="task must be one of"):
+        dataclasses.replace(TINY, name="x", task="easy")
+    p = dataclasses.replace(
+        TINY,
+        name="marl-nogoal",
+        task="no-goal",
+        teammates=("fl-orca",),
+        extra_tests=(),
+        comparisons=("ddqn", "follow", "scripted"),
+    )
+    tasks = plan(p, set(), tmp_path)
+    learners = [t for t in tasks if t.policy in (*ALGOS, "ddqn")]
+    assert learners and all(t.overrides["task"] == "no-goal" for t in learners)
+    for t in learners:
+        cfg = _config(t)
+        assert cfg.task == "no-goal" and cfg.observation == "paper"
+    follow = next(t for t in tasks if t.policy == "follow")
+    assert _test_fields(follow, "fl-orca") == {"task": "no-goal"}
+    result = run_task(dataclasses.replace(follow, seeds=(7,)))
+    assert [r["policy"] for r in result.rows] == ["follow"]
+    assert result.rows[0]["episodes"] == p.episodes
+    # The default world is unchanged: no task in any test's fields.
+    default = next(t for t in plan(TINY, set(), tmp_path) if t.policy == "follow")
+    assert _test_fields(default, "goal-orca") == {"scripted_policy": "goal-orca"}
