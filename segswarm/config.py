@@ -140,9 +140,15 @@ class SegregationConfig:
             each robot at its own.
         group_radii: Heterogeneous robots: each group's disc radius, m, one
             per group (``None``: every robot has ``robot_radius``). Physics,
-            contacts, ORCA and rendering use each robot's own; spawn spacing,
-            map clearance and ``r1`` are checked against the largest,
-            tunnelling and ``collision_slop`` against the smallest.
+            contacts, ORCA (its obstacle half-planes too), reset positions
+            on a map and rendering use each robot's own; spawn spacing and
+            ``r1`` are checked against the largest, tunnelling and
+            ``collision_slop`` against the smallest. On a map, the built-in
+            maps are scaled for the largest robot, and the map's checks
+            (spawn discs and goals clear of obstacles, every goal reachable)
+            and its route planning are for the largest robot: every group
+            follows a route all robots fit through. A map the largest robot
+            cannot cross is refused, naming ``max(group_radii)``.
     """
 
     n_groups: int = 2
@@ -320,12 +326,6 @@ class SegregationConfig:
         put("action_set", check_choice("action_set", self.action_set, ACTION_SETS))
         self._check_teammates()
         put("map", check_map_name("map", self.map, BUILTIN_MAPS))
-        if self.group_radii is not None and self.map != "empty":
-            # Maps are scaled, planned and checked for one robot_radius.
-            raise ValueError(
-                f"group_radii is not supported on maps other than 'empty' (map="
-                f"{self.map!r}): leave group_radii None there (group_speeds works)"
-            )
         if self.map != "empty":
             try:
                 resolve_map(self)

@@ -171,7 +171,10 @@ class Episode:
             None
             if self.map.empty
             else plan_grid(
-                self.map, *map_centres(self.map, config), config.robot_radius
+                # Planned for the largest robot: routes every group fits.
+                self.map,
+                *map_centres(self.map, config),
+                config.max_robot_radius,
             )
         )
         self.navigator: Navigator | None = None

@@ -103,7 +103,6 @@ def test_unset_fields_are_todays_scalars():
             {"group_radii": (0.1, 0.06), "substeps": 4, "collision_slop": 0.08},
             r"collision_slop must be in \[0, min\(group_radii\)",
         ),
-        ({"group_radii": (0.1, 0.12), "map": "doorway"}, r"not supported on maps"),
     ],
 )
 def test_bad_group_fields_are_refused_naming_the_field(fields, match):
@@ -224,3 +223,83 @@ def test_orca_keeps_a_small_and_a_large_disc_apart():
         pos = pos + 0.01 * vel
         closest = min(closest, float(np.linalg.norm(pos[1] - pos[0])))
     assert closest >= 0.3 - 1e-6
+
+
+# --- group_radii on maps ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["doorway", "corridor", "pillars", "cross"])
+def test_group_radii_are_accepted_on_the_builtin_maps(name):
+    from segswarm.sim.maps import resolve_map
+
+    cfg = SegregationConfig(n_groups=3, robots_per_group=10, map=name,
+                            group_radii=(0.1, 0.15, 0.12))  # fmt: skip
+    # The map is the one built for robots of the largest radius.
+    same = SegregationConfig(n_groups=3, robots_per_group=10, map=name,
+                             robot_radius=0.15)  # fmt: skip
+    assert resolve_map(cfg) == resolve_map(same)
+    if name == "doorway":
+        upper = resolve_map(cfg).obstacles[0].vertices  # the wall above the gap
+        assert min(y for _, y in upper) == pytest.approx(0.5 * 12 * 0.15)
+
+
+def _slit(tmp_path, gap):
+    """A map file: a wall across the arena at x = 0 with a slit ``gap`` wide."""
+    import json
+
+    doc = {
+        "obstacles": [
+            {"type": "segment", "a": [0.0, gap / 2], "b": [0.0, 7.0]},
+            {"type": "segment", "a": [0.0, -gap / 2], "b": [0.0, -7.0]},
+        ],
+        "starts": [[-5.0, -2.5], [-5.0, 2.5]],
+        "goals": [[5.0, -2.5], [5.0, 2.5]],
+        "bounds": [-8.0, -6.0, 8.0, 6.0],
+    }
+    path = tmp_path / "slit.json"
+    path.write_text(json.dumps(doc))
+    return str(path)
+
+
+def test_group_radii_too_wide_for_a_map_are_refused_naming_the_field(tmp_path):
+    # A 0.5 m slit: robots of radius 0.1 pass it, a robot of radius 0.3 (0.6 m
+    # wide) cannot, so group 1 could never reach its goal.
+    path = _slit(tmp_path, 0.5)
+    big = dict(n_groups=2, robots_per_group=5, r1=0.7, spawn_spacing=0.6, map=path)
+    SegregationConfig(**big)  # robot_radius 0.1
+    SegregationConfig(**big, group_radii=(0.1, 0.1))
+    with pytest.raises(ValueError, match=r"unreachable") as err:
+        SegregationConfig(**big, group_radii=(0.1, 0.3))
+    msg = str(err.value)
+    assert f"map={path!r}" in msg and "2*max(group_radii)=0.6 m wide" in msg
+
+
+def test_reset_positions_are_checked_with_each_robots_own_radius():
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=0,
+                                map="doorway", group_radii=(0.1, 0.15))  # fmt: skip
+    env.reset(seed=0)
+    pos = env.positions.copy()
+    wall = env._episode.map.obstacles[0]  # x in [-0.1, 0.1], above the gap
+    y = min(v[1] for v in wall.vertices) + 1.0
+    # 0.12 m from the wall's face: clear for a robot of radius 0.1 (group 0),
+    # touching for one of radius 0.15 (group 1).
+    small, large = 0, 5
+    assert env.groups[small] == 0 and env.groups[large] == 1
+    pos[small] = (-0.22, y)
+    env.reset(seed=0, options={"positions": pos})
+    pos[small] = env.positions[small] - [2.0, 0.0]
+    pos[large] = (-0.22, y)
+    with pytest.raises(ValueError, match=r"robot 5 touches .*group_radii\[1\]=0.15"):
+        env.reset(seed=0, options={"positions": pos})
+
+
+def test_obstacle_gaps_use_each_robots_own_radius():
+    from segswarm.sim.obstacles import Map, Segment, padded_gaps
+
+    # A wall at x = 1; robots at x = 0 and x = 0.5 of radii 0.1 and 0.2.
+    m = Map("wall", (Segment((1.0, -5.0), (1.0, 5.0), 0.0),))
+    pos = np.array([[0.0, 0.0], [0.5, 1.0]])
+    normals, gaps, valid = padded_gaps(pos, np.array([0.1, 0.2]), m, 2.0)
+    assert valid.all()
+    np.testing.assert_allclose(gaps[:, 0], [1.0 - 0.1, 0.5 - 0.2], atol=1e-12)
+    np.testing.assert_allclose(normals[:, 0], [[-1.0, 0.0], [-1.0, 0.0]], atol=1e-12)

@@ -14,15 +14,17 @@ from segswarm.sim.obstacles import obstacle_distance
 from segswarm.sim.routes import Navigator, plan_grid
 
 
-def _run(policy, world_map="doorway", steps=400, seed=0, nav=True):
+def _run(policy, world_map="doorway", steps=400, seed=0, nav=True, **kw):
     env = segswarm.parallel_env(
         n_groups=2, robots_per_group=5, n_learners=0, map=world_map,
-        scripted_policy=policy, max_steps=steps,
+        scripted_policy=policy, max_steps=steps, **kw,
     )  # fmt: skip
     env.reset(seed=seed)
     if not nav:
         env._episode.navigator = None  # the straight-line pull of the empty map
     cfg = env.config
+    # Each robot's own radius: its clearance is measured past its own disc.
+    radii = np.asarray(cfg.radii_by_group)[env.groups]
     worst = np.inf
     arrived = np.zeros(cfg.n_groups, bool)
     trace = []
@@ -31,7 +33,7 @@ def _run(policy, world_map="doorway", steps=400, seed=0, nav=True):
         pos = env.positions
         trace.append(pos)
         d, _ = obstacle_distance(env._episode.map, pos)
-        worst = min(worst, float(d.min()))
+        worst = min(worst, float((d - radii).min()))
         for g in range(cfg.n_groups):
             mean = np.linalg.norm(pos[env.groups == g] - env.goals[g], axis=1).mean()
             arrived[g] |= mean < cfg.r2
@@ -45,7 +47,20 @@ def test_scripted_groups_pass_the_doorway_without_touching_it(policy):
     env, arrived, worst, _ = _run(policy)
     assert arrived.all()
     assert env.obstacle_contacts_so_far == 0 and env.collisions_so_far == 0
-    assert worst > env.config.robot_radius  # clearance of every robot, every step
+    assert worst > 0.0  # every robot's disc kept off the walls, every step
+
+
+@pytest.mark.parametrize("policy", ["fl-orca", "goal-orca"])
+def test_groups_of_different_radii_pass_the_doorway_without_touching_it(policy):
+    # A group of 0.1 m discs and one of 0.15 m discs: the map is built and
+    # routed for the larger, each robot's ORCA obstacle lines and physics use
+    # its own radius. Both arrive, no robot touches a wall or another robot.
+    env, arrived, worst, _ = _run(policy, group_radii=(0.1, 0.15))
+    assert env.config.radii_by_group == (0.1, 0.15)
+    assert env._episode._grid.robot_radius == 0.15
+    assert arrived.all()
+    assert env.obstacle_contacts_so_far == 0 and env.collisions_so_far == 0
+    assert worst > 0.0
 
 
 def test_without_routes_the_groups_stay_behind_the_wall():
@@ -53,7 +68,7 @@ def test_without_routes_the_groups_stay_behind_the_wall():
     # the physics stops them there, and no group arrives.
     env, arrived, worst, _ = _run("goal-orca", nav=False, steps=200)
     assert not arrived.any()
-    assert worst > env.config.robot_radius - env.config.collision_slop
+    assert worst > -env.config.collision_slop
 
 
 def test_same_seed_same_trajectory_on_a_map():

@@ -15,8 +15,9 @@ one compiled kernel, :func:`shape_distance`, used alike by validation, by
 spawning, by the world's speculative contact pass and by route planning.
 
 Built-in maps (:data:`BUILTIN_MAPS`) are scaled to the config's arena: the
-radius R of the layout (``spawn_radius``, or the derived default) and the group
-disc radius rho (:func:`segswarm.sim.spawn.group_disc_radius`):
+radius R of the layout (``spawn_radius``, or the derived default), the group
+disc radius rho (:func:`segswarm.sim.spawn.group_disc_radius`) and the largest
+robot's radius (the doorway's gap and the pillars' spacing grow with it):
 
 * ``"empty"`` -- no obstacles, the configured layout (segswarm 0.1's world);
 * ``"doorway"`` -- groups stacked on the left (x = -R), goals mirrored on the
@@ -47,9 +48,12 @@ optional together: without them the configured layout's are used. A map is
 checked by :func:`check_map` against the config: every obstacle well formed
 (finite, positive radii, polygons simple and convex), every group's spawn disc
 clear of every obstacle by more than a robot radius, every goal outside every
-obstacle, and every goal reachable from its group's start by a robot (a path on
-the planning grid at least a robot radius from every obstacle). Errors are
-:class:`MapError`, a :class:`ValueError` naming the map and the item at fault.
+obstacle by more than a robot radius, and every goal reachable from its group's
+start by a robot (a path on the planning grid at least a robot radius from
+every obstacle). With ``group_radii`` "a robot radius" is the largest group's
+in all three: one planning grid serves every group, so each group's route is
+one its robots fit through. Errors are :class:`MapError`, a
+:class:`ValueError` naming the map and the item at fault.
 """
 
 from __future__ import annotations
@@ -92,9 +96,19 @@ class MapConfig(LayoutConfig, Protocol):
         ...
 
     @property
-    def robot_radius(self) -> float:
-        """Disc radius, m."""
+    def max_robot_radius(self) -> float:
+        """The largest robot's disc radius, m (``robot_radius`` if all alike)."""
         ...
+
+    @property
+    def group_radii(self) -> tuple[float, ...] | None:
+        """Each group's disc radius, m (None: every robot has ``robot_radius``)."""
+        ...
+
+
+def radius_name(cfg: MapConfig) -> str:
+    """The field a map's robot radius comes from, for messages."""
+    return "robot_radius" if cfg.group_radii is None else "max(group_radii)"
 
 
 def _rect(x0: float, y0: float, x1: float, y1: float) -> Polygon:
@@ -147,6 +161,8 @@ def _stack(m: int, pitch: float) -> np.ndarray:
 
 def _builtin(cfg: MapConfig) -> Map:
     name, m = cfg.map, cfg.n_groups
+    # Scaled for the largest robot: what it fits through, every robot does.
+    robot = cfg.max_robot_radius
     rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
     big_r = (
         cfg.spawn_radius if cfg.spawn_radius is not None else default_spawn_radius(cfg)
@@ -162,8 +178,8 @@ def _builtin(cfg: MapConfig) -> Map:
         rng = np.random.default_rng(_PILLAR_SEED)
         reach = float(np.abs(ends).max()) - 0.5 * rho
         pillars: list[Circle] = []
-        gap = max(6 * cfg.robot_radius, 0.6)  # least free way between two pillars
-        scale = max(1.0, cfg.robot_radius / 0.1)
+        gap = max(6 * robot, 0.6)  # least free way between two pillars
+        scale = max(1.0, robot / 0.1)
         for _ in range(20_000):
             if len(pillars) == _PILLARS:
                 break
@@ -191,7 +207,7 @@ def _builtin(cfg: MapConfig) -> Map:
             x = max(big_r, 2 * rho + 1.5)
             starts = np.stack([np.full(m, -x), y], axis=1)
             goals = np.stack([np.full(m, x), y], axis=1)
-            gap = max(1.2, 12 * cfg.robot_radius)
+            gap = max(1.2, 12 * robot)
             box_x = x + clear + 0.5
             obstacles: tuple[Obstacle, ...] = (
                 _rect(-_WALL, gap / 2, _WALL, half_y),
@@ -405,7 +421,7 @@ def _key(cfg: MapConfig) -> tuple[Any, ...]:
         cfg.layout,
         cfg.spawn_radius,
         cfg.spawn_spacing,
-        cfg.robot_radius,
+        cfg.max_robot_radius,
     )
 
 
@@ -469,27 +485,31 @@ def check_map(m: Map, cfg: MapConfig) -> None:
         return
     starts, goals = map_centres(m, cfg)
     rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
+    # Every check is for the largest robot (any group's robot may be anywhere
+    # in its spawn disc, and one planning grid serves all groups).
+    robot, field_name = cfg.max_robot_radius, radius_name(cfg)
     d, k = obstacle_distance(m, starts)
     for g in range(cfg.n_groups):
-        if d[g] <= rho + cfg.robot_radius:
+        if d[g] <= rho + robot:
             raise MapError(
                 f"{m.name}: group {g}'s start ({starts[g, 0]:g}, {starts[g, 1]:g}) "
                 f"is {max(d[g], 0.0):.3g} m from obstacles[{k[g]}]: its spawn disc "
-                f"(radius {rho:.3g} m) plus a robot radius must be clear of obstacles"
+                f"(radius {rho:.3g} m) plus {field_name}={robot:g} m must be clear "
+                "of obstacles"
             )
     d, k = obstacle_distance(m, goals)
     for g in range(cfg.n_groups):
-        if d[g] <= cfg.robot_radius:
+        if d[g] <= robot:
             raise MapError(
                 f"{m.name}: group {g}'s goal ({goals[g, 0]:g}, {goals[g, 1]:g}) lies "
-                f"inside or within a robot radius of obstacles[{k[g]}]"
+                f"inside or within {field_name}={robot:g} m of obstacles[{k[g]}]"
             )
-    grid = plan_grid(m, starts, goals, cfg.robot_radius)
+    grid = plan_grid(m, starts, goals, robot)
     for g in range(cfg.n_groups):
         field = grid.field(goals[g])
         if not math.isfinite(grid.value(field, starts[g])):
             raise MapError(
                 f"{m.name}: group {g}'s goal ({goals[g, 0]:g}, {goals[g, 1]:g}) is "
                 f"unreachable from its start ({starts[g, 0]:g}, {starts[g, 1]:g}): no "
-                f"way at least 2*robot_radius={2 * cfg.robot_radius:g} m wide"
+                f"way at least 2*{field_name}={2 * robot:g} m wide"
             )

@@ -3,7 +3,11 @@
 :func:`plan_grid` covers a map's arena with square cells of side about a robot
 radius and stores each cell centre's signed distance to the nearest obstacle
 (its *clearance*). A cell is *free* when a robot centred there touches nothing
-(clearance > robot radius). :meth:`PlanGrid.field` runs Dijkstra on the free
+(clearance > robot radius). Where groups differ in size (``group_radii``) the
+grid is planned for the largest robot: every group's route is then one all
+its robots fit through (a smaller group is not routed through a passage only
+it would fit, the price of one grid, one set of fields and one waypoint cache
+for all). :meth:`PlanGrid.field` runs Dijkstra on the free
 cells (8-connected, every move's length weighted up near walls so that routes
 keep to the middle of a passage) from a goal: the grid distance to the goal of
 every cell, inf where the goal cannot be reached.
@@ -114,7 +118,7 @@ class PlanGrid:
         clearance: (nx, ny) signed distance of each cell centre to the nearest
             obstacle, m (inf without obstacles).
         free: (nx, ny) a robot centred in the cell touches nothing.
-        robot_radius: m.
+        robot_radius: The radius planned for, m (the largest robot's).
         map: The map the grid covers.
     """
 
@@ -181,6 +185,8 @@ def plan_grid(
     m: Map, starts: np.ndarray, goals: np.ndarray, robot_radius: float
 ) -> PlanGrid:
     """The planning grid of map ``m`` for robots of ``robot_radius`` (module doc).
+
+    With robots of several sizes, pass the largest radius.
 
     Grids are cached (with their fields and waypoints, which depend on the map,
     the robot radius and the goal alone), so envs on one map share them.

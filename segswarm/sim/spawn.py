@@ -87,6 +87,16 @@ class SpawnConfig(LayoutConfig, Protocol):
         ...
 
     @property
+    def group_radii(self) -> tuple[float, ...] | None:
+        """Each group's disc radius, m (None: every robot has ``robot_radius``)."""
+        ...
+
+    @property
+    def radii_by_group(self) -> tuple[float, ...]:
+        """Each group's disc radius, m (``robot_radius`` for every group)."""
+        ...
+
+    @property
     def map(self) -> str:
         """A built-in map name or a path to a map file."""
         ...
@@ -197,26 +207,34 @@ def _check_apart(pos: np.ndarray, limit: float) -> None:
 
 
 def _check_clear_of_obstacles(
-    cfg: SpawnConfig, pos: np.ndarray | None, goals: np.ndarray
+    cfg: SpawnConfig, pos: np.ndarray | None, groups: np.ndarray, goals: np.ndarray
 ) -> None:
-    """Raise ValueError if a given robot touches, or a goal lies in, an obstacle."""
+    """Raise ValueError if a given robot touches, or a goal lies in, an obstacle.
+
+    Each robot is checked with its own disc (its group's radius); goals with
+    the largest robot's, the radius the map's routes are planned for.
+    """
     world_map = resolve_map(cfg)
     if world_map.empty:
         return
+    hetero = cfg.group_radii is not None
     if pos is not None:
+        radii = np.asarray(cfg.radii_by_group, dtype=np.float64)[groups]
         d, k = obstacle_distance(world_map, pos)
-        i = int(np.argmin(d))
-        if d[i] <= cfg.robot_radius:
+        i = int(np.argmin(d - radii))
+        if d[i] <= radii[i]:
+            own = f"group_radii[{groups[i]}]" if hetero else "robot_radius"
             raise ValueError(
                 f"options['positions']: robot {i} touches obstacles[{k[i]}] of map "
-                f"{world_map.name!r} (clearance {d[i]:.4g} <= robot_radius="
-                f"{cfg.robot_radius:g})"
+                f"{world_map.name!r} (clearance {d[i]:.4g} <= {own}="
+                f"{radii[i]:g})"
             )
     d, k = obstacle_distance(world_map, goals)
     g = int(np.argmin(d))
-    if d[g] <= cfg.robot_radius:
+    if d[g] <= cfg.max_robot_radius:
+        size = "max(group_radii)" if hetero else "a robot radius"
         raise ValueError(
-            f"options['goals']: goal {g} lies in or within a robot radius of "
+            f"options['goals']: goal {g} lies in or within {size} of "
             f"obstacles[{k[g]}] of map {world_map.name!r}"
         )
 
@@ -283,7 +301,7 @@ def scene_from_options(
             )
     if options.get("goals") is not None:
         goals = _as_array("goals", options["goals"], (m, 2), "float")
-    _check_clear_of_obstacles(cfg, pos if given else None, goals)
+    _check_clear_of_obstacles(cfg, pos if given else None, groups, goals)
     learners = None
     if options.get("learner_robots") is not None:
         k = cfg.num_learners
