@@ -202,3 +202,35 @@ def test_obstacle_outcome_never_happens_on_the_empty_map():
     _, _, term, _, info = env.step({"learner_0": env.config.n_sectors})
     assert info["learner_0"]["outcome"] == segswarm.Outcome.RUNNING
     assert not term["learner_0"]
+
+
+def _doorway(**params):
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=0,
+                                map="doorway", policy_params=params)  # fmt: skip
+    env.reset(seed=0)
+    return env
+
+
+@pytest.mark.parametrize("slack", [0.5, 1e3], ids=["default", "no-detour-rule"])
+def test_a_straggler_behind_the_wall_follows_its_route_to_its_group(slack):
+    # Four robots of group 0 near their goal right of the wall, the fifth
+    # left of it, against the wall just below the gap. Its straight pull to
+    # the centroid points into the wall, its route round through the gap: a
+    # detour, so it follows the route and is through at once. Without the
+    # rule (a slack no detour exceeds) the pull pins it against the wall.
+    env = _doorway(detour_slack=slack)
+    pos = env.positions.copy()
+    g0 = np.flatnonzero(env.groups == 0)
+    gx, gy = env.goals[0]
+    pos[g0[:4]] = [[gx - a, gy + b] for a in (1.5, 2.1) for b in (-0.4, 0.4)]
+    pos[g0[4]] = (-0.3, -1.0)
+    env.reset(seed=0, options={"positions": pos})
+    xs = []
+    for _ in range(100):
+        env.step({})
+        xs.append(env.positions[g0[4], 0])
+    assert env.obstacle_contacts_so_far == 0
+    if slack == 0.5:
+        assert xs[59] > 0.0  # through the gap within 6 s
+    else:
+        assert max(xs) < -0.2  # still pinned behind the wall after 10 s

@@ -54,6 +54,11 @@ unless ``learner_in_group="full"``, the view's ``group_member``),
   groups that meet at the centre pass each other right side to right side;
 * direction = R(-φ_k) ĥ_k + ``group_cohesion``·g + ``alignment``·a
   + ``repulsion``·q + ``group_repulsion``·Q_k.
+* on a map (``view.nav``) ĝ follows the route and each robot heads along its
+  own ĝ (veered by φ_k) instead of ĥ_k; and g is dropped for a robot whose
+  centroid is out of sight and whose route to the goal exceeds the
+  centroid's by more than their straight distance plus ``detour_slack`` (its
+  group is round a wall).
 
 Either direction is clipped to norm 1, scaled to speed w, with arrival at the
 goal, then ORCA (safety margin ``orca_margin``: 0.05 m for the paper variant,
@@ -138,6 +143,11 @@ class FLOrcaConfig(PolicyConfig):
         veer_full: Segswarm: fraction of a group's members flagged at the
             previous step at which it turns by the full ``veer_angle``
             (proportionally less below it).
+        detour_slack: Segswarm, on maps: a robot whose group centroid is out
+            of sight and whose route to the goal is longer than the
+            centroid's by more than their straight distance plus this (m) is
+            not pulled to the centroid: its way to the group is a detour
+            (round a wall), and the straight pull would pin it there.
         orca_tau: ORCA time horizon, s.
         orca_margin: Safety margin added to the robot radius in ORCA, m; ``None``
             uses the variant's: 0.05 (paper) or 0.1 (segswarm: no
@@ -194,6 +204,7 @@ class FLOrcaConfig(PolicyConfig):
     conflict_speed: float = 0.5
     veer_angle: float = 45.0
     veer_full: float = 0.05
+    detour_slack: float = 0.5
     orca_tau: float = 3.0
     orca_margin: float | None = None
     arrival_radius: float | None = None
@@ -378,6 +389,8 @@ class FLOrcaPolicy:
                 off * (np.maximum(dist - slack, 0.0) / np.maximum(dist, 1e-12))[:, None]
             )
         g = clip_norm(off / cfg.cohesion_scale, cfg.cohesion_max)
+        if view.nav is not None:
+            g = g * ~self._detoured(view, centroid, gdist)[:, None]
         a = clip_norm(a_raw)
         q = clip_norm(q_raw)
         q_group = _group_mean(q, grp, share, totals)
@@ -412,6 +425,32 @@ class FLOrcaPolicy:
         return arrival_velocity(
             direction, ghat, gdist, view.robot_speeds * cfg.speed_factor, arrive
         )
+
+    def _detoured(
+        self, view: SwarmView, centroid: np.ndarray, gdist: np.ndarray
+    ) -> np.ndarray:
+        """(n,) bool: the robot's way to its group centroid is a detour.
+
+        Route lengths obey the triangle inequality, so the way from p_i to
+        G_k is at least d(p_i) - d(G_k) (d: the route length to the group's
+        goal); when that exceeds the straight distance by ``detour_slack``
+        and G_k is out of sight, the straight pull to G_k points at an
+        obstacle (a straggler behind a wall its group has passed), not at
+        the group. A centroid in an obstacle or off the grid (d infinite)
+        decides nothing.
+        """
+        nav = view.nav
+        assert nav is not None
+        pos, grp = view.positions, view.groups
+        target = centroid[grp]
+        d_c = nav.route_lengths(centroid, np.arange(centroid.shape[0]))[grp]
+        straight = np.sqrt(
+            (target[:, 0] - pos[:, 0]) ** 2 + (target[:, 1] - pos[:, 1]) ** 2
+        )
+        longer = np.isfinite(d_c) & (gdist - d_c > straight + self.config.detour_slack)
+        if not longer.any():
+            return longer
+        return longer & ~nav.in_sight(pos, target)
 
     def _paper(self, view: SwarmView) -> np.ndarray:
         """The paper's rules (``variant="paper"``); updates last step's flags."""

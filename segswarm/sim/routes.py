@@ -378,6 +378,27 @@ def _steer(
     return unit, dist
 
 
+@njit(cache=True)
+def _sees_all(
+    pos: np.ndarray,
+    targets: np.ndarray,
+    clearance: np.ndarray,
+    x0: float,
+    y0: float,
+    cell: float,
+    need: float,
+) -> np.ndarray:
+    """Row-wise :func:`_sees` from ``pos[r]`` to ``targets[r]``."""
+    n = pos.shape[0]
+    out = np.empty(n, dtype=np.bool_)
+    for r in range(n):
+        out[r] = _sees(
+            clearance, x0, y0, cell,
+            pos[r, 0], pos[r, 1], targets[r, 0], targets[r, 1], need,
+        )  # fmt: skip
+    return out
+
+
 class Navigator:
     """Goal directions that follow a map's routes (module doc).
 
@@ -417,3 +438,39 @@ class Navigator:
             self._lookahead,
             self._cache,
         )
+
+    def in_sight(self, positions: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """(n,) bool: each position sees its target (no obstacle in the way).
+
+        The straight line between them keeps a robot radius off every
+        obstacle (from a position nearer an obstacle than that, its own
+        clearance less a cell).
+        """
+        g = self.grid
+        return _sees_all(
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(targets, dtype=np.float64),
+            g.clearance,
+            g.x0,
+            g.y0,
+            g.cell,
+            g.robot_radius,
+        )
+
+    def route_lengths(self, points: np.ndarray, groups: np.ndarray) -> np.ndarray:
+        """(n,) the grid distance from each point to its group's goal, m.
+
+        The field at the point's cell: inf outside the grid, in an obstacle
+        or where the goal cannot be reached.
+        """
+        g = self.grid
+        _, nx, ny = self.fields.shape
+        i = np.floor((points[:, 0] - g.x0) / g.cell)
+        j = np.floor((points[:, 1] - g.y0) / g.cell)
+        inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+        out = np.full(points.shape[0], np.inf)
+        k = np.flatnonzero(inside)
+        out[k] = self.fields[
+            np.asarray(groups)[k], i[k].astype(np.int64), j[k].astype(np.int64)
+        ]
+        return out
