@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -234,3 +235,23 @@ def test_a_straggler_behind_the_wall_follows_its_route_to_its_group(slack):
         assert xs[59] > 0.0  # through the gap within 6 s
     else:
         assert max(xs) < -0.2  # still pinned behind the wall after 10 s
+
+
+@pytest.mark.parametrize("angle", [60.0, 0.0], ids=["default", "disabled"])
+def test_robots_queueing_for_one_passage_raise_no_conflict(angle):
+    # Robot a of group 0 behind robot b of group 1, both in front of the gap
+    # and routed through it; b stands still (it queues). b is ahead, near
+    # and slow, which raises a's conflict flag in the open; on a map its
+    # route runs a's way, so it does not (unless same_way_angle=0).
+    env = _doorway(same_way_angle=angle)
+    pos = env.positions.copy()
+    a = int(np.flatnonzero(env.groups == 0)[0])
+    b = int(np.flatnonzero(env.groups == 1)[0])
+    pos[a], pos[b] = (-1.5, 0.0), (-0.8, 0.0)
+    env.reset(seed=0, options={"positions": pos})
+    ep = env._episode
+    view = ep.policy_view()
+    ghat, _ = view.nav.directions(view.positions, view.groups)
+    assert ghat[a] @ ghat[b] > math.cos(math.radians(60.0))  # the same way
+    ep.policy.preferred(view)
+    assert ep.policy.conflict[a] == (angle == 0.0)

@@ -55,10 +55,11 @@ unless ``learner_in_group="full"``, the view's ``group_member``),
 * direction = R(-φ_k) ĥ_k + ``group_cohesion``·g + ``alignment``·a
   + ``repulsion``·q + ``group_repulsion``·Q_k.
 * on a map (``view.nav``) ĝ follows the route and each robot heads along its
-  own ĝ (veered by φ_k) instead of ĥ_k; and g is dropped for a robot whose
-  centroid is out of sight and whose route to the goal exceeds the
-  centroid's by more than their straight distance plus ``detour_slack`` (its
-  group is round a wall).
+  own ĝ (veered by φ_k) instead of ĥ_k; a neighbour whose ĝ is within
+  ``same_way_angle`` of ours raises no conflict flag (it queues for the same
+  passage); and g is dropped for a robot whose centroid is out of sight and
+  whose route to the goal exceeds the centroid's by more than their straight
+  distance plus ``detour_slack`` (its group is round a wall).
 
 Either direction is clipped to norm 1, scaled to speed w, with arrival at the
 goal, then ORCA (safety margin ``orca_margin``: 0.05 m for the paper variant,
@@ -88,6 +89,7 @@ from segswarm.policies.base import (
 from segswarm.policies.florca_paper import paper_preferred
 
 VARIANTS = ("segswarm", "paper")
+_NO_CONE = 2.0  # a cosine no pair of unit vectors exceeds: nobody is exempt
 ORCA_MARGINS = {"segswarm": 0.1, "paper": 0.05}
 
 
@@ -143,6 +145,10 @@ class FLOrcaConfig(PolicyConfig):
         veer_full: Segswarm: fraction of a group's members flagged at the
             previous step at which it turns by the full ``veer_angle``
             (proportionally less below it).
+        same_way_angle: Segswarm, on maps: an other-group neighbour whose
+            route direction is within this angle (degrees in [0, 180]; 0
+            disables) of ours does not raise the conflict flag: it is heading
+            for the same passage (queueing with us), not coming at us.
         detour_slack: Segswarm, on maps: a robot whose group centroid is out
             of sight and whose route to the goal is longer than the
             centroid's by more than their straight distance plus this (m) is
@@ -204,6 +210,7 @@ class FLOrcaConfig(PolicyConfig):
     conflict_speed: float = 0.5
     veer_angle: float = 45.0
     veer_full: float = 0.05
+    same_way_angle: float = 60.0
     detour_slack: float = 0.5
     orca_tau: float = 3.0
     orca_margin: float | None = None
@@ -221,7 +228,7 @@ class FLOrcaConfig(PolicyConfig):
                 v = check_choice(f.name, v, VARIANTS)
             elif f.name == "conflict_speed":
                 v = check_float(f.name, v, -1.0, 1.0, low_open=False)
-            elif f.name == "veer_angle":
+            elif f.name in ("veer_angle", "same_way_angle"):
                 v = check_float(f.name, v, 0.0, 180.0, low_open=False)
             elif f.name in ("veer_full", "speed_factor"):
                 v = check_float(f.name, v, 0.0, 1.0)
@@ -266,6 +273,7 @@ def _neighbour_terms(
     conflict_radius: float,
     cos_conflict: float,
     conflict_speed: float,
+    cos_same_way: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-robot sums over the k nearest neighbours (the O(n k) part of the rule).
 
@@ -273,7 +281,8 @@ def _neighbour_terms(
     ``-Σ e_ij (1 - ‖u_j‖ / repulsion_radius)`` from other-group robots within
     ``repulsion_radius``, and the conflict flag (an other-group robot closer than
     ``conflict_radius``, ahead within the cone, not travelling along ĝ at
-    ``conflict_speed`` or more).
+    ``conflict_speed`` or more, and whose own ĝ is not within the same-way
+    cone of ours: ``ĝ_j · ĝ_i <= cos_same_way``; above 1 the cone is empty).
     """
     n, k = knn.shape
     a = np.zeros((n, 2))
@@ -304,6 +313,7 @@ def _neighbour_terms(
                 ud < conflict_radius
                 and ex * gx + ey * gy > cos_conflict
                 and vel[j, 0] * gx + vel[j, 1] * gy < conflict_speed
+                and ghat[j, 0] * gx + ghat[j, 1] * gy <= cos_same_way
             ):
                 conflict[i] = True
         if n_own:
@@ -371,6 +381,12 @@ class FLOrcaPolicy:
             cfg.conflict_radius,
             math.cos(math.radians(cfg.conflict_angle)),
             cfg.conflict_speed * view.speed,
+            # On a map ĝ is the route's direction, so a robot whose route
+            # runs our way queues with us (its slowness is the queue's, not a
+            # head-on approach). In the open no neighbour is exempt.
+            _NO_CONE
+            if view.nav is None or cfg.same_way_angle == 0.0
+            else math.cos(math.radians(cfg.same_way_angle)),
         )
         # Group-level quantities are shared among the group's members: by
         # default its scripted robots (a learner neither reports to its group

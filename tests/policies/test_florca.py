@@ -93,6 +93,7 @@ def test_orca_margin_defaults_per_variant(kwargs, margin):
         {"conflict_speed": 1.5},
         {"repulsion_radius": 0.0},
         {"group_cohesion": -0.1},
+        {"same_way_angle": 181.0},
         {"detour_slack": -0.1},
     ],
 )
