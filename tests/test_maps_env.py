@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -14,15 +15,17 @@ from segswarm.sim.obstacles import obstacle_distance
 from segswarm.sim.routes import Navigator, plan_grid
 
 
-def _run(policy, world_map="doorway", steps=400, seed=0, nav=True):
+def _run(policy, world_map="doorway", steps=400, seed=0, nav=True, **kw):
     env = segswarm.parallel_env(
         n_groups=2, robots_per_group=5, n_learners=0, map=world_map,
-        scripted_policy=policy, max_steps=steps,
+        scripted_policy=policy, max_steps=steps, **kw,
     )  # fmt: skip
     env.reset(seed=seed)
     if not nav:
         env._episode.navigator = None  # the straight-line pull of the empty map
     cfg = env.config
+    # Each robot's own radius: its clearance is measured past its own disc.
+    radii = np.asarray(cfg.radii_by_group)[env.groups]
     worst = np.inf
     arrived = np.zeros(cfg.n_groups, bool)
     trace = []
@@ -31,7 +34,7 @@ def _run(policy, world_map="doorway", steps=400, seed=0, nav=True):
         pos = env.positions
         trace.append(pos)
         d, _ = obstacle_distance(env._episode.map, pos)
-        worst = min(worst, float(d.min()))
+        worst = min(worst, float((d - radii).min()))
         for g in range(cfg.n_groups):
             mean = np.linalg.norm(pos[env.groups == g] - env.goals[g], axis=1).mean()
             arrived[g] |= mean < cfg.r2
@@ -45,7 +48,20 @@ def test_scripted_groups_pass_the_doorway_without_touching_it(policy):
     env, arrived, worst, _ = _run(policy)
     assert arrived.all()
     assert env.obstacle_contacts_so_far == 0 and env.collisions_so_far == 0
-    assert worst > env.config.robot_radius  # clearance of every robot, every step
+    assert worst > 0.0  # every robot's disc kept off the walls, every step
+
+
+@pytest.mark.parametrize("policy", ["fl-orca", "goal-orca"])
+def test_groups_of_different_radii_pass_the_doorway_without_touching_it(policy):
+    # A group of 0.1 m discs and one of 0.15 m discs: the map is built and
+    # routed for the larger, each robot's ORCA obstacle lines and physics use
+    # its own radius. Both arrive, no robot touches a wall or another robot.
+    env, arrived, worst, _ = _run(policy, group_radii=(0.1, 0.15))
+    assert env.config.radii_by_group == (0.1, 0.15)
+    assert env._episode._grid.robot_radius == 0.15
+    assert arrived.all()
+    assert env.obstacle_contacts_so_far == 0 and env.collisions_so_far == 0
+    assert worst > 0.0
 
 
 def test_without_routes_the_groups_stay_behind_the_wall():
@@ -53,7 +69,7 @@ def test_without_routes_the_groups_stay_behind_the_wall():
     # the physics stops them there, and no group arrives.
     env, arrived, worst, _ = _run("goal-orca", nav=False, steps=200)
     assert not arrived.any()
-    assert worst > env.config.robot_radius - env.config.collision_slop
+    assert worst > -env.config.collision_slop
 
 
 def test_same_seed_same_trajectory_on_a_map():
@@ -233,3 +249,55 @@ def test_obstacle_outcome_never_happens_on_the_empty_map():
     _, _, term, _, info = env.step({"learner_0": env.config.n_sectors})
     assert info["learner_0"]["outcome"] == segswarm.Outcome.RUNNING
     assert not term["learner_0"]
+
+
+def _doorway(**params):
+    env = segswarm.parallel_env(n_groups=2, robots_per_group=5, n_learners=0,
+                                map="doorway", policy_params=params)  # fmt: skip
+    env.reset(seed=0)
+    return env
+
+
+@pytest.mark.parametrize("slack", [0.5, 1e3], ids=["default", "no-detour-rule"])
+def test_a_straggler_behind_the_wall_follows_its_route_to_its_group(slack):
+    # Four robots of group 0 near their goal right of the wall, the fifth
+    # left of it, against the wall just below the gap. Its straight pull to
+    # the centroid points into the wall, its route round through the gap: a
+    # detour, so it follows the route and is through at once. Without the
+    # rule (a slack no detour exceeds) the pull pins it against the wall.
+    env = _doorway(detour_slack=slack)
+    pos = env.positions.copy()
+    g0 = np.flatnonzero(env.groups == 0)
+    gx, gy = env.goals[0]
+    pos[g0[:4]] = [[gx - a, gy + b] for a in (1.5, 2.1) for b in (-0.4, 0.4)]
+    pos[g0[4]] = (-0.3, -1.0)
+    env.reset(seed=0, options={"positions": pos})
+    xs = []
+    for _ in range(100):
+        env.step({})
+        xs.append(env.positions[g0[4], 0])
+    assert env.obstacle_contacts_so_far == 0
+    if slack == 0.5:
+        assert xs[59] > 0.0  # through the gap within 6 s
+    else:
+        assert max(xs) < -0.2  # still pinned behind the wall after 10 s
+
+
+@pytest.mark.parametrize("angle", [60.0, 0.0], ids=["default", "disabled"])
+def test_robots_queueing_for_one_passage_raise_no_conflict(angle):
+    # Robot a of group 0 behind robot b of group 1, both in front of the gap
+    # and routed through it; b stands still (it queues). b is ahead, near
+    # and slow, which raises a's conflict flag in the open; on a map its
+    # route runs a's way, so it does not (unless same_way_angle=0).
+    env = _doorway(same_way_angle=angle)
+    pos = env.positions.copy()
+    a = int(np.flatnonzero(env.groups == 0)[0])
+    b = int(np.flatnonzero(env.groups == 1)[0])
+    pos[a], pos[b] = (-1.5, 0.0), (-0.8, 0.0)
+    env.reset(seed=0, options={"positions": pos})
+    ep = env._episode
+    view = ep.policy_view()
+    ghat, _ = view.nav.directions(view.positions, view.groups)
+    assert ghat[a] @ ghat[b] > math.cos(math.radians(60.0))  # the same way
+    ep.policy.preferred(view)
+    assert ep.policy.conflict[a] == (angle == 0.0)

@@ -54,6 +54,12 @@ unless ``learner_in_group="full"``, the view's ``group_member``),
   groups that meet at the centre pass each other right side to right side;
 * direction = R(-φ_k) ĥ_k + ``group_cohesion``·g + ``alignment``·a
   + ``repulsion``·q + ``group_repulsion``·Q_k.
+* on a map (``view.nav``) ĝ follows the route and each robot heads along its
+  own ĝ (veered by φ_k) instead of ĥ_k; a neighbour whose ĝ is within
+  ``same_way_angle`` of ours raises no conflict flag (it queues for the same
+  passage); and g is dropped for a robot whose centroid is out of sight and
+  whose route to the goal exceeds the centroid's by more than their straight
+  distance plus ``detour_slack`` (its group is round a wall).
 
 Either direction is clipped to norm 1, scaled to speed w, with arrival at the
 goal, then ORCA (safety margin ``orca_margin``: 0.05 m for the paper variant,
@@ -83,6 +89,7 @@ from segswarm.policies.base import (
 from segswarm.policies.florca_paper import paper_preferred
 
 VARIANTS = ("segswarm", "paper")
+_NO_CONE = 2.0  # a cosine no pair of unit vectors exceeds: nobody is exempt
 ORCA_MARGINS = {"segswarm": 0.1, "paper": 0.05}
 
 
@@ -138,6 +145,15 @@ class FLOrcaConfig(PolicyConfig):
         veer_full: Segswarm: fraction of a group's members flagged at the
             previous step at which it turns by the full ``veer_angle``
             (proportionally less below it).
+        same_way_angle: Segswarm, on maps: an other-group neighbour whose
+            route direction is within this angle (degrees in [0, 180]; 0
+            disables) of ours does not raise the conflict flag: it is heading
+            for the same passage (queueing with us), not coming at us.
+        detour_slack: Segswarm, on maps: a robot whose group centroid is out
+            of sight and whose route to the goal is longer than the
+            centroid's by more than their straight distance plus this (m) is
+            not pulled to the centroid: its way to the group is a detour
+            (round a wall), and the straight pull would pin it there.
         orca_tau: ORCA time horizon, s.
         orca_margin: Safety margin added to the robot radius in ORCA, m; ``None``
             uses the variant's: 0.05 (paper) or 0.1 (segswarm: no
@@ -194,6 +210,8 @@ class FLOrcaConfig(PolicyConfig):
     conflict_speed: float = 0.5
     veer_angle: float = 45.0
     veer_full: float = 0.05
+    same_way_angle: float = 60.0
+    detour_slack: float = 0.5
     orca_tau: float = 3.0
     orca_margin: float | None = None
     arrival_radius: float | None = None
@@ -210,7 +228,7 @@ class FLOrcaConfig(PolicyConfig):
                 v = check_choice(f.name, v, VARIANTS)
             elif f.name == "conflict_speed":
                 v = check_float(f.name, v, -1.0, 1.0, low_open=False)
-            elif f.name == "veer_angle":
+            elif f.name in ("veer_angle", "same_way_angle"):
                 v = check_float(f.name, v, 0.0, 180.0, low_open=False)
             elif f.name in ("veer_full", "speed_factor"):
                 v = check_float(f.name, v, 0.0, 1.0)
@@ -255,6 +273,7 @@ def _neighbour_terms(
     conflict_radius: float,
     cos_conflict: float,
     conflict_speed: float,
+    cos_same_way: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-robot sums over the k nearest neighbours (the O(n k) part of the rule).
 
@@ -262,7 +281,8 @@ def _neighbour_terms(
     ``-Σ e_ij (1 - ‖u_j‖ / repulsion_radius)`` from other-group robots within
     ``repulsion_radius``, and the conflict flag (an other-group robot closer than
     ``conflict_radius``, ahead within the cone, not travelling along ĝ at
-    ``conflict_speed`` or more).
+    ``conflict_speed`` or more, and whose own ĝ is not within the same-way
+    cone of ours: ``ĝ_j · ĝ_i <= cos_same_way``; above 1 the cone is empty).
     """
     n, k = knn.shape
     a = np.zeros((n, 2))
@@ -293,6 +313,7 @@ def _neighbour_terms(
                 ud < conflict_radius
                 and ex * gx + ey * gy > cos_conflict
                 and vel[j, 0] * gx + vel[j, 1] * gy < conflict_speed
+                and ghat[j, 0] * gx + ghat[j, 1] * gy <= cos_same_way
             ):
                 conflict[i] = True
         if n_own:
@@ -360,6 +381,12 @@ class FLOrcaPolicy:
             cfg.conflict_radius,
             math.cos(math.radians(cfg.conflict_angle)),
             cfg.conflict_speed * view.speed,
+            # On a map ĝ is the route's direction, so a robot whose route
+            # runs our way queues with us (its slowness is the queue's, not a
+            # head-on approach). In the open no neighbour is exempt.
+            _NO_CONE
+            if view.nav is None or cfg.same_way_angle == 0.0
+            else math.cos(math.radians(cfg.same_way_angle)),
         )
         # Group-level quantities are shared among the group's members: by
         # default its scripted robots (a learner neither reports to its group
@@ -378,6 +405,8 @@ class FLOrcaPolicy:
                 off * (np.maximum(dist - slack, 0.0) / np.maximum(dist, 1e-12))[:, None]
             )
         g = clip_norm(off / cfg.cohesion_scale, cfg.cohesion_max)
+        if view.nav is not None:
+            g = g * ~self._detoured(view, centroid, gdist)[:, None]
         a = clip_norm(a_raw)
         q = clip_norm(q_raw)
         q_group = _group_mean(q, grp, share, totals)
@@ -412,6 +441,32 @@ class FLOrcaPolicy:
         return arrival_velocity(
             direction, ghat, gdist, view.robot_speeds * cfg.speed_factor, arrive
         )
+
+    def _detoured(
+        self, view: SwarmView, centroid: np.ndarray, gdist: np.ndarray
+    ) -> np.ndarray:
+        """(n,) bool: the robot's way to its group centroid is a detour.
+
+        Route lengths obey the triangle inequality, so the way from p_i to
+        G_k is at least d(p_i) - d(G_k) (d: the route length to the group's
+        goal); when that exceeds the straight distance by ``detour_slack``
+        and G_k is out of sight, the straight pull to G_k points at an
+        obstacle (a straggler behind a wall its group has passed), not at
+        the group. A centroid in an obstacle or off the grid (d infinite)
+        decides nothing.
+        """
+        nav = view.nav
+        assert nav is not None
+        pos, grp = view.positions, view.groups
+        target = centroid[grp]
+        d_c = nav.route_lengths(centroid, np.arange(centroid.shape[0]))[grp]
+        straight = np.sqrt(
+            (target[:, 0] - pos[:, 0]) ** 2 + (target[:, 1] - pos[:, 1]) ** 2
+        )
+        longer = np.isfinite(d_c) & (gdist - d_c > straight + self.config.detour_slack)
+        if not longer.any():
+            return longer
+        return longer & ~nav.in_sight(pos, target)
 
     def _paper(self, view: SwarmView) -> np.ndarray:
         """The paper's rules (``variant="paper"``); updates last step's flags."""
