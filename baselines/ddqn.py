@@ -46,7 +46,7 @@ from tensordict.nn import TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.modules import EGreedyModule, QValueActor
+from torchrl.modules import QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from baselines.common import (
@@ -60,7 +60,6 @@ from baselines.common import (
     outcome_rates,
     resolve_observation,
     seed_everything,
-    stage_seconds,
     world_fields,
 )
 from baselines.evaluate import evaluate, summarise
@@ -74,6 +73,7 @@ from baselines.nets import (
 )
 from baselines.progress import TrainingProgress
 from baselines.torchrl_env import SegregationTorchEnv
+from baselines.training import EpsilonSchedule, log_final, run_stages, whole_batches
 
 # Worlds per collector batch by default: collection per CPU-second levels off
 # from about 16 worlds on (docs/performance.md, "Training").
@@ -208,12 +208,8 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     obs_size = int(train_env.observation_spec["observation"].shape[-1])
     action_spec = train_env.action_spec_unbatched
     n_actions = int(action_spec.space.n)
-    # Whole steps of every world per batch, whole batches per run and of
-    # random frames.
-    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
-    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
-    random_frames = frames_per_batch * math.ceil(
-        cfg.init_random_frames / frames_per_batch
+    frames_per_batch, total_frames, random_frames = whole_batches(
+        cfg.worlds, cfg.frames_per_batch, cfg.total_frames, cfg.init_random_frames
     )
 
     # Model.
@@ -221,17 +217,10 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     actor = QValueActor(qnet, in_keys=["observation"], spec=action_spec)
 
     # Exploration: epsilon set once per batch, linear in frames.
-    anneal = max(1, int(cfg.eps_fraction * cfg.total_frames))
-
-    def epsilon(frames: int) -> float:
-        return cfg.eps_start + (cfg.eps_end - cfg.eps_start) * min(1.0, frames / anneal)
-
-    greedy = EGreedyModule(
-        action_spec,
-        eps_init=cfg.eps_start,
-        eps_end=cfg.eps_end,
-        annealing_num_steps=anneal,
+    epsilon = EpsilonSchedule(
+        cfg.eps_start, cfg.eps_end, cfg.eps_fraction, cfg.total_frames
     )
+    greedy = epsilon.module(action_spec)
     explorer = TensorDictSequential(actor, greedy)
     policy_clock = ForwardClock(explorer)
 
@@ -361,33 +350,16 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     pbar.close()
     collector.shutdown()
     train_env.close()
-    train_seconds = time.perf_counter() - t_start
     env_s = train_env.env_seconds - env_setup_s
-    stages = stage_seconds(
-        train_seconds,
-        setup_s,
-        env_s,
-        policy_clock.seconds,
-        clock["collect"],
-        replay=clock["replay"],
-        update=clock["update"],
-        eval=clock["eval"],
+    train_seconds, stages = run_stages(
+        t_start, setup_s, env_s, policy_clock.seconds, clock
     )
 
     # Deterministic eval.
     final: dict[str, float] = {}
     if cfg.eval_episodes:
         final = _eval_metrics(qnet, cfg, setup, frames)
-    logger.log(
-        {
-            **final,
-            "time/train_seconds": train_seconds,
-            **{f"time/{k}_seconds": v for k, v in stages.items()},
-            "time/fps": frames / train_seconds,
-        },
-        frames,
-    )
-    logger.close()
+    log_final(logger, final, frames, train_seconds, stages)
 
     # Checkpoint.
     ckpt = {

@@ -29,13 +29,10 @@ checkpoint). ``python -m baselines.marl_ppo --help`` lists every option, e.g.::
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -47,13 +44,10 @@ from torchrl.collectors import Collector
 from baselines.common import (
     ForwardClock,
     MetricLogger,
-    add_dataclass_args,
-    dataclass_from_args,
     field_,
     outcome_rates,
     resolve_observation,
     seed_everything,
-    stage_seconds,
     world_fields,
 )
 from baselines.marl_common import (
@@ -62,18 +56,21 @@ from baselines.marl_common import (
     masked_gae,
     team_transitions,
 )
-from baselines.marl_evaluate import evaluate_team, summarise_team
 from baselines.nets import (
-    MARL_FORMAT,
     SymLog,
     build_qnet,
     detached,
     parse_hidden,
-    save_checkpoint,
-    team_policy_from_checkpoint,
 )
 from baselines.progress import TrainingProgress
-from baselines.torchrl_env import TeamTorchEnv
+from baselines.training import (
+    finish_team_run,
+    run_stages,
+    team_checkpoint,
+    team_env,
+    team_main,
+    whole_batches,
+)
 
 ALGOS = ("mappo", "ippo")
 # Team worlds per rollout by default: 1,000 frames are ~63 steps of each of 16
@@ -248,19 +245,15 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     team = Team.parse(cfg.team)
     gen = torch.Generator().manual_seed(cfg.seed)
 
-    # Env: B team worlds, world b seeded seed * B + b (runs with other seeds
-    # never share a world).
+    # Env: B team worlds.
     env_fields = world_fields(
         cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
     )
-    env = TeamTorchEnv(cfg.worlds, **team.env_fields(), **env_fields)
-    env.set_seed(cfg.seed * cfg.worlds)
-    obs_size = env.venv.config.obs_size
-    n_actions = env.venv.config.n_actions
-    state_dim = int(env.observation_spec["state"].shape[-1])
+    env, obs_size, n_actions, state_dim = team_env(cfg, team, env_fields)
     # Whole steps of every world per rollout, whole rollouts per run.
-    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
-    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
+    frames_per_batch, total_frames, _ = whole_batches(
+        cfg.worlds, cfg.frames_per_batch, cfg.total_frames
+    )
 
     # Model.
     hidden = parse_hidden(cfg.hidden)
@@ -376,81 +369,29 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     pbar.close()
     collector.shutdown()
     env.close()
-    train_seconds = time.perf_counter() - t_start
-    env_s = env.env_seconds - env_setup_s
-    stages = stage_seconds(
-        train_seconds,
-        setup_s,
-        env_s,
-        policy_clock.seconds,
-        clock["collect"],
-        advantages=clock["advantages"],
-        update=clock["update"],
+    train_seconds, stages = run_stages(
+        t_start, setup_s, env.env_seconds - env_setup_s, policy_clock.seconds, clock
     )
 
-    ckpt = {
-        "format": MARL_FORMAT,
-        "algo": cfg.algo,
-        "eval_mode": "sample",
-        "config": dataclasses.asdict(cfg),
-        "obs_size": obs_size,
-        "n_actions": n_actions,
-        "hidden": cfg.hidden,
-        "obs_transform": cfg.obs_transform,
-        "state_dict": detached(actor),
-        "critic_state_dict": detached(critic),
-        "frames": frames,
-        "updates": iterations,
-        "episodes": episodes,
-        "train_seconds": train_seconds,
-        "update_seconds": stages["update"],
-        "stage_seconds": stages,
-        "fps": frames / train_seconds,
-        "torch_version": str(torch.__version__),
-    }
-    final: dict[str, float] = {}
-    if cfg.eval_episodes:
-        s = summarise_team(
-            evaluate_team(
-                team_policy_from_checkpoint(ckpt),
-                team,
-                cfg.eval_episodes,
-                seed=10_000_000 + cfg.seed,
-                **env_fields,
-            )
-        )
-        final = {
-            "eval/success_rate": s["success_rate"],
-            "eval/team_success": s["team_success"],
-        }
-        ckpt["final_eval"] = final
-    logger.log(
-        {
-            **final,
-            "time/train_seconds": train_seconds,
-            **{f"time/{k}_seconds": v for k, v in stages.items()},
-            "time/fps": frames / train_seconds,
-        },
-        frames,
+    ckpt = team_checkpoint(
+        cfg,
+        eval_mode="sample",
+        obs_size=obs_size,
+        n_actions=n_actions,
+        nets={"state_dict": detached(actor), "critic_state_dict": detached(critic)},
+        frames=frames,
+        updates=iterations,
+        episodes=episodes,
+        train_seconds=train_seconds,
+        stages=stages,
     )
-    logger.close()
-    if cfg.out:
-        save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
-    return ckpt
+    return finish_team_run(ckpt, cfg, team, env_fields, logger)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: train one team, print its final evaluation."""
-    parser = argparse.ArgumentParser(description="MAPPO / IPPO for segswarm teams.")
-    add_dataclass_args(parser, MARLPPOConfig)
-    cfg = dataclass_from_args(MARLPPOConfig, parser.parse_args(argv))
-    ckpt = train(cfg)
-    print(
-        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in "
-        f"{ckpt['train_seconds']:.0f} s "
-        f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
-    )
-    return 0
+    description = "MAPPO / IPPO for segswarm teams."
+    return team_main(MARLPPOConfig, train, description, argv)
 
 
 if __name__ == "__main__":

@@ -32,7 +32,6 @@ lists every option, e.g.::
 
 from __future__ import annotations
 
-import argparse
 import copy
 import dataclasses
 import math
@@ -40,7 +39,6 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,18 +47,15 @@ from tensordict.nn import TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.modules import EGreedyModule, QMixer, QValueActor, VDNMixer
+from torchrl.modules import QMixer, QValueActor, VDNMixer
 
 from baselines.common import (
     ForwardClock,
     MetricLogger,
-    add_dataclass_args,
-    dataclass_from_args,
     field_,
     outcome_rates,
     resolve_observation,
     seed_everything,
-    stage_seconds,
     world_fields,
 )
 from baselines.marl_common import (
@@ -69,18 +64,22 @@ from baselines.marl_common import (
     q_targets,
     team_transitions,
 )
-from baselines.marl_evaluate import evaluate_team, summarise_team
 from baselines.nets import (
-    MARL_FORMAT,
     SymLog,
     build_qnet,
     detached,
     parse_hidden,
-    save_checkpoint,
-    team_policy_from_checkpoint,
 )
 from baselines.progress import TrainingProgress
-from baselines.torchrl_env import TeamTorchEnv
+from baselines.training import (
+    EpsilonSchedule,
+    finish_team_run,
+    run_stages,
+    team_checkpoint,
+    team_env,
+    team_main,
+    whole_batches,
+)
 
 ALGOS = ("iql", "vdn", "qmix")
 # Team worlds per collector batch by default (collection per CPU-second levels
@@ -270,23 +269,14 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     torch.set_num_threads(cfg.torch_threads)
     team = Team.parse(cfg.team)
 
-    # Env: B team worlds, world b seeded seed * B + b (runs with other seeds
-    # never share a world).
+    # Env: B team worlds.
     env_fields = world_fields(
         cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
     )
-    env = TeamTorchEnv(cfg.worlds, **team.env_fields(), **env_fields)
-    env.set_seed(cfg.seed * cfg.worlds)
+    env, obs_size, n_actions, state_dim = team_env(cfg, team, env_fields)
     k = env.k
-    obs_size = env.venv.config.obs_size
-    n_actions = env.venv.config.n_actions
-    state_dim = int(env.observation_spec["state"].shape[-1])
-    # Whole steps of every world per batch, whole batches per run and of
-    # random frames.
-    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
-    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
-    random_frames = frames_per_batch * math.ceil(
-        cfg.init_random_frames / frames_per_batch
+    frames_per_batch, total_frames, random_frames = whole_batches(
+        cfg.worlds, cfg.frames_per_batch, cfg.total_frames, cfg.init_random_frames
     )
 
     # Model (one Q-network shared by every learner) and mixer.
@@ -305,11 +295,9 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
 
     # Exploration: epsilon-greedy per learner, set once per batch, linear in
     # frames.
-    anneal = max(1, int(cfg.eps_fraction * cfg.total_frames))
-
-    def epsilon(frames: int) -> float:
-        return cfg.eps_start + (cfg.eps_end - cfg.eps_start) * min(1.0, frames / anneal)
-
+    epsilon = EpsilonSchedule(
+        cfg.eps_start, cfg.eps_end, cfg.eps_fraction, cfg.total_frames
+    )
     spec = env.full_action_spec_unbatched
     actor = QValueActor(
         qnet,
@@ -319,13 +307,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         action_value_key=("learner", "action_value"),
         chosen_action_value_key=("learner", "chosen_action_value"),
     )
-    greedy = EGreedyModule(
-        spec,
-        eps_init=cfg.eps_start,
-        eps_end=cfg.eps_end,
-        annealing_num_steps=anneal,
-        action_key=("learner", "action"),
-    )
+    greedy = epsilon.module(spec, action_key=("learner", "action"))
 
     explorer = TensorDictSequential(actor, greedy)
     policy_clock = ForwardClock(explorer)
@@ -424,81 +406,32 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     pbar.close()
     collector.shutdown()
     env.close()
-    train_seconds = time.perf_counter() - t_start
-    env_s = env.env_seconds - env_setup_s
-    stages = stage_seconds(
-        train_seconds,
-        setup_s,
-        env_s,
-        policy_clock.seconds,
-        clock["collect"],
-        replay=clock["replay"],
-        update=clock["update"],
+    train_seconds, stages = run_stages(
+        t_start, setup_s, env.env_seconds - env_setup_s, policy_clock.seconds, clock
     )
 
-    ckpt = {
-        "format": MARL_FORMAT,
-        "algo": cfg.algo,
-        "eval_mode": "greedy",
-        "config": dataclasses.asdict(cfg),
-        "obs_size": obs_size,
-        "n_actions": n_actions,
-        "hidden": cfg.hidden,
-        "obs_transform": cfg.obs_transform,
-        "state_dict": detached(qnet),
-        "mixer_state_dict": detached(mixer) if mixer else {},
-        "frames": frames,
-        "updates": updates,
-        "episodes": episodes,
-        "train_seconds": train_seconds,
-        "update_seconds": stages["update"],
-        "stage_seconds": stages,
-        "fps": frames / train_seconds,
-        "torch_version": str(torch.__version__),
-    }
-    final: dict[str, float] = {}
-    if cfg.eval_episodes:
-        s = summarise_team(
-            evaluate_team(
-                team_policy_from_checkpoint(ckpt),
-                team,
-                cfg.eval_episodes,
-                seed=10_000_000 + cfg.seed,
-                **env_fields,
-            )
-        )
-        final = {
-            "eval/success_rate": s["success_rate"],
-            "eval/team_success": s["team_success"],
-        }
-        ckpt["final_eval"] = final
-    logger.log(
-        {
-            **final,
-            "time/train_seconds": train_seconds,
-            **{f"time/{k}_seconds": v for k, v in stages.items()},
-            "time/fps": frames / train_seconds,
+    ckpt = team_checkpoint(
+        cfg,
+        eval_mode="greedy",
+        obs_size=obs_size,
+        n_actions=n_actions,
+        nets={
+            "state_dict": detached(qnet),
+            "mixer_state_dict": detached(mixer) if mixer else {},
         },
-        frames,
+        frames=frames,
+        updates=updates,
+        episodes=episodes,
+        train_seconds=train_seconds,
+        stages=stages,
     )
-    logger.close()
-    if cfg.out:
-        save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
-    return ckpt
+    return finish_team_run(ckpt, cfg, team, env_fields, logger)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: train one team, print its final evaluation."""
-    parser = argparse.ArgumentParser(description="IQL / VDN / QMIX for segswarm teams.")
-    add_dataclass_args(parser, MARLValueConfig)
-    cfg = dataclass_from_args(MARLValueConfig, parser.parse_args(argv))
-    ckpt = train(cfg)
-    print(
-        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in "
-        f"{ckpt['train_seconds']:.0f} s "
-        f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
-    )
-    return 0
+    description = "IQL / VDN / QMIX for segswarm teams."
+    return team_main(MARLValueConfig, train, description, argv)
 
 
 if __name__ == "__main__":
