@@ -246,6 +246,37 @@ def field_(default: Any, help: str) -> Any:
     return dataclasses.field(default=default, metadata={"help": help})
 
 
+def check_choices(cfg: Any, choices: Mapping[str, tuple[str, ...]]) -> None:
+    """Raise, naming the field, unless each field in ``choices`` holds one of them."""
+    for name, allowed in choices.items():
+        if getattr(cfg, name) not in allowed:
+            raise ValueError(f"{name} must be one of {allowed}: {getattr(cfg, name)!r}")
+
+
+def check_at_least_one(cfg: Any, names: Iterable[str]) -> None:
+    """Raise, naming the field, unless each of ``names`` is >= 1."""
+    for name in names:
+        if getattr(cfg, name) < 1:
+            raise ValueError(f"{name} must be >= 1: got {getattr(cfg, name)}")
+
+
+def check_interval(
+    cfg: Any, name: str, low: float, high: float, bounds: str = "[]"
+) -> None:
+    """Raise, naming the field, unless field ``name`` lies from ``low`` to ``high``.
+
+    ``bounds`` says which ends are in: ``"[]"``, ``"(]"``, ``"[)"`` or ``"()"``
+    (``"(]"``: from just above ``low`` up to ``high`` included).
+    """
+    value = getattr(cfg, name)
+    above = low <= value if bounds[0] == "[" else low < value
+    below = value <= high if bounds[1] == "]" else value < high
+    if not (above and below):
+        raise ValueError(
+            f"{name} must be in {bounds[0]}{low:g}, {high:g}{bounds[1]}: got {value}"
+        )
+
+
 def parse_json_object(text: str) -> dict[str, Any]:
     """A JSON object from the command line (``'{"learner_avoidance": "none"}'``)."""
     try:

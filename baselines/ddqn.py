@@ -55,12 +55,13 @@ from baselines.common import (
     MetricLogger,
     Setup,
     add_dataclass_args,
+    check_at_least_one,
+    check_choices,
+    check_interval,
     dataclass_from_args,
     field_,
     outcome_rates,
-    resolve_observation,
     seed_everything,
-    world_fields,
 )
 from baselines.evaluate import evaluate, summarise
 from baselines.nets import (
@@ -73,7 +74,13 @@ from baselines.nets import (
 )
 from baselines.progress import TrainingProgress
 from baselines.torchrl_env import SegregationTorchEnv
-from baselines.training import EpsilonSchedule, log_final, run_stages, whole_batches
+from baselines.training import (
+    EpsilonSchedule,
+    WorldConfig,
+    log_final,
+    run_stages,
+    whole_batches,
+)
 
 # Worlds per collector batch by default: collection per CPU-second levels off
 # from about 16 worlds on (docs/performance.md, "Training").
@@ -81,7 +88,7 @@ WORLDS = 32
 
 
 @dataclass
-class DDQNConfig:
+class DDQNConfig(WorldConfig):
     """Every hyper-parameter of a Double DQN run (each one a ``--option``)."""
 
     setup: str = field_("5x1", "training setup ROBOTSxGROUPS (robots per group)")
@@ -140,42 +147,24 @@ class DDQNConfig:
         An empty ``observation`` becomes the world's (the task's, with the
         ``env`` overrides), so the stored config names what was trained on.
         """
-        self.observation = resolve_observation(self.task, self.env, self.observation)
+        self.take_world_observation()
         Setup.parse(self.setup)
-        choices = {
-            "sensing": ("local", "global"),
-            "loss_function": ("l2", "l1", "smooth_l1"),
-            "target_update": ("hard", "soft"),
-            "obs_transform": ("symlog", "none"),
-        }
-        for name, allowed in choices.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(
-                    f"{name} must be one of {allowed}: {getattr(self, name)!r}"
-                )
-        for name in (
-            "total_frames",
-            "worlds",
-            "frames_per_batch",
-            "batch_size",
-            "buffer_size",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
-        if not 0.0 <= self.updates_per_frame <= 64.0:
-            raise ValueError(
-                f"updates_per_frame must be in [0, 64]: got {self.updates_per_frame}"
-            )
-        if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
-            raise ValueError("need 0 <= eps_end <= eps_start <= 1")
-        parse_hidden(self.hidden)
-        self.env_fields()
-
-    def env_fields(self) -> dict[str, Any]:
-        """The world's env fields (all but the size): task, options, ``env``."""
-        return world_fields(
-            self.task, self.env, sensing=self.sensing, observation=self.observation
+        check_choices(
+            self,
+            {
+                "sensing": ("local", "global"),
+                "loss_function": ("l2", "l1", "smooth_l1"),
+                "target_update": ("hard", "soft"),
+                "obs_transform": ("symlog", "none"),
+            },
         )
+        check_at_least_one(
+            self,
+            ("total_frames", "worlds", "frames_per_batch", "batch_size", "buffer_size"),
+        )
+        check_interval(self, "updates_per_frame", 0, 64)
+        EpsilonSchedule.check(self.eps_start, self.eps_end)
+        self.check_network_and_world()
 
 
 # -- training ------------------------------------------------------------------

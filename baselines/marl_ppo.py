@@ -44,11 +44,12 @@ from torchrl.collectors import Collector
 from baselines.common import (
     ForwardClock,
     MetricLogger,
+    check_at_least_one,
+    check_choices,
+    check_interval,
     field_,
     outcome_rates,
-    resolve_observation,
     seed_everything,
-    world_fields,
 )
 from baselines.marl_common import (
     Team,
@@ -64,6 +65,7 @@ from baselines.nets import (
 )
 from baselines.progress import TrainingProgress
 from baselines.training import (
+    WorldConfig,
     finish_team_run,
     run_stages,
     team_checkpoint,
@@ -80,7 +82,7 @@ WORLDS = 16
 
 
 @dataclass
-class MARLPPOConfig:
+class MARLPPOConfig(WorldConfig):
     """Every hyper-parameter of a MAPPO / IPPO run (each one a ``--option``)."""
 
     algo: str = field_("mappo", "mappo (centralised critic) or ippo")
@@ -125,36 +127,21 @@ class MARLPPOConfig:
         An empty ``observation`` becomes the world's (the task's, with the
         ``env`` overrides), so the stored config names what was trained on.
         """
-        self.observation = resolve_observation(self.task, self.env, self.observation)
+        self.take_world_observation()
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")
         Team.parse(self.team)
-        for name, allowed in {
-            "sensing": ("local", "global"),
-            "obs_transform": ("symlog", "none"),
-        }.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(
-                    f"{name} must be one of {allowed}: {getattr(self, name)!r}"
-                )
-        for name in (
-            "total_frames",
-            "worlds",
-            "frames_per_batch",
-            "epochs",
-            "minibatch_size",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
-        for name in ("gamma", "gae_lambda"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1]: got {getattr(self, name)}")
-        if not 0.0 < self.clip_epsilon < 1.0:
-            raise ValueError(f"clip_epsilon must be in (0, 1): got {self.clip_epsilon}")
-        parse_hidden(self.hidden)
-        world_fields(
-            self.task, self.env, sensing=self.sensing, observation=self.observation
+        check_choices(
+            self, {"sensing": ("local", "global"), "obs_transform": ("symlog", "none")}
         )
+        check_at_least_one(
+            self,
+            ("total_frames", "worlds", "frames_per_batch", "epochs", "minibatch_size"),
+        )
+        check_interval(self, "gamma", 0, 1)
+        check_interval(self, "gae_lambda", 0, 1)
+        check_interval(self, "clip_epsilon", 0, 1, "()")
+        self.check_network_and_world()
 
 
 class Critic(nn.Module):
@@ -246,9 +233,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     gen = torch.Generator().manual_seed(cfg.seed)
 
     # Env: B team worlds.
-    env_fields = world_fields(
-        cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
-    )
+    env_fields = cfg.env_fields()
     env, obs_size, n_actions, state_dim = team_env(cfg, team, env_fields)
     # Whole steps of every world per rollout, whole rollouts per run.
     frames_per_batch, total_frames, _ = whole_batches(

@@ -52,11 +52,12 @@ from torchrl.modules import QMixer, QValueActor, VDNMixer
 from baselines.common import (
     ForwardClock,
     MetricLogger,
+    check_at_least_one,
+    check_choices,
+    check_interval,
     field_,
     outcome_rates,
-    resolve_observation,
     seed_everything,
-    world_fields,
 )
 from baselines.marl_common import (
     Team,
@@ -73,6 +74,7 @@ from baselines.nets import (
 from baselines.progress import TrainingProgress
 from baselines.training import (
     EpsilonSchedule,
+    WorldConfig,
     finish_team_run,
     run_stages,
     team_checkpoint,
@@ -88,7 +90,7 @@ WORLDS = 32
 
 
 @dataclass
-class MARLValueConfig:
+class MARLValueConfig(WorldConfig):
     """Every hyper-parameter of an IQL / VDN / QMIX run (each one a ``--option``)."""
 
     algo: str = field_("iql", "iql, vdn or qmix")
@@ -142,44 +144,35 @@ class MARLValueConfig:
         An empty ``observation`` becomes the world's (the task's, with the
         ``env`` overrides), so the stored config names what was trained on.
         """
-        self.observation = resolve_observation(self.task, self.env, self.observation)
+        self.take_world_observation()
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")
         Team.parse(self.team)
-        for name, allowed in {
-            "sensing": ("local", "global"),
-            "obs_transform": ("symlog", "none"),
-            "mixer_state": ("state", "state+active"),
-        }.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(
-                    f"{name} must be one of {allowed}: {getattr(self, name)!r}"
-                )
-        for name in (
-            "total_frames",
-            "worlds",
-            "frames_per_batch",
-            "batch_size",
-            "buffer_size",
-            "hard_update_interval",
-            "mixing_embed_dim",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
-        if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
-            raise ValueError("need 0 <= eps_end <= eps_start <= 1")
-        if not 0.0 <= self.updates_per_frame <= 64.0:
-            raise ValueError(
-                f"updates_per_frame must be in [0, 64]: got {self.updates_per_frame}"
-            )
-        if not 0.0 < self.eps_fraction <= 1.0:
-            raise ValueError(f"eps_fraction must be in (0, 1]: got {self.eps_fraction}")
-        if not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in (0, 1]: got {self.gamma}")
-        parse_hidden(self.hidden)
-        world_fields(
-            self.task, self.env, sensing=self.sensing, observation=self.observation
+        check_choices(
+            self,
+            {
+                "sensing": ("local", "global"),
+                "obs_transform": ("symlog", "none"),
+                "mixer_state": ("state", "state+active"),
+            },
         )
+        check_at_least_one(
+            self,
+            (
+                "total_frames",
+                "worlds",
+                "frames_per_batch",
+                "batch_size",
+                "buffer_size",
+                "hard_update_interval",
+                "mixing_embed_dim",
+            ),
+        )
+        EpsilonSchedule.check(self.eps_start, self.eps_end)
+        check_interval(self, "updates_per_frame", 0, 64)
+        check_interval(self, "eps_fraction", 0, 1, "(]")
+        check_interval(self, "gamma", 0, 1, "(]")
+        self.check_network_and_world()
 
 
 class _StateMixer(nn.Module):
@@ -270,9 +263,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     team = Team.parse(cfg.team)
 
     # Env: B team worlds.
-    env_fields = world_fields(
-        cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
-    )
+    env_fields = cfg.env_fields()
     env, obs_size, n_actions, state_dim = team_env(cfg, team, env_fields)
     k = env.k
     frames_per_batch, total_frames, random_frames = whole_batches(

@@ -2,10 +2,10 @@
 
 :mod:`baselines.ddqn`, :mod:`baselines.marl_value` and :mod:`baselines.marl_ppo`
 each keep their own loss and loop; this module holds the parts they would
-otherwise write three times (two times for the team trainers): the rounding of
-the frame schedule to whole batches, the epsilon schedule, the split of the
-wall time, the closing log lines, and - for a team - its env, checkpoint, final
-evaluation and command line.
+otherwise write three times (two times for the team trainers): their configs'
+world checks, the rounding of the frame schedule to whole batches, the epsilon
+schedule, the split of the wall time, the closing log lines, and - for a team -
+its env, checkpoint, final evaluation and command line.
 """
 
 from __future__ import annotations
@@ -25,16 +25,55 @@ from baselines.common import (
     MetricLogger,
     add_dataclass_args,
     dataclass_from_args,
+    resolve_observation,
     stage_seconds,
+    world_fields,
 )
 from baselines.marl_common import Team
 from baselines.marl_evaluate import evaluate_team, summarise_team
 from baselines.nets import (
     MARL_FORMAT,
+    parse_hidden,
     save_checkpoint,
     team_policy_from_checkpoint,
 )
 from baselines.torchrl_env import TeamTorchEnv
+
+# -- configs --------------------------------------------------------------------
+
+
+class WorldConfig:
+    """The world and network checks of a training config (a mixin of no field).
+
+    Each config dataclass declares its own fields, in the order of its
+    ``--help`` and of its stored ``config``; this adds only methods on the
+    fields every one of them has.
+    """
+
+    task: str
+    env: dict[str, Any]
+    sensing: str
+    observation: str
+    hidden: str
+
+    def take_world_observation(self) -> None:
+        """An empty ``observation`` becomes the world's (the task's, ``env`` over it).
+
+        The stored config then names what was trained on.
+        """
+        self.observation = resolve_observation(self.task, self.env, self.observation)
+
+    def env_fields(self) -> dict[str, Any]:
+        """The world's env fields (all but the size): task, options, ``env``."""
+        return world_fields(
+            self.task, self.env, sensing=self.sensing, observation=self.observation
+        )
+
+    def check_network_and_world(self) -> None:
+        """Raise on a malformed ``hidden`` or a world the env would refuse."""
+        parse_hidden(self.hidden)
+        self.env_fields()
+
 
 # -- schedule -------------------------------------------------------------------
 
@@ -69,6 +108,12 @@ class EpsilonSchedule:
     def __call__(self, frames: int) -> float:
         """Epsilon after ``frames`` frames."""
         return self.start + (self.end - self.start) * min(1.0, frames / self.anneal)
+
+    @staticmethod
+    def check(start: float, end: float) -> None:
+        """Raise unless ``0 <= end <= start <= 1`` (the configs' ``eps_*``)."""
+        if not 0.0 <= end <= start <= 1.0:
+            raise ValueError("need 0 <= eps_end <= eps_start <= 1")
 
     def module(self, spec: Any, **keys: Any) -> EGreedyModule:
         """An ``EGreedyModule`` (torchrl) on this schedule; ``keys`` name its keys."""
