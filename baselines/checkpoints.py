@@ -23,6 +23,18 @@ if TYPE_CHECKING:
     from baselines.grid import Task
 
 
+def training_cells(ckpt: Mapping[str, Any]) -> dict[str, Any]:
+    """A learner's training columns of a results row, from its checkpoint.
+
+    They are :data:`~baselines.results.TRAINING_COLUMNS`.
+    """
+    return {
+        "train_frames": ckpt["frames"],
+        "train_seconds": ckpt["train_seconds"],
+        "train_fps": ckpt["fps"],
+    }
+
+
 def config_hash(config: Mapping[str, Any]) -> str:
     """A short hash of a JSON-able training config (key order does not matter)."""
     text = json.dumps(config, sort_keys=True, default=repr)

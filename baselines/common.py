@@ -176,6 +176,17 @@ def outcome_row_problems(
     return out
 
 
+def outcome_list_problems(row: Mapping[str, Any], total: int) -> list[str]:
+    """Why a row's ``outcomes`` (a JSON list of codes) disagree with its counts."""
+    try:
+        codes = parse_outcomes(row["outcomes"])
+    except ValueError as err:
+        return [str(err)]
+    if not isinstance(codes, list):
+        return ["outcomes is not a list"]
+    return outcome_row_problems(row, total, codes)
+
+
 def negative_columns(row: Mapping[str, Any], names: Iterable[str]) -> list[str]:
     """``"NAME is negative"`` for each of ``names`` set below zero in ``row``."""
     return [

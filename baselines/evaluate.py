@@ -19,13 +19,13 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
-from baselines.common import Setup, make_gym_env, outcome_counts
+from baselines.common import OUTCOME_COLUMNS, Setup, make_gym_env, outcome_counts
 from baselines.heuristics import HEURISTICS, make_heuristic
 from segswarm.sim.outcomes import Outcome
 
@@ -115,6 +115,27 @@ def summarise(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
         vals = [getattr(r, attr) for r in records]
         out[f"mean_{key}"] = float(np.mean(vals)) if vals else float("nan")
     return out
+
+
+#: The result columns of a summary (:func:`summary_cells`), in table order.
+SUMMARY_COLUMNS = (
+    "episodes",
+    *OUTCOME_COLUMNS,
+    "mean_steps",
+    "mean_return",
+    "mean_segregated",
+)
+
+
+def summary_cells(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """A results row's :data:`SUMMARY_COLUMNS` from :func:`summarise`'s summary."""
+    return {
+        "episodes": summary["episodes"],
+        **{k: summary[k] for k in OUTCOME_COLUMNS},
+        "mean_steps": summary["mean_steps"],
+        "mean_return": summary["mean_ret"],
+        "mean_segregated": summary["mean_segregated"],
+    }
 
 
 def make_policy(name: str, n_sectors: int = 8, seed: int = 0) -> Any:

@@ -26,7 +26,6 @@ seeds the tasks (in this process, on a process pool or on Ray), and
 
 from __future__ import annotations
 
-import json
 import time
 from collections import defaultdict
 from collections.abc import Iterable, Mapping
@@ -34,14 +33,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from baselines.checkpoints import learner_checkpoint
+from baselines.checkpoints import learner_checkpoint, training_cells
 from baselines.common import (
     OUTCOME_COLUMNS,
     OUTCOME_DEFAULTS,
     Setup,
     derive_seed,
     negative_columns,
-    outcome_column_type,
     outcome_row_problems,
     parse_outcomes,
     training_config,
@@ -57,7 +55,15 @@ from baselines.marl_evaluate import (
     summarise_team,
 )
 from baselines.paper_study import RUNS
-from baselines.results import Table, env_version
+from baselines.results import (
+    EVALUATION_COLUMNS,
+    MEAN_COLUMNS,
+    OUTCOME_COUNT_COLUMNS,
+    TRAINING_COLUMNS,
+    Table,
+    env_version,
+    evaluation_cells,
+)
 from segswarm.sim.outcomes import Outcome
 from segswarm.tasks import get_task
 
@@ -264,20 +270,12 @@ MARL_RUNS = Table(
         ("teammates", "TEXT"),
         ("episodes", "INTEGER"),
         ("learner_episodes", "INTEGER"),
-        *((name, outcome_column_type(name)) for name in OUTCOME_COLUMNS),
+        *OUTCOME_COUNT_COLUMNS,
         ("team_success", "REAL"),
-        ("mean_steps", "REAL"),
-        ("mean_return", "REAL"),
-        ("mean_segregated", "REAL"),
+        *MEAN_COLUMNS,
         ("mean_contacts", "REAL"),
-        ("train_frames", "INTEGER"),
-        ("train_seconds", "REAL"),
-        ("train_fps", "REAL"),
-        ("eval_seconds", "REAL"),
-        ("eval_seed", "INTEGER"),
-        ("outcomes", "TEXT"),  # JSON: per episode, every learner's outcome code
-        ("created", "REAL"),
-        ("env_version", "TEXT"),
+        *TRAINING_COLUMNS,
+        *EVALUATION_COLUMNS,  # outcomes: JSON, per episode every learner's code
     ),
     key=("preset", "policy", "train_team", "repetition", "test_team", "teammates"),
     required=(
@@ -473,11 +471,7 @@ def run_task(task: Task) -> Result:
         ckpt, for_driver = learner_checkpoint(
             task, lambda: _train(task, cfg), training_config(cfg)
         )
-        extra = {
-            "train_frames": ckpt["frames"],
-            "train_seconds": ckpt["train_seconds"],
-            "train_fps": ckpt["fps"],
-        }
+        extra = training_cells(ckpt)
     rows = []
     version = env_version()
     for (test, mates), seed in zip(task.tests, task.seeds, strict=True):
@@ -511,11 +505,9 @@ def run_task(task: Task) -> Result:
                 "mean_return": s["mean_return"] if policy is not None else None,
                 "mean_segregated": s["mean_segregated"],
                 "mean_contacts": s["mean_contacts"],
-                "eval_seconds": time.perf_counter() - t0,
-                "eval_seed": seed,
-                "outcomes": json.dumps([list(r.outcomes) for r in records]),
-                "created": time.time(),
-                "env_version": version,
+                **evaluation_cells(
+                    t0, seed, [list(r.outcomes) for r in records], version
+                ),
                 **extra,
             }
         )

@@ -18,31 +18,35 @@ preset end to end with the experiment command line::
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from baselines.checkpoints import learner_checkpoint
+from baselines.checkpoints import learner_checkpoint, training_cells
 from baselines.common import (
-    OUTCOME_COLUMNS,
     OUTCOME_DEFAULTS,
     Setup,
     derive_seed,
     negative_columns,
-    outcome_column_type,
-    outcome_row_problems,
-    parse_outcomes,
+    outcome_list_problems,
     training_config,
     world_config,
     world_fields,
 )
-from baselines.evaluate import evaluate, summarise
+from baselines.evaluate import SUMMARY_COLUMNS, evaluate, summarise, summary_cells
 from baselines.grid import Result, Study, Task
 from baselines.heuristics import make_heuristic
-from baselines.results import Table, env_version
+from baselines.results import (
+    EVALUATION_COLUMNS,
+    MEAN_COLUMNS,
+    OUTCOME_COUNT_COLUMNS,
+    TRAINING_COLUMNS,
+    Table,
+    env_version,
+    evaluation_cells,
+)
 
 LEARNER = "ddqn"
 NO_TRAINING = "-"  # train_setup of the heuristics' rows
@@ -178,13 +182,7 @@ def check_run(row: Mapping[str, Any]) -> list[str]:
             for k in ("explored_states", "train_frames")
             if row.get(k) is None
         ]
-    try:
-        codes = parse_outcomes(row["outcomes"])
-    except ValueError as err:
-        return [*out, str(err)]
-    if not isinstance(codes, list):
-        return [*out, "outcomes is not a list"]
-    return out + outcome_row_problems(row, n, codes)
+    return out + outcome_list_problems(row, n)
 
 
 RUNS = Table(
@@ -197,30 +195,14 @@ RUNS = Table(
         ("sensing", "TEXT NOT NULL"),
         ("policy", "TEXT NOT NULL"),
         ("episodes", "INTEGER"),
-        *((name, outcome_column_type(name)) for name in OUTCOME_COLUMNS),
-        ("mean_steps", "REAL"),
-        ("mean_return", "REAL"),
-        ("mean_segregated", "REAL"),
+        *OUTCOME_COUNT_COLUMNS,
+        *MEAN_COLUMNS,
         ("explored_states", "INTEGER"),
-        ("train_frames", "INTEGER"),
-        ("train_seconds", "REAL"),
-        ("train_fps", "REAL"),
-        ("eval_seconds", "REAL"),
-        ("eval_seed", "INTEGER"),
-        ("outcomes", "TEXT"),  # JSON list: the outcome code of every episode
-        ("created", "REAL"),
-        ("env_version", "TEXT"),  # segswarm version + hash of its sources
+        *TRAINING_COLUMNS,
+        *EVALUATION_COLUMNS,  # outcomes: a JSON list, every episode's outcome code
     ),
     key=("preset", "train_setup", "repetition", "test_setup", "sensing", "policy"),
-    required=(
-        "episodes",
-        *OUTCOME_COLUMNS,
-        "mean_steps",
-        "mean_return",
-        "mean_segregated",
-        "eval_seed",
-        "outcomes",
-    ),
+    required=(*SUMMARY_COLUMNS, "eval_seed", "outcomes"),
     check=check_run,
     defaults=OUTCOME_DEFAULTS,
 )
@@ -301,9 +283,7 @@ def run_task(task: Task) -> Result:
         )
         extra = {
             "explored_states": ckpt["explored_states"],
-            "train_frames": ckpt["frames"],
-            "train_seconds": ckpt["train_seconds"],
-            "train_fps": ckpt["fps"],
+            **training_cells(ckpt),
         }
         if not for_driver:
             ckpt = None  # already saved: nothing for the driver to write
@@ -342,16 +322,8 @@ def run_task(task: Task) -> Result:
                 "test_setup": test,
                 "sensing": sensing,
                 "policy": task.policy,
-                "episodes": s["episodes"],
-                **{k: s[k] for k in OUTCOME_COLUMNS},
-                "mean_steps": s["mean_steps"],
-                "mean_return": s["mean_ret"],
-                "mean_segregated": s["mean_segregated"],
-                "eval_seconds": time.perf_counter() - t0,
-                "eval_seed": seed,
-                "outcomes": json.dumps([r.outcome for r in records]),
-                "created": time.time(),
-                "env_version": version,
+                **summary_cells(s),
+                **evaluation_cells(t0, seed, [r.outcome for r in records], version),
                 **extra,
             }
         )

@@ -14,13 +14,16 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import json
 import sqlite3
+import time
 from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from baselines import leases
+from baselines.common import OUTCOME_COLUMNS, outcome_column_type
 
 
 class GridWarning(UserWarning):
@@ -287,6 +290,50 @@ def read_rows(
         raise _not_ours(db, err) from None
     finally:
         con.close()
+
+
+# -- columns the studies' tables share -------------------------------------------
+
+#: One count per way an episode ends (an outcome added later defaults to 0).
+OUTCOME_COUNT_COLUMNS = tuple(
+    (name, outcome_column_type(name)) for name in OUTCOME_COLUMNS
+)
+#: The means over the row's episodes.
+MEAN_COLUMNS = (
+    ("mean_steps", "REAL"),
+    ("mean_return", "REAL"),
+    ("mean_segregated", "REAL"),
+)
+#: What training the row's learner took (NULL for a policy that does not learn).
+TRAINING_COLUMNS = (
+    ("train_frames", "INTEGER"),
+    ("train_seconds", "REAL"),
+    ("train_fps", "REAL"),
+)
+#: How the row was evaluated and recorded (:func:`evaluation_cells`).
+EVALUATION_COLUMNS = (
+    ("eval_seconds", "REAL"),
+    ("eval_seed", "INTEGER"),
+    ("outcomes", "TEXT"),  # JSON: the outcome codes (each study says of what)
+    ("created", "REAL"),
+    ("env_version", "TEXT"),  # segswarm version + hash of its sources
+)
+
+
+def evaluation_cells(
+    t0: float, seed: int, outcomes: Any, version: str
+) -> dict[str, Any]:
+    """A row's :data:`EVALUATION_COLUMNS`: the test started at ``t0`` (perf counter).
+
+    ``outcomes`` is stored as JSON; ``version`` is :func:`env_version`.
+    """
+    return {
+        "eval_seconds": time.perf_counter() - t0,
+        "eval_seed": seed,
+        "outcomes": json.dumps(outcomes),
+        "created": time.time(),
+        "env_version": version,
+    }
 
 
 @functools.cache

@@ -32,7 +32,6 @@ path is in the row) so that anyone can re-evaluate them. Run a preset::
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -40,22 +39,27 @@ from pathlib import Path
 from typing import Any
 
 from baselines.ceiling import evaluate_ceiling
-from baselines.checkpoints import learner_checkpoint
+from baselines.checkpoints import learner_checkpoint, training_cells
 from baselines.common import (
-    OUTCOME_COLUMNS,
     OUTCOME_DEFAULTS,
     Setup,
     derive_seed,
     negative_columns,
-    outcome_column_type,
-    outcome_row_problems,
-    parse_outcomes,
+    outcome_list_problems,
     training_config,
 )
-from baselines.evaluate import evaluate, summarise
+from baselines.evaluate import SUMMARY_COLUMNS, evaluate, summarise, summary_cells
 from baselines.grid import Result, Study, Task
 from baselines.heuristics import HEURISTICS, applicable, make_heuristic
-from baselines.results import Table, env_version
+from baselines.results import (
+    EVALUATION_COLUMNS,
+    MEAN_COLUMNS,
+    OUTCOME_COUNT_COLUMNS,
+    TRAINING_COLUMNS,
+    Table,
+    env_version,
+    evaluation_cells,
+)
 from segswarm.tasks import get_task
 
 LEARNER = "ddqn"
@@ -276,13 +280,7 @@ def check_run(row: Mapping[str, Any]) -> list[str]:
         out.append(f"split is {row['split']!r}")
     if row["policy"] in LEARNERS and row.get("train_frames") is None:
         out.append("train_frames NULL")
-    try:
-        codes = parse_outcomes(row["outcomes"])
-    except ValueError as err:
-        return [*out, str(err)]
-    if not isinstance(codes, list):
-        return [*out, "outcomes is not a list"]
-    return out + outcome_row_problems(row, n, codes)
+    return out + outcome_list_problems(row, n)
 
 
 SUITE_RUNS = Table(
@@ -295,31 +293,15 @@ SUITE_RUNS = Table(
         ("repetition", "INTEGER NOT NULL"),
         ("policy", "TEXT NOT NULL"),
         ("episodes", "INTEGER"),
-        *((name, outcome_column_type(name)) for name in OUTCOME_COLUMNS),
-        ("mean_steps", "REAL"),
-        ("mean_return", "REAL"),
-        ("mean_segregated", "REAL"),
+        *OUTCOME_COUNT_COLUMNS,
+        *MEAN_COLUMNS,
         ("explored_states", "INTEGER"),
-        ("train_frames", "INTEGER"),
-        ("train_seconds", "REAL"),
-        ("train_fps", "REAL"),
+        *TRAINING_COLUMNS,
         ("checkpoint", "TEXT"),  # the learner's file, relative to the output folder
-        ("eval_seconds", "REAL"),
-        ("eval_seed", "INTEGER"),
-        ("outcomes", "TEXT"),  # JSON list: the outcome code of every episode
-        ("created", "REAL"),
-        ("env_version", "TEXT"),
+        *EVALUATION_COLUMNS,  # outcomes: a JSON list, every episode's outcome code
     ),
     key=("preset", "task", "setup", "split", "repetition", "policy"),
-    required=(
-        "episodes",
-        *OUTCOME_COLUMNS,
-        "mean_steps",
-        "mean_return",
-        "mean_segregated",
-        "eval_seed",
-        "outcomes",
-    ),
+    required=(*SUMMARY_COLUMNS, "eval_seed", "outcomes"),
     check=check_run,
     defaults=OUTCOME_DEFAULTS,
 )
@@ -408,9 +390,7 @@ def run_task(task: Task) -> Result:
         observation = ckpt["config"]["observation"]
         extra = {
             "explored_states": ckpt.get("explored_states"),
-            "train_frames": ckpt["frames"],
-            "train_seconds": ckpt["train_seconds"],
-            "train_fps": ckpt["fps"],
+            **training_cells(ckpt),
             "checkpoint": (
                 str(Path("checkpoints") / Path(task.checkpoint).name)
                 if task.checkpoint
@@ -471,16 +451,8 @@ def run_task(task: Task) -> Result:
                 "split": split,
                 "repetition": task.repetition,
                 "policy": task.policy,
-                "episodes": s["episodes"],
-                **{k: s[k] for k in OUTCOME_COLUMNS},
-                "mean_steps": s["mean_steps"],
-                "mean_return": s["mean_ret"],
-                "mean_segregated": s["mean_segregated"],
-                "eval_seconds": time.perf_counter() - t0,
-                "eval_seed": seed,
-                "outcomes": json.dumps([r.outcome for r in records]),
-                "created": time.time(),
-                "env_version": version,
+                **summary_cells(s),
+                **evaluation_cells(t0, seed, [r.outcome for r in records], version),
                 **extra,
             }
         )
