@@ -27,7 +27,6 @@ Example::
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
@@ -39,7 +38,11 @@ import numpy as np
 
 from baselines.common import FAILURE_COLUMNS, OUTCOME_DEFAULTS, Setup, atomic_write
 from baselines.paper_study import LEARNER, NO_TRAINING, RUNS
-from baselines.results import invalid_note, read_rows, split_rows
+from baselines.results import (
+    no_rows_text,
+    report_main,
+    report_rows,
+)
 from baselines.stats import (
     ALPHA,
     holm,
@@ -589,14 +592,9 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     Invalid rows (:meth:`baselines.results.Table.problems`: a hand edit, a partial
     write) are left out of the tables, and listed below them.
     """
-    rows, bad = split_rows(RUNS, read_rows(db, RUNS, preset))
-    note = invalid_note(RUNS, bad)
+    rows, note = report_rows(db, RUNS, preset)
     if not rows:
-        return (
-            f"no valid results in the database\n{note}"
-            if bad
-            else ("no results in the database")
-        )
+        return no_rows_text("results", note)
     cells = aggregate(rows)
     text = statistics_note(cells) + "\n" + markdown_tables(cells)
     if note:
@@ -622,13 +620,9 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: tables and figures from a results database."""
-    parser = argparse.ArgumentParser(description="Tables and figures of a grid.")
-    parser.add_argument("--db", required=True, help="SQLite results database")
-    parser.add_argument("--out", required=True, help="folder for results.md and PNGs")
-    parser.add_argument("--preset", default=None, help="only this preset's rows")
-    args = parser.parse_args(argv)
-    print(report(args.db, args.out, args.preset))
-    return 0
+    return report_main(
+        report, "Tables and figures of a grid.", "folder for results.md and PNGs", argv
+    )
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ show them among other teammates and on other teams. Example::
 
 from __future__ import annotations
 
-import argparse
 import functools
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
@@ -30,7 +29,11 @@ from baselines.marl_study import (
     TEAMMATES,
     TRAIN_TEAMMATES,
 )
-from baselines.results import invalid_note, read_rows, split_rows
+from baselines.results import (
+    no_rows_text,
+    report_main,
+    report_rows,
+)
 from baselines.stats import fisher_p, wilson_interval
 
 
@@ -292,14 +295,9 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     Invalid rows (:meth:`baselines.results.Table.problems`) are left out of the
     tables, and listed below them.
     """
-    rows, bad = split_rows(MARL_RUNS, read_rows(db, MARL_RUNS, preset))
-    note = invalid_note(MARL_RUNS, bad)
+    rows, note = report_rows(db, MARL_RUNS, preset)
     if not rows:
-        return (
-            f"no valid MARL results in the database\n{note}"
-            if bad
-            else ("no MARL results in the database")
-        )
+        return no_rows_text("MARL results", note)
     text = markdown(rows) + (f"\n{note}" if note else "")
     out = Path(out)
     atomic_write(out / "marl-results.md", functools.partial(_write_text, text))
@@ -309,13 +307,8 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: tables and figures from a results database."""
-    parser = argparse.ArgumentParser(description="Tables and figures of a MARL study.")
-    parser.add_argument("--db", required=True, help="SQLite results database")
-    parser.add_argument("--out", required=True, help="folder for the tables and PNGs")
-    parser.add_argument("--preset", default=None, help="only this preset's rows")
-    args = parser.parse_args(argv)
-    print(report(args.db, args.out, args.preset))
-    return 0
+    description = "Tables and figures of a MARL study."
+    return report_main(report, description, "folder for the tables and PNGs", argv)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ code (:func:`env_version`).
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import functools
 import hashlib
@@ -205,6 +206,43 @@ def invalid_note(table: Table, bad: Sequence[tuple[tuple[Any, ...], list[str]]])
     if len(bad) > 20:
         lines.append(f"- ... and {len(bad) - 20} more")
     return "\n".join(lines) + "\n"
+
+
+def report_rows(
+    db: str | Path, table: Table, preset: str | None = None
+) -> tuple[list[dict[str, Any]], str]:
+    """A report's rows: the valid rows of ``table`` (of ``preset``) and a note.
+
+    The note is :func:`invalid_note` on the rows left out (empty if none).
+    """
+    rows, bad = split_rows(table, read_rows(db, table, preset))
+    return rows, invalid_note(table, bad)
+
+
+def no_rows_text(what: str, note: str) -> str:
+    """What a report returns with no valid row: ``no {what} in the database``.
+
+    ``note`` (from :func:`report_rows`) follows when rows were left out.
+    """
+    if note:
+        return f"no valid {what} in the database\n{note}"
+    return f"no {what} in the database"
+
+
+def report_main(
+    report: Callable[[str, str, str | None], str],
+    description: str,
+    out_help: str,
+    argv: Sequence[str] | None,
+) -> int:
+    """A report's command line (``--db``, ``--out``, ``--preset``): print it."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--db", required=True, help="SQLite results database")
+    parser.add_argument("--out", required=True, help=out_help)
+    parser.add_argument("--preset", default=None, help="only this preset's rows")
+    args = parser.parse_args(argv)
+    print(report(args.db, args.out, args.preset))
+    return 0
 
 
 @contextlib.contextmanager

@@ -28,7 +28,6 @@ profiles (fraction of repetitions above each success rate). Command::
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -40,7 +39,11 @@ import numpy as np
 
 from baselines.common import Setup, atomic_write
 from baselines.heuristics import HEURISTICS
-from baselines.results import invalid_note, read_rows, split_rows
+from baselines.results import (
+    no_rows_text,
+    report_main,
+    report_rows,
+)
 from baselines.stats import (
     ALPHA,
     LEVEL,
@@ -455,14 +458,9 @@ def plot_task(task: str, cells: Sequence[Cell], out: Path) -> list[Path]:
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     """Write ``OUT/index.md``, one page and two figures per task; return the index."""
-    rows, bad = split_rows(SUITE_RUNS, read_rows(db, SUITE_RUNS, preset))
-    note = invalid_note(SUITE_RUNS, bad)
+    rows, note = report_rows(db, SUITE_RUNS, preset)
     if not rows:
-        return (
-            f"no valid results in the database\n{note}"
-            if bad
-            else ("no results in the database")
-        )
+        return no_rows_text("results", note)
     pages = cells_of(rows)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -483,13 +481,8 @@ def _write(path: Path, text: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: the suite's results pages from a results database."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("--db", required=True, help="SQLite results database")
-    parser.add_argument("--out", required=True, help="folder for the pages")
-    parser.add_argument("--preset", default=None, help="only this preset's rows")
-    args = parser.parse_args(argv)
-    print(report(args.db, args.out, args.preset))
-    return 0
+    description = __doc__.split("\n", 1)[0]
+    return report_main(report, description, "folder for the pages", argv)
 
 
 if __name__ == "__main__":
