@@ -4,66 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 from segswarm.policies.orca import (
     obstacle_half_planes,
     orca_half_planes,
     orca_velocities,
 )
+from tests.policies.orca_brute_force import bf_minimax, bf_projection
 
 RADIUS = 0.15
 TAU = 3.0
 TAU_OBST = 1.0
 DT = 0.1
 VMAX = 1.0
-
-
-def _bf_projection(point, direction, pref, r):
-    """Closest feasible point to ``pref`` among all KKT candidates (or None)."""
-    p, d = point, direction
-    cands = [pref, pref * min(1.0, r / max(np.linalg.norm(pref), 1e-300))]
-    for i in range(len(p)):
-        cands.append(p[i] + d[i] * np.dot(pref - p[i], d[i]))
-        b = np.dot(p[i], d[i])
-        disc = b * b - np.dot(p[i], p[i]) + r * r
-        if disc >= 0:
-            for s in (-1, 1):
-                cands.append(p[i] + d[i] * (-b + s * np.sqrt(disc)))
-        for j in range(i):
-            den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
-            if abs(den) > 1e-12:
-                rel = p[i] - p[j]
-                t = (d[j, 0] * rel[1] - d[j, 1] * rel[0]) / den
-                cands.append(p[i] + t * d[i])
-    c = np.array(cands)
-    viol = d[None, :, 0] * (p[None, :, 1] - c[:, None, 1]) - d[None, :, 1] * (
-        p[None, :, 0] - c[:, None, 0]
-    )
-    ok = (viol.max(axis=1) <= 1e-9) & (np.linalg.norm(c, axis=1) <= r + 1e-9)
-    if not ok.any():
-        return None
-    dist = np.linalg.norm(c[ok] - pref, axis=1)
-    return c[ok][np.argmin(dist)]
-
-
-def _bf_minimax(point, direction, r, inscribed):
-    """min_v max_l det(d_l, p_l - v) over a 256-gon disc, by linprog."""
-    p, d = point, direction
-    a_lines = np.stack([d[:, 1], -d[:, 0], -np.ones(len(d))], axis=1)
-    b_lines = -(d[:, 0] * p[:, 1] - d[:, 1] * p[:, 0])
-    th = 2 * np.pi * (np.arange(256) + 0.5) / 256
-    a_disc = np.stack([np.cos(th), np.sin(th), np.zeros(256)], axis=1)
-    rad = r * np.cos(np.pi / 256) if inscribed else r
-    res = linprog(
-        c=[0.0, 0.0, 1.0],
-        A_ub=np.concatenate([a_lines, a_disc]),
-        b_ub=np.concatenate([b_lines, np.full(256, rad)]),
-        bounds=[(None, None)] * 3,
-        method="highs",
-    )
-    assert res.status == 0
-    return float(res.x[2])
 
 
 def _our_obstacle_lines(normal, gap):
@@ -119,7 +72,7 @@ def test_obstacle_orca_matches_brute_force_and_backends_agree():
             op, od = _our_obstacle_lines(normals[i][valid[i]], gaps[i][valid[i]])
             p = np.concatenate([ap[i][av[i]], op])
             d = np.concatenate([ad[i][av[i]], od])
-            best = _bf_projection(p, d, pref[i], VMAX)
+            best = bf_projection(p, d, pref[i], VMAX)
             viol = d[:, 0] * (p[:, 1] - out[i, 1]) - d[:, 1] * (p[:, 0] - out[i, 0])
             if best is not None:
                 feasible += 1
@@ -127,8 +80,8 @@ def test_obstacle_orca_matches_brute_force_and_backends_agree():
                 np.testing.assert_allclose(out[i], best, atol=1e-5)
             else:
                 infeasible += 1
-                t_in = _bf_minimax(p, d, VMAX, inscribed=True)
-                t_out = _bf_minimax(p, d, VMAX, inscribed=False)
+                t_in = bf_minimax(p, d, VMAX, inscribed=True)
+                t_out = bf_minimax(p, d, VMAX, inscribed=False)
                 assert t_out > -1e-9  # brute force agrees it is infeasible
                 assert 0.0 < viol.max() <= t_in + 1e-6
     assert feasible > 300 and infeasible > 100, (feasible, infeasible)
