@@ -65,7 +65,9 @@ from baselines.nets import (
 )
 from baselines.progress import TrainingProgress
 from baselines.training import (
+    ENV_FIELD_HELP,
     WorldConfig,
+    common_field,
     finish_team_run,
     run_stages,
     team_checkpoint,
@@ -87,16 +89,13 @@ class MARLPPOConfig(WorldConfig):
 
     algo: str = field_("mappo", "mappo (centralised critic) or ippo")
     team: str = field_("5x2/k2/one-per-group", "SETUP/kLEARNERS/PLACEMENT")
-    task: str = field_("", "task of segswarm.tasks ('': the default world)")
+    task: str = common_field("task")
     env: dict[str, Any] = dataclasses.field(
-        default_factory=dict,
-        metadata={"help": "more env config fields (JSON), over task and options"},
+        default_factory=dict, metadata={"help": ENV_FIELD_HELP}
     )
-    sensing: str = field_("local", "sensing while training: local or global")
-    observation: str = field_(
-        "", "observation: '' (the task's; paper without one) or an env observation"
-    )
-    seed: int = field_(0, "seeds torch, numpy, random and the env")
+    sensing: str = common_field("sensing")
+    observation: str = common_field("observation")
+    seed: int = common_field("seed")
     total_frames: int = field_(60_000, "environment steps to train for")
     worlds: int = field_(WORLDS, "team worlds stepped together by the collector")
     frames_per_batch: int = field_(
@@ -114,19 +113,15 @@ class MARLPPOConfig(WorldConfig):
     entropy_coef: float = field_(0.01, "entropy bonus weight")
     value_coef: float = field_(0.5, "value loss weight")
     hidden: str = field_("64,64", "hidden layer sizes of actor and critic, commas")
-    obs_transform: str = field_("symlog", "network input: symlog or none")
+    obs_transform: str = common_field("obs_transform")
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
-    torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
-    out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
-    progress: bool = field_(True, "progress: a bar on a terminal, else plain lines")
-    tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
+    torch_threads: int = common_field("torch_threads")
+    out: str = common_field("out")
+    progress: bool = common_field("progress")
+    tensorboard: bool = common_field("tensorboard")
 
     def __post_init__(self) -> None:
-        """Validate the choices and ranges once, naming the field.
-
-        An empty ``observation`` becomes the world's (the task's, with the
-        ``env`` overrides), so the stored config names what was trained on.
-        """
+        """Validate once, naming the field; an empty observation becomes the world's."""
         self.take_world_observation()
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")

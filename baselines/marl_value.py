@@ -73,8 +73,10 @@ from baselines.nets import (
 )
 from baselines.progress import TrainingProgress
 from baselines.training import (
+    ENV_FIELD_HELP,
     EpsilonSchedule,
     WorldConfig,
+    common_field,
     finish_team_run,
     run_stages,
     team_checkpoint,
@@ -95,16 +97,13 @@ class MARLValueConfig(WorldConfig):
 
     algo: str = field_("iql", "iql, vdn or qmix")
     team: str = field_("5x2/k2/one-per-group", "SETUP/kLEARNERS/PLACEMENT")
-    task: str = field_("", "task of segswarm.tasks ('': the default world)")
+    task: str = common_field("task")
     env: dict[str, Any] = dataclasses.field(
-        default_factory=dict,
-        metadata={"help": "more env config fields (JSON), over task and options"},
+        default_factory=dict, metadata={"help": ENV_FIELD_HELP}
     )
-    sensing: str = field_("local", "sensing while training: local or global")
-    observation: str = field_(
-        "", "observation: '' (the task's; paper without one) or an env observation"
-    )
-    seed: int = field_(0, "seeds torch, numpy, random and the env")
+    sensing: str = common_field("sensing")
+    observation: str = common_field("observation")
+    seed: int = common_field("seed")
     total_frames: int = field_(40_000, "environment steps to train for")
     init_random_frames: int = field_(
         2_000, "uniformly random steps first (rounded up to whole batches)"
@@ -127,23 +126,19 @@ class MARLValueConfig(WorldConfig):
     eps_end: float = field_(0.05, "final exploration epsilon")
     eps_fraction: float = field_(0.4, "fraction of total_frames to anneal epsilon")
     hidden: str = field_("64,64", "hidden layer sizes of the Q-network, commas")
-    obs_transform: str = field_("symlog", "network input: symlog or none")
+    obs_transform: str = common_field("obs_transform")
     mixing_embed_dim: int = field_(32, "QMIX mixing network width")
     mixer_state: str = field_(
         "state", "QMIX mixer input: state, or state+active (learners' active flags)"
     )
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
-    torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
-    out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
-    progress: bool = field_(True, "progress: a bar on a terminal, else plain lines")
-    tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
+    torch_threads: int = common_field("torch_threads")
+    out: str = common_field("out")
+    progress: bool = common_field("progress")
+    tensorboard: bool = common_field("tensorboard")
 
     def __post_init__(self) -> None:
-        """Validate the choices and ranges once, naming the field.
-
-        An empty ``observation`` becomes the world's (the task's, with the
-        ``env`` overrides), so the stored config names what was trained on.
-        """
+        """Validate once, naming the field; an empty observation becomes the world's."""
         self.take_world_observation()
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")

@@ -25,6 +25,7 @@ from baselines.common import (
     MetricLogger,
     add_dataclass_args,
     dataclass_from_args,
+    field_,
     resolve_observation,
     stage_seconds,
     world_fields,
@@ -40,6 +41,34 @@ from baselines.nets import (
 from baselines.torchrl_env import TeamTorchEnv
 
 # -- configs --------------------------------------------------------------------
+
+
+# The fields every training config declares alike: (default, ``--help`` text).
+# Each config declares them where its ``--help`` and stored config list them.
+_COMMON_FIELDS: dict[str, tuple[Any, str]] = {
+    "task": ("", "task of segswarm.tasks ('': the default world)"),
+    "sensing": ("local", "sensing while training: local or global"),
+    "observation": (
+        "",
+        "observation: '' (the task's; paper without one) or an env observation",
+    ),
+    "seed": (0, "seeds torch, numpy, random and the env"),
+    "obs_transform": ("symlog", "network input: symlog or none"),
+    "torch_threads": (1, "torch intra-op threads (the env is serial)"),
+    "out": ("", "output folder: metrics.csv, checkpoint.pt (''=none)"),
+    "progress": (True, "progress: a bar on a terminal, else plain lines"),
+    "tensorboard": (True, "also log to TensorBoard if it is installed"),
+}
+
+
+def common_field(name: str) -> Any:
+    """Field ``name`` as every training config declares it (default and help)."""
+    default, help_text = _COMMON_FIELDS[name]
+    return field_(default, help_text)
+
+
+#: The ``--help`` of every training config's ``env`` field (a JSON object).
+ENV_FIELD_HELP = "more env config fields (JSON), over task and options"
 
 
 class WorldConfig:
