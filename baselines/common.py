@@ -176,6 +176,17 @@ def outcome_row_problems(
     return out
 
 
+def outcome_list_problems(row: Mapping[str, Any], total: int) -> list[str]:
+    """Why a row's ``outcomes`` (a JSON list of codes) disagree with its counts."""
+    try:
+        codes = parse_outcomes(row["outcomes"])
+    except ValueError as err:
+        return [str(err)]
+    if not isinstance(codes, list):
+        return ["outcomes is not a list"]
+    return outcome_row_problems(row, total, codes)
+
+
 def negative_columns(row: Mapping[str, Any], names: Iterable[str]) -> list[str]:
     """``"NAME is negative"`` for each of ``names`` set below zero in ``row``."""
     return [
@@ -244,6 +255,37 @@ def derive_seed(*parts: int | str) -> int:
 def field_(default: Any, help: str) -> Any:
     """A dataclass field with a default and the ``--help`` text of its option."""
     return dataclasses.field(default=default, metadata={"help": help})
+
+
+def check_choices(cfg: Any, choices: Mapping[str, tuple[str, ...]]) -> None:
+    """Raise, naming the field, unless each field in ``choices`` holds one of them."""
+    for name, allowed in choices.items():
+        if getattr(cfg, name) not in allowed:
+            raise ValueError(f"{name} must be one of {allowed}: {getattr(cfg, name)!r}")
+
+
+def check_at_least_one(cfg: Any, names: Iterable[str]) -> None:
+    """Raise, naming the field, unless each of ``names`` is >= 1."""
+    for name in names:
+        if getattr(cfg, name) < 1:
+            raise ValueError(f"{name} must be >= 1: got {getattr(cfg, name)}")
+
+
+def check_interval(
+    cfg: Any, name: str, low: float, high: float, bounds: str = "[]"
+) -> None:
+    """Raise, naming the field, unless field ``name`` lies from ``low`` to ``high``.
+
+    ``bounds`` says which ends are in: ``"[]"``, ``"(]"``, ``"[)"`` or ``"()"``
+    (``"(]"``: from just above ``low`` up to ``high`` included).
+    """
+    value = getattr(cfg, name)
+    above = low <= value if bounds[0] == "[" else low < value
+    below = value <= high if bounds[1] == "]" else value < high
+    if not (above and below):
+        raise ValueError(
+            f"{name} must be in {bounds[0]}{low:g}, {high:g}{bounds[1]}: got {value}"
+        )
 
 
 def parse_json_object(text: str) -> dict[str, Any]:

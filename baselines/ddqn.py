@@ -46,7 +46,7 @@ from tensordict.nn import TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.modules import EGreedyModule, QValueActor
+from torchrl.modules import QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from baselines.common import (
@@ -55,13 +55,13 @@ from baselines.common import (
     MetricLogger,
     Setup,
     add_dataclass_args,
+    check_at_least_one,
+    check_choices,
+    check_interval,
     dataclass_from_args,
     field_,
     outcome_rates,
-    resolve_observation,
     seed_everything,
-    stage_seconds,
-    world_fields,
 )
 from baselines.evaluate import evaluate, summarise
 from baselines.nets import (
@@ -74,6 +74,15 @@ from baselines.nets import (
 )
 from baselines.progress import TrainingProgress
 from baselines.torchrl_env import SegregationTorchEnv
+from baselines.training import (
+    ENV_FIELD_HELP,
+    EpsilonSchedule,
+    WorldConfig,
+    common_field,
+    log_final,
+    run_stages,
+    whole_batches,
+)
 
 # Worlds per collector batch by default: collection per CPU-second levels off
 # from about 16 worlds on (docs/performance.md, "Training").
@@ -81,20 +90,17 @@ WORLDS = 32
 
 
 @dataclass
-class DDQNConfig:
+class DDQNConfig(WorldConfig):
     """Every hyper-parameter of a Double DQN run (each one a ``--option``)."""
 
     setup: str = field_("5x1", "training setup ROBOTSxGROUPS (robots per group)")
-    task: str = field_("", "task of segswarm.tasks ('': the default world)")
+    task: str = common_field("task")
     env: dict[str, Any] = dataclasses.field(
-        default_factory=dict,
-        metadata={"help": "more env config fields (JSON), over task and options"},
+        default_factory=dict, metadata={"help": ENV_FIELD_HELP}
     )
-    sensing: str = field_("local", "sensing while training: local or global")
-    observation: str = field_(
-        "", "observation: '' (the task's; paper without one) or an env observation"
-    )
-    seed: int = field_(0, "seeds torch, numpy, random and the env")
+    sensing: str = common_field("sensing")
+    observation: str = common_field("observation")
+    seed: int = common_field("seed")
     total_frames: int = field_(60_000, "environment steps to train for")
     init_random_frames: int = field_(
         2_000, "uniformly random steps first (rounded up to whole batches)"
@@ -125,57 +131,35 @@ class DDQNConfig:
     eps_end: float = field_(0.05, "final exploration epsilon")
     eps_fraction: float = field_(0.4, "fraction of total_frames to anneal epsilon")
     hidden: str = field_("64,64", "hidden layer sizes of the Q-network, commas")
-    obs_transform: str = field_("symlog", "network input: symlog or none")
+    obs_transform: str = common_field("obs_transform")
     eval_every: int = field_(20_000, "frames between deterministic evaluations")
     eval_episodes: int = field_(10, "episodes per evaluation (0: none)")
     explored_cap: int = field_(2_000_000, "memory cap of the explored-state set")
-    torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
-    out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
-    progress: bool = field_(True, "progress: a bar on a terminal, else plain lines")
-    tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
+    torch_threads: int = common_field("torch_threads")
+    out: str = common_field("out")
+    progress: bool = common_field("progress")
+    tensorboard: bool = common_field("tensorboard")
 
     def __post_init__(self) -> None:
-        """Validate the choices and ranges once, naming the field.
-
-        An empty ``observation`` becomes the world's (the task's, with the
-        ``env`` overrides), so the stored config names what was trained on.
-        """
-        self.observation = resolve_observation(self.task, self.env, self.observation)
+        """Validate once, naming the field; an empty observation becomes the world's."""
+        self.take_world_observation()
         Setup.parse(self.setup)
-        choices = {
-            "sensing": ("local", "global"),
-            "loss_function": ("l2", "l1", "smooth_l1"),
-            "target_update": ("hard", "soft"),
-            "obs_transform": ("symlog", "none"),
-        }
-        for name, allowed in choices.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(
-                    f"{name} must be one of {allowed}: {getattr(self, name)!r}"
-                )
-        for name in (
-            "total_frames",
-            "worlds",
-            "frames_per_batch",
-            "batch_size",
-            "buffer_size",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
-        if not 0.0 <= self.updates_per_frame <= 64.0:
-            raise ValueError(
-                f"updates_per_frame must be in [0, 64]: got {self.updates_per_frame}"
-            )
-        if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
-            raise ValueError("need 0 <= eps_end <= eps_start <= 1")
-        parse_hidden(self.hidden)
-        self.env_fields()
-
-    def env_fields(self) -> dict[str, Any]:
-        """The world's env fields (all but the size): task, options, ``env``."""
-        return world_fields(
-            self.task, self.env, sensing=self.sensing, observation=self.observation
+        check_choices(
+            self,
+            {
+                "sensing": ("local", "global"),
+                "loss_function": ("l2", "l1", "smooth_l1"),
+                "target_update": ("hard", "soft"),
+                "obs_transform": ("symlog", "none"),
+            },
         )
+        check_at_least_one(
+            self,
+            ("total_frames", "worlds", "frames_per_batch", "batch_size", "buffer_size"),
+        )
+        check_interval(self, "updates_per_frame", 0, 64)
+        EpsilonSchedule.check(self.eps_start, self.eps_end)
+        self.check_network_and_world()
 
 
 # -- training ------------------------------------------------------------------
@@ -208,12 +192,8 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     obs_size = int(train_env.observation_spec["observation"].shape[-1])
     action_spec = train_env.action_spec_unbatched
     n_actions = int(action_spec.space.n)
-    # Whole steps of every world per batch, whole batches per run and of
-    # random frames.
-    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
-    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
-    random_frames = frames_per_batch * math.ceil(
-        cfg.init_random_frames / frames_per_batch
+    frames_per_batch, total_frames, random_frames = whole_batches(
+        cfg.worlds, cfg.frames_per_batch, cfg.total_frames, cfg.init_random_frames
     )
 
     # Model.
@@ -221,17 +201,10 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     actor = QValueActor(qnet, in_keys=["observation"], spec=action_spec)
 
     # Exploration: epsilon set once per batch, linear in frames.
-    anneal = max(1, int(cfg.eps_fraction * cfg.total_frames))
-
-    def epsilon(frames: int) -> float:
-        return cfg.eps_start + (cfg.eps_end - cfg.eps_start) * min(1.0, frames / anneal)
-
-    greedy = EGreedyModule(
-        action_spec,
-        eps_init=cfg.eps_start,
-        eps_end=cfg.eps_end,
-        annealing_num_steps=anneal,
+    epsilon = EpsilonSchedule(
+        cfg.eps_start, cfg.eps_end, cfg.eps_fraction, cfg.total_frames
     )
+    greedy = epsilon.module(action_spec)
     explorer = TensorDictSequential(actor, greedy)
     policy_clock = ForwardClock(explorer)
 
@@ -361,33 +334,16 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     pbar.close()
     collector.shutdown()
     train_env.close()
-    train_seconds = time.perf_counter() - t_start
     env_s = train_env.env_seconds - env_setup_s
-    stages = stage_seconds(
-        train_seconds,
-        setup_s,
-        env_s,
-        policy_clock.seconds,
-        clock["collect"],
-        replay=clock["replay"],
-        update=clock["update"],
-        eval=clock["eval"],
+    train_seconds, stages = run_stages(
+        t_start, setup_s, env_s, policy_clock.seconds, clock
     )
 
     # Deterministic eval.
     final: dict[str, float] = {}
     if cfg.eval_episodes:
         final = _eval_metrics(qnet, cfg, setup, frames)
-    logger.log(
-        {
-            **final,
-            "time/train_seconds": train_seconds,
-            **{f"time/{k}_seconds": v for k, v in stages.items()},
-            "time/fps": frames / train_seconds,
-        },
-        frames,
-    )
-    logger.close()
+    log_final(logger, final, frames, train_seconds, stages)
 
     # Checkpoint.
     ckpt = {

@@ -29,13 +29,10 @@ checkpoint). ``python -m baselines.marl_ppo --help`` lists every option, e.g.::
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -47,14 +44,12 @@ from torchrl.collectors import Collector
 from baselines.common import (
     ForwardClock,
     MetricLogger,
-    add_dataclass_args,
-    dataclass_from_args,
+    check_at_least_one,
+    check_choices,
+    check_interval,
     field_,
     outcome_rates,
-    resolve_observation,
     seed_everything,
-    stage_seconds,
-    world_fields,
 )
 from baselines.marl_common import (
     Team,
@@ -62,18 +57,24 @@ from baselines.marl_common import (
     masked_gae,
     team_transitions,
 )
-from baselines.marl_evaluate import evaluate_team, summarise_team
 from baselines.nets import (
-    MARL_FORMAT,
     SymLog,
     build_qnet,
     detached,
     parse_hidden,
-    save_checkpoint,
-    team_policy_from_checkpoint,
 )
 from baselines.progress import TrainingProgress
-from baselines.torchrl_env import TeamTorchEnv
+from baselines.training import (
+    ENV_FIELD_HELP,
+    WorldConfig,
+    common_field,
+    finish_team_run,
+    run_stages,
+    team_checkpoint,
+    team_env,
+    team_main,
+    whole_batches,
+)
 
 ALGOS = ("mappo", "ippo")
 # Team worlds per rollout by default: 1,000 frames are ~63 steps of each of 16
@@ -83,21 +84,18 @@ WORLDS = 16
 
 
 @dataclass
-class MARLPPOConfig:
+class MARLPPOConfig(WorldConfig):
     """Every hyper-parameter of a MAPPO / IPPO run (each one a ``--option``)."""
 
     algo: str = field_("mappo", "mappo (centralised critic) or ippo")
     team: str = field_("5x2/k2/one-per-group", "SETUP/kLEARNERS/PLACEMENT")
-    task: str = field_("", "task of segswarm.tasks ('': the default world)")
+    task: str = common_field("task")
     env: dict[str, Any] = dataclasses.field(
-        default_factory=dict,
-        metadata={"help": "more env config fields (JSON), over task and options"},
+        default_factory=dict, metadata={"help": ENV_FIELD_HELP}
     )
-    sensing: str = field_("local", "sensing while training: local or global")
-    observation: str = field_(
-        "", "observation: '' (the task's; paper without one) or an env observation"
-    )
-    seed: int = field_(0, "seeds torch, numpy, random and the env")
+    sensing: str = common_field("sensing")
+    observation: str = common_field("observation")
+    seed: int = common_field("seed")
     total_frames: int = field_(60_000, "environment steps to train for")
     worlds: int = field_(WORLDS, "team worlds stepped together by the collector")
     frames_per_batch: int = field_(
@@ -115,49 +113,30 @@ class MARLPPOConfig:
     entropy_coef: float = field_(0.01, "entropy bonus weight")
     value_coef: float = field_(0.5, "value loss weight")
     hidden: str = field_("64,64", "hidden layer sizes of actor and critic, commas")
-    obs_transform: str = field_("symlog", "network input: symlog or none")
+    obs_transform: str = common_field("obs_transform")
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
-    torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
-    out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
-    progress: bool = field_(True, "progress: a bar on a terminal, else plain lines")
-    tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
+    torch_threads: int = common_field("torch_threads")
+    out: str = common_field("out")
+    progress: bool = common_field("progress")
+    tensorboard: bool = common_field("tensorboard")
 
     def __post_init__(self) -> None:
-        """Validate the choices and ranges once, naming the field.
-
-        An empty ``observation`` becomes the world's (the task's, with the
-        ``env`` overrides), so the stored config names what was trained on.
-        """
-        self.observation = resolve_observation(self.task, self.env, self.observation)
+        """Validate once, naming the field; an empty observation becomes the world's."""
+        self.take_world_observation()
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")
         Team.parse(self.team)
-        for name, allowed in {
-            "sensing": ("local", "global"),
-            "obs_transform": ("symlog", "none"),
-        }.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(
-                    f"{name} must be one of {allowed}: {getattr(self, name)!r}"
-                )
-        for name in (
-            "total_frames",
-            "worlds",
-            "frames_per_batch",
-            "epochs",
-            "minibatch_size",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
-        for name in ("gamma", "gae_lambda"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1]: got {getattr(self, name)}")
-        if not 0.0 < self.clip_epsilon < 1.0:
-            raise ValueError(f"clip_epsilon must be in (0, 1): got {self.clip_epsilon}")
-        parse_hidden(self.hidden)
-        world_fields(
-            self.task, self.env, sensing=self.sensing, observation=self.observation
+        check_choices(
+            self, {"sensing": ("local", "global"), "obs_transform": ("symlog", "none")}
         )
+        check_at_least_one(
+            self,
+            ("total_frames", "worlds", "frames_per_batch", "epochs", "minibatch_size"),
+        )
+        check_interval(self, "gamma", 0, 1)
+        check_interval(self, "gae_lambda", 0, 1)
+        check_interval(self, "clip_epsilon", 0, 1, "()")
+        self.check_network_and_world()
 
 
 class Critic(nn.Module):
@@ -248,19 +227,13 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     team = Team.parse(cfg.team)
     gen = torch.Generator().manual_seed(cfg.seed)
 
-    # Env: B team worlds, world b seeded seed * B + b (runs with other seeds
-    # never share a world).
-    env_fields = world_fields(
-        cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
-    )
-    env = TeamTorchEnv(cfg.worlds, **team.env_fields(), **env_fields)
-    env.set_seed(cfg.seed * cfg.worlds)
-    obs_size = env.venv.config.obs_size
-    n_actions = env.venv.config.n_actions
-    state_dim = int(env.observation_spec["state"].shape[-1])
+    # Env: B team worlds.
+    env_fields = cfg.env_fields()
+    env, obs_size, n_actions, state_dim = team_env(cfg, team, env_fields)
     # Whole steps of every world per rollout, whole rollouts per run.
-    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
-    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
+    frames_per_batch, total_frames, _ = whole_batches(
+        cfg.worlds, cfg.frames_per_batch, cfg.total_frames
+    )
 
     # Model.
     hidden = parse_hidden(cfg.hidden)
@@ -376,81 +349,29 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     pbar.close()
     collector.shutdown()
     env.close()
-    train_seconds = time.perf_counter() - t_start
-    env_s = env.env_seconds - env_setup_s
-    stages = stage_seconds(
-        train_seconds,
-        setup_s,
-        env_s,
-        policy_clock.seconds,
-        clock["collect"],
-        advantages=clock["advantages"],
-        update=clock["update"],
+    train_seconds, stages = run_stages(
+        t_start, setup_s, env.env_seconds - env_setup_s, policy_clock.seconds, clock
     )
 
-    ckpt = {
-        "format": MARL_FORMAT,
-        "algo": cfg.algo,
-        "eval_mode": "sample",
-        "config": dataclasses.asdict(cfg),
-        "obs_size": obs_size,
-        "n_actions": n_actions,
-        "hidden": cfg.hidden,
-        "obs_transform": cfg.obs_transform,
-        "state_dict": detached(actor),
-        "critic_state_dict": detached(critic),
-        "frames": frames,
-        "updates": iterations,
-        "episodes": episodes,
-        "train_seconds": train_seconds,
-        "update_seconds": stages["update"],
-        "stage_seconds": stages,
-        "fps": frames / train_seconds,
-        "torch_version": str(torch.__version__),
-    }
-    final: dict[str, float] = {}
-    if cfg.eval_episodes:
-        s = summarise_team(
-            evaluate_team(
-                team_policy_from_checkpoint(ckpt),
-                team,
-                cfg.eval_episodes,
-                seed=10_000_000 + cfg.seed,
-                **env_fields,
-            )
-        )
-        final = {
-            "eval/success_rate": s["success_rate"],
-            "eval/team_success": s["team_success"],
-        }
-        ckpt["final_eval"] = final
-    logger.log(
-        {
-            **final,
-            "time/train_seconds": train_seconds,
-            **{f"time/{k}_seconds": v for k, v in stages.items()},
-            "time/fps": frames / train_seconds,
-        },
-        frames,
+    ckpt = team_checkpoint(
+        cfg,
+        eval_mode="sample",
+        obs_size=obs_size,
+        n_actions=n_actions,
+        nets={"state_dict": detached(actor), "critic_state_dict": detached(critic)},
+        frames=frames,
+        updates=iterations,
+        episodes=episodes,
+        train_seconds=train_seconds,
+        stages=stages,
     )
-    logger.close()
-    if cfg.out:
-        save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
-    return ckpt
+    return finish_team_run(ckpt, cfg, team, env_fields, logger)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: train one team, print its final evaluation."""
-    parser = argparse.ArgumentParser(description="MAPPO / IPPO for segswarm teams.")
-    add_dataclass_args(parser, MARLPPOConfig)
-    cfg = dataclass_from_args(MARLPPOConfig, parser.parse_args(argv))
-    ckpt = train(cfg)
-    print(
-        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in "
-        f"{ckpt['train_seconds']:.0f} s "
-        f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
-    )
-    return 0
+    description = "MAPPO / IPPO for segswarm teams."
+    return team_main(MARLPPOConfig, train, description, argv)
 
 
 if __name__ == "__main__":

@@ -32,7 +32,6 @@ lists every option, e.g.::
 
 from __future__ import annotations
 
-import argparse
 import copy
 import dataclasses
 import math
@@ -40,7 +39,6 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,19 +47,17 @@ from tensordict.nn import TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.modules import EGreedyModule, QMixer, QValueActor, VDNMixer
+from torchrl.modules import QMixer, QValueActor, VDNMixer
 
 from baselines.common import (
     ForwardClock,
     MetricLogger,
-    add_dataclass_args,
-    dataclass_from_args,
+    check_at_least_one,
+    check_choices,
+    check_interval,
     field_,
     outcome_rates,
-    resolve_observation,
     seed_everything,
-    stage_seconds,
-    world_fields,
 )
 from baselines.marl_common import (
     Team,
@@ -69,18 +65,25 @@ from baselines.marl_common import (
     q_targets,
     team_transitions,
 )
-from baselines.marl_evaluate import evaluate_team, summarise_team
 from baselines.nets import (
-    MARL_FORMAT,
     SymLog,
     build_qnet,
     detached,
     parse_hidden,
-    save_checkpoint,
-    team_policy_from_checkpoint,
 )
 from baselines.progress import TrainingProgress
-from baselines.torchrl_env import TeamTorchEnv
+from baselines.training import (
+    ENV_FIELD_HELP,
+    EpsilonSchedule,
+    WorldConfig,
+    common_field,
+    finish_team_run,
+    run_stages,
+    team_checkpoint,
+    team_env,
+    team_main,
+    whole_batches,
+)
 
 ALGOS = ("iql", "vdn", "qmix")
 # Team worlds per collector batch by default (collection per CPU-second levels
@@ -89,21 +92,18 @@ WORLDS = 32
 
 
 @dataclass
-class MARLValueConfig:
+class MARLValueConfig(WorldConfig):
     """Every hyper-parameter of an IQL / VDN / QMIX run (each one a ``--option``)."""
 
     algo: str = field_("iql", "iql, vdn or qmix")
     team: str = field_("5x2/k2/one-per-group", "SETUP/kLEARNERS/PLACEMENT")
-    task: str = field_("", "task of segswarm.tasks ('': the default world)")
+    task: str = common_field("task")
     env: dict[str, Any] = dataclasses.field(
-        default_factory=dict,
-        metadata={"help": "more env config fields (JSON), over task and options"},
+        default_factory=dict, metadata={"help": ENV_FIELD_HELP}
     )
-    sensing: str = field_("local", "sensing while training: local or global")
-    observation: str = field_(
-        "", "observation: '' (the task's; paper without one) or an env observation"
-    )
-    seed: int = field_(0, "seeds torch, numpy, random and the env")
+    sensing: str = common_field("sensing")
+    observation: str = common_field("observation")
+    seed: int = common_field("seed")
     total_frames: int = field_(40_000, "environment steps to train for")
     init_random_frames: int = field_(
         2_000, "uniformly random steps first (rounded up to whole batches)"
@@ -126,61 +126,48 @@ class MARLValueConfig:
     eps_end: float = field_(0.05, "final exploration epsilon")
     eps_fraction: float = field_(0.4, "fraction of total_frames to anneal epsilon")
     hidden: str = field_("64,64", "hidden layer sizes of the Q-network, commas")
-    obs_transform: str = field_("symlog", "network input: symlog or none")
+    obs_transform: str = common_field("obs_transform")
     mixing_embed_dim: int = field_(32, "QMIX mixing network width")
     mixer_state: str = field_(
         "state", "QMIX mixer input: state, or state+active (learners' active flags)"
     )
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
-    torch_threads: int = field_(1, "torch intra-op threads (the env is serial)")
-    out: str = field_("", "output folder: metrics.csv, checkpoint.pt (''=none)")
-    progress: bool = field_(True, "progress: a bar on a terminal, else plain lines")
-    tensorboard: bool = field_(True, "also log to TensorBoard if it is installed")
+    torch_threads: int = common_field("torch_threads")
+    out: str = common_field("out")
+    progress: bool = common_field("progress")
+    tensorboard: bool = common_field("tensorboard")
 
     def __post_init__(self) -> None:
-        """Validate the choices and ranges once, naming the field.
-
-        An empty ``observation`` becomes the world's (the task's, with the
-        ``env`` overrides), so the stored config names what was trained on.
-        """
-        self.observation = resolve_observation(self.task, self.env, self.observation)
+        """Validate once, naming the field; an empty observation becomes the world's."""
+        self.take_world_observation()
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")
         Team.parse(self.team)
-        for name, allowed in {
-            "sensing": ("local", "global"),
-            "obs_transform": ("symlog", "none"),
-            "mixer_state": ("state", "state+active"),
-        }.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(
-                    f"{name} must be one of {allowed}: {getattr(self, name)!r}"
-                )
-        for name in (
-            "total_frames",
-            "worlds",
-            "frames_per_batch",
-            "batch_size",
-            "buffer_size",
-            "hard_update_interval",
-            "mixing_embed_dim",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
-        if not 0.0 <= self.eps_end <= self.eps_start <= 1.0:
-            raise ValueError("need 0 <= eps_end <= eps_start <= 1")
-        if not 0.0 <= self.updates_per_frame <= 64.0:
-            raise ValueError(
-                f"updates_per_frame must be in [0, 64]: got {self.updates_per_frame}"
-            )
-        if not 0.0 < self.eps_fraction <= 1.0:
-            raise ValueError(f"eps_fraction must be in (0, 1]: got {self.eps_fraction}")
-        if not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in (0, 1]: got {self.gamma}")
-        parse_hidden(self.hidden)
-        world_fields(
-            self.task, self.env, sensing=self.sensing, observation=self.observation
+        check_choices(
+            self,
+            {
+                "sensing": ("local", "global"),
+                "obs_transform": ("symlog", "none"),
+                "mixer_state": ("state", "state+active"),
+            },
         )
+        check_at_least_one(
+            self,
+            (
+                "total_frames",
+                "worlds",
+                "frames_per_batch",
+                "batch_size",
+                "buffer_size",
+                "hard_update_interval",
+                "mixing_embed_dim",
+            ),
+        )
+        EpsilonSchedule.check(self.eps_start, self.eps_end)
+        check_interval(self, "updates_per_frame", 0, 64)
+        check_interval(self, "eps_fraction", 0, 1, "(]")
+        check_interval(self, "gamma", 0, 1, "(]")
+        self.check_network_and_world()
 
 
 class _StateMixer(nn.Module):
@@ -270,23 +257,12 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     torch.set_num_threads(cfg.torch_threads)
     team = Team.parse(cfg.team)
 
-    # Env: B team worlds, world b seeded seed * B + b (runs with other seeds
-    # never share a world).
-    env_fields = world_fields(
-        cfg.task, cfg.env, sensing=cfg.sensing, observation=cfg.observation
-    )
-    env = TeamTorchEnv(cfg.worlds, **team.env_fields(), **env_fields)
-    env.set_seed(cfg.seed * cfg.worlds)
+    # Env: B team worlds.
+    env_fields = cfg.env_fields()
+    env, obs_size, n_actions, state_dim = team_env(cfg, team, env_fields)
     k = env.k
-    obs_size = env.venv.config.obs_size
-    n_actions = env.venv.config.n_actions
-    state_dim = int(env.observation_spec["state"].shape[-1])
-    # Whole steps of every world per batch, whole batches per run and of
-    # random frames.
-    frames_per_batch = cfg.worlds * math.ceil(cfg.frames_per_batch / cfg.worlds)
-    total_frames = frames_per_batch * math.ceil(cfg.total_frames / frames_per_batch)
-    random_frames = frames_per_batch * math.ceil(
-        cfg.init_random_frames / frames_per_batch
+    frames_per_batch, total_frames, random_frames = whole_batches(
+        cfg.worlds, cfg.frames_per_batch, cfg.total_frames, cfg.init_random_frames
     )
 
     # Model (one Q-network shared by every learner) and mixer.
@@ -305,11 +281,9 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
 
     # Exploration: epsilon-greedy per learner, set once per batch, linear in
     # frames.
-    anneal = max(1, int(cfg.eps_fraction * cfg.total_frames))
-
-    def epsilon(frames: int) -> float:
-        return cfg.eps_start + (cfg.eps_end - cfg.eps_start) * min(1.0, frames / anneal)
-
+    epsilon = EpsilonSchedule(
+        cfg.eps_start, cfg.eps_end, cfg.eps_fraction, cfg.total_frames
+    )
     spec = env.full_action_spec_unbatched
     actor = QValueActor(
         qnet,
@@ -319,13 +293,7 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
         action_value_key=("learner", "action_value"),
         chosen_action_value_key=("learner", "chosen_action_value"),
     )
-    greedy = EGreedyModule(
-        spec,
-        eps_init=cfg.eps_start,
-        eps_end=cfg.eps_end,
-        annealing_num_steps=anneal,
-        action_key=("learner", "action"),
-    )
+    greedy = epsilon.module(spec, action_key=("learner", "action"))
 
     explorer = TensorDictSequential(actor, greedy)
     policy_clock = ForwardClock(explorer)
@@ -424,81 +392,32 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
     pbar.close()
     collector.shutdown()
     env.close()
-    train_seconds = time.perf_counter() - t_start
-    env_s = env.env_seconds - env_setup_s
-    stages = stage_seconds(
-        train_seconds,
-        setup_s,
-        env_s,
-        policy_clock.seconds,
-        clock["collect"],
-        replay=clock["replay"],
-        update=clock["update"],
+    train_seconds, stages = run_stages(
+        t_start, setup_s, env.env_seconds - env_setup_s, policy_clock.seconds, clock
     )
 
-    ckpt = {
-        "format": MARL_FORMAT,
-        "algo": cfg.algo,
-        "eval_mode": "greedy",
-        "config": dataclasses.asdict(cfg),
-        "obs_size": obs_size,
-        "n_actions": n_actions,
-        "hidden": cfg.hidden,
-        "obs_transform": cfg.obs_transform,
-        "state_dict": detached(qnet),
-        "mixer_state_dict": detached(mixer) if mixer else {},
-        "frames": frames,
-        "updates": updates,
-        "episodes": episodes,
-        "train_seconds": train_seconds,
-        "update_seconds": stages["update"],
-        "stage_seconds": stages,
-        "fps": frames / train_seconds,
-        "torch_version": str(torch.__version__),
-    }
-    final: dict[str, float] = {}
-    if cfg.eval_episodes:
-        s = summarise_team(
-            evaluate_team(
-                team_policy_from_checkpoint(ckpt),
-                team,
-                cfg.eval_episodes,
-                seed=10_000_000 + cfg.seed,
-                **env_fields,
-            )
-        )
-        final = {
-            "eval/success_rate": s["success_rate"],
-            "eval/team_success": s["team_success"],
-        }
-        ckpt["final_eval"] = final
-    logger.log(
-        {
-            **final,
-            "time/train_seconds": train_seconds,
-            **{f"time/{k}_seconds": v for k, v in stages.items()},
-            "time/fps": frames / train_seconds,
+    ckpt = team_checkpoint(
+        cfg,
+        eval_mode="greedy",
+        obs_size=obs_size,
+        n_actions=n_actions,
+        nets={
+            "state_dict": detached(qnet),
+            "mixer_state_dict": detached(mixer) if mixer else {},
         },
-        frames,
+        frames=frames,
+        updates=updates,
+        episodes=episodes,
+        train_seconds=train_seconds,
+        stages=stages,
     )
-    logger.close()
-    if cfg.out:
-        save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
-    return ckpt
+    return finish_team_run(ckpt, cfg, team, env_fields, logger)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: train one team, print its final evaluation."""
-    parser = argparse.ArgumentParser(description="IQL / VDN / QMIX for segswarm teams.")
-    add_dataclass_args(parser, MARLValueConfig)
-    cfg = dataclass_from_args(MARLValueConfig, parser.parse_args(argv))
-    ckpt = train(cfg)
-    print(
-        f"{cfg.algo} {cfg.team}: {ckpt['frames']} frames in "
-        f"{ckpt['train_seconds']:.0f} s "
-        f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
-    )
-    return 0
+    description = "IQL / VDN / QMIX for segswarm teams."
+    return team_main(MARLValueConfig, train, description, argv)
 
 
 if __name__ == "__main__":

@@ -11,16 +11,20 @@ code (:func:`env_version`).
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import functools
 import hashlib
+import json
 import sqlite3
+import time
 from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from baselines import leases
+from baselines.common import OUTCOME_COLUMNS, outcome_column_type
 
 
 class GridWarning(UserWarning):
@@ -204,6 +208,43 @@ def invalid_note(table: Table, bad: Sequence[tuple[tuple[Any, ...], list[str]]])
     return "\n".join(lines) + "\n"
 
 
+def report_rows(
+    db: str | Path, table: Table, preset: str | None = None
+) -> tuple[list[dict[str, Any]], str]:
+    """A report's rows: the valid rows of ``table`` (of ``preset``) and a note.
+
+    The note is :func:`invalid_note` on the rows left out (empty if none).
+    """
+    rows, bad = split_rows(table, read_rows(db, table, preset))
+    return rows, invalid_note(table, bad)
+
+
+def no_rows_text(what: str, note: str) -> str:
+    """What a report returns with no valid row: ``no {what} in the database``.
+
+    ``note`` (from :func:`report_rows`) follows when rows were left out.
+    """
+    if note:
+        return f"no valid {what} in the database\n{note}"
+    return f"no {what} in the database"
+
+
+def report_main(
+    report: Callable[[str, str, str | None], str],
+    description: str,
+    out_help: str,
+    argv: Sequence[str] | None,
+) -> int:
+    """A report's command line (``--db``, ``--out``, ``--preset``): print it."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--db", required=True, help="SQLite results database")
+    parser.add_argument("--out", required=True, help=out_help)
+    parser.add_argument("--preset", default=None, help="only this preset's rows")
+    args = parser.parse_args(argv)
+    print(report(args.db, args.out, args.preset))
+    return 0
+
+
 @contextlib.contextmanager
 def transaction(con: sqlite3.Connection) -> Generator[None, None, None]:
     """``BEGIN IMMEDIATE`` ... ``COMMIT`` (rolled back on an exception).
@@ -287,6 +328,50 @@ def read_rows(
         raise _not_ours(db, err) from None
     finally:
         con.close()
+
+
+# -- columns the studies' tables share -------------------------------------------
+
+#: One count per way an episode ends (an outcome added later defaults to 0).
+OUTCOME_COUNT_COLUMNS = tuple(
+    (name, outcome_column_type(name)) for name in OUTCOME_COLUMNS
+)
+#: The means over the row's episodes.
+MEAN_COLUMNS = (
+    ("mean_steps", "REAL"),
+    ("mean_return", "REAL"),
+    ("mean_segregated", "REAL"),
+)
+#: What training the row's learner took (NULL for a policy that does not learn).
+TRAINING_COLUMNS = (
+    ("train_frames", "INTEGER"),
+    ("train_seconds", "REAL"),
+    ("train_fps", "REAL"),
+)
+#: How the row was evaluated and recorded (:func:`evaluation_cells`).
+EVALUATION_COLUMNS = (
+    ("eval_seconds", "REAL"),
+    ("eval_seed", "INTEGER"),
+    ("outcomes", "TEXT"),  # JSON: the outcome codes (each study says of what)
+    ("created", "REAL"),
+    ("env_version", "TEXT"),  # segswarm version + hash of its sources
+)
+
+
+def evaluation_cells(
+    t0: float, seed: int, outcomes: Any, version: str
+) -> dict[str, Any]:
+    """A row's :data:`EVALUATION_COLUMNS`: the test started at ``t0`` (perf counter).
+
+    ``outcomes`` is stored as JSON; ``version`` is :func:`env_version`.
+    """
+    return {
+        "eval_seconds": time.perf_counter() - t0,
+        "eval_seed": seed,
+        "outcomes": json.dumps(outcomes),
+        "created": time.time(),
+        "env_version": version,
+    }
 
 
 @functools.cache
