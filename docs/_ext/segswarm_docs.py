@@ -148,6 +148,7 @@ def _value(v: Any) -> str:
 
 def tasks_markdown() -> str:
     """The ladder table and one card per task, from ``segswarm.tasks.TASKS``."""
+    from segswarm.setups import format_setup, parse_setup_key
     from segswarm.tasks import TASKS
 
     def cells(task: Any, attr: str) -> str:
@@ -160,10 +161,14 @@ def tasks_markdown() -> str:
         "| rung | task | id | setups | floor | ceiling | summary |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
+
+    def label(setup: str) -> str:
+        return format_setup(*parse_setup_key(setup))
+
     for t in TASKS.values():
         out.append(
             f"| {t.rung} | [`{t.name}`](#task-{t.name}) | `{t.id}` | "
-            f"{' / '.join(t.setups)} | {cells(t, 'floor')} | "
+            f"{' / '.join(map(label, t.setups))} | {cells(t, 'floor')} | "
             f"{cells(t, 'ceiling')} | {_cell(t.summary)} |"
         )
     out.append("")
@@ -183,7 +188,7 @@ def tasks_markdown() -> str:
             test = ", ".join(f"`{k}={v!r}`" for k, v in t.test_fields.items())
             out.append(f"- **Scoring split** (`split='test'`): {_cell(test)}")
         out.append(
-            f"- **Setups** (robots per group x groups): {', '.join(t.setups)}; "
+            f"- **Setups**: {', '.join(map(label, t.setups))}; "
             f"training budget {t.train_frames:,} frames."
         )
         if t.scores:
@@ -194,10 +199,13 @@ def tasks_markdown() -> str:
                 "| --- | --- | --- | --- | --- |",
             ]
             for setup in t.setups:
+                if setup not in t.scores:
+                    out.append(f"| {label(setup)} | not measured yet | — | — | — |")
+                    continue
                 sc = t.scores[setup]
                 heur = ", ".join(f"{k} {v:.2f}" for k, v in sc.heuristics.items())
                 out.append(
-                    f"| {setup} | {sc.floor:.2f} ({sc.floor_policy}) | "
+                    f"| {label(setup)} | {sc.floor:.2f} ({sc.floor_policy}) | "
                     f"{sc.ceiling:.2f} | {sc.ceiling_discrete:.2f} | {heur} |"
                 )
             out += ["", f"Measured: {t.measured}"]
