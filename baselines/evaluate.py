@@ -72,7 +72,8 @@ def evaluate(
         episodes: K.
         seed: Episode i is reset with seed ``seed + i``.
         sensing: ``"local"`` or ``"global"``.
-        observation: ``"paper"`` or ``"paper+goal"`` (what the policy reads).
+        observation: What the policy reads: any env observation (``"paper"``,
+            ``"paper+goal"``, either with ``"+obstacles"``).
         **fields: More env config fields.
 
     Returns:
@@ -138,10 +139,16 @@ def summary_cells(summary: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def make_policy(name: str, n_sectors: int = 8, seed: int = 0) -> Any:
-    """A heuristic by name, or a trained learner from a ``.pt`` or ``.npz`` path."""
+def make_policy(
+    name: str, n_sectors: int = 8, seed: int = 0, observation: str = "paper"
+) -> Any:
+    """A heuristic by name (reading ``observation``), or a trained learner.
+
+    A learner comes from a ``.pt`` or ``.npz`` path and reads what it was
+    trained on.
+    """
     if name in HEURISTICS:
-        return make_heuristic(name, n_sectors, seed)
+        return make_heuristic(name, n_sectors, seed, observation=observation)
     from baselines.inference import load_policy
 
     return load_policy(name)
@@ -164,11 +171,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--observation",
         default=None,
-        help="paper or paper+goal (default: the checkpoint's, else paper)",
+        help="an env observation, e.g. paper, paper+goal, paper+goal+obstacles "
+        "(default: the checkpoint's, else paper)",
     )
     parser.add_argument("--episodes-out", help="write per-episode records (JSON)")
     args = parser.parse_args(argv)
-    policy = make_policy(args.policy, seed=args.seed)
+    policy = make_policy(
+        args.policy, seed=args.seed, observation=args.observation or "paper"
+    )
     observation = args.observation or getattr(policy, "observation", "paper")
     t0 = time.perf_counter()
     records = evaluate(

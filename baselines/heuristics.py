@@ -33,10 +33,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from segswarm.config import OBSERVATIONS
+
 Policy = Callable[[np.ndarray], int]
 
 ACTION_SETS = ("sectors+goal", "sectors", "sectors+stay")
-OBSERVATIONS = ("paper", "paper+goal", "paper+obstacles", "paper+goal+obstacles")
 
 #: With ``"+obstacles"``, a sector move is *blocked* when the nearest obstacle in
 #: that sector is closer than this fraction of r2 (r1 = 0.5 m at the defaults).

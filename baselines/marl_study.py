@@ -124,7 +124,13 @@ class MARLPreset:
     def __post_init__(self) -> None:
         """Validate names early."""
         if self.task:
-            get_task(self.task)  # a ValueError naming the valid tasks
+            task = get_task(self.task)  # a ValueError naming the valid tasks
+            if task.test_fields:
+                raise ValueError(
+                    f"task={self.task!r} scores in another world than it trains "
+                    "in (split='test'); a MARL preset's tests use one world: "
+                    "give its teammates as teammate conditions instead"
+                )
         for t in (*self.teams, *self.extra_tests):
             Team.parse(t)
         bad = [a for a in self.algos if a not in ALGOS]
@@ -136,6 +142,15 @@ class MARLPreset:
         bad = [c for c in self.comparisons if c not in COMPARISONS]
         if bad:
             raise ValueError(f"comparisons must be among {COMPARISONS}: {bad}")
+        if self.task:
+            for condition in self.teammates:
+                try:
+                    world_config({"task": self.task, **TEAMMATES[condition]})
+                except ValueError as exc:
+                    raise ValueError(
+                        f"teammates condition {condition!r} does not fit "
+                        f"task={self.task!r}: {exc}"
+                    ) from None
 
     def tests_for(self, team: str) -> list[tuple[str, str]]:
         """(test team, teammates) of a team trained on ``team``."""

@@ -31,6 +31,7 @@ from baselines.common import (
     derive_seed,
     negative_columns,
     outcome_list_problems,
+    resolve_observation,
     training_config,
     world_config,
     world_fields,
@@ -288,7 +289,13 @@ def run_task(task: Task) -> Result:
         if not for_driver:
             ckpt = None  # already saved: nothing for the driver to write
     else:
-        observation = "paper"
+        # The heuristics read the observation the learners train on: the
+        # preset's, else its task's ("paper" in the default world).
+        observation = resolve_observation(
+            task.overrides.get("task", ""),
+            task.overrides.get("env", {}),
+            task.overrides.get("observation", ""),
+        )
         world = world_fields(
             task.overrides.get("task", ""),
             task.overrides.get("env", {}),

@@ -137,8 +137,9 @@ class SegregationConfig:
             themselves (``layout`` is then unused).
         goal_direction: Where a learner's goal lies for action q and for the
             ``"+goal"`` observation: ``"route"`` (the default: along the map's
-            precomputed route around its obstacles, with the route's length as
-            the distance -- the direction the scripted robots are pulled in) or
+            precomputed route around its obstacles, with the route's cost --
+            the planning field's distance, weighted up near walls -- as the
+            distance; the direction the scripted robots are pulled in) or
             ``"straight"`` (the straight line, into a wall if one is in the
             way). The same on the empty map, where the route is the straight
             line. The shaping reward and ``distance_to_goal`` stay straight-line.

@@ -346,13 +346,12 @@ class Episode:
         """Unit vectors (j, 2) to the robots' goals and the distances (j,), m.
 
         Along the map's route with ``goal_direction="route"`` on a map with
-        obstacles (the route's length as the distance), else the straight line.
+        obstacles (the route's cost as the distance), else the straight line.
         """
         pos = self.world.positions[robots]
         groups = self.groups[robots]
-        nav = self.navigator
-        if nav is not None and self.config.goal_direction == "route":
-            return nav.directions(pos, groups)
+        if self._routed and self.navigator is not None:
+            return self.navigator.directions(pos, groups)
         to_goal = self.goals[groups] - pos
         dist = np.linalg.norm(to_goal, axis=1)
         return to_goal / np.maximum(dist, 1e-12)[:, None], dist

@@ -230,14 +230,18 @@ def test_orca_keeps_a_small_and_a_large_disc_apart():
 
 @pytest.mark.parametrize("name", ["doorway", "corridor", "pillars", "cross"])
 def test_group_radii_are_accepted_on_the_builtin_maps(name):
-    from segswarm.sim.maps import resolve_map
+    from segswarm.sim.maps import _CACHE, resolve_map
 
     cfg = SegregationConfig(n_groups=3, robots_per_group=10, map=name,
                             group_radii=(0.1, 0.15, 0.12))  # fmt: skip
     # The map is the one built for robots of the largest radius.
     same = SegregationConfig(n_groups=3, robots_per_group=10, map=name,
                              robot_radius=0.15)  # fmt: skip
-    assert resolve_map(cfg) == resolve_map(same)
+    # Built anew (the cache would hand back the same object for both keys).
+    _CACHE.clear()
+    built_for_radii = resolve_map(cfg)
+    _CACHE.clear()
+    assert built_for_radii == resolve_map(same)
     if name == "doorway":
         upper = resolve_map(cfg).obstacles[0].vertices  # the wall above the gap
         assert min(y for _, y in upper) == pytest.approx(0.5 * 12 * 0.15)

@@ -447,11 +447,11 @@ class FLOrcaPolicy:
     ) -> np.ndarray:
         """(n,) bool: the robot's way to its group centroid is a detour.
 
-        Route lengths obey the triangle inequality, so the way from p_i to
-        G_k is at least d(p_i) - d(G_k) (d: the route length to the group's
-        goal); when that exceeds the straight distance by ``detour_slack``
-        and G_k is out of sight, the straight pull to G_k points at an
-        obstacle (a straggler behind a wall its group has passed), not at
+        d is the route cost to the group's goal (the planning field, which
+        weights cells near walls up: a test, not a bound on path length);
+        when d(p_i) - d(G_k) exceeds the straight distance by
+        ``detour_slack`` and G_k is out of sight, the straight pull to G_k
+        points at an obstacle (a straggler behind a wall its group has passed), not at
         the group. A centroid in an obstacle or off the grid (d infinite)
         decides nothing.
         """

@@ -193,9 +193,16 @@ def test_the_goal_move_counts_as_a_move_along_the_goal_direction():
     )
 
 
-def test_without_obstacles_in_the_observation_nothing_changes():
-    for name in ("goal", "follow", "follow-goal", "keeper"):
-        policy = make_heuristic(name, Q)
-        for ring2 in ({}, {2: 2}, {5: 1, 6: 3}):
-            o = obs(None, ring2)
-            assert policy(o) == policy.choose(o)
+def test_near_obstacles_are_ignored_without_the_obstacle_observation():
+    # The same counts, read as "paper" (the last q values are not obstacles
+    # there): follow takes sector 2 whatever comes after the counts; read as
+    # "paper+obstacles" with sector 2 blocked it turns to sector 1.
+    near = np.ones(Q)
+    near[2] = 0.1
+    o = obs_on_map({2: 2}, near)
+    assert make_heuristic("follow", Q)(o[: 2 * Q]) == 2
+    assert make_heuristic("follow", Q, observation="paper+obstacles")(o) == 1
+    # Free sectors everywhere: the obstacle observation changes nothing.
+    free = obs_on_map({5: 1, 6: 3}, np.ones(Q))
+    for name, want in (("follow", 6), ("follow-goal", 6), ("goal", Q)):
+        assert make_heuristic(name, Q, observation="paper+obstacles")(free) == want

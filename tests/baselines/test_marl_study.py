@@ -186,3 +186,13 @@ def test_a_presets_task_reaches_training_and_every_test(tmp_path):
     # The default world is unchanged: no task in any test's fields.
     default = next(t for t in plan(TINY, set(), tmp_path) if t.policy == "follow")
     assert _test_fields(default, "goal-orca") == {"scripted_policy": "goal-orca"}
+
+
+def test_a_presets_task_must_fit_its_teammate_conditions():
+    # ad-hoc scores in another world (split="test"): refused, naming the task.
+    with pytest.raises(ValueError, match="task='ad-hoc' scores in another world"):
+        dataclasses.replace(TINY, name="x", task="ad-hoc")
+    # A condition that sets the scripted policy is checked against the task at
+    # once (not after the training): the unassisted task takes goal-orca fine.
+    p = dataclasses.replace(TINY, name="x", task="unassisted")
+    assert p.task == "unassisted"
