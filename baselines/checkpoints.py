@@ -76,12 +76,27 @@ def mismatches(ckpt: Mapping[str, Any], want: Mapping[str, Any]) -> dict[str, An
     }
     if "config_hash" in bad:
         old, new = _flat(saved.get("config", {})), _flat(want["config"])
-        bad.update(
-            (f"config.{k}", (old.get(k), new.get(k)))
+        fields = {
+            f"config.{k}": (old.get(k), new.get(k))
             for k in sorted(old.keys() | new.keys())
-            if old.get(k) != new.get(k)
-        )
+            if old.get(k) != new.get(k) and not _added_env_default(k, old)
+        }
+        if not fields:
+            # Only env fields added to the config since it was saved differ:
+            # their defaults are what the code did before they existed.
+            del bad["config_hash"]
+        bad.update(fields)
     return bad
+
+
+def _added_env_default(key: str, saved: Mapping[str, Any]) -> bool:
+    """An env default the saved record lacks: a field added after the save.
+
+    Every env config field is added with the default that reproduces what the
+    env did before it existed (the golden trajectories check it), so a learner
+    saved before the field existed trained in the same world.
+    """
+    return key.startswith("env.") and key not in saved
 
 
 def learner_checkpoint(

@@ -129,3 +129,27 @@ def test_a_worker_whose_driver_died_writes_no_checkpoint(tmp_path, monkeypatch):
 
 
 # -- rows: only valid ones count ------------------------------------------------
+
+
+def test_an_env_field_added_since_the_save_does_not_retrain(tmp_path):
+    # A learner saved when the env config had no "goal_direction" trained in
+    # the world that field's default reproduces: reused. A changed env value,
+    # or a field the saved record has and the wanted one lacks, still counts.
+    pytest.importorskip("torch")
+    path = tmp_path / "a.pt"
+    calls: list[int] = []
+    before = {"fields": {"lr": 0.1}, "env": {"map": "empty"}}
+    checkpoints.learner_checkpoint(
+        learner_task(checkpoint=str(path)), fake_training(calls), before
+    )
+    later = {"fields": {"lr": 0.1}, "env": {"map": "empty", "goal_direction": "route"}}
+    refuse = learner_task(checkpoint=str(path), on_mismatch="refuse")
+    checkpoints.learner_checkpoint(refuse, fake_training(calls), later)
+    assert calls == [1]
+    changed = {"fields": {"lr": 0.1}, "env": {"map": "doorway"}}
+    with pytest.raises(ValueError, match=r"config\.env\.map"):
+        checkpoints.learner_checkpoint(refuse, fake_training(calls), changed)
+    with pytest.raises(ValueError, match=r"config\.env\.map"):
+        checkpoints.learner_checkpoint(
+            refuse, fake_training(calls), {"fields": {"lr": 0.1}, "env": {}}
+        )
