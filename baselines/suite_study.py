@@ -197,7 +197,8 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
     # The README's main job: both learners on the unassisted task at 5x2 (the
     # swarm ignores the learner; the floor is far below the ceiling), 3
     # repetitions - a demonstration of the protocol, too few repetitions for a
-    # claim (the page says so). ~10-15 minutes on 2 cores (--workers 2).
+    # claim (the page says so). ~6 minutes on 2 idle cores (--workers 2;
+    # 5 min 39 s measured).
     "suite-quick": SuitePreset(
         name="suite-quick",
         cells=(("unassisted", "5x2"),),
