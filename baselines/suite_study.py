@@ -231,6 +231,16 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         ddqn={**_DDQN, "eval_every": 100_000},
         learners=LEARNERS,
     ),
+    # The two map tasks (obstacle observation, routes): ~2 x the suite preset's
+    # time per repetition on 2 cores (longer episodes behind the doorway).
+    "suite-maps": SuitePreset(
+        name="suite-maps",
+        cells=(("doorway", "10x3"), ("pillars", "10x3")),
+        repetitions=10,
+        episodes=200,
+        ddqn={**_DDQN, "eval_every": 100_000},
+        learners=LEARNERS,
+    ),
     # Every task at every one of its setups: for a cluster.
     "suite-full": SuitePreset(
         name="suite-full",
