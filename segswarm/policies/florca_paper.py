@@ -21,6 +21,7 @@ from segswarm.policies.base import (
     flock_neighbors,
     goal_directions,
 )
+from segswarm.policies.florca_paper_kernel import WEIGHTS, paper_directions
 
 if TYPE_CHECKING:  # the config's module imports this one
     from segswarm.policies.florca import FLOrcaConfig
@@ -33,6 +34,59 @@ def paper_preferred(
     last_follower: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(n, 2) preferred velocities, and this step's ``free_view`` and ``follower``.
+
+    The compiled kernel (:func:`~segswarm.policies.florca_paper_kernel.
+    paper_directions`); bit for bit :func:`paper_preferred_reference`.
+
+    Args:
+        view: The swarm at this step.
+        cfg: The weights, radii and angles (the ``variant="paper"`` fields).
+        last_free_view: (n,) bool, each robot's ``free_view`` flag last step.
+        last_follower: (n,) bool, each robot's ``follower`` flag last step.
+    """
+    n = view.positions.shape[0]
+    knn = np.ascontiguousarray(flock_neighbors(view), dtype=np.int64)
+    ghat, gdist = goal_directions(view)
+    noise = 1.0 + cfg.sep_noise * view.rng.uniform(size=n)
+    d_view = cfg.d_view if cfg.d_view is not None else view.r2
+    cones = np.array(
+        [
+            math.cos(math.radians(cfg.sep_angle)),
+            cfg.d_sep,
+            math.cos(math.radians(cfg.ahead_angle)),
+            cfg.d_ahead,
+            math.cos(math.radians(cfg.view_angle)),
+            d_view,
+        ]
+    )
+    weights = np.array([float(getattr(cfg, name)) for name in WEIGHTS])
+    direction, free_view, follower = paper_directions(
+        knn,
+        np.ascontiguousarray(view.positions, dtype=np.float64),
+        np.ascontiguousarray(view.velocities, dtype=np.float64),
+        np.ascontiguousarray(view.groups, dtype=np.int64),
+        np.ascontiguousarray(view.goals, dtype=np.float64),
+        np.ascontiguousarray(ghat, dtype=np.float64),
+        np.ascontiguousarray(noise, dtype=np.float64),
+        np.ascontiguousarray(last_free_view, dtype=np.bool_),
+        np.ascontiguousarray(last_follower, dtype=np.bool_),
+        cones,
+        weights,
+    )
+    arrive = cfg.arrival_radius if cfg.arrival_radius is not None else view.r1
+    pref = arrival_velocity(
+        direction, ghat, gdist, view.robot_speeds * cfg.speed_factor, arrive
+    )
+    return pref, free_view, follower
+
+
+def paper_preferred_reference(
+    view: SwarmView,
+    cfg: FLOrcaConfig,
+    last_free_view: np.ndarray,
+    last_follower: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`paper_preferred` in whole-array numpy: the readable reference.
 
     Args:
         view: The swarm at this step.
