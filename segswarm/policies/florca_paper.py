@@ -9,6 +9,7 @@ in :mod:`segswarm.policies.florca`, their weights are fields of
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -48,18 +49,7 @@ def paper_preferred(
     knn = np.ascontiguousarray(flock_neighbors(view), dtype=np.int64)
     ghat, gdist = goal_directions(view)
     noise = 1.0 + cfg.sep_noise * view.rng.uniform(size=n)
-    d_view = cfg.d_view if cfg.d_view is not None else view.r2
-    cones = np.array(
-        [
-            math.cos(math.radians(cfg.sep_angle)),
-            cfg.d_sep,
-            math.cos(math.radians(cfg.ahead_angle)),
-            cfg.d_ahead,
-            math.cos(math.radians(cfg.view_angle)),
-            d_view,
-        ]
-    )
-    weights = np.array([float(getattr(cfg, name)) for name in WEIGHTS])
+    cones, weights = _kernel_constants(cfg, float(view.r2))
     direction, free_view, follower = paper_directions(
         knn,
         np.ascontiguousarray(view.positions, dtype=np.float64),
@@ -78,6 +68,28 @@ def paper_preferred(
         direction, ghat, gdist, view.robot_speeds * cfg.speed_factor, arrive
     )
     return pref, free_view, follower
+
+
+@functools.lru_cache(maxsize=64)
+def _kernel_constants(cfg: FLOrcaConfig, r2: float) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's cone cosines and radii, and its weights, once per config.
+
+    Read-only arrays: every step of every episode with this config shares them.
+    """
+    d_view = cfg.d_view if cfg.d_view is not None else r2
+    cones = np.array(
+        [
+            math.cos(math.radians(cfg.sep_angle)),
+            cfg.d_sep,
+            math.cos(math.radians(cfg.ahead_angle)),
+            cfg.d_ahead,
+            math.cos(math.radians(cfg.view_angle)),
+            d_view,
+        ]
+    )
+    weights = np.array([float(getattr(cfg, name)) for name in WEIGHTS])
+    cones.flags.writeable = weights.flags.writeable = False
+    return cones, weights
 
 
 def paper_preferred_reference(
