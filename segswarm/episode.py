@@ -328,8 +328,10 @@ class Episode:
         """(j, 2) velocities of the given learners under their actions."""
         cfg = self.config
         robots = self.learner_robots[learners]
-        if self._routed:
-            to_goal, _ = self.goal_heading(robots)
+        if self._routed and self.navigator is not None:
+            to_goal, _ = self.navigator.directions(
+                self.world.positions[robots], self.groups[robots]
+            )
         else:
             to_goal = self.goals[self.groups[robots]] - self.world.positions[robots]
         speed = cfg.speed if self.speeds is None else self.speeds[robots]

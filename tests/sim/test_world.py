@@ -11,7 +11,8 @@ import pytest
 from segswarm.config import SegregationConfig
 from segswarm.sim import world as world_module
 from segswarm.sim.neighbors import find_neighbors
-from segswarm.sim.world import MAX_COORDINATE, World, _near_pairs
+from segswarm.sim.speculation import near_pairs
+from segswarm.sim.world import MAX_COORDINATE, World
 
 R = 0.1
 DT = 0.1
@@ -219,7 +220,7 @@ def test_near_pairs_match_brute_force(spread):
     rng = np.random.default_rng(int(spread))
     pos = rng.uniform(-spread, spread, size=(400, 2))
     pos[:50] = pos[0] + rng.uniform(-0.3, 0.3, size=(50, 2))  # a dense clump
-    i, j = _near_pairs(pos, 0.4)
+    i, j = near_pairs(pos, 0.4)
     d = np.sqrt(((pos[:, None] - pos[None]) ** 2).sum(-1))
     bi, bj = np.nonzero(np.triu(d < 0.4, k=1))
     assert sorted(zip(i.tolist(), j.tolist(), strict=True)) == sorted(
