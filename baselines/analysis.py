@@ -28,15 +28,22 @@ Example::
 from __future__ import annotations
 
 import math
-from collections import defaultdict
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from baselines.common import FAILURE_COLUMNS, OUTCOME_DEFAULTS, Setup, atomic_write
+from baselines.analysis_cells import (
+    Cell,
+    aggregate,
+    setup_label,
+    setup_order,
+    shown_failures,
+    sorted_setups,
+)
+from baselines.analysis_figures import plot_all
+from baselines.common import atomic_write
 from baselines.paper_study import LEARNER, NO_TRAINING, RUNS
 from baselines.results import (
     no_rows_text,
@@ -48,90 +55,7 @@ from baselines.stats import (
     holm,
     min_signed_rank_p,
     signed_rank_p,
-    wilson_interval,
 )
-
-
-@dataclass
-class Cell:
-    """Pooled results of one (train setup, test setup, sensing, policy)."""
-
-    train: str
-    test: str
-    sensing: str
-    policy: str
-    episodes: int = 0
-    counts: dict[str, int] = field(
-        default_factory=lambda: dict.fromkeys(FAILURE_COLUMNS, 0)
-    )
-    success: int = 0
-    rep_rates: list[float] = field(default_factory=list)
-    rep_success: dict[int, float] = field(default_factory=dict)  # rep -> rate
-    explored: list[int] = field(default_factory=list)
-    steps: list[float] = field(default_factory=list)
-    segregated: list[float] = field(default_factory=list)
-    fps: list[float] = field(default_factory=list)
-
-    @property
-    def label(self) -> str:
-        """``"ddqn@5r×1g"``-style name of the policy and its training setup."""
-        return self.policy if self.train == NO_TRAINING else f"ddqn@{_rg(self.train)}"
-
-    @property
-    def kind(self) -> str:
-        """``fixed``, ``extrapolation`` or ``heuristic``."""
-        if self.train == NO_TRAINING:
-            return "heuristic"
-        return "fixed" if self.train == self.test else "extrapolation"
-
-    @property
-    def rate(self) -> float:
-        """Pooled success rate."""
-        return self.success / self.episodes if self.episodes else float("nan")
-
-    @property
-    def ci(self) -> tuple[float, float]:
-        """99% Wilson interval."""
-        return wilson_interval(self.success, self.episodes)
-
-    def failure_rate(self, name: str) -> float:
-        """Pooled rate of one failure cause."""
-        return self.counts[name] / self.episodes if self.episodes else float("nan")
-
-
-def aggregate(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, str, str], Cell]:
-    """Pool rows over repetitions."""
-    cells: dict[tuple[str, str, str, str], Cell] = {}
-    for r in rows:
-        key = (r["train_setup"], r["test_setup"], r["sensing"], r["policy"])
-        c = cells.setdefault(key, Cell(*key))
-        c.episodes += r["episodes"]
-        c.success += r["success"]
-        for f in FAILURE_COLUMNS:
-            # A later column an older row lacks counts its default (0).
-            c.counts[f] += r[f] if f not in OUTCOME_DEFAULTS else r.get(f) or 0
-        c.rep_rates.append(r["success"] / r["episodes"])
-        c.rep_success[r["repetition"]] = r["success"] / r["episodes"]
-        c.steps.append(r["mean_steps"])
-        c.segregated.append(r["mean_segregated"])
-        if r["explored_states"] is not None:
-            c.explored.append(r["explored_states"])
-        if r["train_fps"] is not None:
-            c.fps.append(r["train_fps"])
-    return cells
-
-
-def shown_failures(cells: dict[tuple[str, str, str, str], Cell]) -> tuple[str, ...]:
-    """The failure columns a report shows: a later outcome only where it occurs.
-
-    An outcome column added after a study began (``obstacle``) is 0 in every
-    older row; the tables and figures show it once some cell has one.
-    """
-    return tuple(
-        f
-        for f in FAILURE_COLUMNS
-        if f not in OUTCOME_DEFAULTS or any(c.counts[f] for c in cells.values())
-    )
 
 
 def _pct(x: float) -> str:
@@ -193,20 +117,10 @@ def statistics_note(cells: dict[tuple[str, str, str, str], Cell]) -> str:
     return text + "\n"
 
 
-def _setups(names: Iterable[str]) -> list[str]:
-    return sorted(set(names), key=_setup_order)
-
-
-def _setup_order(key: str) -> tuple[int, int]:
-    """Numeric order of setup keys: by groups, then robots (5x1 before 10x1)."""
-    s = Setup.parse(key)
-    return (s.groups, s.robots)
-
-
 def _cell_order(item: tuple[tuple[str, str, str, str], Cell]) -> tuple[Any, ...]:
     (train, test, sensing, policy), _ = item
-    first = (0, 0) if train == NO_TRAINING else _setup_order(train)
-    return (first, _setup_order(test), sensing, policy)
+    first = (0, 0) if train == NO_TRAINING else setup_order(train)
+    return (first, setup_order(test), sensing, policy)
 
 
 def matrix_table(
@@ -218,9 +132,9 @@ def matrix_table(
     and ``follow`` heuristics on the same episodes (Fisher's exact test).
     """
     sub = {k: c for k, c in cells.items() if k[2] == sensing}
-    trains = _setups(k[0] for k in sub if k[3] == LEARNER)
+    trains = sorted_setups(k[0] for k in sub if k[3] == LEARNER)
     heur = sorted({k[3] for k in sub if k[0] == NO_TRAINING})
-    head = [f"ddqn@{_rg(t)}" for t in trains] + heur
+    head = [f"ddqn@{setup_label(t)}" for t in trains] + heur
     # Heuristics run with local sensing only: no rival column where there is none.
     rivalled = any(k[3] in ("goal", "follow") for k in sub)
     lines = [
@@ -242,7 +156,7 @@ def matrix_table(
         "| --- " * (len(head) + 1 + rivalled) + "|",
     ]
     body: list[tuple[str, list[str], str, float]] = []
-    for test in _setups(k[1] for k in sub):
+    for test in sorted_setups(k[1] for k in sub):
         row = []
         for t in trains:
             c = sub.get((t, test, sensing, LEARNER))
@@ -266,7 +180,7 @@ def matrix_table(
     for test, row, verdict, p in body:
         tail = verdict + next(marks) if verdict and not math.isnan(p) else verdict
         end = f" | {tail} |" if rivalled else " |"
-        lines.append(f"| {_rg(test)} | " + " | ".join(row) + end)
+        lines.append(f"| {setup_label(test)} | " + " | ".join(row) + end)
     return [*lines, ""]
 
 
@@ -293,7 +207,7 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
             "|" + " --- |" * (9 + len(failures)),
         ]
         entries: list[tuple[str, Cell, float]] = []
-        for test in _setups(k[1] for k in sub):
+        for test in sorted_setups(k[1] for k in sub):
             group = [c for k, c in sub.items() if k[1] == test]
             order = {"fixed": 0, "extrapolation": 1, "heuristic": 2}
             group.sort(key=lambda c: (order[c.kind], c.train, c.policy))
@@ -313,7 +227,8 @@ def markdown_tables(cells: dict[tuple[str, str, str, str], Cell]) -> str:
             seg = _pct(float(np.mean(c.segregated)))
             expl = f"{np.mean(c.explored):.0f}" if c.explored else "—"
             lines.append(
-                f"| {_rg(test)} | {c.label} | {c.kind} | {_ci(c)} | {_pct(sd)} | "
+                f"| {setup_label(test)} | {c.label} | {c.kind} | {_ci(c)} "
+                f"| {_pct(sd)} | "
                 + " | ".join(_pct(c.failure_rate(f)) for f in failures)
                 + f" | {np.mean(c.steps):.0f} | {seg}"
                 + f" | {expl} | {mark} |"
@@ -348,8 +263,8 @@ def _pairs_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[str]:
         else:
             verdict = "no significant difference"
         lines.append(
-            f"| {_rg(train)} -> {_rg(test)} | {_ci(fixed)} | {_ci(c)} | {_p(p, adj)} "
-            f"| {verdict} |"
+            f"| {setup_label(train)} -> {setup_label(test)} | {_ci(fixed)} "
+            f"| {_ci(c)} | {_p(p, adj)} | {verdict} |"
         )
     return [*lines, ""]
 
@@ -372,218 +287,11 @@ def _local_global_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[st
     marks = iter(_starred([p for *_, p in pairs if not math.isnan(p)]))
     for train, test, c, g, p in pairs:
         mark = next(marks) if not math.isnan(p) else _p(p)
-        lines.append(f"| {_rg(train)} -> {_rg(test)} | {_ci(c)} | {_ci(g)} | {mark} |")
+        lines.append(
+            f"| {setup_label(train)} -> {setup_label(test)} | {_ci(c)} "
+            f"| {_ci(g)} | {mark} |"
+        )
     return [*lines, ""]
-
-
-# -- figures ----------------------------------------------------------------------
-
-
-def _bars(
-    ax: Any, xs: np.ndarray, width: float, cs: list[Cell | None], **kw: Any
-) -> None:
-    rates = np.array([c.rate if c else np.nan for c in cs])
-    lo = np.array([c.ci[0] if c else np.nan for c in cs])
-    hi = np.array([c.ci[1] if c else np.nan for c in cs])
-    ax.bar(xs, 100 * rates, width, **kw)
-    ax.errorbar(
-        xs,
-        100 * rates,
-        yerr=100 * np.clip([rates - lo, hi - rates], 0, None),
-        fmt="none",
-        ecolor="black",
-        capsize=2,
-        lw=0.8,
-    )
-
-
-def plot_all(
-    cells: dict[tuple[str, str, str, str], Cell], out: str | Path
-) -> list[Path]:
-    """Write the paper-style figures as PNG into ``out``; return their paths."""
-    import matplotlib
-
-    failures = shown_failures(cells)
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths: list[Path] = []
-    trains = _setups(k[0] for k in cells if k[3] == LEARNER)
-
-    # Fig. 3-5: Fixed / Extrapolation pairs per training setup, heuristics beside.
-    for train in trains:
-        tests = _setups(
-            k[1] for k in cells if k[0] == train and k[3] == LEARNER and k[2] == "local"
-        )
-        fig, ax = plt.subplots(figsize=(1.4 + 1.1 * len(tests), 3.2))
-        xs = np.arange(len(tests))
-        series = [
-            ("Fixed", [cells.get((t, t, "local", LEARNER)) for t in tests], "tab:blue"),
-            (
-                "Extrapolation",
-                # The learner on its own setup is the Fixed bar, not drawn twice.
-                [
-                    None if t == train else cells.get((train, t, "local", LEARNER))
-                    for t in tests
-                ],
-                "tab:red",
-            ),
-            (
-                "goal heuristic",
-                [cells.get((NO_TRAINING, t, "local", "goal")) for t in tests],
-                "0.6",
-            ),
-            (
-                "follow heuristic",
-                [cells.get((NO_TRAINING, t, "local", "follow")) for t in tests],
-                "0.8",
-            ),
-        ]
-        series = [s for s in series if any(c is not None for c in s[1])]
-        w = 0.8 / len(series)
-        for i, (name, cs, color) in enumerate(series):
-            off = (i - (len(series) - 1) / 2) * w
-            _bars(ax, xs + off, w, cs, label=name, color=color)
-        ax.set_xticks(xs, [_rg(t) for t in tests])
-        ax.set_ylim(0, 105)
-        ax.set_ylabel("success rate (%)")
-        ax.set_title(f"trained on {_rg(train)} (local sense), 99% Wilson CI")
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-        fig.tight_layout()
-        paths.append(out / f"fixed_vs_extrapolation_{train}.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
-
-    # Fig. 6: local vs global sense at test time.
-    lg = [t for t in trains if any(k[0] == t and k[2] == "global" for k in cells)]
-    if lg:
-        fig, axes = plt.subplots(
-            1, len(lg), figsize=(4.5 * len(lg), 3.2), squeeze=False
-        )
-        for ax, train in zip(axes[0], lg, strict=True):
-            tests = _setups(k[1] for k in cells if k[0] == train and k[3] == LEARNER)
-            xs = np.arange(len(tests))
-            for i, (sensing, color) in enumerate(
-                (("local", "tab:orange"), ("global", "tab:green"))
-            ):
-                cs = [cells.get((train, t, sensing, LEARNER)) for t in tests]
-                _bars(ax, xs + (i - 0.5) * 0.4, 0.4, cs, label=sensing, color=color)
-            ax.set_xticks(xs, [_rg(t) for t in tests])
-            ax.set_ylim(0, 105)
-            ax.set_title(f"trained on {_rg(train)}")
-            ax.set_ylabel("success rate (%)")
-            ax.legend(fontsize=7)
-        fig.tight_layout()
-        paths.append(out / "local_vs_global.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
-
-    # Fig. 8a-b: failure causes of the learners (local sensing, Fixed and
-    # Extrapolation pooled) vs the test setup's robots per group and groups.
-    learners = [
-        c for c in cells.values() if c.policy == LEARNER and c.sensing == "local"
-    ]
-    if learners:
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-        for ax, attr, xlabel in (
-            (axes[0], "robots", "robots per group at test"),
-            (axes[1], "groups", "groups at test"),
-        ):
-            pooled: dict[int, dict[str, int]] = defaultdict(lambda: defaultdict(int))
-            for c in learners:
-                v = getattr(Setup.parse(c.test), attr)
-                pooled[v]["episodes"] += c.episodes
-                for f in FAILURE_COLUMNS:
-                    pooled[v][f] += c.counts[f]
-            xs_v = sorted(pooled)
-            xs = np.arange(len(xs_v))
-            # Only the failure kinds that occurred: no empty legend entries.
-            kinds = [f for f in failures if any(pooled[v][f] for v in xs_v)]
-            w = 0.8 / max(len(kinds), 1)
-            for i, f in enumerate(kinds):
-                rates = [100 * pooled[v][f] / pooled[v]["episodes"] for v in xs_v]
-                ax.bar(xs + (i - (len(kinds) - 1) / 2) * w, rates, w, label=f)
-            ax.set_xticks(xs, [str(v) for v in xs_v])
-            ax.set_xlabel(xlabel)
-            ax.set_ylabel("failure rate (%)")
-            if kinds:
-                ax.legend(fontsize=7)
-            else:
-                ax.text(0.5, 0.5, "no failures", ha="center", transform=ax.transAxes)
-        fig.suptitle(
-            "Failure causes of the learners (local sensing, Fixed and "
-            "Extrapolation pooled)",
-            fontsize=10,
-        )
-        fig.tight_layout()
-        paths.append(out / "failures.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
-
-        # Fig. 8c-d: explored states of the learners vs their training setup.
-        explored: dict[str, list[int]] = {}
-        for c in learners:
-            if c.explored:
-                explored.setdefault(c.train, list(c.explored))
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-        for ax, attr, other, xlabel in (
-            (axes[0], "robots", "groups", "robots per group in training"),
-            (axes[1], "groups", "robots", "groups in training"),
-        ):
-            lines: dict[int, list[tuple[int, float]]] = defaultdict(list)
-            for train, values in explored.items():
-                s = Setup.parse(train)
-                lines[getattr(s, other)].append(
-                    (getattr(s, attr), float(np.mean(values)))
-                )
-            for key in sorted(lines):
-                pts = sorted(lines[key])
-                ax.plot(
-                    [p[0] for p in pts],
-                    [p[1] for p in pts],
-                    "o-",
-                    label=_count(key, other)
-                    + (" per group" if other == "robots" else ""),
-                )
-            _integer_axis(ax, {p[0] for pts in lines.values() for p in pts})
-            ax.set_xlabel(xlabel)
-            ax.set_ylabel("explored states (distinct obs)")
-            if lines:
-                ax.legend(fontsize=7)
-        fig.suptitle(
-            "Explored states of the learners vs their training setup", fontsize=10
-        )
-        fig.tight_layout()
-        paths.append(out / "explored_states.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
-    return paths
-
-
-def _count(n: int, noun: str) -> str:
-    """``"1 group"``, ``"3 groups"`` (``noun`` is the plural)."""
-    return f"{n} {noun[:-1] if n == 1 and noun.endswith('s') else noun}"
-
-
-def _integer_axis(ax: Any, values: set[int]) -> None:
-    """Ticks at exactly the integer x values; a lone value gets a unit margin."""
-    if not values:
-        return
-    vs = sorted(values)
-    ax.set_xticks(vs, [str(v) for v in vs])
-    if len(vs) == 1:
-        ax.set_xlim(vs[0] - 1, vs[0] + 1)
-    else:
-        pad = 0.1 * (vs[-1] - vs[0])
-        ax.set_xlim(vs[0] - pad, vs[-1] + pad)
-
-
-def _rg(name: str) -> str:
-    """The display name (``10r×3g``) of a stored setup key."""
-    return Setup.parse(name).label
 
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from baselines import analysis
+from baselines import analysis_figures as analysis
 from baselines.analysis import aggregate, markdown_tables
 from tests.baselines.test_analysis import row
 
