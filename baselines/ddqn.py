@@ -30,6 +30,7 @@ turns it into an ``obs -> action`` callable.
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import math
 import time
@@ -41,13 +42,14 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.modules import QValueActor
-from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
+from torchrl.objectives import HardUpdate, LossModule, SoftUpdate
+from torchrl.objectives.utils import distance_loss
 
 from baselines.common import (
     DistinctCounter,
@@ -224,14 +226,7 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size))
 
     # Loss.
-    loss_module = DQNLoss(
-        actor,
-        loss_function=cfg.loss_function,
-        double_dqn=True,
-        delay_value=True,
-        action_space=action_spec,
-    )
-    loss_module.make_value_estimator(gamma=cfg.gamma)
+    loss_module = DoubleDQNLoss(actor, qnet, cfg.loss_function, cfg.gamma)
 
     # Target updater.
     updater: HardUpdate | SoftUpdate
@@ -252,17 +247,14 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         params, lr=cfg.lr, fused=cfg.fused_adam and not cfg.compile
     )
 
-    def gradient_step(sample: TensorDictBase) -> torch.Tensor:
-        loss = loss_module(sample)["loss"]
+    def gradient_step(*batch: torch.Tensor) -> torch.Tensor:
+        loss = loss_module.loss(*batch)
         loss.backward()
         nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
         optim.step()
         return loss.detach()
 
-    step_fn = gradient_step
-    if cfg.compile:
-        loss_module.in_keys  # noqa: B018 - built lazily: outside the graph
-        step_fn = torch.compile(gradient_step)
+    step_fn = torch.compile(gradient_step) if cfg.compile else gradient_step
 
     # Logger.
     logger = MetricLogger(cfg.out or None, tensorboard=cfg.tensorboard)
@@ -305,7 +297,7 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
             t1 = time.perf_counter()
             for sample in minibatches:
                 optim.zero_grad(set_to_none=False)
-                losses.append(step_fn(_loss_keys(sample)))
+                losses.append(step_fn(*loss_tensors(sample)))
                 updater.step()
                 updates += 1
             clock["replay"] += t1 - t0
@@ -367,20 +359,80 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     return ckpt
 
 
-# What DQNLoss reads of a transition (the rest - the sampler's index, the
-# outcome - would only add guards to a compiled step).
-_LOSS_KEYS = (
-    "observation",
-    "action",
-    ("next", "observation"),
-    ("next", "reward"),
-    ("next", "done"),
-    ("next", "terminated"),
-)
+class DoubleDQNLoss(LossModule):
+    """torchrl's ``DQNLoss(double_dqn=True, delay_value=True)``, on plain tensors.
+
+    The same loss, bit for bit (a test compares the losses, the gradients and
+    the target updates with ``DQNLoss``'s on random batches): the online
+    network's Q-value of the action taken, against the TD(0) target ``r + γ ·
+    (1 - terminated) · Q_target(s', argmax_a Q(s', a))`` (ties to the first
+    action, as torchrl's categorical Q-value actor breaks them), with the
+    config's distance loss averaged over the batch. It calls the two networks
+    directly instead of swapping parameter tensordicts into one module per
+    forward pass, which is most of ``DQNLoss``'s cost per gradient step at this
+    network size (it also skips the replay priorities, which the uniform buffer
+    does not use).
+
+    The parameters are registered the torchrl way
+    (``convert_to_functional(..., create_target_params=True)``), so torchrl's
+    ``HardUpdate`` / ``SoftUpdate`` update the target network, whose tensors
+    are those target parameters.
+
+    Args:
+        actor: The Q-value actor (its parameters are the online network's).
+        qnet: The network inside ``actor`` (observation -> Q-values).
+        loss_function: ``"l2"``, ``"l1"`` or ``"smooth_l1"``.
+        gamma: Discount factor.
+    """
+
+    def __init__(
+        self, actor: nn.Module, qnet: nn.Module, loss_function: str, gamma: float
+    ) -> None:
+        super().__init__()
+        path = next(name for name, m in actor.named_modules() if m is qnet)
+        self.convert_to_functional(actor, "value_network", create_target_params=True)
+        target_actor = copy.deepcopy(actor)
+        # The copy's tensors become the target parameters themselves (shared
+        # storage): the target updaters write into them in place.
+        self.target_value_network_params.to_module(target_actor)
+        # Kept out of the module tree: parameters() stays DQNLoss's.
+        self._nets = (qnet, target_actor.get_submodule(path))
+        self.loss_function = loss_function
+        # A float32 tensor, as torchrl's TD(0) estimator holds it.
+        self.register_buffer("gamma", torch.tensor(gamma))
+
+    def loss(
+        self,
+        obs: torch.Tensor,
+        action: torch.Tensor,
+        next_obs: torch.Tensor,
+        reward: torch.Tensor,
+        terminated: torch.Tensor,
+    ) -> torch.Tensor:
+        """The mean TD loss of a batch: (B, d), (B,), (B, d), (B, 1), (B, 1)."""
+        online, target = self._nets
+        pred = online(obs).gather(-1, action.unsqueeze(-1)).squeeze(-1)
+        with torch.no_grad():
+            next_action = online(next_obs).argmax(-1, keepdim=True)
+            next_value = target(next_obs).gather(-1, next_action)
+            not_terminated = (~terminated).int()
+            value = (reward + self.gamma * not_terminated * next_value).squeeze(-1)
+        return distance_loss(pred, value, self.loss_function).mean()
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """The loss as torchrl calls it: ``{"loss": ...}`` of a sampled batch."""
+        return TensorDict(loss=self.loss(*loss_tensors(tensordict)))
 
 
-def _loss_keys(sample: TensorDictBase) -> TensorDictBase:
-    return sample.select(*_LOSS_KEYS)
+def loss_tensors(sample: TensorDictBase) -> tuple[torch.Tensor, ...]:
+    """What the loss reads of a sampled batch, in :meth:`DoubleDQNLoss.loss` order."""
+    return (
+        sample["observation"],
+        sample["action"],
+        sample["next", "observation"],
+        sample["next", "reward"],
+        sample["next", "terminated"],
+    )
 
 
 def _eval_metrics(
