@@ -35,15 +35,14 @@ from segswarm.policies.base import ScriptedPolicy, SwarmView, learner_terms
 from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
 from segswarm.sim.maps import map_centres, resolve_map
 from segswarm.sim.metrics import (
-    group_goal_distance,
     is_segregated,
     segregation_subsample,
 )
-from segswarm.sim.neighbors import Neighbors, find_neighbors
+from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.obstacles import OBSTACLE_RAYS, sector_obstacle_distance
 from segswarm.sim.outcomes import Outcome, is_terminal, judge, reward
 from segswarm.sim.routes import Navigator, plan_grid
-from segswarm.sim.sensing import SensorReading, learner_sensor
+from segswarm.sim.sensing import SensorReading, sense_step
 from segswarm.sim.spawn import Scene
 from segswarm.sim.world import World
 
@@ -269,22 +268,22 @@ class Episode:
     def sense(self) -> Sensing:
         """Neighbour search, goal distances and learner sensors at the positions."""
         cfg = self.config
-        pos = self.world.positions
-        robots = self.learner_robots
-        to_goal = pos[robots] - self.goals[self.groups[robots]]
-        neighbors = find_neighbors(pos, cfg.r2, cfg.max_neighbors)
+        neighbors, goal_distance, group_distance, sensor = sense_step(
+            self.world.positions,
+            self.groups,
+            self.goals,
+            self.learner_robots,
+            cfg.r1,
+            cfg.r2,
+            cfg.max_neighbors,
+            cfg.n_sectors,
+            global_sensing=cfg.sensing == "global",
+        )
         return Sensing(
             neighbors=neighbors,
-            goal_distance=np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2),
-            group_goal_distance=group_goal_distance(pos, self.groups, self.goals),
-            sensor=learner_sensor(
-                robots,
-                self.groups,
-                neighbors,
-                cfg.r1,
-                cfg.n_sectors,
-                global_sensing=cfg.sensing == "global",
-            ),
+            goal_distance=goal_distance,
+            group_goal_distance=group_distance,
+            sensor=sensor,
         )
 
     def policy_view(self) -> SwarmView:

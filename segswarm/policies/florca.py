@@ -70,10 +70,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import lru_cache
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
 from segswarm._validate import check_choice, check_float
 from segswarm.policies.base import (
@@ -86,6 +86,7 @@ from segswarm.policies.base import (
     group_members,
     orca_step,
 )
+from segswarm.policies.florca_kernel import PARAMS, neighbour_terms, segswarm_preferred
 from segswarm.policies.florca_paper import paper_preferred
 
 VARIANTS = ("segswarm", "paper")
@@ -262,66 +263,6 @@ class FLOrcaConfig(PolicyConfig):
         return ORCA_MARGINS[self.variant]
 
 
-@njit(cache=True)
-def _neighbour_terms(
-    pos: np.ndarray,
-    vel: np.ndarray,
-    grp: np.ndarray,
-    knn: np.ndarray,
-    ghat: np.ndarray,
-    repulsion_radius: float,
-    conflict_radius: float,
-    cos_conflict: float,
-    conflict_speed: float,
-    cos_same_way: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-robot sums over the k nearest neighbours (the O(n k) part of the rule).
-
-    Returns the mean own-group velocity, the raw repulsion
-    ``-Σ e_ij (1 - ‖u_j‖ / repulsion_radius)`` from other-group robots within
-    ``repulsion_radius``, and the conflict flag (an other-group robot closer than
-    ``conflict_radius``, ahead within the cone, not travelling along ĝ at
-    ``conflict_speed`` or more, and whose own ĝ is not within the same-way
-    cone of ours: ``ĝ_j · ĝ_i <= cos_same_way``; above 1 the cone is empty).
-    """
-    n, k = knn.shape
-    a = np.zeros((n, 2))
-    q = np.zeros((n, 2))
-    conflict = np.zeros(n, dtype=np.bool_)
-    for i in range(n):
-        n_own = 0
-        gx, gy = ghat[i, 0], ghat[i, 1]
-        for c in range(k):
-            j = knn[i, c]
-            if j < 0:
-                continue
-            if grp[j] == grp[i]:
-                a[i, 0] += vel[j, 0]
-                a[i, 1] += vel[j, 1]
-                n_own += 1
-                continue
-            ux = pos[j, 0] - pos[i, 0]
-            uy = pos[j, 1] - pos[i, 1]
-            ud = math.sqrt(ux * ux + uy * uy)
-            inv = 1.0 / max(ud, 1e-12)
-            ex, ey = ux * inv, uy * inv
-            if ud < repulsion_radius:
-                fall = 1.0 - ud / repulsion_radius
-                q[i, 0] -= ex * fall
-                q[i, 1] -= ey * fall
-            if (
-                ud < conflict_radius
-                and ex * gx + ey * gy > cos_conflict
-                and vel[j, 0] * gx + vel[j, 1] * gy < conflict_speed
-                and ghat[j, 0] * gx + ghat[j, 1] * gy <= cos_same_way
-            ):
-                conflict[i] = True
-        if n_own:
-            a[i, 0] /= n_own
-            a[i, 1] /= n_own
-    return a, q, conflict
-
-
 def _group_mean(
     values: np.ndarray, groups: np.ndarray, weights: np.ndarray, totals: np.ndarray
 ) -> np.ndarray:
@@ -331,6 +272,30 @@ def _group_mean(
         np.bincount(groups, values[:, d] * weights, m) for d in range(values.shape[1])
     ]
     return np.stack(sums, axis=1) / totals[:, None]
+
+
+@lru_cache(maxsize=64)
+def _kernel_params(cfg: FLOrcaConfig, speed: float, r1: float) -> np.ndarray:
+    """The compiled rule's constants (:data:`PARAMS` order), once per config."""
+    values = {
+        "repulsion_radius": cfg.repulsion_radius,
+        "conflict_radius": cfg.conflict_radius,
+        "cos_conflict": math.cos(math.radians(cfg.conflict_angle)),
+        "conflict_speed": cfg.conflict_speed * speed,
+        "cohesion_slack": cfg.cohesion_slack,
+        "cohesion_scale": cfg.cohesion_scale,
+        "cohesion_max": cfg.cohesion_max,
+        "neg_veer": -math.radians(cfg.veer_angle),
+        "veer_full": cfg.veer_full,
+        "group_cohesion": cfg.group_cohesion,
+        "alignment": cfg.alignment,
+        "repulsion": cfg.repulsion,
+        "group_repulsion": cfg.group_repulsion,
+        "arrive": cfg.arrival_radius if cfg.arrival_radius is not None else r1,
+    }
+    out = np.array([values[name] for name in PARAMS], dtype=np.float64)
+    out.setflags(write=False)
+    return out
 
 
 class FLOrcaPolicy:
@@ -363,7 +328,35 @@ class FLOrcaPolicy:
         return self._segswarm(view)
 
     def _segswarm(self, view: SwarmView) -> np.ndarray:
-        """Group steering with a right-hand rule; updates the conflict flags."""
+        """Group steering with a right-hand rule; updates the conflict flags.
+
+        In the open, one compiled call (:mod:`segswarm.policies.florca_kernel`,
+        bit for bit :meth:`_segswarm_reference`); on a map, the reference.
+        """
+        n = view.positions.shape[0]
+        if self.conflict.shape[0] != n:
+            self.reset(n)
+        if view.nav is not None:
+            return self._segswarm_reference(view)
+        cfg = self.config
+        speed = np.broadcast_to(
+            np.asarray(view.robot_speeds * cfg.speed_factor, dtype=np.float64), (n,)
+        )
+        pref, self.conflict = segswarm_preferred(
+            view.positions,
+            np.ascontiguousarray(view.velocities),
+            view.groups,
+            np.ascontiguousarray(view.goals, dtype=np.float64),
+            np.ascontiguousarray(flock_neighbors(view)),
+            group_members(view).astype(np.float64),
+            self.conflict,
+            np.ascontiguousarray(speed),
+            _kernel_params(cfg, view.speed, view.r1),
+        )
+        return pref
+
+    def _segswarm_reference(self, view: SwarmView) -> np.ndarray:
+        """:meth:`_segswarm` in whole-array numpy (maps: routes and detours)."""
         cfg = self.config
         pos, grp = view.positions, view.groups
         n, m = pos.shape[0], view.goals.shape[0]
@@ -371,7 +364,7 @@ class FLOrcaPolicy:
             self.reset(n)
         ghat, gdist = goal_directions(view)
         # Per-robot sums over the k nearest (compiled: the O(n k) part).
-        a_raw, q_raw, conflict = _neighbour_terms(
+        a_raw, q_raw, conflict = neighbour_terms(
             pos,
             np.ascontiguousarray(view.velocities),
             grp,

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from segswarm.sim.grid import ball_pairs, build_grid, knn_grid
 from segswarm.sim.neighbors import Neighbors
 
 _BOUNDARY_EPS = 1e-9
@@ -129,3 +130,105 @@ def learner_sensor(
     if global_sensing:
         counts = _global_counts(obs, neighbors.positions, groups, r1, q)
     return SensorReading(counts=counts, has_mate=mate, other_sectors=other)
+
+
+@njit(cache=True)
+def _sense_kernel(
+    pos: np.ndarray,
+    groups: np.ndarray,
+    goals: np.ndarray,
+    learners: np.ndarray,
+    r1: float,
+    r2: float,
+    k: int,
+    q: int,
+    local_counts: bool,
+):  # numba infers the result: the grid and seven arrays
+    grid = build_grid(pos, r2)
+    knn, knn_dist = knn_grid(pos, r2, k, grid)
+    pi, pj, pd, px, py = ball_pairs(pos, r2, learners, grid)
+    n, j = pos.shape[0], learners.shape[0]
+    row_of = np.full(n, -1, dtype=np.int64)
+    own = np.empty(j, dtype=groups.dtype)
+    goal_distance = np.empty(j)
+    for row in range(j):
+        r = learners[row]
+        row_of[r] = row
+        own[row] = groups[r]
+        dx = pos[r, 0] - goals[groups[r], 0]
+        dy = pos[r, 1] - goals[groups[r], 1]
+        goal_distance[row] = math.sqrt(dx * dx + dy * dy)
+    counts, mate, other = _sensor_pass(
+        j, row_of[pi], pj, pd, px, py, own, groups, r1, q, local_counts
+    )
+    # Each group's mean distance to its goal, summed in robot order.
+    m = goals.shape[0]
+    total = np.zeros(m)
+    members = np.zeros(m)
+    for i in range(n):
+        g = groups[i]
+        dx = pos[i, 0] - goals[g, 0]
+        dy = pos[i, 1] - goals[g, 1]
+        total[g] += math.sqrt(dx * dx + dy * dy)
+        members[g] += 1.0
+    group_distance = total / np.maximum(members, 1.0)
+    return (
+        grid,
+        knn,
+        knn_dist,
+        goal_distance,
+        group_distance,
+        counts,
+        mate,
+        other,
+    )
+
+
+def sense_step(
+    positions: np.ndarray,
+    groups: np.ndarray,
+    goals: np.ndarray,
+    observers: np.ndarray,
+    r1: float,
+    r2: float,
+    k: int,
+    q: int,
+    *,
+    global_sensing: bool = False,
+) -> tuple[Neighbors, np.ndarray, np.ndarray, SensorReading]:
+    """A step's sensing in one compiled call.
+
+    The same numbers as :func:`segswarm.sim.neighbors.find_neighbors`, the
+    observers' goal distances, :func:`segswarm.sim.metrics.group_goal_distance`
+    and :func:`learner_sensor` computed one after the other (a test checks it,
+    bit for bit), without a Python round trip between them.
+
+    Returns:
+        (the neighbour search, (j,) each observer's distance to its group's
+        goal, (m,) each group's mean distance to its goal, the observers'
+        sensor reading).
+    """
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    obs = np.ascontiguousarray(observers, dtype=np.int64)
+    grid, knn, knn_dist, goal_d, group_d, counts, mate, other = _sense_kernel(
+        pos,
+        groups,
+        np.ascontiguousarray(goals, dtype=np.float64),
+        obs,
+        float(r1),
+        float(r2),
+        int(k),
+        int(q),
+        not global_sensing,
+    )
+    if global_sensing:
+        counts = _global_counts(obs, pos, groups, r1, q)
+    neighbors = Neighbors(
+        positions=pos, radius=float(r2), knn=knn, knn_dist=knn_dist, _grid=grid
+    )
+    return (
+        neighbors,
+        goal_d,
+        group_d,
+        SensorReading(counts=counts, has_mate=mate, other_sectors=other),
+    )

@@ -121,3 +121,56 @@ def test_matches_brute_force_on_random_scenes(seed, sensing):
     for k, rob in enumerate(learners):
         ref = reference_obs(pos, groups, rob, 0.5, 1.5, Q, sensing == "global")
         assert np.array_equal(obs[f"learner_{k}"], ref)
+
+
+def _scene(seed, n, m, spread):
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-spread, spread, size=(n, 2))
+    if n > 3:
+        pos[1] = pos[0]  # a tie: two robots at one point
+        pos[3] = pos[2] + [0.3, 0.0]  # exactly on a distance boundary of r1
+    groups = rng.integers(0, m, size=n).astype(np.int64)
+    goals = rng.uniform(-10, 10, size=(m, 2))
+    learners = rng.choice(n, size=min(n, 3), replace=False).astype(np.int64)
+    return pos, groups, goals, learners
+
+
+@pytest.mark.parametrize("global_sensing", [False, True])
+@pytest.mark.parametrize(
+    ("seed", "n", "m", "spread"),
+    [
+        (0, 30, 3, 2.0),
+        (1, 80, 8, 4.0),
+        (2, 12, 2, 300.0),
+        (3, 1, 1, 1.0),
+        (4, 200, 4, 1.0),
+    ],
+)
+def test_sense_step_is_the_separate_searches_bit_for_bit(
+    seed, n, m, spread, global_sensing
+):
+    from segswarm.sim.metrics import group_goal_distance
+    from segswarm.sim.neighbors import find_neighbors
+    from segswarm.sim.sensing import learner_sensor, sense_step
+
+    pos, groups, goals, learners = _scene(seed, n, m, spread)
+    r1, r2, k, q = 0.3, 0.9, 10, 8
+    nb, goal_d, group_d, sensor = sense_step(
+        pos, groups, goals, learners, r1, r2, k, q, global_sensing=global_sensing
+    )
+    ref_nb = find_neighbors(pos, r2, k)
+    np.testing.assert_array_equal(nb.knn, ref_nb.knn)
+    np.testing.assert_array_equal(nb.knn_dist, ref_nb.knn_dist)
+    to_goal = pos[learners] - goals[groups[learners]]
+    np.testing.assert_array_equal(
+        goal_d, np.sqrt(to_goal[:, 0] ** 2 + to_goal[:, 1] ** 2)
+    )
+    np.testing.assert_array_equal(group_d, group_goal_distance(pos, groups, goals))
+    ref = learner_sensor(learners, groups, ref_nb, r1, q, global_sensing=global_sensing)
+    np.testing.assert_array_equal(sensor.counts, ref.counts)
+    np.testing.assert_array_equal(sensor.has_mate, ref.has_mate)
+    np.testing.assert_array_equal(sensor.other_sectors, ref.other_sectors)
+    # The search it returns answers queries as the separate one does.
+    a, b = nb.pairs, ref_nb.pairs
+    for field in ("i", "j", "dist", "offset"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
