@@ -24,7 +24,8 @@ from typing import Any, ClassVar, Protocol, TypedDict
 import numpy as np
 
 from segswarm._validate import reject_unknown
-from segswarm.policies.orca import orca_velocities
+from segswarm.policies.orca import orca_velocities, swarm_velocities
+from segswarm.policies.orca_common import per_robot
 from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.obstacles import padded_gaps
 from segswarm.sim.routes import Navigator
@@ -314,6 +315,19 @@ def orca_step(
     robot's half-planes (:func:`segswarm.policies.orca.obstacle_half_planes`,
     time horizon :data:`OBSTACLE_HORIZON`).
     """
+    if view.nav is None:
+        n = view.positions.shape[0]
+        return swarm_velocities(
+            view.positions,
+            view.velocities,
+            pref,
+            orca_neighbors(view),
+            per_robot(view.robot_radii + margin, n, "radius"),
+            per_robot(view.robot_speeds, n, "max_speed"),
+            float(tau),
+            float(view.dt),
+            orca_responsibility(view),
+        )
     obstacles = None
     if view.nav is not None:
         radius = view.robot_radii + margin

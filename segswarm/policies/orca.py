@@ -87,6 +87,7 @@ __all__ = [
     "orca_half_planes",
     "orca_velocities",
     "solve_lp",
+    "swarm_velocities",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -320,6 +321,84 @@ def solve_lp(
     return solve_lp_xy(px, py, dx, dy, np.ascontiguousarray(ok.T), pref, r)
 
 
+def _kernel_velocities(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    pref: np.ndarray,
+    neighbors: np.ndarray,
+    radius: np.ndarray,
+    max_speed: np.ndarray,
+    time_horizon: float,
+    dt: float,
+    responsibility: np.ndarray,
+    obstacles: tuple[np.ndarray, np.ndarray, np.ndarray],
+    obstacle_horizon: float,
+) -> np.ndarray:
+    """The compiled backend on inputs already checked: (n,) radii and speeds."""
+    o_n, o_g, o_v = obstacles
+    out = np.empty((positions.shape[0], 2))
+    orca_kernel(
+        np.ascontiguousarray(positions, dtype=np.float64),
+        np.ascontiguousarray(velocities, dtype=np.float64),
+        np.ascontiguousarray(pref, dtype=np.float64),
+        np.ascontiguousarray(neighbors, dtype=np.int64),
+        radius,
+        max_speed,
+        time_horizon,
+        dt,
+        responsibility,
+        PARALLEL_EPS,
+        COINCIDENT_SQ,
+        COINCIDENT_SEP,
+        TINY,
+        out,
+        np.ascontiguousarray(o_n[..., 0]),
+        np.ascontiguousarray(o_n[..., 1]),
+        np.ascontiguousarray(o_g),
+        np.ascontiguousarray(o_v),
+        obstacle_horizon,
+    )
+    return out
+
+
+def swarm_velocities(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    pref_velocities: np.ndarray,
+    neighbors: np.ndarray,
+    radius: np.ndarray,
+    max_speed: np.ndarray,
+    time_horizon: float,
+    dt: float,
+    responsibility: np.ndarray,
+) -> np.ndarray:
+    """:func:`orca_velocities` (compiled backend, no obstacles) for the env's own step.
+
+    The env's arrays are the right shapes by construction (float64 (n, 2)
+    positions, velocities and preferences, int64 (n, k) neighbours, float64
+    (n,) radii and speeds and (n, k) responsibilities), so the per-call
+    checks and conversions of :func:`orca_velocities` are skipped; the result
+    is the same (tested).
+    """
+    return _kernel_velocities(
+        positions,
+        velocities,
+        pref_velocities,
+        neighbors,
+        radius,
+        max_speed,
+        time_horizon,
+        dt,
+        responsibility,
+        _no_obstacles(positions.shape[0]),
+        1.0,
+    )
+
+
+def _no_obstacles(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.zeros((n, 0, 2)), np.zeros((n, 0)), np.zeros((n, 0), bool)
+
+
 def orca_velocities(
     positions: np.ndarray,
     velocities: np.ndarray,
@@ -376,29 +455,19 @@ def orca_velocities(
         if not obstacle_horizon > 0.0:
             raise ValueError(f"obstacle_horizon must be > 0: got {obstacle_horizon}")
     if backend == "numba":
-        out = np.empty((n, 2))
-        orca_kernel(
-            np.ascontiguousarray(inputs.positions),
-            np.ascontiguousarray(inputs.velocities),
-            np.ascontiguousarray(pref),
-            np.ascontiguousarray(inputs.neighbors),
+        return _kernel_velocities(
+            inputs.positions,
+            inputs.velocities,
+            pref,
+            inputs.neighbors,
             inputs.radius,
-            np.ascontiguousarray(r),
+            r,
             inputs.time_horizon,
             inputs.dt,
             np.ascontiguousarray(inputs.responsibility),
-            PARALLEL_EPS,
-            COINCIDENT_SQ,
-            COINCIDENT_SEP,
-            TINY,
-            out,
-            np.ascontiguousarray(o_n[..., 0]),
-            np.ascontiguousarray(o_n[..., 1]),
-            np.ascontiguousarray(o_g),
-            np.ascontiguousarray(o_v),
+            (o_n, o_g, o_v),
             float(obstacle_horizon),
         )
-        return out
     px, py, dx, dy, valid = _half_planes_xy(inputs)
     if o_g.shape[1]:
         ox, oy, odx, ody, ov = _obstacle_xy(o_n, o_g, o_v, obstacle_horizon, inputs.dt)

@@ -64,3 +64,16 @@ def test_bad_backend():
     pos, vel, pref, nbrs, resp = random_scene(0, n=4, k=3)
     with pytest.raises(ValueError, match="backend"):
         orca_velocities(pos, vel, pref, nbrs, 0.15, 1.0, 3.0, 0.1, resp, backend="cuda")
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_env_fast_path_is_the_checked_call_bit_for_bit(seed):
+    from segswarm.policies.orca import swarm_velocities
+
+    pos, vel, pref, nbrs, resp = random_scene(seed, spread=1.0 + seed % 4)
+    n = pos.shape[0]
+    radii = np.random.default_rng(seed).uniform(0.1, 0.2, n)
+    speeds = np.full(n, 1.0)
+    want = orca_velocities(pos, vel, pref, nbrs, radii, 1.0, 3.0, 0.1, resp)
+    got = swarm_velocities(pos, vel, pref, nbrs, radii, speeds, 3.0, 0.1, resp)
+    assert got.tobytes() == want.tobytes()
