@@ -5,7 +5,9 @@ runs before every pymunk substep (the world module's docstring says why):
 from every candidate pair of robots, and from every robot near an obstacle, it
 takes the closing speed that would make them overlap by more than the allowed
 amount at the end of the substep. :func:`near_pairs` finds the candidate pairs,
-the robots close enough to touch within the control step, from a cell list.
+the robots close enough to touch within the control step, from a cell list;
+:func:`robot_contacts` reads the robot pairs in contact from pymunk's arbiters
+after a substep.
 """
 
 from __future__ import annotations
@@ -250,4 +252,34 @@ def near_pairs(pos: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
     return np.minimum(a, b), np.maximum(a, b)
 
 
-__all__ = ["near_pairs", "speculate"]
+@njit(cache=True)
+def robot_contacts(
+    arbiters: np.ndarray, sorted_ids: np.ndarray, robot_of_sorted: np.ndarray
+) -> np.ndarray:
+    """(c, 2) robot pairs (i < j) of pymunk's arbiters that have contact points.
+
+    ``arbiters`` holds (body a id, body b id, contact count) rows; a robot's
+    row in ``sorted_ids`` (its body ids sorted) maps back to the robot through
+    ``robot_of_sorted``. Arbiters with a body that is not a robot (an
+    obstacle), and cached ones with no contact point, are left out; the rest
+    keep pymunk's order.
+    """
+    n = sorted_ids.shape[0]
+    out = np.empty((arbiters.shape[0], 2), dtype=np.intp)
+    if n == 0:
+        return out[:0]
+    w = 0
+    for t in range(arbiters.shape[0]):
+        if arbiters[t, 2] == 0:
+            continue
+        ia = min(np.searchsorted(sorted_ids, arbiters[t, 0]), n - 1)
+        ib = min(np.searchsorted(sorted_ids, arbiters[t, 1]), n - 1)
+        if sorted_ids[ia] == arbiters[t, 0] and sorted_ids[ib] == arbiters[t, 1]:
+            a, b = robot_of_sorted[ia], robot_of_sorted[ib]
+            out[w, 0] = min(a, b)
+            out[w, 1] = max(a, b)
+            w += 1
+    return out[:w].copy()
+
+
+__all__ = ["near_pairs", "robot_contacts", "speculate"]

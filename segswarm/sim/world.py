@@ -51,7 +51,7 @@ import pymunk
 import pymunk.batch as pb
 
 from segswarm.sim.obstacles import Map, Obstacle, Polygon, Segment, obstacle_gaps
-from segswarm.sim.speculation import near_pairs, speculate
+from segswarm.sim.speculation import near_pairs, robot_contacts, speculate
 
 MAX_COORDINATE = 1e6
 """Largest |x| or |y| of a robot, m, that the world is made for.
@@ -257,21 +257,13 @@ class World:
         buf.clear()
         pb.get_space_arbiters(self.space, _ARB, buf)
         ints = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, 3)
-        # pymunk keeps recently separated pairs cached with no contact points.
-        ints = ints[ints[:, 2] > 0]
-        if ints.shape[0] == 0:
-            return np.zeros((0, 2), dtype=np.intp)
         if self.map is not None:
-            self._found_obstacles.append(self._obstacle_pairs(ints))
-        a = np.minimum(np.searchsorted(self._sorted_ids, ints[:, 0]), self.n - 1)
-        b = np.minimum(np.searchsorted(self._sorted_ids, ints[:, 1]), self.n - 1)
+            # pymunk keeps recently separated pairs cached with no contact points.
+            live = ints[ints[:, 2] > 0]
+            if live.shape[0]:
+                self._found_obstacles.append(self._obstacle_pairs(live))
         # Contacts with bodies that are not robots (obstacles) are not reported.
-        robots = (self._sorted_ids[a] == ints[:, 0]) & (
-            self._sorted_ids[b] == ints[:, 1]
-        )
-        a = self._robot_of_sorted[a[robots]]
-        b = self._robot_of_sorted[b[robots]]
-        return np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+        return robot_contacts(ints, self._sorted_ids, self._robot_of_sorted)
 
     def _obstacle_pairs(self, ints: np.ndarray) -> np.ndarray:
         """(robot, obstacle) rows of the arbiters ``ints`` (body ids, either order)."""

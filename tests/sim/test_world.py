@@ -273,3 +273,29 @@ def test_neighbors_around_subset_and_far_spread():
     sub = nb.around(np.array([3, 4]))
     assert sub.i.tolist() == [3] and sub.j.tolist() == [2]
     assert sub.offset.tolist() == [[-0.5, 0.0]]
+
+
+def test_robot_contacts_reads_robot_pairs_with_points_in_arbiter_order():
+    from segswarm.sim.speculation import robot_contacts
+
+    rng = np.random.default_rng(0)
+    robot_ids = rng.choice(np.arange(1000, 2000), size=12, replace=False).astype(
+        np.uintp
+    )
+    other_ids = np.array([5, 2500, 1500], dtype=np.uintp)  # obstacles, not robots
+    other_ids = other_ids[~np.isin(other_ids, robot_ids)]
+    order = np.argsort(robot_ids).astype(np.intp)
+    rows, want = [], []
+    for _ in range(60):
+        a_is_robot, b_is_robot = rng.random(2) < 0.8
+        ia, ib = rng.choice(12, size=2, replace=False)
+        a = robot_ids[ia] if a_is_robot else rng.choice(other_ids)
+        b = robot_ids[ib] if b_is_robot else rng.choice(other_ids)
+        points = int(rng.integers(0, 3))
+        rows.append((a, b, points))
+        if a_is_robot and b_is_robot and points:
+            want.append((min(ia, ib), max(ia, ib)))
+    arbiters = np.array(rows, dtype=np.uintp)
+    got = robot_contacts(arbiters, robot_ids[order], order)
+    assert got.tolist() == [list(p) for p in want]
+    assert robot_contacts(arbiters[:0], robot_ids[order], order).shape == (0, 2)
