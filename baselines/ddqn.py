@@ -42,8 +42,8 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
-from tensordict.nn import TensorDictSequential
+from tensordict import TensorDict, TensorDictBase, TensorDictParams
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
@@ -385,6 +385,11 @@ class DoubleDQNLoss(LossModule):
         gamma: Discount factor.
     """
 
+    # Declared as torchrl's losses declare them (convert_to_functional sets them).
+    value_network: TensorDictModule
+    value_network_params: TensorDictParams
+    target_value_network_params: TensorDictParams
+
     def __init__(
         self, actor: nn.Module, qnet: nn.Module, loss_function: str, gamma: float
     ) -> None:
@@ -400,6 +405,8 @@ class DoubleDQNLoss(LossModule):
         self.loss_function = loss_function
         # A float32 tensor, as torchrl's TD(0) estimator holds it.
         self.register_buffer("gamma", torch.tensor(gamma))
+        self.in_keys = list(_LOSS_KEYS)
+        self.out_keys = ["loss"]
 
     def loss(
         self,
@@ -424,15 +431,19 @@ class DoubleDQNLoss(LossModule):
         return TensorDict(loss=self.loss(*loss_tensors(tensordict)))
 
 
+#: What :meth:`DoubleDQNLoss.loss` reads of a sampled batch, in its order.
+_LOSS_KEYS = (
+    "observation",
+    "action",
+    ("next", "observation"),
+    ("next", "reward"),
+    ("next", "terminated"),
+)
+
+
 def loss_tensors(sample: TensorDictBase) -> tuple[torch.Tensor, ...]:
     """What the loss reads of a sampled batch, in :meth:`DoubleDQNLoss.loss` order."""
-    return (
-        sample["observation"],
-        sample["action"],
-        sample["next", "observation"],
-        sample["next", "reward"],
-        sample["next", "terminated"],
-    )
+    return tuple(sample[key] for key in _LOSS_KEYS)
 
 
 def _eval_metrics(
