@@ -394,19 +394,30 @@ class DoubleDQNLoss(LossModule):
         self, actor: nn.Module, qnet: nn.Module, loss_function: str, gamma: float
     ) -> None:
         super().__init__()
-        path = next(name for name, m in actor.named_modules() if m is qnet)
+        path = next((name for name, m in actor.named_modules() if m is qnet), None)
+        if path is None:
+            raise ValueError("DoubleDQNLoss: qnet must be a module of actor")
         self.convert_to_functional(actor, "value_network", create_target_params=True)
         target_actor = copy.deepcopy(actor)
         # The copy's tensors become the target parameters themselves (shared
         # storage): the target updaters write into them in place.
         self.target_value_network_params.to_module(target_actor)
         # Kept out of the module tree: parameters() stays DQNLoss's.
+        self._target_actor = (target_actor,)
         self._nets = (qnet, target_actor.get_submodule(path))
         self.loss_function = loss_function
         # A float32 tensor, as torchrl's TD(0) estimator holds it.
         self.register_buffer("gamma", torch.tensor(gamma))
         self.in_keys = list(_LOSS_KEYS)
         self.out_keys = ["loss"]
+
+    def _apply(self, fn: Any, *args: Any, **kwargs: Any) -> DoubleDQNLoss:
+        # A move or cast (.to, .double, ...) gives the target parameters new
+        # tensors: bind them into the target network again.
+        out = super()._apply(fn, *args, **kwargs)
+        if hasattr(self, "_target_actor"):
+            self.target_value_network_params.to_module(self._target_actor[0])
+        return out
 
     def loss(
         self,

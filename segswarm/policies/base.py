@@ -328,12 +328,10 @@ def orca_step(
             float(view.dt),
             orca_responsibility(view),
         )
-    obstacles = None
-    if view.nav is not None:
-        radius = view.robot_radii + margin
-        top = view.speed if view.speeds is None else float(view.speeds.max())
-        reach = top * OBSTACLE_HORIZON + top * view.dt
-        obstacles = padded_gaps(view.positions, radius, view.nav.grid.map, reach)
+    radius = view.robot_radii + margin
+    top = view.speed if view.speeds is None else float(view.speeds.max())
+    reach = top * OBSTACLE_HORIZON + top * view.dt
+    obstacles = padded_gaps(view.positions, radius, view.nav.grid.map, reach)
     return orca_velocities(
         view.positions,
         view.velocities,

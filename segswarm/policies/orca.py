@@ -389,7 +389,7 @@ def swarm_velocities(
         max_speed,
         time_horizon,
         dt,
-        responsibility,
+        np.ascontiguousarray(responsibility, dtype=np.float64),
         _no_obstacles(positions.shape[0]),
         1.0,
     )

@@ -142,6 +142,7 @@ def test_compiled_gradient_step_computes_the_eager_one():
     # Random actions only, then 12 gradient steps on the same minibatches.
     cfg = {**TINY, "total_frames": 300, "init_random_frames": 300, "eval_episodes": 0}
     cfg["updates_per_frame"] = 0.24
+    cfg["hard_update_interval"] = 4  # the target moves under the compiled step too
     eager = train(DDQNConfig(setup="5x1", seed=2, **cfg))
     compiled = train(DDQNConfig(setup="5x1", seed=2, compile=True, **cfg))
     assert eager["updates"] == compiled["updates"] == 12

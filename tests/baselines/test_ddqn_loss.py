@@ -186,3 +186,31 @@ def test_loss_tensors_reads_the_sampled_keys():
     assert torch.equal(next_obs, batch["next", "observation"])
     assert torch.equal(reward, batch["next", "reward"])
     assert torch.equal(terminated, batch["next", "terminated"])
+
+
+def test_target_network_stays_bound_after_a_cast():
+    # .double() (or .to(device)) gives the target parameters new tensors: the
+    # target network must use them, and the updaters must still reach it.
+    ours, ref = _pair()
+    ours, ref = ours.double(), ref.double()
+    for m in (ours, ref):
+        for p in m.parameters():
+            with torch.no_grad():
+                p.add_(0.05)  # online moves away from the target
+    batch = _batch().apply(lambda t: t.double() if t.is_floating_point() else t)
+    assert torch.equal(ours(batch.clone())["loss"], ref(batch.clone())["loss"])
+    HardUpdate(ours, value_network_update_interval=1).step()
+    HardUpdate(ref, value_network_update_interval=1).step()
+    assert torch.equal(ours(batch.clone())["loss"], ref(batch.clone())["loss"])
+    target = ours._nets[1]
+    assert all(p.dtype == torch.float64 for p in target.parameters())
+
+
+def test_a_qnet_outside_the_actor_is_refused():
+    actor = QValueActor(
+        build_qnet(OBS, ACTIONS, (8,), "symlog"),
+        in_keys=["observation"],
+        spec=Categorical(ACTIONS, dtype=torch.int64),
+    )
+    with pytest.raises(ValueError, match="qnet must be a module of actor"):
+        DoubleDQNLoss(actor, build_qnet(OBS, ACTIONS, (8,), "symlog"), "l2", 0.9)

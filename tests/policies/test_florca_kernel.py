@@ -68,3 +68,68 @@ def test_the_flags_the_kernel_sets_decide_the_next_step():
         env.step({})
         flagged = max(flagged, int(np.count_nonzero(policy.conflict)))
     assert flagged > 0
+
+
+def _random_view(seed, n=40, m=4):
+    from segswarm.policies.base import SwarmView
+    from segswarm.sim.neighbors import find_neighbors
+
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-3, 3, size=(n, 2))
+    groups = rng.integers(0, m, size=n).astype(np.int64)
+    # Goals near the robots, so that many are inside the arrival radius.
+    goals = rng.uniform(-2, 2, size=(m, 2))
+    pos[0] = goals[groups[0]] + [0.05, -0.02]  # one robot at its goal
+    pos[1] = goals[groups[1]] + [4.0, 4.0]  # one far from it
+    controlled = rng.random(n) < 0.85
+    return SwarmView(
+        positions=pos,
+        velocities=rng.uniform(-1, 1, size=(n, 2)),
+        groups=groups,
+        goals=goals,
+        neighbors=find_neighbors(pos, 1.5, 10),
+        controlled=controlled,
+        speed=1.0,
+        robot_radius=0.1,
+        r1=0.5,
+        r2=1.5,
+        dt=0.1,
+        rng=rng,
+        speeds=rng.uniform(0.3, 1.7, size=n),
+        group_member=controlled & (rng.random(n) < 0.9),
+    )
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"arrival_radius": 2.5, "veer_full": 0.3, "speed_factor": 0.7},
+        {"arrival_radius": 0.8, "veer_full": 0.07, "cohesion_slack": 0.0},
+        {
+            "veer_angle": 80.0,
+            "veer_full": 0.6,
+            "cohesion_slack": 0.4,
+            "arrival_radius": 1.5,
+        },
+    ],
+)
+def test_kernel_equals_reference_on_random_views(seed, params):
+    # Per-robot speeds other than 1, many robots inside the arrival radius and
+    # a partly flagged last step: the terms recorded episodes rarely reach.
+    from segswarm.policies.florca import FLOrcaConfig
+
+    view = _random_view(seed)
+    last = np.random.default_rng(100 + seed).random(view.positions.shape[0]) < 0.4
+    results = []
+    for method in ("_segswarm_reference", "_segswarm"):
+        policy = FLOrcaPolicy(FLOrcaConfig(**params))
+        policy.reset(view.positions.shape[0])
+        policy.conflict = last.copy()
+        pref = getattr(policy, method)(view)
+        results.append((pref.tobytes(), policy.conflict.tobytes()))
+    assert results[0] == results[1]
+    inside = np.linalg.norm(view.goals[view.groups] - view.positions, axis=1) < (
+        params.get("arrival_radius", view.r1)
+    )
+    assert inside.any() and (~inside).any()
