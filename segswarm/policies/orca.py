@@ -396,6 +396,7 @@ def swarm_velocities(
 
 
 def _no_obstacles(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Empty (normals, gaps, valid) obstacle arrays for n robots."""
     return np.zeros((n, 0, 2)), np.zeros((n, 0)), np.zeros((n, 0), bool)
 
 
@@ -447,7 +448,7 @@ def orca_velocities(
     pref = np.asarray(pref_velocities, dtype=np.float64)
     r = per_robot(max_speed, n, "max_speed")
     if obstacles is None:
-        o_n, o_g, o_v = np.zeros((n, 0, 2)), np.zeros((n, 0)), np.zeros((n, 0), bool)
+        o_n, o_g, o_v = _no_obstacles(n)
     else:
         o_n = np.asarray(obstacles[0], dtype=np.float64).reshape(n, -1, 2)
         o_g = np.asarray(obstacles[1], dtype=np.float64).reshape(n, -1)
