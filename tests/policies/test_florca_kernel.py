@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -71,8 +73,7 @@ def test_the_flags_the_kernel_sets_decide_the_next_step():
 
 
 def _random_view(seed, n=40, m=4):
-    from segswarm.policies.base import SwarmView
-    from segswarm.sim.neighbors import find_neighbors
+    from tests.policies.test_learner_switches import view
 
     rng = np.random.default_rng(seed)
     pos = rng.uniform(-3, 3, size=(n, 2))
@@ -82,19 +83,8 @@ def _random_view(seed, n=40, m=4):
     pos[0] = goals[groups[0]] + [0.05, -0.02]  # one robot at its goal
     pos[1] = goals[groups[1]] + [4.0, 4.0]  # one far from it
     controlled = rng.random(n) < 0.85
-    return SwarmView(
-        positions=pos,
-        velocities=rng.uniform(-1, 1, size=(n, 2)),
-        groups=groups,
-        goals=goals,
-        neighbors=find_neighbors(pos, 1.5, 10),
-        controlled=controlled,
-        speed=1.0,
-        robot_radius=0.1,
-        r1=0.5,
-        r2=1.5,
-        dt=0.1,
-        rng=rng,
+    return dataclasses.replace(
+        view(pos, groups, goals, controlled, rng.uniform(-1, 1, size=(n, 2))),
         speeds=rng.uniform(0.3, 1.7, size=n),
         group_member=controlled & (rng.random(n) < 0.9),
     )
