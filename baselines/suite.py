@@ -20,6 +20,7 @@ Commands::
     python -m baselines.suite table --results results/suite/floors.json
     python -m baselines.suite store --results results/suite/floors.json
     python -m baselines.suite report --db results/suite/segswarm.sqlite --out DIR
+    python -m baselines.suite standard --db DB --out DIR   # every standard preset
 
 ``floors`` writes ``DIR/floors.json`` after every cell and skips cells already
 there (so it resumes); ``store`` writes the floors and ceilings into the
@@ -339,6 +340,14 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_standard(args: argparse.Namespace) -> int:
+    """The standard presets' pages and overview (:mod:`baselines.suite_overview`)."""
+    from baselines.suite_overview import report_standard
+
+    print(report_standard(args.db, args.out))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m baselines.suite`` argument parser."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
@@ -367,6 +376,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, help="folder for the pages")
     r.add_argument("--preset", default=None, help="only this preset's rows")
     r.set_defaults(func=cmd_report)
+    a = sub.add_parser(
+        "standard", help="the standard presets' pages and the suite's overview"
+    )
+    a.add_argument("--db", required=True, help="SQLite results database")
+    a.add_argument("--out", required=True, help="folder of the overview and pages")
+    a.set_defaults(func=cmd_standard)
     return parser
 
 

@@ -351,6 +351,42 @@ def task_page(task: str, cells: Sequence[Cell], preset: str | None) -> str:
     return "\n".join(lines)
 
 
+def learner_lines(cell: Cell, link: str | None = None) -> list[tuple[str, ...]]:
+    """Per learner of a cell, the index's columns.
+
+    Task (a link to its page, ``link`` or the task's own), setup, split, floor,
+    ceiling, learner, repetitions, IQM [CI], normalised, P(> floor), Holm p.
+    """
+    floor, ceil = cell.floor, cell.ceiling
+    fl = f"{_pct(floor.mean)} ({floor.policy})" if floor else "—"
+    ce = _pct(ceil.mean) if ceil else "—"
+    out: list[tuple[str, ...]] = []
+    for ln in cell.lines:
+        if ln.policy in HEURISTICS or ln.policy in CEILINGS:
+            continue
+        comp = next(
+            (c for c in cell.comparisons if c.learner is ln and c.heuristic is floor),
+            None,
+        )
+        lo, hi = ln.ci
+        out.append(
+            (
+                f"[{cell.task}]({link or f'{cell.task}.md'})",
+                _label(cell.setup),
+                cell.split,
+                fl,
+                ce,
+                ln.policy,
+                str(len(ln.scores)),
+                f"{_pct(ln.iqm)} [{_pct(lo)}, {_pct(hi)}]",
+                _num(cell.normalised(ln)),
+                f"{comp.poi:.3f}" if comp else "—",
+                (_p(comp.holm_p) + _star(comp.holm_p)) if comp else "—",
+            )
+        )
+    return out
+
+
 def index_page(pages: dict[str, list[Cell]], preset: str | None) -> str:
     """The index: one line per (task, setup, split) with floor, ceiling, learners."""
     lines = [
@@ -367,30 +403,7 @@ def index_page(pages: dict[str, list[Cell]], preset: str | None) -> str:
     order = {name: i for i, name in enumerate(TASKS)}
     for task in sorted(pages, key=lambda t: order.get(t, len(order))):
         for cell in pages[task]:
-            floor, ceil = cell.floor, cell.ceiling
-            fl = f"{_pct(floor.mean)} ({floor.policy})" if floor else "—"
-            ce = _pct(ceil.mean) if ceil else "—"
-            for ln in cell.lines:
-                if ln.policy in HEURISTICS or ln.policy in CEILINGS:
-                    continue
-                comp = next(
-                    (
-                        c
-                        for c in cell.comparisons
-                        if c.learner is ln and c.heuristic is floor
-                    ),
-                    None,
-                )
-                lo, hi = ln.ci
-                lines.append(
-                    f"| [{task}]({task}.md) | {_label(cell.setup)} "
-                    f"| {cell.split} | {fl} "
-                    f"| {ce} | {ln.policy} | {len(ln.scores)} "
-                    f"| {_pct(ln.iqm)} [{_pct(lo)}, {_pct(hi)}] "
-                    f"| {_num(cell.normalised(ln))} "
-                    f"| {f'{comp.poi:.3f}' if comp else '—'} "
-                    f"| {(_p(comp.holm_p) + _star(comp.holm_p)) if comp else '—'} |"
-                )
+            lines += ["| " + " | ".join(r) + " |" for r in learner_lines(cell)]
     return "\n".join(lines) + "\n"
 
 

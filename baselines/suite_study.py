@@ -241,6 +241,23 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         ddqn={**_DDQN, "eval_every": 100_000},
         learners=LEARNERS,
     ),
+    # The four tasks the presets above leave out, each at one setup: with
+    # suite, suite-adhoc and suite-maps every task of the ladder is covered
+    # once (STANDARD). ~30 min per repetition on 2 idle cores (estimated from
+    # the 200-episode floors' timings and the training speeds).
+    "suite-rest": SuitePreset(
+        name="suite-rest",
+        cells=(
+            ("no-goal", "10x3"),
+            ("crowded", "25x8"),
+            ("reciprocal", "10x3"),
+            ("assisted", "10x3"),
+        ),
+        repetitions=10,
+        episodes=200,
+        ddqn={**_DDQN, "eval_every": 100_000},
+        learners=LEARNERS,
+    ),
     # Every task at every one of its setups: for a cluster.
     "suite-full": SuitePreset(
         name="suite-full",
@@ -266,6 +283,11 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         learners=LEARNERS,
     ),
 }
+
+
+#: The presets that together cover every task of the ladder once (one setup
+#: each): the standard suite, whose results pages a paper cites.
+STANDARD = ("suite", "suite-adhoc", "suite-maps", "suite-rest")
 
 
 # -- the table ---------------------------------------------------------------------

@@ -8,12 +8,11 @@ from pathlib import Path
 import pytest
 
 from baselines.results import read_rows, split_rows
+from baselines.suite_overview import PAGES, overview_page, standard_pages
 from baselines.suite_report import cells_of, index_page, task_page
-from baselines.suite_study import SUITE_RUNS
+from baselines.suite_study import STANDARD, SUITE_RUNS
 
 FOLDER = Path(__file__).parents[2] / "docs" / "results" / "suite-v1"
-#: Each stored preset's pages folder.
-PAGES = {"suite": "pages", "suite-adhoc": "pages-adhoc"}
 
 
 @pytest.mark.parametrize("preset", sorted(PAGES))
@@ -45,3 +44,18 @@ def test_every_learner_row_names_a_kept_checkpoint(preset):
     for r in learners:
         assert re.fullmatch(r"checkpoints/[\w.-]+\.pt", r["checkpoint"])
         assert (FOLDER / r["checkpoint"]).stat().st_size > 1000, r["checkpoint"]
+
+
+def test_the_overview_is_regenerated_and_lists_every_task():
+    pages = standard_pages(FOLDER / "suite.sqlite")
+    text = (FOLDER / "index.md").read_text()
+    assert text == overview_page(pages)
+    assert set(PAGES) == set(STANDARD)
+    from segswarm.tasks import TASKS
+
+    body = [ln for ln in text.splitlines() if ln.startswith("| ") and "---" not in ln]
+    listed = {ln.split(" | ")[1].strip("[]").split("]")[0] for ln in body[1:]}
+    assert listed == set(TASKS)
+    # A preset with rows has its pages; one without has none yet.
+    for name, folder in PAGES.items():
+        assert (FOLDER / folder / "index.md").exists() == (name in pages), name

@@ -25,6 +25,21 @@ def test_standard_preset_meets_the_protocol():
     )
 
 
+def test_the_standard_presets_cover_every_task_once_under_the_protocol():
+    from segswarm.tasks import TASKS
+
+    cells = [c for name in suite_study.STANDARD for c in SUITE_PRESETS[name].cells]
+    assert sorted(t for t, _ in cells) == sorted(TASKS)  # each task exactly once
+    for task, setup in cells:
+        assert setup in TASKS[task].setups, (task, setup)
+    for name in suite_study.STANDARD:
+        p = SUITE_PRESETS[name]
+        assert p.repetitions >= 10 and p.episodes >= 200, name
+        assert p.learners == ("ddqn", "ppo"), name
+        for task in p.tasks:
+            assert {"random", "keeper", "ceiling"} <= set(p.policies(task))
+
+
 def test_goal_is_left_out_where_the_task_has_no_goal_move():
     p = SuitePreset("x", cells=(("no-goal", "5x2"),), repetitions=1, episodes=1)
     assert "goal" not in p.policies("no-goal")

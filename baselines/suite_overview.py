@@ -1,0 +1,97 @@
+"""The standard task suite at a glance: every task of the ladder, one page.
+
+The standard suite is the presets of :data:`baselines.suite_study.STANDARD`,
+which together cover every task once, at one setup each. Their results live in
+one database; each preset's pages (:mod:`baselines.suite_report`) go into its
+own folder (:data:`PAGES`), and the overview - one row per (task, split,
+learner) in ladder order, with the floor, the ceiling, the repetitions done and
+the verdict against the floor - goes into ``index.md`` beside them. A task whose
+preset has not run yet is listed as such, so the page shows what stands behind
+the suite's claims and what does not yet. Every statistic is the one of the
+task's own page (the Holm family is that page's comparisons). Command::
+
+    python -m baselines.suite standard --db DB --out docs/results/suite-v1
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from baselines.common import Setup, atomic_write
+from baselines.results import report_rows
+from baselines.suite_report import Cell, cells_of, learner_lines, report
+from baselines.suite_study import STANDARD, SUITE_PRESETS, SUITE_RUNS
+from segswarm.tasks import TASKS
+
+#: Each standard preset's pages folder, under the overview's folder.
+PAGES = {
+    "suite": "pages",
+    "suite-adhoc": "pages-adhoc",
+    "suite-maps": "pages-maps",
+    "suite-rest": "pages-rest",
+}
+
+
+def overview_page(pages: dict[str, dict[str, list[Cell]]]) -> str:
+    """The overview of the standard presets' pages (preset -> task -> cells)."""
+    lines = [
+        "# The standard task suite: every task",
+        "",
+        "One row per task of the ladder, split and learner, from the presets "
+        f"{', '.join(f'`{p}`' for p in STANDARD)}, which together cover every "
+        "task once. Success % (mean over repetitions, each on 200 paired test "
+        "episodes); learner: repetitions done of the preset's, IQM [95% CI] "
+        "over repetitions, normalised score, probability of improvement over "
+        "the floor and Holm p vs the floor (one-sided signed-rank over "
+        "repetitions, Holm over the task page's comparisons; * = Holm p <= "
+        "0.01). Follow a task's link for all its policies and comparisons.",
+        "",
+        "| rung | task | setup | split | preset | floor | ceiling | learner "
+        "| repetitions | IQM [95% CI] | normalised | P(> floor) | Holm p vs floor |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
+        "| --- |",
+    ]
+    where = {t: name for name in STANDARD for t in SUITE_PRESETS[name].tasks}
+    for task, info in sorted(TASKS.items(), key=lambda kv: kv[1].rung):
+        name = where[task]
+        preset = SUITE_PRESETS[name]
+        cells = pages.get(name, {}).get(task)
+        if not cells:
+            setups = ", ".join(Setup.parse(s).label for s in preset.setups(task))
+            lines.append(
+                f"| {info.rung} | {task} | {setups} | — | `{name}` "
+                "| — | — | not run yet | 0 of "
+                f"{preset.repetitions} | — | — | — | — |"
+            )
+            continue
+        link = f"{PAGES[name]}/{task}.md"
+        for cell in cells:
+            for row in learner_lines(cell, link):
+                lines.append(
+                    f"| {info.rung} | {row[0]} | {row[1]} | {row[2]} | `{name}` "
+                    f"| {' | '.join(row[3:5])} | {row[5]} "
+                    f"| {row[6]} of {preset.repetitions} | {' | '.join(row[7:])} |"
+                )
+    return "\n".join(lines) + "\n"
+
+
+def standard_pages(db: str | Path) -> dict[str, dict[str, list[Cell]]]:
+    """Per standard preset with valid rows in ``db``: its task pages' cells."""
+    out = {}
+    for name in STANDARD:
+        rows, _ = report_rows(db, SUITE_RUNS, name)
+        if rows:
+            out[name] = cells_of(rows)
+    return out
+
+
+def report_standard(db: str | Path, out: str | Path) -> str:
+    """Each standard preset's pages into ``OUT/<PAGES>``, the overview into ``OUT``."""
+    out = Path(out)
+    for name in STANDARD:
+        rows, _ = report_rows(db, SUITE_RUNS, name)
+        if rows:
+            report(db, out / PAGES[name], name)
+    text = overview_page(standard_pages(db))
+    atomic_write(out / "index.md", lambda tmp: Path(tmp).write_text(text))
+    return text
