@@ -46,6 +46,7 @@ from baselines import (
     paper_study,
     progress,
     results,
+    suite_presets,
     suite_report,
     suite_study,
 )
@@ -73,7 +74,7 @@ def entries() -> dict[str, Entry]:
     )
     out.update(
         (name, Entry(suite_study.STUDY, preset, suite_report.report))
-        for name, preset in suite_study.SUITE_PRESETS.items()
+        for name, preset in suite_presets.SUITE_PRESETS.items()
     )
     return out
 
@@ -97,7 +98,7 @@ def build_parser(
         + "; multi-agent studies: "
         + ", ".join(sorted(marl_study.MARL_PRESETS))
         + "; task suite: "
-        + ", ".join(sorted(suite_study.SUITE_PRESETS))
+        + ", ".join(sorted(suite_presets.SUITE_PRESETS))
         + " (default: quick)",
     )
     parser.add_argument("--out", default=None, help="output folder (results/PRESET)")

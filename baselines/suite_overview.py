@@ -1,6 +1,6 @@
 """The standard task suite at a glance: every task of the ladder, one page.
 
-The standard suite is the presets of :data:`baselines.suite_study.STANDARD`,
+The standard suite is the presets of :data:`baselines.suite_presets.STANDARD`,
 which together cover every task once, at one setup each. Their results live in
 one database; each preset's pages (:mod:`baselines.suite_report`) go into its
 own folder (:data:`PAGES`), and the overview - one row per (task, split,
@@ -19,8 +19,9 @@ from pathlib import Path
 
 from baselines.common import Setup, atomic_write
 from baselines.results import report_rows
+from baselines.suite_presets import STANDARD, SUITE_PRESETS
 from baselines.suite_report import Cell, cells_of, learner_lines, report
-from baselines.suite_study import STANDARD, SUITE_PRESETS, SUITE_RUNS
+from baselines.suite_study import SUITE_RUNS
 from segswarm.tasks import TASKS
 
 #: Each standard preset's pages folder, under the overview's folder.

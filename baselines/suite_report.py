@@ -55,7 +55,8 @@ from baselines.stats import (
     signed_rank_p,
     stratified_bootstrap_ci,
 )
-from baselines.suite_study import CEILINGS, LEARNERS, SUITE_RUNS
+from baselines.suite_presets import CEILINGS, LEARNERS
+from baselines.suite_study import SUITE_RUNS
 from segswarm.tasks import TASKS, normalised_score
 
 

@@ -9,8 +9,9 @@ import pytest
 
 from baselines.results import read_rows, split_rows
 from baselines.suite_overview import PAGES, overview_page, standard_pages
+from baselines.suite_presets import STANDARD
 from baselines.suite_report import cells_of, index_page, task_page
-from baselines.suite_study import STANDARD, SUITE_RUNS
+from baselines.suite_study import SUITE_RUNS
 
 FOLDER = Path(__file__).parents[2] / "docs" / "results" / "suite-v1"
 

@@ -6,7 +6,8 @@ import pytest
 
 from baselines import experiment, suite_study
 from baselines.results import read_rows
-from baselines.suite_study import SUITE_PRESETS, SUITE_RUNS, SuitePreset, splits
+from baselines.suite_presets import STANDARD, SUITE_PRESETS, SuitePreset, splits
+from baselines.suite_study import SUITE_RUNS
 
 
 def test_standard_preset_meets_the_protocol():
@@ -28,11 +29,11 @@ def test_standard_preset_meets_the_protocol():
 def test_the_standard_presets_cover_every_task_once_under_the_protocol():
     from segswarm.tasks import TASKS
 
-    cells = [c for name in suite_study.STANDARD for c in SUITE_PRESETS[name].cells]
+    cells = [c for name in STANDARD for c in SUITE_PRESETS[name].cells]
     assert sorted(t for t, _ in cells) == sorted(TASKS)  # each task exactly once
     for task, setup in cells:
         assert setup in TASKS[task].setups, (task, setup)
-    for name in suite_study.STANDARD:
+    for name in STANDARD:
         p = SUITE_PRESETS[name]
         assert p.repetitions >= 10 and p.episodes >= 200, name
         assert p.learners == ("ddqn", "ppo"), name
