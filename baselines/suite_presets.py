@@ -202,6 +202,23 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         ddqn={**_DDQN, "eval_every": 100_000},
         learners=LEARNERS,
     ),
+    # An ablation of PPO on the paper task: the `suite` preset's PPO with three
+    # times the entropy bonus, nothing else changed. Its training seeds and
+    # test episodes are those of `suite` (neither depends on the preset's
+    # name), so repetition r pairs with `suite`'s PPO repetition r
+    # (`python -m baselines.suite ablation`). Learner only: the comparison
+    # policies of those episodes are already in `suite`.
+    "ablation-ppo-entropy": SuitePreset(
+        name="ablation-ppo-entropy",
+        cells=(("paper", "10x3"),),
+        repetitions=10,
+        episodes=200,
+        frames={"paper": 200_000},
+        heuristics=(),
+        ceilings=(),
+        learners=("ppo",),
+        ppo={"entropy_coef": 0.03},
+    ),
     # Every task at every one of its setups: for a cluster.
     "suite-full": SuitePreset(
         name="suite-full",

@@ -112,3 +112,21 @@ def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tmp_path)
     page = (out / "ad-hoc.md").read_text()
     assert "held-out teammates (split test)" in page
     assert "training teammates (split train)" in page
+
+
+def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(tmp_path):
+    base, variant = SUITE_PRESETS["suite"], SUITE_PRESETS["ablation-ppo-entropy"]
+    ppo = {
+        (t.train, t.repetition): t
+        for t in suite_study.plan(base, set(), tmp_path)
+        if t.policy == "ppo"
+    }
+    tasks = suite_study.plan(variant, set(), tmp_path)
+    assert [t.policy for t in tasks] == ["ppo"] * variant.repetitions
+    for t in tasks:
+        b = ppo[(t.train, t.repetition)]
+        assert t.seed == b.seed and t.tests == b.tests  # same training seed, tests
+        assert t.overrides == {**b.overrides, "entropy_coef": 0.03}
+    # The engine seeds a test from (study, preset seed, repetition, test) only,
+    # not the preset's name: equal seeds give the same test episodes.
+    assert variant.seed == base.seed
