@@ -21,6 +21,7 @@ Commands::
     python -m baselines.suite store --results results/suite/floors.json
     python -m baselines.suite report --db results/suite/segswarm.sqlite --out DIR
     python -m baselines.suite standard --db DB --out DIR   # every standard preset
+    python -m baselines.suite ablation --db DB --base suite --variant NAME
 
 ``floors`` writes ``DIR/floors.json`` after every cell and skips cells already
 there (so it resumes); ``store`` writes the floors and ceilings into the
@@ -348,6 +349,14 @@ def cmd_standard(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_ablation(args: argparse.Namespace) -> int:
+    """An ablation preset against its base (:mod:`baselines.suite_ablation`)."""
+    from baselines.suite_ablation import report_ablation
+
+    print(report_ablation(args.db, args.base, args.variant, args.out))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m baselines.suite`` argument parser."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
@@ -382,6 +391,12 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--db", required=True, help="SQLite results database")
     a.add_argument("--out", required=True, help="folder of the overview and pages")
     a.set_defaults(func=cmd_standard)
+    b = sub.add_parser("ablation", help="an ablation preset against its base preset")
+    b.add_argument("--db", required=True, help="SQLite results database")
+    b.add_argument("--base", required=True, help="the base preset, e.g. suite")
+    b.add_argument("--variant", required=True, help="the ablation preset")
+    b.add_argument("--out", default=None, help="write the page here (Markdown)")
+    b.set_defaults(func=cmd_ablation)
     return parser
 
 

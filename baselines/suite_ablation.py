@@ -1,0 +1,145 @@
+"""A learner's ablation: a variant preset against its base, repetition by repetition.
+
+An ablation preset changes one thing of a base preset's learner (a
+hyperparameter) and keeps its cells, repetitions and seeds, so that its
+repetition r was trained from the base's training seed r and tested on the
+base's test episodes of repetition r (neither seed depends on the preset's
+name). Each (task, setup, split, learner) line of the variant is compared with
+the same line of the base, paired by repetition:
+
+- the mean and the IQM [95 % CI] of each (stratified bootstrap, as on the
+  results pages);
+- **P(variant > base)**, the probability of improvement, with its interval;
+- **p**: the exact *two-sided* Wilcoxon signed-rank test of the paired
+  differences (an ablation asks whether the change matters, either way), and
+  **Holm p** over the table's comparisons.
+
+Command::
+
+    python -m baselines.suite ablation --db DB --base suite --variant NAME
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from baselines.common import Setup, atomic_write
+from baselines.results import report_rows
+from baselines.stats import (
+    ALPHA,
+    holm,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+    signed_rank_p,
+)
+from baselines.suite_presets import LEARNERS
+from baselines.suite_report import Line, lines_of
+from baselines.suite_study import SUITE_RUNS
+
+
+@dataclass(frozen=True)
+class Ablation:
+    """One learner line of the variant against the same line of the base."""
+
+    base: Line
+    variant: Line
+    repetitions: tuple[int, ...]  # the repetitions both have
+    poi: float
+    poi_ci: tuple[float, float]
+    p: float
+    holm_p: float = math.nan
+
+
+def ablations(db: str | Path, base: str, variant: str) -> list[Ablation]:
+    """Every learner line the two presets share, compared, Holm-adjusted."""
+    rows_b, _ = report_rows(db, SUITE_RUNS, base)
+    rows_v, _ = report_rows(db, SUITE_RUNS, variant)
+    lines_b, lines_v = lines_of(rows_b), lines_of(rows_v)
+    out = []
+    for key, v in sorted(lines_v.items()):
+        b = lines_b.get(key)
+        if key[3] not in LEARNERS or b is None:
+            continue
+        reps = tuple(sorted(set(v.scores) & set(b.scores)))
+        if not reps:
+            continue
+        x = np.array([v.scores[r] for r in reps])
+        y = np.array([b.scores[r] for r in reps])
+        out.append(
+            Ablation(
+                base=b,
+                variant=v,
+                repetitions=reps,
+                poi=probability_of_improvement(x, y),
+                poi_ci=probability_of_improvement_ci(x, y),
+                p=signed_rank_p(x - y, "two-sided"),
+            )
+        )
+    adjusted = holm([a.p for a in out])
+    return [
+        Ablation(**{**a.__dict__, "holm_p": h})
+        for a, h in zip(out, adjusted, strict=True)
+    ]
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}"
+
+
+def ablation_page(base: str, variant: str, found: Sequence[Ablation]) -> str:
+    """The Markdown table of an ablation, with each repetition's pair."""
+    lines = [
+        f"# Ablation: `{variant}` against `{base}`",
+        "",
+        "Success % over repetitions (each on its 200 paired test episodes); "
+        "repetition r of both was trained from the same seed and tested on the "
+        "same episodes. p: exact two-sided signed-rank test of the paired "
+        f"differences; Holm p over the table's {len(found)} comparisons; "
+        f"* = Holm p <= {ALPHA}.",
+        "",
+        "| task | setup | split | learner | repetitions | base mean | variant mean "
+        "| base IQM [95% CI] | variant IQM [95% CI] | P(variant > base) | p "
+        "| Holm p |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for a in found:
+        b, v = a.base, a.variant
+        (blo, bhi), (vlo, vhi) = b.ci, v.ci
+        lo, hi = a.poi_ci
+        star = " *" if a.holm_p <= ALPHA else ""
+        lines.append(
+            f"| {v.task} | {Setup.parse(v.setup).label} | {v.split} | {v.policy} "
+            f"| {len(a.repetitions)} | {_pct(b.mean)} | {_pct(v.mean)} "
+            f"| {_pct(b.iqm)} [{_pct(blo)}, {_pct(bhi)}] "
+            f"| {_pct(v.iqm)} [{_pct(vlo)}, {_pct(vhi)}] "
+            f"| {a.poi:.3f} [{lo:.3f}, {hi:.3f}] | {a.p:.4f} | {a.holm_p:.4f}{star} |"
+        )
+    lines += ["", "Per repetition (base → variant):", ""]
+    for a in found:
+        pairs = ", ".join(
+            f"r{r} {a.base.scores[r]:.3f} → {a.variant.scores[r]:.3f}"
+            for r in a.repetitions
+        )
+        lines.append(
+            f"- {a.variant.task} {Setup.parse(a.variant.setup).label} "
+            f"{a.variant.split} {a.variant.policy}: {pairs}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def report_ablation(
+    db: str | Path, base: str, variant: str, out: str | Path | None = None
+) -> str:
+    """The ablation page; written (atomically) to ``out`` when given."""
+    found = ablations(db, base, variant)
+    if not found:
+        return f"no learner line of {variant!r} pairs with one of {base!r}"
+    text = ablation_page(base, variant, found)
+    if out is not None:
+        atomic_write(Path(out), lambda tmp: Path(tmp).write_text(text))
+    return text

@@ -1,0 +1,99 @@
+"""An ablation preset against its base: paired by repetition, hand-checked numbers."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import pytest
+
+from baselines import suite_ablation
+from baselines.results import connect
+from baselines.suite_study import SUITE_RUNS
+
+N = 20  # test episodes per repetition
+BASE = [10, 12, 8, 15, 11, 9, 14, 10, 13, 12]  # base PPO successes, reps 0..9
+# The variant wins every repetition but r3 (a loss of 1) and r5 (a tie).
+VARIANT = [14, 16, 11, 14, 15, 9, 18, 15, 17, 16]
+
+
+def _insert(con, preset, policy, rep, k, task="paper"):
+    row = {
+        "preset": preset,
+        "task": task,
+        "setup": "10x3",
+        "split": "test",
+        "repetition": rep,
+        "policy": policy,
+        "episodes": N,
+        "success": k,
+        "collision": N - k,
+        "lost": 0,
+        "captured": 0,
+        "timeout": 0,
+        "mean_steps": 80.0,
+        "mean_return": 1.0,
+        "mean_segregated": 0.5,
+        "train_frames": 1000 if policy in ("ppo", "ddqn") else None,
+        "eval_seed": 1000 + rep,
+        "outcomes": json.dumps([1] * k + [2] * (N - k)),
+    }
+    con.execute(
+        f"INSERT INTO suite_runs ({', '.join(row)}) VALUES "
+        f"({', '.join('?' * len(row))})",
+        tuple(row.values()),
+    )
+
+
+@pytest.fixture
+def db(tmp_path):
+    path = tmp_path / "suite.sqlite"
+    con = connect(path, [SUITE_RUNS])
+    for rep in range(10):
+        _insert(con, "base", "ppo", rep, BASE[rep])
+        _insert(con, "base", "goal", rep, 11)  # a heuristic: not ablated
+        _insert(con, "var", "ppo", rep, VARIANT[rep])
+        _insert(con, "var", "ddqn", rep, 5)  # no base line to pair with
+    _insert(con, "base", "ppo", 0, 3, task="unassisted")  # not in the variant
+    con.commit()
+    con.close()
+    return path
+
+
+def _signed_rank_two_sided(d):
+    """Brute force: enumerate every sign flip of the non-zero |d|'s mean ranks."""
+    d = [x for x in d if x != 0]
+    a = sorted(abs(x) for x in d)
+    rank = {v: sum(i + 1 for i, w in enumerate(a) if w == v) / a.count(v) for v in a}
+    w_obs = sum(rank[abs(x)] for x in d if x > 0)
+    total = sum(rank[abs(x)] for x in d)
+    ws = [
+        sum(rank[abs(x)] for x, s in zip(d, signs, strict=True) if s)
+        for signs in itertools.product([0, 1], repeat=len(d))
+    ]
+    dev = abs(w_obs - total / 2)
+    return sum(abs(w - total / 2) >= dev - 1e-12 for w in ws) / len(ws)
+
+
+def test_only_shared_learner_lines_are_paired_by_repetition(db):
+    found = suite_ablation.ablations(db, "base", "var")
+    assert [(a.variant.task, a.variant.policy) for a in found] == [("paper", "ppo")]
+    (a,) = found
+    assert a.repetitions == tuple(range(10))
+    d = [(v - b) / N for v, b in zip(VARIANT, BASE, strict=True)]
+    assert a.p == pytest.approx(_signed_rank_two_sided(d))
+    assert a.holm_p == pytest.approx(a.p)  # a family of one
+    # P(variant > base) over all 10 x 10 pairs, ties counting one half.
+    pairs = [(v > b) + 0.5 * (v == b) for v in VARIANT for b in BASE]
+    assert a.poi == pytest.approx(sum(pairs) / 100)
+
+
+def test_the_page_states_each_repetitions_pair(db, tmp_path):
+    out = tmp_path / "abl.md"
+    text = suite_ablation.report_ablation(db, "base", "var", out)
+    assert out.read_text() == text
+    assert "r3 0.750 → 0.700" in text and "r5 0.450 → 0.450" in text
+    row = next(ln for ln in text.splitlines() if ln.startswith("| paper"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[4:7] == ["10", "57.0", "72.5"]  # repetitions, base and variant mean
+    assert "pairs with" in suite_ablation.report_ablation(db, "var", "nothing")
