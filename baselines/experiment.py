@@ -41,6 +41,7 @@ from baselines import (
     analysis,
     grid,
     leases,
+    marl_presets,
     marl_report,
     marl_study,
     paper_study,
@@ -70,7 +71,7 @@ def entries() -> dict[str, Entry]:
     }
     out.update(
         (name, Entry(marl_study.STUDY, preset, marl_report.report))
-        for name, preset in marl_study.MARL_PRESETS.items()
+        for name, preset in marl_presets.MARL_PRESETS.items()
     )
     out.update(
         (name, Entry(suite_study.STUDY, preset, suite_report.report))
@@ -96,7 +97,7 @@ def build_parser(
         help="single-learner grids: "
         + ", ".join(sorted(paper_study.PRESETS))
         + "; multi-agent studies: "
-        + ", ".join(sorted(marl_study.MARL_PRESETS))
+        + ", ".join(sorted(marl_presets.MARL_PRESETS))
         + "; task suite: "
         + ", ".join(sorted(suite_presets.SUITE_PRESETS))
         + " (default: quick)",

@@ -22,13 +22,8 @@ import numpy as np
 
 from baselines.common import OUTCOME_COLUMNS, OUTCOME_DEFAULTS, atomic_write
 from baselines.marl_common import Team
-from baselines.marl_study import (
-    ALGOS,
-    COMPARISONS,
-    MARL_RUNS,
-    TEAMMATES,
-    TRAIN_TEAMMATES,
-)
+from baselines.marl_presets import ALGOS, COMPARISONS, TEAMMATES, TRAIN_TEAMMATES
+from baselines.marl_study import MARL_RUNS
 from baselines.results import (
     no_rows_text,
     report_main,

@@ -29,7 +29,6 @@ from __future__ import annotations
 import time
 from collections import defaultdict
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +53,13 @@ from baselines.marl_evaluate import (
     per_learner,
     summarise_team,
 )
+from baselines.marl_presets import (
+    ALGOS,
+    PPO_ALGOS,
+    TEAMMATES,
+    VALUE_ALGOS,
+    MARLPreset,
+)
 from baselines.paper_study import RUNS
 from baselines.results import (
     EVALUATION_COLUMNS,
@@ -65,166 +71,8 @@ from baselines.results import (
     evaluation_cells,
 )
 from segswarm.sim.outcomes import Outcome
-from segswarm.tasks import get_task
 
-VALUE_ALGOS = ("iql", "vdn", "qmix")
-PPO_ALGOS = ("mappo", "ippo")
-ALGOS = VALUE_ALGOS + PPO_ALGOS
-COMPARISONS = ("ddqn", "follow", "random", "scripted")
 NO_TRAINING = "-"
-
-# Teammate conditions: name -> env config fields of the scripted robots.
-TEAMMATES: dict[str, dict[str, Any]] = {
-    "fl-orca": {},
-    "fl-orca-paper": {"policy_params": {"variant": "paper"}},
-    "goal-orca": {"scripted_policy": "goal-orca"},
-}
-TRAIN_TEAMMATES = "fl-orca"
-
-
-@dataclass(frozen=True)
-class MARLPreset:
-    """A multi-agent study.
-
-    Attributes:
-        name: Preset name (part of every row's key).
-        teams: Training teams (``SETUP/kK/PLACEMENT``).
-        algos: Algorithms trained on every team.
-        repetitions: Independent trainings per (algorithm, team).
-        episodes: Test episodes per run.
-        teammates: Teammate conditions each team is tested among (ad hoc).
-        extra_tests: Teams every trained team is also tested on (training
-            teammates): other compositions, larger setups.
-        comparisons: Policies tested on every test beside the trained teams.
-        value: Overrides of :class:`baselines.marl_value.MARLValueConfig`.
-        ppo: Overrides of :class:`baselines.marl_ppo.MARLPPOConfig`.
-        ddqn: Overrides of :class:`baselines.ddqn.DDQNConfig` (the single learner).
-        seed: Base seed.
-        task: The suite task (:mod:`segswarm.tasks`) whose world every team
-            trains and is tested in, its observation and action set included
-            (``""``: the default world). A teammate condition's fields apply
-            over the task's (``"fl-orca"``, the empty condition, keeps the
-            task's own swarm).
-    """
-
-    name: str
-    teams: tuple[str, ...]
-    algos: tuple[str, ...]
-    repetitions: int
-    episodes: int
-    teammates: tuple[str, ...] = tuple(TEAMMATES)
-    extra_tests: tuple[str, ...] = ()
-    comparisons: tuple[str, ...] = COMPARISONS
-    value: dict[str, Any] = field(default_factory=dict)
-    ppo: dict[str, Any] = field(default_factory=dict)
-    ddqn: dict[str, Any] = field(default_factory=dict)
-    seed: int = 0
-    task: str = ""
-
-    def __post_init__(self) -> None:
-        """Validate names early."""
-        if self.task:
-            task = get_task(self.task)  # a ValueError naming the valid tasks
-            if task.test_fields:
-                raise ValueError(
-                    f"task={self.task!r} scores in another world than it trains "
-                    "in (split='test'); a MARL preset's tests use one world: "
-                    "give its teammates as teammate conditions instead"
-                )
-        for t in (*self.teams, *self.extra_tests):
-            Team.parse(t)
-        bad = [a for a in self.algos if a not in ALGOS]
-        if bad:
-            raise ValueError(f"algos must be among {ALGOS}: {bad}")
-        bad = [c for c in self.teammates if c not in TEAMMATES]
-        if bad:
-            raise ValueError(f"teammates must be among {tuple(TEAMMATES)}: {bad}")
-        bad = [c for c in self.comparisons if c not in COMPARISONS]
-        if bad:
-            raise ValueError(f"comparisons must be among {COMPARISONS}: {bad}")
-        if self.task:
-            for condition in self.teammates:
-                try:
-                    world_config({"task": self.task, **TEAMMATES[condition]})
-                except ValueError as exc:
-                    raise ValueError(
-                        f"teammates condition {condition!r} does not fit "
-                        f"task={self.task!r}: {exc}"
-                    ) from None
-
-    def tests_for(self, team: str) -> list[tuple[str, str]]:
-        """(test team, teammates) of a team trained on ``team``."""
-        own = [(team, c) for c in self.teammates]
-        return own + [(t, TRAIN_TEAMMATES) for t in self.extra_tests if t != team]
-
-    def all_tests(self) -> list[tuple[str, str]]:
-        """Every (test team, teammates) of the preset, in a stable order."""
-        seen: dict[tuple[str, str], None] = {}
-        for team in self.teams:
-            for test in self.tests_for(team):
-                seen[test] = None
-        return list(seen)
-
-    def ddqn_setup_for(self, test_team: str) -> Setup:
-        """The setup of the single learner deployed on ``test_team``.
-
-        The test team's own setup if a training team has it, else the largest
-        training setup it extends.
-        """
-        target = Team.parse(test_team).setup
-        setups = sorted({Team.parse(t).setup for t in self.teams})
-        if target in setups:
-            return target
-        smaller = [s for s in setups if target.is_larger_or_equal(s)]
-        return (smaller or setups)[-1]
-
-
-_VALUE_TINY = {
-    "total_frames": 300,
-    "worlds": 10,  # whole batches of 50 frames: exactly 300
-    "init_random_frames": 100,
-    "frames_per_batch": 50,
-    "updates_per_frame": 0.04,
-    "batch_size": 32,
-    "eval_episodes": 0,
-}
-MARL_PRESETS: dict[str, MARLPreset] = {
-    "marl-tiny": MARLPreset(  # for tests: seconds
-        name="marl-tiny",
-        teams=("5x2/k2/one-per-group",),
-        algos=("iql", "qmix", "mappo"),
-        repetitions=1,
-        episodes=2,
-        teammates=("fl-orca", "goal-orca"),
-        extra_tests=("5x2/k1/random",),
-        value=_VALUE_TINY,
-        ppo={
-            "total_frames": 400,
-            "worlds": 8,
-            "frames_per_batch": 200,
-            "epochs": 1,
-            "eval_episodes": 0,
-        },
-        ddqn={**_VALUE_TINY, "eval_every": 10_000},
-    ),
-    "marl": MARLPreset(  # 57 minutes on 2 cores with --workers 2 (measured)
-        name="marl",
-        teams=(
-            "5x2/k2/one-per-group",
-            "5x2/k4/one-per-group",
-            "5x3/k3/one-per-group",
-            "5x2/k5/one-group",
-            "5x2/k10/random",  # the whole swarm learns
-        ),
-        algos=ALGOS,
-        repetitions=3,
-        episodes=50,
-        extra_tests=("5x2/k1/random", "10x2/k2/one-per-group"),
-        value={"total_frames": 40_000, "eval_episodes": 0},
-        ppo={"total_frames": 60_000, "eval_episodes": 0},
-        ddqn={"total_frames": 40_000, "eval_every": 40_000, "eval_episodes": 0},
-    ),
-}
 
 
 # -- the table ---------------------------------------------------------------------

@@ -11,6 +11,7 @@ from baselines import (
     analysis,
     experiment,
     grid,
+    marl_presets,
     marl_report,
     marl_study,
     paper_study,
@@ -24,7 +25,7 @@ from baselines import (
 def test_every_preset_of_every_study_is_a_choice():
     entries = experiment.entries()
     assert set(entries) == set(paper_study.PRESETS) | set(
-        marl_study.MARL_PRESETS
+        marl_presets.MARL_PRESETS
     ) | set(suite_presets.SUITE_PRESETS)
     assert entries["suite"].study is suite_study.STUDY
     assert entries["suite"].report is suite_report.report
@@ -32,7 +33,7 @@ def test_every_preset_of_every_study_is_a_choice():
     assert entries["quick"].report is analysis.report
     assert entries["marl"].study is marl_study.STUDY
     assert entries["marl"].report is marl_report.report
-    assert not set(paper_study.PRESETS) & set(marl_study.MARL_PRESETS)
+    assert not set(paper_study.PRESETS) & set(marl_presets.MARL_PRESETS)
     assert not set(suite_presets.SUITE_PRESETS) & set(paper_study.PRESETS)
     assert all(name == e.preset.name for name, e in entries.items())
 

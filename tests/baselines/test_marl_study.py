@@ -13,14 +13,8 @@ pytest.importorskip("torchrl")
 
 from baselines import grid, results
 from baselines.common import OUTCOME_COLUMNS
-from baselines.marl_study import (
-    ALGOS,
-    MARL_PRESETS,
-    MARL_RUNS,
-    STUDY,
-    MARLPreset,
-    plan,
-)
+from baselines.marl_presets import ALGOS, MARL_PRESETS, MARLPreset
+from baselines.marl_study import MARL_RUNS, STUDY, plan
 from segswarm.sim.outcomes import Outcome
 
 TINY = MARL_PRESETS["marl-tiny"]
