@@ -219,6 +219,19 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         learners=("ppo",),
         ppo={"entropy_coef": 0.03},
     ),
+    # The same with a third of the learning rate (3e-4, PPO's common default),
+    # nothing else changed.
+    "ablation-ppo-lr": SuitePreset(
+        name="ablation-ppo-lr",
+        cells=(("paper", "10x3"),),
+        repetitions=10,
+        episodes=200,
+        frames={"paper": 200_000},
+        heuristics=(),
+        ceilings=(),
+        learners=("ppo",),
+        ppo={"lr": 3e-4},
+    ),
     # Every task at every one of its setups: for a cluster.
     "suite-full": SuitePreset(
         name="suite-full",

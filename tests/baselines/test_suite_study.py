@@ -114,8 +114,17 @@ def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tmp_path)
     assert "training teammates (split train)" in page
 
 
-def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(tmp_path):
-    base, variant = SUITE_PRESETS["suite"], SUITE_PRESETS["ablation-ppo-entropy"]
+@pytest.mark.parametrize(
+    ("name", "change"),
+    [
+        ("ablation-ppo-entropy", {"entropy_coef": 0.03}),
+        ("ablation-ppo-lr", {"lr": 3e-4}),
+    ],
+)
+def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(
+    tmp_path, name, change
+):
+    base, variant = SUITE_PRESETS["suite"], SUITE_PRESETS[name]
     ppo = {
         (t.train, t.repetition): t
         for t in suite_study.plan(base, set(), tmp_path)
@@ -126,7 +135,7 @@ def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(tmp_path):
     for t in tasks:
         b = ppo[(t.train, t.repetition)]
         assert t.seed == b.seed and t.tests == b.tests  # same training seed, tests
-        assert t.overrides == {**b.overrides, "entropy_coef": 0.03}
+        assert t.overrides == {**b.overrides, **change}
     # The engine seeds a test from (study, preset seed, repetition, test) only,
     # not the preset's name: equal seeds give the same test episodes.
     assert variant.seed == base.seed
