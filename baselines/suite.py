@@ -22,6 +22,7 @@ Commands::
     python -m baselines.suite report --db results/suite/segswarm.sqlite --out DIR
     python -m baselines.suite standard --db DB --out DIR   # every standard preset
     python -m baselines.suite ablation --db DB --base suite --variant NAME
+    python -m baselines.suite retest --db DB --preset suite --mode greedy
 
 ``floors`` writes ``DIR/floors.json`` after every cell and skips cells already
 there (so it resumes); ``store`` writes the floors and ceilings into the
@@ -357,6 +358,16 @@ def cmd_ablation(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_retest(args: argparse.Namespace) -> int:
+    """Re-test a preset's kept PPO learners (:mod:`baselines.suite_retest`)."""
+    from baselines.suite_retest import retest, retested_preset
+
+    tasks = [t for t in args.task.split(",") if t]
+    n = retest(args.db, args.preset, args.mode, tasks)
+    print(f"{n} rows of {retested_preset(args.preset, args.mode)} written")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m baselines.suite`` argument parser."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
@@ -397,6 +408,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--variant", required=True, help="the ablation preset")
     b.add_argument("--out", default=None, help="write the page here (Markdown)")
     b.set_defaults(func=cmd_ablation)
+    rt = sub.add_parser("retest", help="re-test a preset's kept PPO learners")
+    rt.add_argument("--db", required=True, help="SQLite results database")
+    rt.add_argument("--preset", required=True, help="the preset whose learners")
+    rt.add_argument("--mode", required=True, choices=("greedy", "sample"))
+    rt.add_argument("--task", default="", help="only these tasks, commas")
+    rt.set_defaults(func=cmd_retest)
     return parser
 
 

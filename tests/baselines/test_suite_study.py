@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from baselines import experiment, suite_study
+from baselines.common import Setup
 from baselines.results import read_rows
 from baselines.suite_presets import STANDARD, SUITE_PRESETS, SuitePreset, splits
 from baselines.suite_study import SUITE_RUNS
@@ -79,10 +82,17 @@ def test_each_learner_has_its_own_budget_and_training_seed(tmp_path):
     assert tasks["ppo"].checkpoint.endswith("x-ppo-paper-5x2-r0.pt")
 
 
-def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tmp_path):
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A suite-tiny study's output folder (trained once for this module)."""
     pytest.importorskip("torchrl")
-    out = tmp_path / "st"
+    out = tmp_path_factory.mktemp("suite") / "st"
     experiment.main(["--preset", "suite-tiny", "--out", str(out), "--workers", "0"])
+    return out
+
+
+def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tiny):
+    out = tiny
     rows = read_rows(out / "segswarm.sqlite", SUITE_RUNS, "suite-tiny")
     p = SUITE_PRESETS["suite-tiny"]
     want = {
@@ -139,3 +149,48 @@ def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(
     # The engine seeds a test from (study, preset seed, repetition, test) only,
     # not the preset's name: equal seeds give the same test episodes.
     assert variant.seed == base.seed
+
+
+def test_kept_learners_retest_on_their_own_episodes(tiny, tmp_path):
+    import shutil
+
+    from baselines.evaluate import evaluate
+    from baselines.nets import load_checkpoint, team_policy_from_checkpoint
+    from baselines.suite_retest import retest
+    from segswarm.tasks import get_task
+
+    out = tmp_path / "st"
+    shutil.copytree(tiny, out)
+    db = out / "segswarm.sqlite"
+    ppo = [r for r in read_rows(db, SUITE_RUNS, "suite-tiny") if r["policy"] == "ppo"]
+    # Sampling again with the training seed reproduces every stored row.
+    assert retest(db, "suite-tiny", "sample", progress=False) == len(ppo)
+    again = read_rows(db, SUITE_RUNS, "suite-tiny@sample")
+    key = lambda r: SUITE_RUNS.key_of(r)[1:]  # noqa: E731
+    first = {key(r): r for r in ppo}
+    assert {key(r) for r in again} == set(first)
+    for r in again:
+        assert r["outcomes"] == first[key(r)]["outcomes"]
+        assert r["eval_seed"] == first[key(r)]["eval_seed"]
+        assert r["checkpoint"] == first[key(r)]["checkpoint"]
+    # Greedy: what a direct test of the argmax policy on those episodes gives.
+    assert retest(db, "suite-tiny", "greedy", tasks=("ad-hoc",), progress=False) > 0
+    for r in read_rows(db, SUITE_RUNS, "suite-tiny@greedy"):
+        assert r["task"] == "ad-hoc"
+        ckpt = load_checkpoint(out / r["checkpoint"])
+        records = evaluate(
+            team_policy_from_checkpoint(ckpt, mode="greedy"),
+            Setup.parse(r["setup"]),
+            r["episodes"],
+            seed=r["eval_seed"],
+            **get_task("ad-hoc").env_fields(r["split"], r["setup"]),
+            sensing=ckpt["config"]["sensing"],
+            observation=ckpt["config"]["observation"],
+        )
+        assert json.loads(r["outcomes"]) == [x.outcome for x in records]
+    # It resumes: nothing is left to write.
+    assert retest(db, "suite-tiny", "greedy", tasks=("ad-hoc",), progress=False) == 0
+    with pytest.raises(ValueError, match="mode must be one of"):
+        retest(db, "suite-tiny", "argmax")
+    with pytest.raises(ValueError, match="no PPO rows"):
+        retest(db, "nope", "greedy")
