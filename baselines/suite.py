@@ -360,8 +360,11 @@ def cmd_ablation(args: argparse.Namespace) -> int:
 
 def cmd_retest(args: argparse.Namespace) -> int:
     """Re-test a preset's kept PPO learners (:mod:`baselines.suite_retest`)."""
+    import torch
+
     from baselines.suite_retest import retest, retested_preset
 
+    torch.set_num_threads(1)  # a small network, one observation per call
     tasks = [t for t in args.task.split(",") if t]
     n = retest(args.db, args.preset, args.mode, tasks)
     print(f"{n} rows of {retested_preset(args.preset, args.mode)} written")
