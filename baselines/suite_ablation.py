@@ -5,7 +5,9 @@ hyperparameter) and keeps its cells, repetitions and seeds, so that its
 repetition r was trained from the base's training seed r and tested on the
 base's test episodes of repetition r (neither seed depends on the preset's
 name). Each (task, setup, split, learner) line of the variant is compared with
-the same line of the base, paired by repetition:
+the same line of the base, paired by repetition, over the repetitions both
+have (a base with more repetitions than its variant so far is cut to the
+variant's):
 
 - the mean and the IQM [95 % CI] of each (stratified bootstrap, as on the
   results pages);
@@ -55,6 +57,17 @@ class Ablation:
     holm_p: float = math.nan
 
 
+def _only(line: Line, reps: Sequence[int]) -> Line:
+    return Line(
+        line.task,
+        line.setup,
+        line.split,
+        line.policy,
+        {r: line.scores[r] for r in reps},
+        line.episodes,
+    )
+
+
 def ablations(db: str | Path, base: str, variant: str) -> list[Ablation]:
     """Every learner line the two presets share, compared, Holm-adjusted."""
     rows_b, _ = report_rows(db, SUITE_RUNS, base)
@@ -71,9 +84,9 @@ def ablations(db: str | Path, base: str, variant: str) -> list[Ablation]:
         x = np.array([v.scores[r] for r in reps])
         y = np.array([b.scores[r] for r in reps])
         out.append(
-            Ablation(
-                base=b,
-                variant=v,
+            Ablation(  # both lines over the repetitions they share only
+                base=_only(b, reps),
+                variant=_only(v, reps),
                 repetitions=reps,
                 poi=probability_of_improvement(x, y),
                 poi_ci=probability_of_improvement_ci(x, y),

@@ -55,6 +55,7 @@ def db(tmp_path):
         _insert(con, "var", "ppo", rep, VARIANT[rep])
         _insert(con, "var", "ddqn", rep, 5)  # no base line to pair with
     _insert(con, "base", "ppo", 0, 3, task="unassisted")  # not in the variant
+    _insert(con, "base", "ppo", 10, 20)  # a base repetition the variant lacks
     con.commit()
     con.close()
     return path
@@ -79,7 +80,8 @@ def test_only_shared_learner_lines_are_paired_by_repetition(db):
     found = suite_ablation.ablations(db, "base", "var")
     assert [(a.variant.task, a.variant.policy) for a in found] == [("paper", "ppo")]
     (a,) = found
-    assert a.repetitions == tuple(range(10))
+    assert a.repetitions == tuple(range(10))  # base repetition 10 left out
+    assert a.base.mean == pytest.approx(sum(BASE) / 10 / N)
     d = [(v - b) / N for v, b in zip(VARIANT, BASE, strict=True)]
     assert a.p == pytest.approx(_signed_rank_two_sided(d))
     assert a.holm_p == pytest.approx(a.p)  # a family of one
