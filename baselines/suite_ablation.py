@@ -7,7 +7,8 @@ base's test episodes of repetition r (neither seed depends on the preset's
 name). Each (task, setup, split, learner) line of the variant is compared with
 the same line of the base, paired by repetition, over the repetitions both
 have (a base with more repetitions than its variant so far is cut to the
-variant's):
+variant's). A line the variant leaves unchanged in every repetition (a
+re-test's copied Double DQN rows) is no comparison and is left out:
 
 - the mean and the IQM [95 % CI] of each (stratified bootstrap, as on the
   results pages);
@@ -83,6 +84,8 @@ def ablations(db: str | Path, base: str, variant: str) -> list[Ablation]:
             continue
         x = np.array([v.scores[r] for r in reps])
         y = np.array([b.scores[r] for r in reps])
+        if np.array_equal(x, y):
+            continue  # unchanged by the variant (a copied row): no comparison
         out.append(
             Ablation(  # both lines over the repetitions they share only
                 base=_only(b, reps),

@@ -11,10 +11,14 @@ task, setup and split - choosing its actions by ``mode``:
 - ``"greedy"``: the policy's most probable action.
 
 The new rows go into the same table under the preset ``<preset>@<mode>``, with
-the original row's training columns and checkpoint, so that
+the original row's training columns and checkpoint. Every other row of those
+tasks (Double DQN, the floor family, the ceilings: policies that do not
+change) is copied there as it is, so ``<preset>@<mode>`` is a whole preset:
+``python -m baselines.suite report --preset <preset>@<mode>`` writes its pages
+(PPO acting by ``mode`` against the floor on the same episodes), and
 ``python -m baselines.suite ablation --base <preset> --variant <preset>@<mode>``
-compares the two ways of acting, repetition by repetition, on the same
-episodes. Rows already there are kept (the command resumes). Command::
+compares the two ways of acting, repetition by repetition. Rows already there
+are kept (the command resumes). Command::
 
     python -m baselines.suite retest --db DB --preset suite --mode greedy
 """
@@ -29,7 +33,13 @@ from typing import Any
 from baselines.common import Setup
 from baselines.evaluate import evaluate, summarise, summary_cells
 from baselines.nets import load_checkpoint, team_policy_from_checkpoint
-from baselines.results import connect, env_version, evaluation_cells, read_rows
+from baselines.results import (
+    connect,
+    env_version,
+    evaluation_cells,
+    read_rows,
+    transaction,
+)
 from baselines.suite_study import SUITE_RUNS
 from segswarm.tasks import get_task
 
@@ -91,15 +101,15 @@ def retest(
         progress: Print a line per row.
 
     Returns:
-        The number of rows written (rows already there are skipped).
+        The number of rows written, copies included (rows already there are
+        skipped).
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}: {mode!r}")
-    rows = [
-        r
-        for r in read_rows(db, SUITE_RUNS, preset)
-        if r["policy"] == "ppo" and (not tasks or r["task"] in tasks)
+    mine = [
+        r for r in read_rows(db, SUITE_RUNS, preset) if not tasks or r["task"] in tasks
     ]
+    rows = [r for r in mine if r["policy"] == "ppo"]
     if not rows:
         raise ValueError(f"no PPO rows of preset {preset!r} in {db}")
     base = Path(folder) if folder is not None else Path(db).parent
@@ -108,6 +118,16 @@ def retest(
         SUITE_RUNS.key_of(r)[1:] for r in read_rows(db, SUITE_RUNS, target)
     }  # (task, setup, split, repetition, policy)
     written = 0
+    con = connect(db, [SUITE_RUNS])
+    try:  # the unchanged policies' rows, as they are
+        with transaction(con):
+            for row in mine:
+                if row["policy"] != "ppo":
+                    written += SUITE_RUNS.insert_over(
+                        con, {**row, "preset": target}, frozenset()
+                    )
+    finally:
+        con.close()
     for row in sorted(rows, key=lambda r: SUITE_RUNS.key_of(r)):
         if SUITE_RUNS.key_of(row)[1:] in done:
             continue

@@ -53,7 +53,9 @@ def db(tmp_path):
         _insert(con, "base", "ppo", rep, BASE[rep])
         _insert(con, "base", "goal", rep, 11)  # a heuristic: not ablated
         _insert(con, "var", "ppo", rep, VARIANT[rep])
-        _insert(con, "var", "ddqn", rep, 5)  # no base line to pair with
+        _insert(con, "base", "ddqn", rep, 7 + rep % 3)  # copied unchanged:
+        _insert(con, "var", "ddqn", rep, 7 + rep % 3)  # no comparison
+        _insert(con, "var", "ppo", rep, 5, task="no-goal")  # no base line
     _insert(con, "base", "ppo", 0, 3, task="unassisted")  # not in the variant
     _insert(con, "base", "ppo", 10, 20)  # a base repetition the variant lacks
     con.commit()

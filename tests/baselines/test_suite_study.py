@@ -162,21 +162,27 @@ def test_kept_learners_retest_on_their_own_episodes(tiny, tmp_path):
     out = tmp_path / "st"
     shutil.copytree(tiny, out)
     db = out / "segswarm.sqlite"
-    ppo = [r for r in read_rows(db, SUITE_RUNS, "suite-tiny") if r["policy"] == "ppo"]
-    # Sampling again with the training seed reproduces every stored row.
-    assert retest(db, "suite-tiny", "sample", progress=False) == len(ppo)
+    stored = read_rows(db, SUITE_RUNS, "suite-tiny")
+    # Sampling again with the training seed reproduces every stored row; the
+    # other policies' rows are copied as they are.
+    assert retest(db, "suite-tiny", "sample", progress=False) == len(stored)
     again = read_rows(db, SUITE_RUNS, "suite-tiny@sample")
     key = lambda r: SUITE_RUNS.key_of(r)[1:]  # noqa: E731
-    first = {key(r): r for r in ppo}
+    first = {key(r): r for r in stored}
     assert {key(r) for r in again} == set(first)
     for r in again:
         assert r["outcomes"] == first[key(r)]["outcomes"]
         assert r["eval_seed"] == first[key(r)]["eval_seed"]
         assert r["checkpoint"] == first[key(r)]["checkpoint"]
+        if r["policy"] != "ppo":
+            assert r == {**first[key(r)], "preset": "suite-tiny@sample"}
     # Greedy: what a direct test of the argmax policy on those episodes gives.
     assert retest(db, "suite-tiny", "greedy", tasks=("ad-hoc",), progress=False) > 0
-    for r in read_rows(db, SUITE_RUNS, "suite-tiny@greedy"):
-        assert r["task"] == "ad-hoc"
+    greedy = read_rows(db, SUITE_RUNS, "suite-tiny@greedy")
+    assert {r["task"] for r in greedy} == {"ad-hoc"}
+    for r in greedy:
+        if r["policy"] != "ppo":
+            continue
         ckpt = load_checkpoint(out / r["checkpoint"])
         records = evaluate(
             team_policy_from_checkpoint(ckpt, mode="greedy"),
