@@ -19,6 +19,7 @@ from pathlib import Path
 
 from baselines.common import Setup, atomic_write
 from baselines.results import report_rows
+from baselines.suite_ablation import ablations, report_ablation
 from baselines.suite_presets import STANDARD, SUITE_PRESETS
 from baselines.suite_report import Cell, cells_of, learner_lines, report
 from baselines.suite_study import SUITE_RUNS
@@ -30,6 +31,22 @@ PAGES = {
     "suite-adhoc": "pages-adhoc",
     "suite-maps": "pages-maps",
     "suite-rest": "pages-rest",
+}
+
+
+#: Stored beside them: re-tests of kept learners (:mod:`baselines.suite_retest`),
+#: preset -> pages folder ...
+RETESTS = {
+    "suite@greedy": "pages-greedy",
+    "suite-adhoc@greedy": "pages-adhoc-greedy",
+}
+#: ... and ablations (:mod:`baselines.suite_ablation`), (base, variant) ->
+#: page name under ``ablations/``.
+ABLATIONS = {
+    ("suite", "suite@greedy"): "greedy-paper",
+    ("suite-adhoc", "suite-adhoc@greedy"): "greedy-adhoc",
+    ("suite", "ablation-ppo-lr"): "ppo-lr",
+    ("suite", "ablation-ppo-entropy"): "ppo-entropy",
 }
 
 
@@ -87,12 +104,24 @@ def standard_pages(db: str | Path) -> dict[str, dict[str, list[Cell]]]:
 
 
 def report_standard(db: str | Path, out: str | Path) -> str:
-    """Each standard preset's pages into ``OUT/<PAGES>``, the overview into ``OUT``."""
+    """Every stored page: the standard presets', re-tests', ablations', overview.
+
+    Each standard preset's pages go into ``OUT/<PAGES>``, each re-test's into
+    ``OUT/<RETESTS>``, each ablation into ``OUT/ablations/<ABLATIONS>.md``
+    (those with rows), and the overview into ``OUT/index.md``.
+    """
     out = Path(out)
     for name in STANDARD:
         rows, _ = report_rows(db, SUITE_RUNS, name)
         if rows:
             report(db, out / PAGES[name], name)
+    for name, folder in RETESTS.items():
+        rows, _ = report_rows(db, SUITE_RUNS, name)
+        if rows:
+            report(db, out / folder, name)
+    for (base, variant), page in ABLATIONS.items():
+        if ablations(db, base, variant):
+            report_ablation(db, base, variant, out / "ablations" / f"{page}.md")
     text = overview_page(standard_pages(db))
     atomic_write(out / "index.md", lambda tmp: Path(tmp).write_text(text))
     return text

@@ -8,7 +8,14 @@ from pathlib import Path
 import pytest
 
 from baselines.results import read_rows, split_rows
-from baselines.suite_overview import PAGES, overview_page, standard_pages
+from baselines.suite_ablation import ablation_page, ablations
+from baselines.suite_overview import (
+    ABLATIONS,
+    PAGES,
+    RETESTS,
+    overview_page,
+    standard_pages,
+)
 from baselines.suite_presets import STANDARD
 from baselines.suite_report import cells_of, index_page, task_page
 from baselines.suite_study import SUITE_RUNS
@@ -16,12 +23,15 @@ from baselines.suite_study import SUITE_RUNS
 FOLDER = Path(__file__).parents[2] / "docs" / "results" / "suite-v1"
 
 
-@pytest.mark.parametrize("preset", sorted(PAGES))
+FOLDERS = {**PAGES, **RETESTS}
+
+
+@pytest.mark.parametrize("preset", sorted(FOLDERS))
 def test_every_stored_page_is_regenerated_number_for_number(preset):
     rows, bad = split_rows(
         SUITE_RUNS, read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
     )
-    folder = FOLDER / PAGES[preset]
+    folder = FOLDER / FOLDERS[preset]
     if not rows:
         assert not folder.exists(), f"{folder} has pages but no rows"
         return
@@ -36,7 +46,7 @@ def test_every_stored_page_is_regenerated_number_for_number(preset):
     assert (folder / "index.md").read_text() == index_page(pages, preset)
 
 
-@pytest.mark.parametrize("preset", sorted(PAGES))
+@pytest.mark.parametrize("preset", sorted(FOLDERS))
 def test_every_learner_row_names_a_kept_checkpoint(preset):
     rows = read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
     learners = [r for r in rows if r["checkpoint"]]
@@ -60,3 +70,12 @@ def test_the_overview_is_regenerated_and_lists_every_task():
     # A preset with rows has its pages; one without has none yet.
     for name, folder in PAGES.items():
         assert (FOLDER / folder / "index.md").exists() == (name in pages), name
+
+
+@pytest.mark.parametrize(("base", "variant"), sorted(ABLATIONS))
+def test_every_stored_ablation_is_regenerated(base, variant):
+    path = FOLDER / "ablations" / f"{ABLATIONS[base, variant]}.md"
+    found = ablations(FOLDER / "suite.sqlite", base, variant)
+    assert path.exists() == bool(found)
+    if found:
+        assert path.read_text() == ablation_page(base, variant, found)
