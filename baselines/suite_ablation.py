@@ -7,12 +7,14 @@ base's test episodes of repetition r (neither seed depends on the preset's
 name). Each (task, setup, split, learner) line of the variant is compared with
 the same line of the base, paired by repetition, over the repetitions both
 have (a base with more repetitions than its variant so far is cut to the
-variant's). A line the variant leaves unchanged in every repetition (a
-re-test's copied Double DQN rows) is no comparison and is left out:
+variant's). Only the learners the variant changes are compared: a re-test's
+PPO (its other rows are copies), an ablation preset's own ``learners``:
 
 - the mean and the IQM [95 % CI] of each (stratified bootstrap, as on the
   results pages);
-- **P(variant > base)**, the probability of improvement, with its interval;
+- **wins**, the repetitions where the variant is ahead of its pair, and
+  **P(variant > base)**, the (unpaired) probability of improvement, with its
+  interval;
 - **p**: the exact *two-sided* Wilcoxon signed-rank test of the paired
   differences (an ablation asks whether the change matters, either way), and
   **Holm p** over the table's comparisons.
@@ -36,12 +38,14 @@ from baselines.results import report_rows
 from baselines.stats import (
     ALPHA,
     holm,
+    min_signed_rank_p,
     probability_of_improvement,
     probability_of_improvement_ci,
     signed_rank_p,
 )
-from baselines.suite_presets import LEARNERS
+from baselines.suite_presets import LEARNERS, SUITE_PRESETS
 from baselines.suite_report import Line, lines_of
+from baselines.suite_retest import RETEST_MARK
 from baselines.suite_study import SUITE_RUNS
 
 
@@ -55,6 +59,7 @@ class Ablation:
     poi: float
     poi_ci: tuple[float, float]
     p: float
+    wins: float  # repetitions where the variant is ahead (a tie counts one half)
     holm_p: float = math.nan
 
 
@@ -69,23 +74,34 @@ def _only(line: Line, reps: Sequence[int]) -> Line:
     )
 
 
+def changed_learners(variant: str) -> tuple[str, ...]:
+    """The learners a variant preset changes: PPO for a re-test, else its own."""
+    if RETEST_MARK in variant:
+        return ("ppo",)
+    preset = SUITE_PRESETS.get(variant)
+    return preset.learners if preset else LEARNERS
+
+
 def ablations(db: str | Path, base: str, variant: str) -> list[Ablation]:
-    """Every learner line the two presets share, compared, Holm-adjusted."""
+    """Every changed learner line the two presets share, compared, Holm-adjusted.
+
+    A re-test copies its other policies' rows unchanged, so only its PPO lines
+    are compared; an ablation preset's own learners are (its ``learners``).
+    """
     rows_b, _ = report_rows(db, SUITE_RUNS, base)
     rows_v, _ = report_rows(db, SUITE_RUNS, variant)
     lines_b, lines_v = lines_of(rows_b), lines_of(rows_v)
+    changed = changed_learners(variant)
     out = []
     for key, v in sorted(lines_v.items()):
         b = lines_b.get(key)
-        if key[3] not in LEARNERS or b is None:
+        if key[3] not in changed or b is None:
             continue
         reps = tuple(sorted(set(v.scores) & set(b.scores)))
         if not reps:
             continue
         x = np.array([v.scores[r] for r in reps])
         y = np.array([b.scores[r] for r in reps])
-        if np.array_equal(x, y):
-            continue  # unchanged by the variant (a copied row): no comparison
         out.append(
             Ablation(  # both lines over the repetitions they share only
                 base=_only(b, reps),
@@ -94,6 +110,7 @@ def ablations(db: str | Path, base: str, variant: str) -> list[Ablation]:
                 poi=probability_of_improvement(x, y),
                 poi_ci=probability_of_improvement_ci(x, y),
                 p=signed_rank_p(x - y, "two-sided"),
+                wins=float(np.sum(x > y) + 0.5 * np.sum(x == y)),
             )
         )
     adjusted = holm([a.p for a in out])
@@ -109,19 +126,35 @@ def _pct(x: float) -> str:
 
 def ablation_page(base: str, variant: str, found: Sequence[Ablation]) -> str:
     """The Markdown table of an ablation, with each repetition's pair."""
+    n_min = min(len(a.repetitions) for a in found)
+    episodes = sorted({a.variant.episodes for a in found})
     lines = [
         f"# Ablation: `{variant}` against `{base}`",
         "",
-        "Success % over repetitions (each on its 200 paired test episodes); "
-        "repetition r of both was trained from the same seed and tested on the "
-        "same episodes. p: exact two-sided signed-rank test of the paired "
-        f"differences; Holm p over the table's {len(found)} comparisons; "
-        f"* = Holm p <= {ALPHA}.",
+        "Success % over repetitions (each on its "
+        f"{', '.join(map(str, episodes))} paired test episodes); repetition r "
+        "of both was trained from the same seed and tested on the same "
+        "episodes. Wins: repetitions where the variant is ahead of its pair "
+        "(a tie counts one half). P(variant > base): the probability of "
+        "improvement of Agarwal et al. (2021), which compares every repetition "
+        "with every other (unpaired). p: exact two-sided signed-rank test of "
+        f"the paired differences; Holm p over the table's {len(found)} "
+        f"comparisons; * = Holm p <= {ALPHA}.",
         "",
-        "| task | setup | split | learner | repetitions | base mean | variant mean "
-        "| base IQM [95% CI] | variant IQM [95% CI] | P(variant > base) | p "
-        "| Holm p |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    if min_signed_rank_p(n_min, "two-sided") > ALPHA:
+        lines += [
+            f"**Preliminary**: with {n_min} paired repetitions the smallest "
+            f"attainable p is {min_signed_rank_p(n_min, 'two-sided'):.4g}, so no "
+            "difference on this page can be significant yet.",
+            "",
+        ]
+    lines += [
+        "| task | setup | split | learner | repetitions | wins | base mean "
+        "| variant mean | base IQM [95% CI] | variant IQM [95% CI] "
+        "| P(variant > base) | p | Holm p |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
+        "| --- |",
     ]
     for a in found:
         b, v = a.base, a.variant
@@ -130,7 +163,7 @@ def ablation_page(base: str, variant: str, found: Sequence[Ablation]) -> str:
         star = " *" if a.holm_p <= ALPHA else ""
         lines.append(
             f"| {v.task} | {Setup.parse(v.setup).label} | {v.split} | {v.policy} "
-            f"| {len(a.repetitions)} | {_pct(b.mean)} | {_pct(v.mean)} "
+            f"| {len(a.repetitions)} | {a.wins:g} | {_pct(b.mean)} | {_pct(v.mean)} "
             f"| {_pct(b.iqm)} [{_pct(blo)}, {_pct(bhi)}] "
             f"| {_pct(v.iqm)} [{_pct(vlo)}, {_pct(vhi)}] "
             f"| {a.poi:.3f} [{lo:.3f}, {hi:.3f}] | {a.p:.4f} | {a.holm_p:.4f}{star} |"

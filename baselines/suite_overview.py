@@ -57,8 +57,9 @@ def overview_page(pages: dict[str, dict[str, list[Cell]]]) -> str:
         "",
         "One row per task of the ladder, split and learner, from the presets "
         f"{', '.join(f'`{p}`' for p in STANDARD)}, which together cover every "
-        "task once. Success % (mean over repetitions, each on 200 paired test "
-        "episodes); learner: repetitions done of the preset's, IQM [95% CI] "
+        "task once. Success % (mean over repetitions, each on the preset's "
+        "paired test episodes, 200 in every standard preset); learner: "
+        "repetitions done of the preset's, IQM [95% CI] "
         "over repetitions, normalised score, probability of improvement over "
         "the floor and Holm p vs the floor (one-sided signed-rank over "
         "repetitions, Holm over the task page's comparisons; * = Holm p <= "
@@ -73,8 +74,9 @@ def overview_page(pages: dict[str, dict[str, list[Cell]]]) -> str:
     for task, info in sorted(TASKS.items(), key=lambda kv: kv[1].rung):
         name = where[task]
         preset = SUITE_PRESETS[name]
-        cells = pages.get(name, {}).get(task)
-        if not cells:
+        cells = pages.get(name, {}).get(task, [])
+        learners = [r for c in cells for r in learner_lines(c)]
+        if not learners:  # nothing run, or only its comparison policies so far
             setups = ", ".join(Setup.parse(s).label for s in preset.setups(task))
             lines.append(
                 f"| {info.rung} | {task} | {setups} | — | `{name}` "

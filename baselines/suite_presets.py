@@ -219,7 +219,7 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         learners=("ppo",),
         ppo={"entropy_coef": 0.03},
     ),
-    # The same with a third of the learning rate (3e-4, PPO's common default),
+    # The same with 0.3 x the learning rate (3e-4, PPO's common default),
     # nothing else changed.
     "ablation-ppo-lr": SuitePreset(
         name="ablation-ppo-lr",

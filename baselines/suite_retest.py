@@ -6,12 +6,13 @@ each again on the row's own episodes - the same first seed, episode count,
 task, setup and split - choosing its actions by ``mode``:
 
 - ``"sample"``: as the study tests PPO, sampling its categorical policy with a
-  generator seeded by its training seed (this reproduces the stored rows
-  exactly; tested);
+  generator seeded by its training seed, running on from one split to the
+  next as in the study (this reproduces the stored rows exactly; tested);
 - ``"greedy"``: the policy's most probable action.
 
-The new rows go into the same table under the preset ``<preset>@<mode>``, with
-the original row's training columns and checkpoint. Every other row of those
+Only valid rows are re-tested or copied. The new rows go into the same table
+under the preset ``<preset>@<mode>``, with the original row's training
+columns and checkpoint. Every other row of those
 tasks (Double DQN, the floor family, the ceilings: policies that do not
 change) is copied there as it is, so ``<preset>@<mode>`` is a whole preset:
 ``python -m baselines.suite report --preset <preset>@<mode>`` writes its pages
@@ -38,47 +39,65 @@ from baselines.results import (
     env_version,
     evaluation_cells,
     read_rows,
+    split_rows,
     transaction,
 )
+from baselines.suite_presets import splits
 from baselines.suite_study import SUITE_RUNS
 from segswarm.tasks import get_task
 
 MODES = ("greedy", "sample")
+#: Between a preset's name and the mode in a re-test's preset name.
+RETEST_MARK = "@"
 
 
 def retested_preset(preset: str, mode: str) -> str:
     """The preset name of ``preset``'s learners re-tested with ``mode``."""
-    return f"{preset}@{mode}"
+    return f"{preset}{RETEST_MARK}{mode}"
 
 
-def retest_row(row: dict[str, Any], mode: str, folder: Path) -> dict[str, Any]:
-    """One PPO learner row tested again with ``mode``, on the row's own episodes."""
-    ckpt = load_checkpoint(folder / row["checkpoint"])
+def retest_rows(
+    rows: Sequence[dict[str, Any]], mode: str, folder: Path
+) -> list[dict[str, Any]]:
+    """One learner's rows (its splits) tested again with ``mode``.
+
+    As in the study, one policy object tests the splits one after the other in
+    :func:`~baselines.suite_presets.splits` order, so a sampling policy's
+    generator runs on from one split's episodes into the next's.
+    """
+    order = {split: i for i, split in enumerate(splits(rows[0]["task"]))}
+    rows = sorted(rows, key=lambda r: order[r["split"]])
+    ckpt = load_checkpoint(folder / rows[0]["checkpoint"])
     seed = int(ckpt["config"]["seed"])
     # one observation in, an action out (a team of one)
     policy: Any = team_policy_from_checkpoint(ckpt, mode=mode, seed=seed)
-    setup = row["setup"]
-    env = get_task(row["task"]).env_fields(row["split"], setup)
-    t0 = time.perf_counter()
-    records = evaluate(
-        policy,
-        Setup.parse(setup),
-        row["episodes"],
-        seed=row["eval_seed"],
-        **{
-            **env,
-            "sensing": ckpt["config"]["sensing"],
-            "observation": ckpt["config"]["observation"],
-        },
-    )
-    return {
-        **row,
-        "preset": retested_preset(row["preset"], mode),
-        **summary_cells(summarise(records)),
-        **evaluation_cells(
-            t0, row["eval_seed"], [r.outcome for r in records], env_version()
-        ),
-    }
+    out = []
+    for row in rows:
+        setup = row["setup"]
+        env = get_task(row["task"]).env_fields(row["split"], setup)
+        t0 = time.perf_counter()
+        records = evaluate(
+            policy,
+            Setup.parse(setup),
+            row["episodes"],
+            seed=row["eval_seed"],
+            **{
+                **env,
+                "sensing": ckpt["config"]["sensing"],
+                "observation": ckpt["config"]["observation"],
+            },
+        )
+        out.append(
+            {
+                **row,
+                "preset": retested_preset(row["preset"], mode),
+                **summary_cells(summarise(records)),
+                **evaluation_cells(
+                    t0, row["eval_seed"], [r.outcome for r in records], env_version()
+                ),
+            }
+        )
+    return out
 
 
 def retest(
@@ -106,45 +125,51 @@ def retest(
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}: {mode!r}")
-    mine = [
-        r for r in read_rows(db, SUITE_RUNS, preset) if not tasks or r["task"] in tasks
-    ]
-    rows = [r for r in mine if r["policy"] == "ppo"]
-    if not rows:
-        raise ValueError(f"no PPO rows of preset {preset!r} in {db}")
+    mine, _ = split_rows(SUITE_RUNS, read_rows(db, SUITE_RUNS, preset))
+    mine = [r for r in mine if not tasks or r["task"] in tasks]  # valid rows only
+    learners: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    for r in mine:
+        if r["policy"] == "ppo":
+            learners.setdefault((r["task"], r["setup"], r["repetition"]), []).append(r)
+    if not learners:
+        raise ValueError(f"no valid PPO rows of preset {preset!r} in {db}")
     base = Path(folder) if folder is not None else Path(db).parent
     target = retested_preset(preset, mode)
-    done = {
-        SUITE_RUNS.key_of(r)[1:] for r in read_rows(db, SUITE_RUNS, target)
-    }  # (task, setup, split, repetition, policy)
     written = 0
     con = connect(db, [SUITE_RUNS])
-    try:  # the unchanged policies' rows, as they are
-        with transaction(con):
+    try:
+        # An invalid row of the target is replaced, a valid one is kept.
+        invalid = frozenset(rowid for rowid, _, _ in SUITE_RUNS.scan(con, target))
+        done = {k[1:] for k in SUITE_RUNS.done_keys(con, target, invalid)}
+        with transaction(con):  # the unchanged policies' rows, as they are
             for row in mine:
                 if row["policy"] != "ppo":
                     written += SUITE_RUNS.insert_over(
-                        con, {**row, "preset": target}, frozenset()
+                        con, {**row, "preset": target}, invalid
+                    )
+        for key in sorted(learners):
+            rows = learners[key]
+            if all(SUITE_RUNS.key_of(r)[1:] in done for r in rows):
+                continue
+            new = retest_rows(rows, mode, base)
+            for r in new:
+                problems = SUITE_RUNS.problems(r)
+                if problems:
+                    raise RuntimeError(
+                        f"re-test made an invalid row: {'; '.join(problems)}"
+                    )
+            with transaction(con):  # a learner's splits together
+                for r in new:
+                    written += SUITE_RUNS.insert_over(con, r, invalid)
+            if progress:
+                for old, r in zip(rows, new, strict=True):
+                    print(
+                        f"{target} {old['task']} {old['setup']} {old['split']} "
+                        f"r{old['repetition']}: "
+                        f"{old['success'] / old['episodes']:.3f} -> "
+                        f"{r['success'] / r['episodes']:.3f}",
+                        flush=True,
                     )
     finally:
         con.close()
-    for row in sorted(rows, key=lambda r: SUITE_RUNS.key_of(r)):
-        if SUITE_RUNS.key_of(row)[1:] in done:
-            continue
-        new = retest_row(row, mode, base)
-        problems = SUITE_RUNS.problems(new)
-        if problems:
-            raise RuntimeError(f"re-test made an invalid row: {'; '.join(problems)}")
-        con = connect(db, [SUITE_RUNS])
-        try:
-            written += SUITE_RUNS.insert(con, new)
-        finally:
-            con.close()
-        if progress:
-            print(
-                f"{target} {row['task']} {row['setup']} {row['split']} "
-                f"r{row['repetition']}: {row['success'] / row['episodes']:.3f} -> "
-                f"{new['success'] / new['episodes']:.3f}",
-                flush=True,
-            )
     return written

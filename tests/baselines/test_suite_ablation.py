@@ -52,10 +52,10 @@ def db(tmp_path):
     for rep in range(10):
         _insert(con, "base", "ppo", rep, BASE[rep])
         _insert(con, "base", "goal", rep, 11)  # a heuristic: not ablated
-        _insert(con, "var", "ppo", rep, VARIANT[rep])
-        _insert(con, "base", "ddqn", rep, 7 + rep % 3)  # copied unchanged:
-        _insert(con, "var", "ddqn", rep, 7 + rep % 3)  # no comparison
-        _insert(con, "var", "ppo", rep, 5, task="no-goal")  # no base line
+        _insert(con, "base@greedy", "ppo", rep, VARIANT[rep])
+        _insert(con, "base", "ddqn", rep, 7 + rep % 3)  # a re-test copies it:
+        _insert(con, "base@greedy", "ddqn", rep, 7 + rep % 3)  # not compared
+        _insert(con, "base@greedy", "ppo", rep, 5, task="no-goal")  # no base line
     _insert(con, "base", "ppo", 0, 3, task="unassisted")  # not in the variant
     _insert(con, "base", "ppo", 10, 20)  # a base repetition the variant lacks
     con.commit()
@@ -79,7 +79,7 @@ def _signed_rank_two_sided(d):
 
 
 def test_only_shared_learner_lines_are_paired_by_repetition(db):
-    found = suite_ablation.ablations(db, "base", "var")
+    found = suite_ablation.ablations(db, "base", "base@greedy")
     assert [(a.variant.task, a.variant.policy) for a in found] == [("paper", "ppo")]
     (a,) = found
     assert a.repetitions == tuple(range(10))  # base repetition 10 left out
@@ -94,10 +94,25 @@ def test_only_shared_learner_lines_are_paired_by_repetition(db):
 
 def test_the_page_states_each_repetitions_pair(db, tmp_path):
     out = tmp_path / "abl.md"
-    text = suite_ablation.report_ablation(db, "base", "var", out)
+    text = suite_ablation.report_ablation(db, "base", "base@greedy", out)
     assert out.read_text() == text
     assert "r3 0.750 → 0.700" in text and "r5 0.450 → 0.450" in text
+    assert "Preliminary" not in text  # 10 repetitions: 2/1024 is attainable
     row = next(ln for ln in text.splitlines() if ln.startswith("| paper"))
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[4:7] == ["10", "57.0", "72.5"]  # repetitions, base and variant mean
-    assert "pairs with" in suite_ablation.report_ablation(db, "var", "nothing")
+    # repetitions, wins (8 ahead, 1 tie), base and variant mean
+    assert cells[4:8] == ["10", "8.5", "57.0", "72.5"]
+    assert "pairs with" in suite_ablation.report_ablation(db, "base@greedy", "nothing")
+
+
+def test_too_few_repetitions_are_marked_preliminary(db):
+    con = connect(db, [SUITE_RUNS])
+    for rep in range(3):
+        _insert(con, "base@sample", "ppo", rep, BASE[rep] + 1)
+    con.commit()
+    con.close()
+    (a,) = suite_ablation.ablations(db, "base", "base@sample")
+    assert a.repetitions == (0, 1, 2) and a.wins == 3
+    assert a.p == pytest.approx(0.25)  # 2 / 2^3, the smallest two-sided p
+    page = suite_ablation.ablation_page("base", "base@sample", [a])
+    assert "**Preliminary**: with 3 paired repetitions" in page

@@ -9,7 +9,13 @@ import pytest
 from baselines import experiment, suite_study
 from baselines.common import Setup
 from baselines.results import read_rows
-from baselines.suite_presets import STANDARD, SUITE_PRESETS, SuitePreset, splits
+from baselines.suite_presets import (
+    LEARNERS,
+    STANDARD,
+    SUITE_PRESETS,
+    SuitePreset,
+    splits,
+)
 from baselines.suite_study import SUITE_RUNS
 
 
@@ -100,7 +106,7 @@ def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tiny):
         for t, s in p.cells
         for sp in splits(t)
         for r in range(p.repetitions)
-        for pol in (*p.policies(t), *suite_study.LEARNERS)
+        for pol in (*p.policies(t), *LEARNERS)
     }
     assert {
         (r["task"], r["setup"], r["split"], r["repetition"], r["policy"]) for r in rows
@@ -115,7 +121,7 @@ def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tiny):
     assert len({next(iter(v)) for v in seeds.values()}) == len(seeds)
     # The learners are kept, and their rows say where.
     for r in rows:
-        if r["policy"] in suite_study.LEARNERS:
+        if r["policy"] in LEARNERS:
             assert (out / r["checkpoint"]).is_file()
             assert r["train_frames"] >= 200
     assert (out / "index.md").is_file() and (out / "ad-hoc.md").is_file()
@@ -170,12 +176,31 @@ def test_kept_learners_retest_on_their_own_episodes(tiny, tmp_path):
     key = lambda r: SUITE_RUNS.key_of(r)[1:]  # noqa: E731
     first = {key(r): r for r in stored}
     assert {key(r) for r in again} == set(first)
+    timing = ("eval_seconds", "created")
     for r in again:
-        assert r["outcomes"] == first[key(r)]["outcomes"]
-        assert r["eval_seed"] == first[key(r)]["eval_seed"]
-        assert r["checkpoint"] == first[key(r)]["checkpoint"]
-        if r["policy"] != "ppo":
-            assert r == {**first[key(r)], "preset": "suite-tiny@sample"}
+        want = {**first[key(r)], "preset": "suite-tiny@sample"}
+        if r["policy"] == "ppo":  # every column but the test's timing
+            r = {k: v for k, v in r.items() if k not in timing}
+            want = {k: v for k, v in want.items() if k not in timing}
+        assert r == want, key(r)
+    # That needs the study's order: the ad-hoc train split's episodes follow
+    # the test split's on one generator. A fresh one samples other actions.
+    train = next(r for r in stored if r["policy"] == "ppo" and r["split"] == "train")
+    ckpt = load_checkpoint(out / train["checkpoint"])
+    fresh = evaluate(
+        team_policy_from_checkpoint(ckpt, mode="sample", seed=ckpt["config"]["seed"]),
+        Setup.parse(train["setup"]),
+        train["episodes"],
+        seed=train["eval_seed"],
+        **get_task("ad-hoc").env_fields("train", train["setup"]),
+        sensing=ckpt["config"]["sensing"],
+        observation=ckpt["config"]["observation"],
+    )
+    got = (
+        sum(x.steps for x in fresh) / len(fresh),
+        sum(x.ret for x in fresh) / len(fresh),
+    )
+    assert got != pytest.approx((train["mean_steps"], train["mean_return"]))
     # Greedy: what a direct test of the argmax policy on those episodes gives.
     assert retest(db, "suite-tiny", "greedy", tasks=("ad-hoc",), progress=False) > 0
     greedy = read_rows(db, SUITE_RUNS, "suite-tiny@greedy")
@@ -198,5 +223,5 @@ def test_kept_learners_retest_on_their_own_episodes(tiny, tmp_path):
     assert retest(db, "suite-tiny", "greedy", tasks=("ad-hoc",), progress=False) == 0
     with pytest.raises(ValueError, match="mode must be one of"):
         retest(db, "suite-tiny", "argmax")
-    with pytest.raises(ValueError, match="no PPO rows"):
+    with pytest.raises(ValueError, match="no valid PPO rows"):
         retest(db, "nope", "greedy")
