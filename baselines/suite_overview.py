@@ -19,9 +19,9 @@ from pathlib import Path
 
 from baselines.common import Setup, atomic_write
 from baselines.results import report_rows
-from baselines.suite_ablation import ablations, report_ablation
+from baselines.suite_ablation import report_ablation
 from baselines.suite_presets import STANDARD, SUITE_PRESETS
-from baselines.suite_report import Cell, cells_of, learner_lines, report
+from baselines.suite_report import Cell, cells_of, learner_lines, write_pages
 from baselines.suite_study import SUITE_RUNS
 from segswarm.tasks import TASKS
 
@@ -95,14 +95,15 @@ def overview_page(pages: dict[str, dict[str, list[Cell]]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _pages(db: str | Path, name: str) -> tuple[dict[str, list[Cell]], str]:
+    """A preset's task pages' cells (empty without valid rows) and its note."""
+    rows, note = report_rows(db, SUITE_RUNS, name)
+    return (cells_of(rows) if rows else {}), note
+
+
 def standard_pages(db: str | Path) -> dict[str, dict[str, list[Cell]]]:
     """Per standard preset with valid rows in ``db``: its task pages' cells."""
-    out = {}
-    for name in STANDARD:
-        rows, _ = report_rows(db, SUITE_RUNS, name)
-        if rows:
-            out[name] = cells_of(rows)
-    return out
+    return {name: cells for name in STANDARD if (cells := _pages(db, name)[0])}
 
 
 def report_standard(db: str | Path, out: str | Path) -> str:
@@ -110,20 +111,20 @@ def report_standard(db: str | Path, out: str | Path) -> str:
 
     Each standard preset's pages go into ``OUT/<PAGES>``, each re-test's into
     ``OUT/<RETESTS>``, each ablation into ``OUT/ablations/<ABLATIONS>.md``
-    (those with rows), and the overview into ``OUT/index.md``.
+    (those with rows), and the overview into ``OUT/index.md``. Each preset's
+    rows are read and summarised once.
     """
     out = Path(out)
-    for name in STANDARD:
-        rows, _ = report_rows(db, SUITE_RUNS, name)
-        if rows:
-            report(db, out / PAGES[name], name)
-    for name, folder in RETESTS.items():
-        rows, _ = report_rows(db, SUITE_RUNS, name)
-        if rows:
-            report(db, out / folder, name)
+    standard = {}
+    for name, folder in {**PAGES, **RETESTS}.items():
+        cells, note = _pages(db, name)
+        if cells:
+            write_pages(cells, out / folder, name, note)
+            if name in STANDARD:
+                standard[name] = cells
     for (base, variant), page in ABLATIONS.items():
-        if ablations(db, base, variant):
-            report_ablation(db, base, variant, out / "ablations" / f"{page}.md")
-    text = overview_page(standard_pages(db))
+        # written only where the two presets share a learner line
+        report_ablation(db, base, variant, out / "ablations" / f"{page}.md")
+    text = overview_page(standard)
     atomic_write(out / "index.md", lambda tmp: Path(tmp).write_text(text))
     return text

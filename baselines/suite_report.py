@@ -475,7 +475,13 @@ def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     rows, note = report_rows(db, SUITE_RUNS, preset)
     if not rows:
         return no_rows_text("results", note)
-    pages = cells_of(rows)
+    return write_pages(cells_of(rows), out, preset, note)
+
+
+def write_pages(
+    pages: dict[str, list[Cell]], out: str | Path, preset: str | None, note: str = ""
+) -> str:
+    """Write the pages, figures and index of :func:`cells_of`'s ``pages``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for task, cells in pages.items():
