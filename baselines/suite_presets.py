@@ -113,6 +113,28 @@ def splits(task: str) -> tuple[str, ...]:
 #: the study tests it afterwards).
 _DDQN = {"eval_episodes": 0}
 
+
+def _paper_ppo_ablation(name: str, **ppo: Any) -> SuitePreset:
+    """The `suite` preset's PPO on paper 10x3 with the ``ppo`` fields changed.
+
+    Its training seeds and test episodes are those of `suite` (neither depends
+    on the preset's name), so repetition r pairs with `suite`'s PPO repetition
+    r (``python -m baselines.suite ablation``). Learner only: the comparison
+    policies of those episodes are already in `suite`.
+    """
+    return SuitePreset(
+        name=name,
+        cells=(("paper", "10x3"),),
+        repetitions=10,
+        episodes=200,
+        frames={"paper": 200_000},
+        heuristics=(),
+        ceilings=(),
+        learners=("ppo",),
+        ppo=ppo,
+    )
+
+
 SUITE_PRESETS: dict[str, SuitePreset] = {
     "suite-tiny": SuitePreset(  # for tests: seconds
         name="suite-tiny",
@@ -202,36 +224,13 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         ddqn={**_DDQN, "eval_every": 100_000},
         learners=LEARNERS,
     ),
-    # An ablation of PPO on the paper task: the `suite` preset's PPO with three
-    # times the entropy bonus, nothing else changed. Its training seeds and
-    # test episodes are those of `suite` (neither depends on the preset's
-    # name), so repetition r pairs with `suite`'s PPO repetition r
-    # (`python -m baselines.suite ablation`). Learner only: the comparison
-    # policies of those episodes are already in `suite`.
-    "ablation-ppo-entropy": SuitePreset(
-        name="ablation-ppo-entropy",
-        cells=(("paper", "10x3"),),
-        repetitions=10,
-        episodes=200,
-        frames={"paper": 200_000},
-        heuristics=(),
-        ceilings=(),
-        learners=("ppo",),
-        ppo={"entropy_coef": 0.03},
+    # Ablations of PPO on the paper task: the `suite` preset's PPO with one
+    # field changed (`_paper_ppo_ablation`): three times the entropy bonus,
+    # and 0.3 x the learning rate (3e-4, PPO's common default).
+    "ablation-ppo-entropy": _paper_ppo_ablation(
+        "ablation-ppo-entropy", entropy_coef=0.03
     ),
-    # The same with 0.3 x the learning rate (3e-4, PPO's common default),
-    # nothing else changed.
-    "ablation-ppo-lr": SuitePreset(
-        name="ablation-ppo-lr",
-        cells=(("paper", "10x3"),),
-        repetitions=10,
-        episodes=200,
-        frames={"paper": 200_000},
-        heuristics=(),
-        ceilings=(),
-        learners=("ppo",),
-        ppo={"lr": 3e-4},
-    ),
+    "ablation-ppo-lr": _paper_ppo_ablation("ablation-ppo-lr", lr=3e-4),
     # Every task at every one of its setups: for a cluster.
     "suite-full": SuitePreset(
         name="suite-full",
