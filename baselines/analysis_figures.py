@@ -16,6 +16,7 @@ import numpy as np
 
 from baselines.analysis_cells import Cell, setup_label, shown_failures, sorted_setups
 from baselines.common import FAILURE_COLUMNS, Setup
+from baselines.figures import pyplot, save_figure
 from baselines.paper_study import LEARNER, NO_TRAINING
 
 
@@ -41,12 +42,8 @@ def plot_all(
     cells: dict[tuple[str, str, str, str], Cell], out: str | Path
 ) -> list[Path]:
     """Write the paper-style figures as PNG into ``out``; return their paths."""
-    import matplotlib
-
     failures = shown_failures(cells)
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -94,8 +91,7 @@ def plot_all(
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         fig.tight_layout()
         paths.append(out / f"fixed_vs_extrapolation_{train}.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        save_figure(fig, paths[-1])
 
     # Fig. 6: local vs global sense at test time.
     lg = [t for t in trains if any(k[0] == t and k[2] == "global" for k in cells)]
@@ -120,8 +116,7 @@ def plot_all(
             ax.legend(fontsize=7)
         fig.tight_layout()
         paths.append(out / "local_vs_global.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        save_figure(fig, paths[-1])
 
     # Fig. 8a-b: failure causes of the learners (local sensing, Fixed and
     # Extrapolation pooled) vs the test setup's robots per group and groups.
@@ -162,8 +157,7 @@ def plot_all(
         )
         fig.tight_layout()
         paths.append(out / "failures.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        save_figure(fig, paths[-1])
 
         # Fig. 8c-d: explored states of the learners vs their training setup.
         explored: dict[str, list[int]] = {}
@@ -200,8 +194,7 @@ def plot_all(
         )
         fig.tight_layout()
         paths.append(out / "explored_states.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        save_figure(fig, paths[-1])
     return paths
 
 

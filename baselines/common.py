@@ -389,15 +389,30 @@ def dataclass_from_args(cls: type[T], ns: argparse.Namespace) -> T:
 # -- logging --------------------------------------------------------------------
 
 
+#: The training curves a learner's checkpoint keeps (:attr:`MetricLogger.curves`).
+CURVE_METRICS = (
+    "train/success_rate",
+    "train/episode_reward",
+    "train/entropy",
+    "train/loss",
+    "train/value_loss",
+    "eval/success_rate",
+)
+
+
 class MetricLogger:
     """``train/``, ``eval/``, ``time/`` scalars to CSV and, if installed, TensorBoard.
 
     The CSV is long-form (``step,name,value``) so new metric names never change
-    its header.
+    its header. With or without a folder, the logger keeps every
+    :data:`CURVE_METRICS` value it logs in :attr:`curves`, ``name -> [steps,
+    values]``; the trainers store that in the learner's checkpoint
+    (``ckpt["curves"]``), so a kept learner carries its own training curve.
     """
 
     def __init__(self, log_dir: str | Path | None, tensorboard: bool = True) -> None:
         self.log_dir = Path(log_dir) if log_dir is not None else None
+        self.curves: dict[str, list[list[float]]] = {}
         self._file: Any = None
         self._writer: Any = None
         self._tb: Any = None
@@ -416,6 +431,11 @@ class MetricLogger:
 
     def log(self, metrics: Mapping[str, float], step: int) -> None:
         """Write scalar ``metrics`` at ``step``."""
+        for name in CURVE_METRICS:
+            if name in metrics:
+                steps, values = self.curves.setdefault(name, [[], []])
+                steps.append(int(step))
+                values.append(float(metrics[name]))
         if self._writer is None:
             return
         now = time.time()

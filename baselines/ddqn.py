@@ -353,6 +353,7 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         "stage_seconds": stages,
         "fps": frames / train_seconds,
         "torch_version": str(torch.__version__),
+        "curves": logger.curves,
     }
     if cfg.out:
         save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")

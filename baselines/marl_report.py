@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from baselines.common import OUTCOME_COLUMNS, OUTCOME_DEFAULTS, atomic_write
+from baselines.figures import pyplot, save_figure
 from baselines.marl_common import Team
 from baselines.marl_presets import ALGOS, COMPARISONS, TEAMMATES, TRAIN_TEAMMATES
 from baselines.marl_study import MARL_RUNS
@@ -214,10 +215,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 
 def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
     """Success per policy on every training team (99% CI), and the ad-hoc bars."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -270,18 +268,12 @@ def plot(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
         )
         fig.tight_layout()
         path = out / fname
-        atomic_write(path, functools.partial(_savefig, fig))
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, path))
     return paths
 
 
 def _write_text(text: str, tmp: str) -> None:
     Path(tmp).write_text(text)
-
-
-def _savefig(fig: Any, tmp: str) -> None:
-    fig.savefig(tmp, dpi=120, format="png")
 
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:

@@ -55,7 +55,8 @@ from baselines.stats import (
     signed_rank_p,
     stratified_bootstrap_ci,
 )
-from baselines.suite_presets import CEILINGS, LEARNERS
+from baselines.suite_figures import plot_task
+from baselines.suite_presets import CEILINGS
 from baselines.suite_study import SUITE_RUNS
 from segswarm.tasks import TASKS, normalised_score
 
@@ -406,68 +407,6 @@ def index_page(pages: dict[str, list[Cell]], preset: str | None) -> str:
         for cell in pages[task]:
             lines += ["| " + " | ".join(r) + " |" for r in learner_lines(cell)]
     return "\n".join(lines) + "\n"
-
-
-# -- figures ---------------------------------------------------------------------------
-
-
-def plot_task(task: str, cells: Sequence[Cell], out: Path) -> list[Path]:
-    """IQM with 95 % intervals, and performance profiles, of one task's cells."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    paths = []
-    fig, axes = plt.subplots(
-        1, len(cells), figsize=(3.6 * len(cells), 3.0), squeeze=False
-    )
-    for ax, cell in zip(axes[0], cells, strict=True):
-        ys = np.arange(len(cell.lines))
-        for y, ln in zip(ys, cell.lines, strict=True):
-            lo, hi = ln.ci
-            ax.errorbar(
-                100 * ln.iqm,
-                y,
-                xerr=[[100 * (ln.iqm - lo)], [100 * (hi - ln.iqm)]],
-                fmt="o",
-                color="tab:blue" if ln.policy in LEARNERS else "0.4",
-                capsize=3,
-            )
-        ax.set_yticks(ys, [ln.policy for ln in cell.lines])
-        ax.set_xlim(-2, 102)
-        ax.set_xlabel("IQM success % (95% CI)")
-        ax.set_title(f"{_label(cell.setup)}, {cell.split}", fontsize=9)
-    fig.tight_layout()
-    paths.append(out / f"{task}-iqm.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
-
-    taus = np.linspace(0, 1, 101)
-    fig, axes = plt.subplots(
-        1, len(cells), figsize=(3.6 * len(cells), 3.0), squeeze=False
-    )
-    from baselines.stats import performance_profile
-
-    for ax, cell in zip(axes[0], cells, strict=True):
-        for ln in cell.lines:
-            style = "-" if ln.policy in LEARNERS else "--"
-            ax.step(
-                100 * taus,
-                performance_profile(ln.values, taus),
-                style,
-                where="post",
-                label=ln.policy,
-            )
-        ax.set_xlabel("success % threshold τ")
-        ax.set_ylabel("fraction of repetitions > τ")
-        ax.set_title(f"{_label(cell.setup)}, {cell.split}", fontsize=9)
-        ax.legend(fontsize=6)
-    fig.tight_layout()
-    paths.append(out / f"{task}-profiles.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
-    return paths
 
 
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:

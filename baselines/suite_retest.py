@@ -26,25 +26,14 @@ are kept (the command resumes). Command::
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines.common import Setup
-from baselines.evaluate import evaluate, summarise, summary_cells
 from baselines.nets import load_checkpoint, team_policy_from_checkpoint
-from baselines.results import (
-    connect,
-    env_version,
-    evaluation_cells,
-    read_rows,
-    split_rows,
-    transaction,
-)
+from baselines.results import connect, read_rows, split_rows, transaction
 from baselines.suite_presets import splits
-from baselines.suite_study import SUITE_RUNS
-from segswarm.tasks import get_task
+from baselines.suite_study import SUITE_RUNS, measure
 
 MODES = ("greedy", "sample")
 #: Between a preset's name and the mode in a re-test's preset name.
@@ -73,30 +62,17 @@ def retest_rows(
     policy: Any = team_policy_from_checkpoint(ckpt, mode=mode, seed=seed)
     out = []
     for row in rows:
-        setup = row["setup"]
-        env = get_task(row["task"]).env_fields(row["split"], setup)
-        t0 = time.perf_counter()
-        records = evaluate(
+        cells = measure(
             policy,
-            Setup.parse(setup),
+            row["task"],
+            row["split"],
+            row["setup"],
             row["episodes"],
-            seed=row["eval_seed"],
-            **{
-                **env,
-                "sensing": ckpt["config"]["sensing"],
-                "observation": ckpt["config"]["observation"],
-            },
+            row["eval_seed"],
+            sensing=ckpt["config"]["sensing"],
+            observation=ckpt["config"]["observation"],
         )
-        out.append(
-            {
-                **row,
-                "preset": retested_preset(row["preset"], mode),
-                **summary_cells(summarise(records)),
-                **evaluation_cells(
-                    t0, row["eval_seed"], [r.outcome for r in records], env_version()
-                ),
-            }
-        )
+        out.append({**row, "preset": retested_preset(row["preset"], mode), **cells})
     return out
 
 

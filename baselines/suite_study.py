@@ -202,6 +202,8 @@ def run_task(task: Task) -> Result:
     name, _ = _uncell(task.train)
     suite_task = get_task(name)
     learner: Any = None
+    sensing: str | None = None  # a learner's, or a heuristic's split's
+    observation: str | None = None
     if task.policy in LEARNERS:
         _, setup = _uncell(task.train)
         cfg = _config(task.policy, setup, task.seed, task.overrides)
@@ -223,30 +225,14 @@ def run_task(task: Task) -> Result:
         if not for_driver:
             ckpt = None  # already saved: nothing for the driver to write
     rows = []
-    version = env_version()
     for (test, split), seed in zip(task.tests, task.seeds, strict=True):
         _, setup = _uncell(test)
-        size = Setup.parse(setup)
-        env = suite_task.env_fields(split, setup)
-        cfg_env = suite_task.config(split, setup)
-        t0 = time.perf_counter()
         if task.policy in LEARNERS:
-            records = evaluate(
-                learner,
-                size,
-                task.episodes,
-                seed=seed,
-                **{**env, "sensing": sensing, "observation": observation},
-            )
+            policy = learner
         elif task.policy in CEILINGS:
-            records = evaluate_ceiling(
-                size,
-                task.episodes,
-                seed=seed,
-                discrete=task.policy == "ceiling_discrete",
-                **env,
-            )
-        else:
+            policy = task.policy
+        else:  # a fresh heuristic per split, its generator seeded by the run
+            cfg_env = suite_task.config(split, setup)
             policy = make_heuristic(
                 task.policy,
                 cfg_env.n_sectors,
@@ -254,18 +240,7 @@ def run_task(task: Task) -> Result:
                 action_set=cfg_env.action_set,
                 observation=cfg_env.observation,
             )
-            records = evaluate(
-                policy,
-                size,
-                task.episodes,
-                seed=seed,
-                **{
-                    **env,
-                    "sensing": cfg_env.sensing,
-                    "observation": cfg_env.observation,
-                },
-            )
-        s = summarise(records)
+            sensing, observation = cfg_env.sensing, cfg_env.observation
         rows.append(
             {
                 "preset": task.preset,
@@ -274,12 +249,73 @@ def run_task(task: Task) -> Result:
                 "split": split,
                 "repetition": task.repetition,
                 "policy": task.policy,
-                **summary_cells(s),
-                **evaluation_cells(t0, seed, [r.outcome for r in records], version),
+                **measure(
+                    policy,
+                    name,
+                    split,
+                    setup,
+                    task.episodes,
+                    seed,
+                    sensing=sensing,
+                    observation=observation,
+                ),
                 **extra,
             }
         )
     return Result(task=task, rows=rows, checkpoint=ckpt)
+
+
+def measure(
+    policy: Any,
+    task: str,
+    split: str,
+    setup: str,
+    episodes: int,
+    seed: int,
+    sensing: str | None = None,
+    observation: str | None = None,
+) -> dict[str, Any]:
+    """Test ``policy`` for ``episodes`` episodes of ``task``'s ``split`` at ``setup``.
+
+    Args:
+        policy: An observation-to-action policy (a learner, a heuristic), or
+            the name of a ceiling (:data:`~baselines.suite_presets.CEILINGS`:
+            the scripted policy in the learner's seat).
+        task: The task's name.
+        split: The task's split (``"test"``, or the ad-hoc task's ``"train"``).
+        setup: The setup, e.g. ``"10x3"``.
+        episodes: How many episodes.
+        seed: The first episode's seed.
+        sensing: The sensing the policy reads (a learner: what it was
+            trained on); None for a ceiling.
+        observation: The observation layout, likewise.
+
+    Returns:
+        A suite row's summary and evaluation cells.
+    """
+    env = get_task(task).env_fields(split, setup)
+    size = Setup.parse(setup)
+    t0 = time.perf_counter()
+    if isinstance(policy, str):
+        if policy not in CEILINGS:
+            raise ValueError(
+                f"policy must be a policy object or one of {CEILINGS}: {policy!r}"
+            )
+        records = evaluate_ceiling(
+            size, episodes, seed=seed, discrete=policy == "ceiling_discrete", **env
+        )
+    else:
+        records = evaluate(
+            policy,
+            size,
+            episodes,
+            seed=seed,
+            **{**env, "sensing": sensing, "observation": observation},
+        )
+    return {
+        **summary_cells(summarise(records)),
+        **evaluation_cells(t0, seed, [r.outcome for r in records], env_version()),
+    }
 
 
 def _config(learner: str, setup: str, seed: int, overrides: dict[str, Any]) -> Any:

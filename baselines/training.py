@@ -304,6 +304,7 @@ def finish_team_run(
         ckpt["final_eval"] = final
     frames, seconds = ckpt["frames"], ckpt["train_seconds"]
     log_final(logger, final, frames, seconds, ckpt["stage_seconds"])
+    ckpt["curves"] = logger.curves  # the training curve, final evaluation included
     if cfg.out:
         save_checkpoint(ckpt, Path(cfg.out) / "checkpoint.pt")
     return ckpt

@@ -50,11 +50,11 @@ def test_degenerate_axes_tick_only_the_values_there_are():
 def test_figures_at_a_one_setup_preset_have_titles_and_only_real_legend_entries(
     tmp_path, monkeypatch
 ):
-    import matplotlib.figure
+    from baselines import analysis_figures
 
     saved = {}
 
-    def keep(fig, path, **kw):
+    def keep(fig, path, **kw):  # instead of writing the PNG
         saved[path.name] = (
             fig._suptitle.get_text() if fig._suptitle else "",
             [
@@ -66,7 +66,7 @@ def test_figures_at_a_one_setup_preset_have_titles_and_only_real_legend_entries(
             [list(ax.get_xticks()) for ax in fig.axes],
         )
 
-    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
+    monkeypatch.setattr(analysis_figures, "save_figure", keep)
     rows = [row("5x1", "5x1", "ddqn", 40, captured=4)]
     analysis.plot_all(aggregate(rows), tmp_path)
     title, legends, ticks = saved["failures.png"]

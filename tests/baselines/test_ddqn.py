@@ -5,7 +5,7 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from baselines.common import Setup  # noqa: E402 - after the importorskip
+from baselines.common import CURVE_METRICS, Setup  # noqa: E402 - after importorskip
 from baselines.ddqn import DDQNConfig, train  # noqa: E402
 from baselines.evaluate import evaluate, summarise  # noqa: E402
 from baselines.nets import DDQN_FORMAT, load_policy  # noqa: E402
@@ -60,6 +60,24 @@ def test_checkpoint_loads_with_weights_only_and_acts(trained):
     assert (
         sum(s[k] for k in ("success", "collision", "lost", "captured", "timeout")) == 2
     )
+
+
+def test_the_checkpoint_keeps_the_logged_training_curve(trained):
+    _, _, out = trained
+    raw = torch.load(out / "checkpoint.pt", weights_only=True)
+    logged = {}
+    for line in (out / "metrics.csv").read_text().split()[1:]:
+        step, name, value, _ = line.split(",")
+        if name in CURVE_METRICS:
+            logged.setdefault(name, [[], []])
+            logged[name][0].append(int(step))
+            logged[name][1].append(float(value))
+    assert {"train/loss", "eval/success_rate"} <= set(raw["curves"])
+    assert set(raw["curves"]) == set(logged)
+    for name, (steps, values) in logged.items():
+        assert raw["curves"][name][0] == steps
+        # the CSV holds 6 significant digits
+        assert raw["curves"][name][1] == pytest.approx(values, rel=1e-5, abs=1e-9)
 
 
 def test_batches_are_whole_steps_of_every_world_and_the_ratio_is_exact():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -41,6 +42,12 @@ def test_ppo_methods_train_save_and_act(algo, tmp_path):
     again = train(MARLPPOConfig(**{**cfg.__dict__, "out": ""}))
     for k, v in ckpt["state_dict"].items():
         assert torch.equal(v, again["state_dict"][k])
+    # the training curve is kept without an output folder too, and is the same
+    steps, entropy = again["curves"]["train/entropy"]
+    assert steps == [200, 400]  # one point per PPO iteration
+    # a categorical policy's entropy lies in (0, log n_actions]
+    assert all(0 < e <= np.log(ckpt["n_actions"]) + 1e-6 for e in entropy)
+    assert again["curves"] == ckpt["curves"]
     policy = load_team_policy(tmp_path / "checkpoint.pt")
     assert policy.mode == "sample"
     s = summarise_team(evaluate_team(policy, Team.parse("5x2/k2"), 2, seed=0))

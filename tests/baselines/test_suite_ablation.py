@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import itertools
-import json
 
 import pytest
 
 from baselines import suite_ablation
 from baselines.results import connect
 from baselines.suite_study import SUITE_RUNS
+from tests.baselines.suite_rows import insert, suite_row
 
 N = 20  # test episodes per repetition
 BASE = [10, 12, 8, 15, 11, 9, 14, 10, 13, 12]  # base PPO successes, reps 0..9
@@ -18,31 +18,7 @@ VARIANT = [14, 16, 11, 14, 15, 9, 18, 15, 17, 16]
 
 
 def _insert(con, preset, policy, rep, k, task="paper"):
-    row = {
-        "preset": preset,
-        "task": task,
-        "setup": "10x3",
-        "split": "test",
-        "repetition": rep,
-        "policy": policy,
-        "episodes": N,
-        "success": k,
-        "collision": N - k,
-        "lost": 0,
-        "captured": 0,
-        "timeout": 0,
-        "mean_steps": 80.0,
-        "mean_return": 1.0,
-        "mean_segregated": 0.5,
-        "train_frames": 1000 if policy in ("ppo", "ddqn") else None,
-        "eval_seed": 1000 + rep,
-        "outcomes": json.dumps([1] * k + [2] * (N - k)),
-    }
-    con.execute(
-        f"INSERT INTO suite_runs ({', '.join(row)}) VALUES "
-        f"({', '.join('?' * len(row))})",
-        tuple(row.values()),
-    )
+    insert(con, suite_row(policy, rep, k, N, preset=preset, task=task))
 
 
 @pytest.fixture

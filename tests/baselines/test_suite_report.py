@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import json
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ import pytest
 from baselines import suite_report
 from baselines.results import connect
 from baselines.suite_study import SUITE_RUNS
+from tests.baselines.suite_rows import insert, suite_row
 
 EPISODES = 20
 # Successes out of EPISODES per repetition (10 repetitions), paper 10x3.
@@ -26,27 +26,7 @@ SUCCESSES = {
 
 
 def _row(policy, rep, k, n=EPISODES):
-    codes = [1] * k + [2] * (n - k)
-    return {
-        "preset": "hand",
-        "task": "paper",
-        "setup": "10x3",
-        "split": "test",
-        "repetition": rep,
-        "policy": policy,
-        "episodes": n,
-        "success": k,
-        "collision": n - k,
-        "lost": 0,
-        "captured": 0,
-        "timeout": 0,
-        "mean_steps": 80.0,
-        "mean_return": 1.0,
-        "mean_segregated": 0.5,
-        "train_frames": 1000 if policy == "ddqn" else None,
-        "eval_seed": 1000 + rep,
-        "outcomes": json.dumps(codes),
-    }
+    return suite_row(policy, rep, k, n)
 
 
 @pytest.fixture
@@ -55,12 +35,7 @@ def db(tmp_path):
     con = connect(path, [SUITE_RUNS])
     for policy, ks in SUCCESSES.items():
         for rep, k in enumerate(ks):
-            row = _row(policy, rep, k)
-            cols = ", ".join(row)
-            con.execute(
-                f"INSERT INTO suite_runs ({cols}) VALUES ({', '.join('?' * len(row))})",
-                tuple(row.values()),
-            )
+            insert(con, _row(policy, rep, k))
     con.commit()
     con.close()
     return path
@@ -200,12 +175,7 @@ def test_few_repetitions_are_said_to_be_unable_to_reach_significance(tmp_path):
     con = connect(path, [SUITE_RUNS])
     for policy in ("goal", "ddqn"):
         for rep in range(3):
-            row = _row(policy, rep, 20 if policy == "ddqn" else 0)
-            con.execute(
-                f"INSERT INTO suite_runs ({', '.join(row)}) "
-                f"VALUES ({', '.join('?' * len(row))})",
-                tuple(row.values()),
-            )
+            insert(con, _row(policy, rep, 20 if policy == "ddqn" else 0))
     con.commit()
     con.close()
     suite_report.report(path, tmp_path / "out")
