@@ -23,6 +23,7 @@ Commands::
     python -m baselines.suite standard --db DB --out DIR   # every standard preset
     python -m baselines.suite ablation --db DB --base suite --variant NAME
     python -m baselines.suite retest --db DB --preset suite --mode greedy
+    python -m baselines.suite curves --db DB --preset suite-rest --out DIR
 
 ``floors`` writes ``DIR/floors.json`` after every cell and skips cells already
 there (so it resumes); ``store`` writes the floors and ceilings into the
@@ -371,6 +372,19 @@ def cmd_retest(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_curves(args: argparse.Namespace) -> int:
+    """A preset's learners' training curves (:mod:`baselines.suite_curves`)."""
+    from baselines.suite_curves import backfill, report_curves
+
+    if args.backfill:
+        tasks = [t for t in args.task.split(",") if t]
+        done = backfill(args.db, args.preset, tasks)
+        matched = sum(done.values())
+        print(f"{len(done)} learners trained again, {matched} with equal weights")
+    print(report_curves(args.db, args.preset, args.out))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m baselines.suite`` argument parser."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
@@ -417,6 +431,18 @@ def build_parser() -> argparse.ArgumentParser:
     rt.add_argument("--mode", required=True, choices=("greedy", "sample"))
     rt.add_argument("--task", default="", help="only these tasks, commas")
     rt.set_defaults(func=cmd_retest)
+    c = sub.add_parser("curves", help="a preset's kept learners' training curves")
+    c.add_argument("--db", required=True, help="SQLite results database")
+    c.add_argument("--preset", required=True, help="the preset whose learners")
+    c.add_argument("--out", required=True, help="folder for the page and figures")
+    c.add_argument(
+        "--backfill",
+        action="store_true",
+        help="first train learners kept without a curve again (their recorded "
+        "config) and store the curve where the weights match",
+    )
+    c.add_argument("--task", default="", help="backfill only these tasks, commas")
+    c.set_defaults(func=cmd_curves)
     return parser
 
 

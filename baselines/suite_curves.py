@@ -1,0 +1,303 @@
+"""Training curves of a preset's kept learners, beside how each one tested.
+
+Every learner the suite trains is kept, and (from segswarm 0.2 on) its
+checkpoint carries its own training curve (``ckpt["curves"]``, logged by
+:class:`baselines.common.MetricLogger`): the success rate of the training
+episodes per collector batch or PPO iteration, PPO's policy entropy,
+Double DQN's loss. :func:`report_curves` reads a preset's learner rows, loads
+their checkpoints, and writes per (task, setup, learner)
+
+- a table, one line per repetition: its test success (the row's), the
+  training success at the end (the mean of the curve's last tenth of points),
+  its peak (the highest trailing mean of :data:`WINDOW` points) and the
+  frame of that peak, and, for PPO, the entropy at the end (its last tenth's
+  mean; the largest possible is log of the action count);
+- a figure of the smoothed curves, each repetition coloured by its test
+  success.
+
+It answers *when* a repetition that tested badly went wrong: whether training
+success ever rose and then fell (a collapse) or never rose. It makes no
+claim: it describes the repetitions. Learners kept before curves were stored
+are listed as such; :func:`backfill` gives them their curves by training them
+again from the configs they recorded (training is deterministic on one
+machine), storing the curve only where the new weights equal the kept ones
+bit for bit. Commands::
+
+    python -m baselines.suite curves --db DB --preset suite-rest --out DIR
+    python -m baselines.suite curves --db DB --preset suite --task paper \
+        --backfill --out DIR
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.common import Setup, atomic_write
+from baselines.figures import pyplot, save_figure
+from baselines.nets import MARL_FORMAT, load_checkpoint, save_checkpoint
+from baselines.results import report_rows
+from baselines.suite_presets import LEARNERS
+from baselines.suite_study import SUITE_RUNS
+
+#: Points of the trailing mean that finds a curve's peak.
+WINDOW = 5
+SUCCESS = "train/success_rate"
+ENTROPY = "train/entropy"
+
+
+@dataclass(frozen=True)
+class Run:
+    """One kept learner: its row's test success and its training curves."""
+
+    task: str
+    setup: str
+    policy: str
+    repetition: int
+    test_success: float
+    curves: dict[str, list[list[float]]]  # empty: kept without curves
+    n_actions: int = 0
+
+
+def trailing_mean(values: Sequence[float], window: int = WINDOW) -> np.ndarray:
+    """Point i's mean of points max(0, i - window + 1) .. i.
+
+    Each window is summed on its own, so equal windows give equal means.
+    """
+    x = np.asarray(values, dtype=float)
+    return np.array([x[max(0, i - window + 1) : i + 1].mean() for i in range(len(x))])
+
+
+def late_mean(values: Sequence[float]) -> float:
+    """The mean of a curve's last tenth of points (at least one point)."""
+    x = np.asarray(values, dtype=float)
+    k = max(1, len(x) // 10)
+    return float(x[-k:].mean())
+
+
+def peak(steps: Sequence[float], values: Sequence[float]) -> tuple[float, int]:
+    """The highest trailing mean of a curve and the frame it is reached at (first)."""
+    m = trailing_mean(values)
+    i = int(np.argmax(m))
+    return float(m[i]), int(steps[i])
+
+
+def runs_of(db: str | Path, preset: str, folder: str | Path | None = None) -> list[Run]:
+    """The kept learners of ``preset``'s valid test rows, with their curves.
+
+    Raises:
+        ValueError: The preset has no valid learner row in ``db``.
+        FileNotFoundError: A row's checkpoint is not in ``folder`` (default:
+            the database's folder).
+    """
+    rows, _ = report_rows(db, SUITE_RUNS, preset)
+    rows = [r for r in rows if r["policy"] in LEARNERS and r["split"] == "test"]
+    if not rows:
+        raise ValueError(f"no valid learner rows of preset {preset!r} in {db}")
+    base = Path(folder) if folder is not None else Path(db).parent
+    out = []
+    for r in sorted(
+        rows, key=lambda r: (r["task"], r["setup"], r["policy"], r["repetition"])
+    ):
+        ckpt = load_checkpoint(base / r["checkpoint"])
+        out.append(
+            Run(
+                task=r["task"],
+                setup=r["setup"],
+                policy=r["policy"],
+                repetition=int(r["repetition"]),
+                test_success=r["success"] / r["episodes"],
+                curves=ckpt.get("curves") or {},
+                n_actions=int(ckpt.get("n_actions", 0)),
+            )
+        )
+    return out
+
+
+def retrain(ckpt: dict[str, Any]) -> dict[str, Any]:
+    """Train a kept learner again from the config its checkpoint recorded."""
+    cfg: dict[str, Any] = {
+        **ckpt["config"],
+        "out": "",
+        "progress": False,
+        "tensorboard": False,
+    }
+    if ckpt["format"] == MARL_FORMAT:
+        from baselines.marl_ppo import MARLPPOConfig
+        from baselines.marl_ppo import train as train_ppo
+
+        return train_ppo(MARLPPOConfig(**cfg))
+    from baselines.ddqn import DDQNConfig
+    from baselines.ddqn import train as train_ddqn
+
+    return train_ddqn(DDQNConfig(**cfg))
+
+
+def same_weights(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two checkpoints hold bit-for-bit the same network weights."""
+    import torch
+
+    keys = [k for k in a if k.endswith("state_dict")]
+    return bool(keys) and all(
+        a[k].keys() == b.get(k, {}).keys()
+        and all(torch.equal(a[k][n], b[k][n]) for n in a[k])
+        for k in keys
+    )
+
+
+def backfill(
+    db: str | Path,
+    preset: str,
+    tasks: Sequence[str] = (),
+    folder: str | Path | None = None,
+    progress: bool = True,
+) -> dict[str, bool]:
+    """Give ``preset``'s learners kept without curves their training curves.
+
+    Each is trained again from its recorded config; the curve is written into
+    its checkpoint (atomically) only if the new weights equal the kept ones.
+
+    Returns:
+        ``checkpoint path -> whether the weights matched`` for every learner
+        trained again (those with curves already are skipped).
+    """
+    rows, _ = report_rows(db, SUITE_RUNS, preset)
+    base = Path(folder) if folder is not None else Path(db).parent
+    paths = sorted(
+        {
+            r["checkpoint"]
+            for r in rows
+            if r["policy"] in LEARNERS
+            and r["checkpoint"]
+            and (not tasks or r["task"] in tasks)
+        }
+    )
+    done: dict[str, bool] = {}
+    for rel in paths:
+        path = base / rel
+        ckpt = load_checkpoint(path)
+        if ckpt.get("curves"):
+            continue
+        again = retrain(ckpt)
+        done[rel] = same_weights(ckpt, again)
+        if done[rel]:
+            save_checkpoint({**ckpt, "curves": again["curves"]}, path)
+        if progress:
+            verdict = "curve stored" if done[rel] else "weights differ: not stored"
+            print(f"{rel}: trained again, {verdict}", flush=True)
+    return done
+
+
+def _groups(runs: Sequence[Run]) -> dict[tuple[str, str, str], list[Run]]:
+    groups: dict[tuple[str, str, str], list[Run]] = {}
+    for run in runs:
+        groups.setdefault((run.task, run.setup, run.policy), []).append(run)
+    return groups
+
+
+def curves_page(preset: str, runs: Sequence[Run]) -> str:
+    """The Markdown page of :func:`runs_of`'s runs."""
+    lines = [
+        f"# Training curves of the kept learners: preset `{preset}`",
+        "",
+        "One line per repetition (training). *Test*: its success on the row's "
+        "test episodes. *End of training*: the training episodes' success over "
+        "the curve's last tenth of points. *Peak*: the highest trailing mean of "
+        f"{WINDOW} points, and the frame it is first reached at. *Entropy at end*: "
+        "PPO's policy entropy over the last tenth (at most log of the action "
+        "count). These describe repetitions; they test nothing.",
+    ]
+    for (task, setup, policy), group in _groups(runs).items():
+        kept = [r for r in group if SUCCESS in r.curves]
+        label = Setup.parse(setup).label
+        lines += ["", f"## {task} {label}, {policy}", ""]
+        missing = sorted(r.repetition for r in group if r not in kept)
+        if missing:
+            lines.append(
+                "Kept without a training curve (trained before curves were "
+                f"stored): repetitions {', '.join(map(str, missing))}."
+            )
+            lines.append("")
+        if not kept:
+            continue
+        ppo = any(ENTROPY in r.curves for r in kept)
+        head = [
+            "repetition",
+            "test success %",
+            "end of training %",
+            "peak %",
+            "peak at frame",
+        ]
+        if ppo:
+            head.append(f"entropy at end (max {np.log(max(kept[0].n_actions, 1)):.2f})")
+        lines += ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+        for r in kept:
+            steps, values = r.curves[SUCCESS]
+            top, at = peak(steps, values)
+            cells = [
+                str(r.repetition),
+                f"{100 * r.test_success:.1f}",
+                f"{100 * late_mean(values):.1f}",
+                f"{100 * top:.1f}",
+                f"{at:,}",
+            ]
+            if ppo:
+                ent = r.curves.get(ENTROPY)
+                cells.append(f"{late_mean(ent[1]):.3f}" if ent else "—")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines += ["", f"![curves]({_figure_name(task, setup, policy)})"]
+    return "\n".join(lines) + "\n"
+
+
+def _figure_name(task: str, setup: str, policy: str) -> str:
+    return f"{task}-{setup}-{policy}-curves.png"
+
+
+def plot_curves(runs: Sequence[Run], out: Path) -> list[Path]:
+    """One figure per (task, setup, learner): smoothed success (and entropy)."""
+    plt = pyplot()
+    cmap = plt.get_cmap("viridis")
+    paths = []
+    for (task, setup, policy), group in _groups(runs).items():
+        kept = [r for r in group if SUCCESS in r.curves]
+        if not kept:
+            continue
+        names = [SUCCESS] + [ENTROPY] * any(ENTROPY in r.curves for r in kept)
+        fig, axes = plt.subplots(
+            1, len(names), figsize=(4.2 * len(names), 3.0), squeeze=False
+        )
+        for ax, name in zip(axes[0], names, strict=True):
+            for r in kept:
+                if name not in r.curves:
+                    continue
+                steps, values = r.curves[name]
+                ax.plot(
+                    steps,
+                    trailing_mean(values) * (100 if name == SUCCESS else 1),
+                    color=cmap(r.test_success),
+                    lw=1,
+                    label=f"r{r.repetition}: {100 * r.test_success:.0f} %",
+                )
+            ax.set_xlabel("training frames")
+            ax.set_ylabel("training success %" if name == SUCCESS else "policy entropy")
+        axes[0][0].legend(fontsize=5, ncol=2, title="test success", title_fontsize=6)
+        fig.suptitle(f"{task} {Setup.parse(setup).label}, {policy}", fontsize=9)
+        fig.tight_layout()
+        paths.append(save_figure(fig, out / _figure_name(task, setup, policy), dpi=110))
+    return paths
+
+
+def report_curves(
+    db: str | Path, preset: str, out: str | Path, folder: str | Path | None = None
+) -> str:
+    """Write ``OUT/<preset>.md`` and its figures; return the page."""
+    out = Path(out)
+    runs = runs_of(db, preset, folder)
+    page = curves_page(preset, runs)
+    plot_curves(runs, out)
+    atomic_write(out / f"{preset}.md", lambda tmp: Path(tmp).write_text(page))
+    return page
