@@ -375,10 +375,12 @@ def cmd_retest(args: argparse.Namespace) -> int:
 def cmd_curves(args: argparse.Namespace) -> int:
     """A preset's learners' training curves (:mod:`baselines.suite_curves`)."""
     from baselines.suite_curves import backfill, report_curves
+    from baselines.suite_presets import LEARNERS
 
     if args.backfill:
         tasks = [t for t in args.task.split(",") if t]
-        done = backfill(args.db, args.preset, tasks)
+        policies = [p for p in args.policy.split(",") if p]
+        done = backfill(args.db, args.preset, tasks, policies or LEARNERS)
         matched = sum(done.values())
         print(f"{len(done)} learners trained again, {matched} with equal weights")
     print(report_curves(args.db, args.preset, args.out))
@@ -442,6 +444,7 @@ def build_parser() -> argparse.ArgumentParser:
         "config) and store the curve where the weights match",
     )
     c.add_argument("--task", default="", help="backfill only these tasks, commas")
+    c.add_argument("--policy", default="", help="backfill only these learners, commas")
     c.set_defaults(func=cmd_curves)
     return parser
 

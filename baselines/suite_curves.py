@@ -153,13 +153,15 @@ def backfill(
     db: str | Path,
     preset: str,
     tasks: Sequence[str] = (),
+    policies: Sequence[str] = LEARNERS,
     folder: str | Path | None = None,
     progress: bool = True,
 ) -> dict[str, bool]:
     """Give ``preset``'s learners kept without curves their training curves.
 
-    Each is trained again from its recorded config; the curve is written into
-    its checkpoint (atomically) only if the new weights equal the kept ones.
+    Each learner (of ``tasks`` and ``policies``; empty ``tasks``: all) is
+    trained again from its recorded config; the curve is written into its
+    checkpoint (atomically) only if the new weights equal the kept ones.
 
     Returns:
         ``checkpoint path -> whether the weights matched`` for every learner
@@ -172,6 +174,7 @@ def backfill(
             r["checkpoint"]
             for r in rows
             if r["policy"] in LEARNERS
+            and r["policy"] in policies
             and r["checkpoint"]
             and (not tasks or r["task"] in tasks)
         }
