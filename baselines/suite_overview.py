@@ -20,7 +20,8 @@ from pathlib import Path
 from baselines.common import Setup, atomic_write
 from baselines.results import report_rows
 from baselines.suite_ablation import report_ablation
-from baselines.suite_presets import STANDARD, SUITE_PRESETS
+from baselines.suite_curves import report_curves
+from baselines.suite_presets import LEARNERS, STANDARD, SUITE_PRESETS
 from baselines.suite_report import Cell, cells_of, learner_lines, write_pages
 from baselines.suite_study import SUITE_RUNS
 from segswarm.tasks import TASKS
@@ -106,13 +107,24 @@ def standard_pages(db: str | Path) -> dict[str, dict[str, list[Cell]]]:
     return {name: cells for name in STANDARD if (cells := _pages(db, name)[0])}
 
 
+def _has_learners(pages: dict[str, list[Cell]]) -> bool:
+    return any(
+        line.policy in LEARNERS
+        for cells in pages.values()
+        for cell in cells
+        for line in cell.lines
+    )
+
+
 def report_standard(db: str | Path, out: str | Path) -> str:
     """Every stored page: the standard presets', re-tests', ablations', overview.
 
     Each standard preset's pages go into ``OUT/<PAGES>``, each re-test's into
     ``OUT/<RETESTS>``, each ablation into ``OUT/ablations/<ABLATIONS>.md``
-    (those with rows), and the overview into ``OUT/index.md``. Each preset's
-    rows are read and summarised once.
+    (those with rows), each standard preset's learners' training curves into
+    ``OUT/curves/<preset>.md`` (:mod:`baselines.suite_curves`), and the
+    overview into ``OUT/index.md``. Each preset's rows are read and summarised
+    once.
     """
     out = Path(out)
     standard = {}
@@ -122,6 +134,8 @@ def report_standard(db: str | Path, out: str | Path) -> str:
             write_pages(cells, out / folder, name, note)
             if name in STANDARD:
                 standard[name] = cells
+                if _has_learners(cells):
+                    report_curves(db, name, out / "curves")
     for (base, variant), page in ABLATIONS.items():
         # written only where the two presets share a learner line
         report_ablation(db, base, variant, out / "ablations" / f"{page}.md")

@@ -9,6 +9,7 @@ import pytest
 
 from baselines.results import read_rows, split_rows
 from baselines.suite_ablation import ablation_page, ablations
+from baselines.suite_curves import curves_page, runs_of
 from baselines.suite_overview import (
     ABLATIONS,
     PAGES,
@@ -70,6 +71,16 @@ def test_the_overview_is_regenerated_and_lists_every_task():
     # A preset with rows has its pages; one without has none yet.
     for name, folder in PAGES.items():
         assert (FOLDER / folder / "index.md").exists() == (name in pages), name
+
+
+@pytest.mark.parametrize("preset", sorted(STANDARD))
+def test_every_stored_curves_page_is_regenerated(preset):
+    path = FOLDER / "curves" / f"{preset}.md"
+    rows = read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
+    assert path.exists() == any(r["checkpoint"] for r in rows)
+    if path.exists():
+        page = curves_page(preset, runs_of(FOLDER / "suite.sqlite", preset))
+        assert path.read_text() == page
 
 
 @pytest.mark.parametrize(("base", "variant"), sorted(ABLATIONS))
