@@ -406,8 +406,9 @@ class MetricLogger:
     The CSV is long-form (``step,name,value``) so new metric names never change
     its header. With or without a folder, the logger keeps every
     :data:`CURVE_METRICS` value it logs in :attr:`curves`, ``name -> [steps,
-    values]``; the trainers store that in the learner's checkpoint
-    (``ckpt["curves"]``), so a kept learner carries its own training curve.
+    values]`` (one value per step: the last logged there); the trainers store
+    that in the learner's checkpoint (``ckpt["curves"]``), so a kept learner
+    carries its own training curve.
     """
 
     def __init__(self, log_dir: str | Path | None, tensorboard: bool = True) -> None:
@@ -434,8 +435,11 @@ class MetricLogger:
         for name in CURVE_METRICS:
             if name in metrics:
                 steps, values = self.curves.setdefault(name, [[], []])
-                steps.append(int(step))
-                values.append(float(metrics[name]))
+                if steps and steps[-1] == step:  # logged again at a step: the last
+                    values[-1] = float(metrics[name])
+                else:
+                    steps.append(int(step))
+                    values.append(float(metrics[name]))
         if self._writer is None:
             return
         now = time.time()

@@ -377,6 +377,11 @@ def cmd_curves(args: argparse.Namespace) -> int:
     from baselines.suite_curves import backfill, report_curves
     from baselines.suite_presets import LEARNERS
 
+    if (args.task or args.policy) and not args.backfill:
+        print(
+            "note: --task and --policy choose what --backfill trains; the page "
+            "covers every learner of the preset"
+        )
     if args.backfill:
         tasks = [t for t in args.task.split(",") if t]
         policies = [p for p in args.policy.split(",") if p]

@@ -39,7 +39,7 @@ import numpy as np
 
 from baselines.common import Setup, atomic_write
 from baselines.figures import pyplot, save_figure
-from baselines.nets import MARL_FORMAT, load_checkpoint, save_checkpoint
+from baselines.nets import DDQN_FORMAT, MARL_FORMAT, load_checkpoint, save_checkpoint
 from baselines.results import report_rows
 from baselines.suite_presets import LEARNERS
 from baselines.suite_study import SUITE_RUNS
@@ -61,6 +61,7 @@ class Run:
     test_success: float
     curves: dict[str, list[list[float]]]  # empty: kept without curves
     n_actions: int = 0
+    found: bool = True  # False: the row's checkpoint file is not there
 
 
 def trailing_mean(values: Sequence[float], window: int = WINDOW) -> np.ndarray:
@@ -80,19 +81,26 @@ def late_mean(values: Sequence[float]) -> float:
 
 
 def peak(steps: Sequence[float], values: Sequence[float]) -> tuple[float, int]:
-    """The highest trailing mean of a curve and the frame it is reached at (first)."""
+    """The highest trailing mean of a curve and the frame it is first reached at.
+
+    Only whole windows of :data:`WINDOW` points count (the whole curve, if it
+    is shorter), so one lucky early batch is not a peak.
+    """
     m = trailing_mean(values)
-    i = int(np.argmax(m))
+    first = min(WINDOW, len(m)) - 1
+    i = first + int(np.argmax(m[first:]))
     return float(m[i]), int(steps[i])
 
 
 def runs_of(db: str | Path, preset: str, folder: str | Path | None = None) -> list[Run]:
     """The kept learners of ``preset``'s valid test rows, with their curves.
 
+    A row's checkpoint path starts at ``folder`` (default: the database's
+    folder); a row without one, or whose file is not there, is a run with
+    ``found=False``.
+
     Raises:
         ValueError: The preset has no valid learner row in ``db``.
-        FileNotFoundError: A row's checkpoint is not in ``folder`` (default:
-            the database's folder).
     """
     rows, _ = report_rows(db, SUITE_RUNS, preset)
     rows = [r for r in rows if r["policy"] in LEARNERS and r["split"] == "test"]
@@ -103,7 +111,9 @@ def runs_of(db: str | Path, preset: str, folder: str | Path | None = None) -> li
     for r in sorted(
         rows, key=lambda r: (r["task"], r["setup"], r["policy"], r["repetition"])
     ):
-        ckpt = load_checkpoint(base / r["checkpoint"])
+        path = base / r["checkpoint"] if r["checkpoint"] else None
+        found = path is not None and path.is_file()
+        ckpt = load_checkpoint(path) if found and path else {}
         out.append(
             Run(
                 task=r["task"],
@@ -113,6 +123,7 @@ def runs_of(db: str | Path, preset: str, folder: str | Path | None = None) -> li
                 test_success=r["success"] / r["episodes"],
                 curves=ckpt.get("curves") or {},
                 n_actions=int(ckpt.get("n_actions", 0)),
+                found=found,
             )
         )
     return out
@@ -126,15 +137,20 @@ def retrain(ckpt: dict[str, Any]) -> dict[str, Any]:
         "progress": False,
         "tensorboard": False,
     }
-    if ckpt["format"] == MARL_FORMAT:
+    if ckpt["format"] == MARL_FORMAT and ckpt.get("algo") in ("ippo", "mappo"):
         from baselines.marl_ppo import MARLPPOConfig
         from baselines.marl_ppo import train as train_ppo
 
         return train_ppo(MARLPPOConfig(**cfg))
-    from baselines.ddqn import DDQNConfig
-    from baselines.ddqn import train as train_ddqn
+    if ckpt["format"] == DDQN_FORMAT:
+        from baselines.ddqn import DDQNConfig
+        from baselines.ddqn import train as train_ddqn
 
-    return train_ddqn(DDQNConfig(**cfg))
+        return train_ddqn(DDQNConfig(**cfg))
+    raise ValueError(
+        f"cannot train a {ckpt['format']} checkpoint of algo "
+        f"{ckpt.get('algo')!r} again: only Double DQN and PPO learners"
+    )
 
 
 def same_weights(a: dict[str, Any], b: dict[str, Any]) -> bool:
@@ -182,6 +198,10 @@ def backfill(
     done: dict[str, bool] = {}
     for rel in paths:
         path = base / rel
+        if not path.is_file():
+            if progress:
+                print(f"{rel}: not there, skipped", flush=True)
+            continue
         ckpt = load_checkpoint(path)
         if ckpt.get("curves"):
             continue
@@ -217,16 +237,20 @@ def curves_page(preset: str, runs: Sequence[Run]) -> str:
     for (task, setup, policy), group in _groups(runs).items():
         kept = [r for r in group if SUCCESS in r.curves]
         label = Setup.parse(setup).label
-        lines += ["", f"## {task} {label}, {policy}", ""]
-        missing = sorted(r.repetition for r in group if r not in kept)
-        if missing:
-            lines.append(
+        lines += ["", f"## {task} {label}, {policy}"]
+        absent = [r.repetition for r in group if not r.found]
+        bare = [r.repetition for r in group if r.found and SUCCESS not in r.curves]
+        if absent:
+            lines += ["", f"Checkpoint missing: repetitions {_reps(absent)}."]
+        if bare:
+            lines += [
+                "",
                 "Kept without a training curve (trained before curves were "
-                f"stored): repetitions {', '.join(map(str, missing))}."
-            )
-            lines.append("")
+                f"stored): repetitions {_reps(bare)}.",
+            ]
         if not kept:
             continue
+        lines.append("")
         ppo = any(ENTROPY in r.curves for r in kept)
         head = [
             "repetition",
@@ -254,6 +278,10 @@ def curves_page(preset: str, runs: Sequence[Run]) -> str:
             lines.append("| " + " | ".join(cells) + " |")
         lines += ["", f"![curves]({_figure_name(task, setup, policy)})"]
     return "\n".join(lines) + "\n"
+
+
+def _reps(reps: Sequence[int]) -> str:
+    return ", ".join(map(str, reps))
 
 
 def _figure_name(task: str, setup: str, policy: str) -> str:

@@ -123,8 +123,8 @@ def report_standard(db: str | Path, out: str | Path) -> str:
     ``OUT/<RETESTS>``, each ablation into ``OUT/ablations/<ABLATIONS>.md``
     (those with rows), each standard preset's learners' training curves into
     ``OUT/curves/<preset>.md`` (:mod:`baselines.suite_curves`), and the
-    overview into ``OUT/index.md``. Each preset's rows are read and summarised
-    once.
+    overview into ``OUT/index.md``. Each preset's rows are summarised once
+    (the curves pages read their learner rows and checkpoints again).
     """
     out = Path(out)
     standard = {}

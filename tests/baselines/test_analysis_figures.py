@@ -54,6 +54,8 @@ def test_figures_at_a_one_setup_preset_have_titles_and_only_real_legend_entries(
 
     saved = {}
 
+    import matplotlib.pyplot as plt
+
     def keep(fig, path, **kw):  # instead of writing the PNG
         saved[path.name] = (
             fig._suptitle.get_text() if fig._suptitle else "",
@@ -65,6 +67,7 @@ def test_figures_at_a_one_setup_preset_have_titles_and_only_real_legend_entries(
             ],
             [list(ax.get_xticks()) for ax in fig.axes],
         )
+        plt.close(fig)
 
     monkeypatch.setattr(analysis_figures, "save_figure", keep)
     rows = [row("5x1", "5x1", "ddqn", 40, captured=4)]

@@ -69,9 +69,12 @@ def test_the_checkpoint_keeps_the_logged_training_curve(trained):
     for line in (out / "metrics.csv").read_text().split()[1:]:
         step, name, value, _ = line.split(",")
         if name in CURVE_METRICS:
-            logged.setdefault(name, [[], []])
-            logged[name][0].append(int(step))
-            logged[name][1].append(float(value))
+            steps, values = logged.setdefault(name, [[], []])
+            if steps and steps[-1] == int(step):  # the final eval at the last
+                values[-1] = float(value)  # periodic one's frame replaces it
+            else:
+                steps.append(int(step))
+                values.append(float(value))
     assert {"train/loss", "eval/success_rate"} <= set(raw["curves"])
     assert set(raw["curves"]) == set(logged)
     for name, (steps, values) in logged.items():

@@ -57,6 +57,12 @@ def test_trailing_mean_late_mean_and_peak_by_hand():
     # COLLAPSE: the trailing mean of 5 is highest at points 5..9 (0.5..0.9).
     top, at = suite_curves.peak(STEPS, COLLAPSE)
     assert top == pytest.approx(0.7) and at == 10_000
+    # Only whole windows count: a lucky first batch (1.0) is not the peak;
+    # the window of points 5..9 (all 0.5) is.
+    lucky = [1.0, 0, 0, 0, 0, 0.5, 0.5, 0.5, 0.5, 0.5]
+    assert suite_curves.peak(STEPS[:10], lucky) == (0.5, 10_000)
+    # shorter than a window: the whole curve is the one window
+    assert suite_curves.peak([1, 2, 3], [0.2, 0.6, 0.1]) == (pytest.approx(0.3), 3)
 
 
 def test_the_page_gives_each_repetitions_curve_summary(db, tmp_path):
@@ -74,9 +80,21 @@ def test_the_page_gives_each_repetitions_curve_summary(db, tmp_path):
     assert "goal" not in page
 
 
-def test_a_preset_without_learners_is_refused(db):
-    with pytest.raises(ValueError, match="no valid learner rows of preset 'nope'"):
-        suite_curves.runs_of(db, "nope")
+def test_a_preset_without_learner_rows_is_refused(db, tmp_path):
+    con = connect(db, [suite_curves.SUITE_RUNS])
+    insert(con, suite_row("goal", 0, 9, N, preset="floors-only"))
+    con.commit()
+    con.close()
+    with pytest.raises(ValueError, match="no valid learner rows of preset 'floors-"):
+        suite_curves.runs_of(db, "floors-only")
+
+
+def test_a_missing_checkpoint_is_named_on_the_page(db, tmp_path):
+    (tmp_path / "checkpoints" / "ppo-r1.pt").unlink()
+    page = suite_curves.curves_page("hand", suite_curves.runs_of(db, "hand"))
+    assert "Checkpoint missing: repetitions 1." in page
+    assert "| 1 |" not in page and "| 0 | 80.0 |" in page
+    assert "\n\n\n" not in page
 
 
 def test_backfill_stores_a_curve_only_where_training_again_gives_the_weights(

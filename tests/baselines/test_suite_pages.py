@@ -17,7 +17,7 @@ from baselines.suite_overview import (
     overview_page,
     standard_pages,
 )
-from baselines.suite_presets import STANDARD
+from baselines.suite_presets import LEARNERS, STANDARD
 from baselines.suite_report import cells_of, index_page, task_page
 from baselines.suite_study import SUITE_RUNS
 
@@ -76,8 +76,10 @@ def test_the_overview_is_regenerated_and_lists_every_task():
 @pytest.mark.parametrize("preset", sorted(STANDARD))
 def test_every_stored_curves_page_is_regenerated(preset):
     path = FOLDER / "curves" / f"{preset}.md"
-    rows = read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
-    assert path.exists() == any(r["checkpoint"] for r in rows)
+    rows, _ = split_rows(
+        SUITE_RUNS, read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
+    )
+    assert path.exists() == any(r["policy"] in LEARNERS for r in rows)
     if path.exists():
         page = curves_page(preset, runs_of(FOLDER / "suite.sqlite", preset))
         assert path.read_text() == page
