@@ -102,11 +102,6 @@ def _pages(db: str | Path, name: str) -> tuple[dict[str, list[Cell]], str]:
     return (cells_of(rows) if rows else {}), note
 
 
-def standard_pages(db: str | Path) -> dict[str, dict[str, list[Cell]]]:
-    """Per standard preset with valid rows in ``db``: its task pages' cells."""
-    return {name: cells for name in STANDARD if (cells := _pages(db, name)[0])}
-
-
 def _has_learners(pages: dict[str, list[Cell]]) -> bool:
     return any(
         line.policy in LEARNERS

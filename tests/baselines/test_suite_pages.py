@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
 
@@ -15,7 +16,6 @@ from baselines.suite_overview import (
     PAGES,
     RETESTS,
     overview_page,
-    standard_pages,
 )
 from baselines.suite_presets import LEARNERS, STANDARD
 from baselines.suite_report import cells_of, index_page, task_page
@@ -27,17 +27,23 @@ FOLDER = Path(__file__).parents[2] / "docs" / "results" / "suite-v1"
 FOLDERS = {**PAGES, **RETESTS}
 
 
-@pytest.mark.parametrize("preset", sorted(FOLDERS))
-def test_every_stored_page_is_regenerated_number_for_number(preset):
+@functools.cache
+def _cells(preset):
+    """A stored preset's task pages' cells ({} without rows); built once a process."""
     rows, bad = split_rows(
         SUITE_RUNS, read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
     )
+    assert not bad, f"{preset} has invalid rows"
+    return cells_of(rows) if rows else {}
+
+
+@pytest.mark.parametrize("preset", sorted(FOLDERS))
+def test_every_stored_page_is_regenerated_number_for_number(preset):
     folder = FOLDER / FOLDERS[preset]
-    if not rows:
+    pages = _cells(preset)
+    if not pages:
         assert not folder.exists(), f"{folder} has pages but no rows"
         return
-    assert not bad
-    pages = cells_of(rows)
     stored = sorted(p.stem for p in folder.glob("*.md"))
     assert stored == sorted([*pages, "index"])
     for task, cells in pages.items():
@@ -59,7 +65,7 @@ def test_every_learner_row_names_a_kept_checkpoint(preset):
 
 
 def test_the_overview_is_regenerated_and_lists_every_task():
-    pages = standard_pages(FOLDER / "suite.sqlite")
+    pages = {name: _cells(name) for name in STANDARD if _cells(name)}
     text = (FOLDER / "index.md").read_text()
     assert text == overview_page(pages)
     assert set(PAGES) == set(STANDARD)
