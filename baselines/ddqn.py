@@ -82,6 +82,7 @@ from baselines.training import (
     WorldConfig,
     common_field,
     log_final,
+    machine,
     run_stages,
     whole_batches,
 )
@@ -353,6 +354,7 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         "stage_seconds": stages,
         "fps": frames / train_seconds,
         "torch_version": str(torch.__version__),
+        "machine": machine(),
         "curves": logger.curves,
     }
     if cfg.out:

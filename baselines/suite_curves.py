@@ -43,6 +43,7 @@ from baselines.nets import DDQN_FORMAT, MARL_FORMAT, load_checkpoint, save_check
 from baselines.results import report_rows
 from baselines.suite_presets import LEARNERS
 from baselines.suite_study import SUITE_RUNS
+from baselines.training import machine
 
 #: Points of the trailing mean that finds a curve's peak.
 WINDOW = 5
@@ -210,7 +211,17 @@ def backfill(
         if done[rel]:
             save_checkpoint({**ckpt, "curves": again["curves"]}, path)
         if progress:
-            verdict = "curve stored" if done[rel] else "weights differ: not stored"
+            verdict = "curve stored"
+            if not done[rel]:
+                was = ckpt.get("machine")
+                trained = (
+                    f"{was['cpu']}, {was['cpu_capability']}" if was else "not recorded"
+                )
+                here = machine()
+                verdict = (
+                    "weights differ: not stored (trained on: "
+                    f"{trained}; here: {here['cpu']}, {here['cpu_capability']})"
+                )
             print(f"{rel}: trained again, {verdict}", flush=True)
     return done
 

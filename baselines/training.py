@@ -234,6 +234,32 @@ def team_env(
     return env, obs_size, n_actions, state_dim
 
 
+def machine() -> dict[str, str]:
+    """The machine a learner trains on, as its checkpoint records it.
+
+    Training is bit for bit the same for the same seed on the same machine;
+    another CPU (another vector instruction set, another BLAS kernel) can round
+    differently and end with other weights. The CPU model and torch's CPU
+    capability (``AVX2``, ``AVX512``, ...) say whether a learner can be trained
+    again here bit for bit.
+    """
+    import platform
+
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:  # not Linux
+        pass
+    return {
+        "cpu": model,
+        "cpu_capability": str(torch.backends.cpu.get_cpu_capability()),
+        "torch": str(torch.__version__),
+    }
+
+
 def team_checkpoint(
     cfg: TeamConfig,
     *,
@@ -270,6 +296,7 @@ def team_checkpoint(
         "stage_seconds": stages,
         "fps": frames / train_seconds,
         "torch_version": str(torch.__version__),
+        "machine": machine(),
     }
 
 

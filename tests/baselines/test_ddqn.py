@@ -48,6 +48,9 @@ def test_checkpoint_loads_with_weights_only_and_acts(trained):
     cfg, ckpt, out = trained
     raw = torch.load(out / "checkpoint.pt", weights_only=True)
     assert raw["format"] == DDQN_FORMAT
+    # the machine it trained on, to tell whether it can be trained again here
+    assert raw["machine"]["cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    assert raw["machine"]["cpu"] and raw["machine"]["torch"] == torch.__version__
     assert raw["config"]["setup"] == "5x1"
     assert raw["config"]["total_frames"] == cfg.total_frames
     for k, v in raw["state_dict"].items():

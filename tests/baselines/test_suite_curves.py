@@ -10,6 +10,7 @@ import pytest
 from baselines import suite_curves
 from baselines.nets import MARL_FORMAT, save_checkpoint
 from baselines.results import connect
+from baselines.training import machine
 from tests.baselines.suite_rows import insert, suite_row
 
 N = 20
@@ -98,7 +99,7 @@ def test_a_missing_checkpoint_is_named_on_the_page(db, tmp_path):
 
 
 def test_backfill_stores_a_curve_only_where_training_again_gives_the_weights(
-    tmp_path,
+    tmp_path, capsys
 ):
     torch = pytest.importorskip("torch")
     pytest.importorskip("torchrl")
@@ -141,10 +142,13 @@ def test_backfill_stores_a_curve_only_where_training_again_gives_the_weights(
     # the page has the stored curve and names the other as kept without one
     page = suite_curves.curves_page("hand", suite_curves.runs_of(db, "hand"))
     assert "repetitions 1." in page and "| 0 | 25.0 |" in page
-    # a second backfill retrains only the one still without a curve
-    assert suite_curves.backfill(db, "hand", progress=False) == {
-        "checkpoints/other.pt": False
-    }
+    # a second backfill retrains only the one still without a curve, and says
+    # on which machines the two trainings ran
+    assert suite_curves.backfill(db, "hand") == {"checkpoints/other.pt": False}
+    said = capsys.readouterr().out
+    here = machine()
+    assert said.startswith("checkpoints/other.pt: trained again, weights differ")
+    assert f"trained on: {here['cpu']}, {here['cpu_capability']}; here: " in said
     assert torch.equal(
         load_checkpoint(tmp_path / "checkpoints" / "same.pt")["state_dict"][first],
         ckpt["state_dict"][first],
