@@ -9,13 +9,14 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import functools
 import json
 import random
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar, get_origin, get_type_hints
+from typing import Any, TypeVar, get_args, get_origin, get_type_hints
 
 import gymnasium
 import numpy as np
@@ -369,6 +370,8 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type) -> None:
             conv = parse_json_object
         elif kind in (int, float, str):
             conv = kind
+        elif _optional(kind) in (int, float):
+            conv = functools.partial(_none_or, _optional(kind))
         else:
             conv = str
         parser.add_argument(
@@ -378,6 +381,19 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type) -> None:
             default=default,
             help=f"{f.metadata.get('help', '')} (default: {default!r})",
         )
+
+
+def _optional(kind: Any) -> Any:
+    """``X`` of an ``X | None`` type hint, else None."""
+    args = get_args(kind)
+    if len(args) == 2 and type(None) in args:
+        return next(a for a in args if a is not type(None))
+    return None
+
+
+def _none_or(kind: Callable[[str], Any], text: str) -> Any:
+    """``None`` for ``none`` (any case), else ``kind(text)``."""
+    return None if text.strip().lower() == "none" else kind(text)
 
 
 def dataclass_from_args(cls: type[T], ns: argparse.Namespace) -> T:

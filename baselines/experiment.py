@@ -5,7 +5,8 @@ Each preset belongs to one study - the paper's single-learner grid
 the multi-agent study (:mod:`baselines.marl_study`: ``marl-tiny``, ``marl``) or
 the task-suite study (:mod:`baselines.suite_study`: ``suite-tiny``,
 ``suite-quick``, ``suite``, ``suite-adhoc``, ``suite-maps``, ``suite-rest``,
-``suite-full``, ``ablation-ppo-entropy``, ``ablation-ppo-lr``) - and runs on the
+``suite-full``, ``ablation-ppo-entropy``, ``ablation-ppo-entropy-decay``,
+``ablation-ppo-lr``) - and runs on the
 one experiment engine
 (:mod:`baselines.grid`): train, test,
 write ``OUT/segswarm.sqlite``, then print the study's tables and write them

@@ -111,6 +111,11 @@ class MARLPPOConfig(WorldConfig):
     gae_lambda: float = field_(0.95, "GAE lambda")
     clip_epsilon: float = field_(0.2, "PPO ratio clip")
     entropy_coef: float = field_(0.01, "entropy bonus weight")
+    entropy_coef_end: float | None = field_(
+        None,
+        "entropy bonus weight at the last frame, reached linearly from "
+        "entropy_coef over training (None: constant entropy_coef)",
+    )
     value_coef: float = field_(0.5, "value loss weight")
     hidden: str = field_("64,64", "hidden layer sizes of actor and critic, commas")
     obs_transform: str = common_field("obs_transform")
@@ -136,6 +141,13 @@ class MARLPPOConfig(WorldConfig):
         check_interval(self, "gamma", 0, 1)
         check_interval(self, "gae_lambda", 0, 1)
         check_interval(self, "clip_epsilon", 0, 1, "()")
+        if self.entropy_coef < 0 or (
+            self.entropy_coef_end is not None and self.entropy_coef_end < 0
+        ):
+            raise ValueError(
+                "entropy_coef and entropy_coef_end must be >= 0: "
+                f"{self.entropy_coef!r}, {self.entropy_coef_end!r}"
+            )
         self.check_network_and_world()
 
 
@@ -164,13 +176,31 @@ class Critic(nn.Module):
         return self.net(x).squeeze(-1)
 
 
+def entropy_weight(cfg: MARLPPOConfig, frames: int, total_frames: int) -> float:
+    """The entropy bonus's weight once ``frames`` of ``total_frames`` are collected.
+
+    ``cfg.entropy_coef`` throughout, or (with ``cfg.entropy_coef_end``) the
+    straight line from it at frame 0 to ``entropy_coef_end`` at the last frame.
+    """
+    if cfg.entropy_coef_end is None:
+        return cfg.entropy_coef
+    done = min(1.0, frames / total_frames)
+    return cfg.entropy_coef + (cfg.entropy_coef_end - cfg.entropy_coef) * done
+
+
 def ppo_loss(
     actor: nn.Module,
     critic: Critic,
     batch: dict[str, torch.Tensor],
     cfg: MARLPPOConfig,
+    entropy_coef: float | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """Clipped PPO objective over a minibatch of (row, learner) entries that acted."""
+    """Clipped PPO objective over a minibatch of (row, learner) entries that acted.
+
+    ``entropy_coef`` weighs the entropy bonus (default: ``cfg.entropy_coef``).
+    """
+    if entropy_coef is None:
+        entropy_coef = cfg.entropy_coef
     logits = actor(batch["obs"])
     dist = torch.distributions.Categorical(logits=logits)
     logp = dist.log_prob(batch["action"])
@@ -183,7 +213,7 @@ def ppo_loss(
     value = critic.net(batch["critic_in"]).squeeze(-1)
     value_loss = nn.functional.mse_loss(value, batch["ret"])
     entropy = dist.entropy().mean()
-    loss = -surrogate.mean() + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
+    loss = -surrogate.mean() + cfg.value_coef * value_loss - entropy_coef * entropy
     with torch.no_grad():
         stats = {
             "train/policy_loss": float(-surrogate.mean()),
@@ -322,12 +352,13 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         t1 = time.perf_counter()
         clock["advantages"] += t1 - t0
         stats: dict[str, float] = {}
+        weight = entropy_weight(cfg, frames, total_frames)  # this rollout included
         for _ in range(cfg.epochs):
             order = torch.randperm(m, generator=gen)
             for start in range(0, m, cfg.minibatch_size):
                 idx = order[start : start + cfg.minibatch_size]
                 loss, stats = ppo_loss(
-                    actor, critic, {k: v[idx] for k, v in flat.items()}, cfg
+                    actor, critic, {k: v[idx] for k, v in flat.items()}, cfg, weight
                 )
                 optim.zero_grad()
                 loss.backward()
@@ -336,6 +367,8 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         iterations += 1
         clock["update"] += time.perf_counter() - t1
         metrics = {**stats, "time/collect_fps": n / max(collect_s, 1e-9)}
+        if cfg.entropy_coef_end is not None:
+            metrics["train/entropy_coef"] = weight
         outcomes, returns = finished_episodes(data.reshape(-1))
         if outcomes:
             episodes += len(outcomes)

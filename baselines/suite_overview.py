@@ -48,6 +48,7 @@ ABLATIONS = {
     ("suite-adhoc", "suite-adhoc@greedy"): "greedy-adhoc",
     ("suite", "ablation-ppo-lr"): "ppo-lr",
     ("suite", "ablation-ppo-entropy"): "ppo-entropy",
+    ("suite", "ablation-ppo-entropy-decay"): "ppo-entropy-decay",
 }
 
 

@@ -231,6 +231,11 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         "ablation-ppo-entropy", entropy_coef=0.03
     ),
     "ablation-ppo-lr": _paper_ppo_ablation("ablation-ppo-lr", lr=3e-4),
+    # The collapsed repetitions lose their entropy in the first quarter of
+    # training: three times the bonus early, falling linearly to none at the end.
+    "ablation-ppo-entropy-decay": _paper_ppo_ablation(
+        "ablation-ppo-entropy-decay", entropy_coef=0.03, entropy_coef_end=0.0
+    ),
     # Every task at every one of its setups: for a cluster.
     "suite-full": SuitePreset(
         name="suite-full",

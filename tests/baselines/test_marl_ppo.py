@@ -10,7 +10,7 @@ pytest.importorskip("torchrl")
 
 from baselines.marl_common import Team  # noqa: E402 - after the importorskip
 from baselines.marl_evaluate import evaluate_team, summarise_team  # noqa: E402
-from baselines.marl_ppo import MARLPPOConfig, train  # noqa: E402
+from baselines.marl_ppo import MARLPPOConfig, entropy_weight, train  # noqa: E402
 from baselines.nets import load_team_policy  # noqa: E402
 
 
@@ -61,3 +61,68 @@ def test_ppo_methods_train_save_and_act(algo, tmp_path):
     }
     rates = {f"train/{o}_rate" for o in ("success", "collision", "lost", "timeout")}
     assert rates | {"train/policy_loss", "time/fps"} <= names
+
+
+def test_entropy_weight_runs_in_a_straight_line_to_its_end_value():
+    constant = MARLPPOConfig(entropy_coef=0.02)
+    assert entropy_weight(constant, 5_000, 10_000) == 0.02
+    cfg = MARLPPOConfig(entropy_coef=0.05, entropy_coef_end=0.01)
+    assert entropy_weight(cfg, 0, 10_000) == 0.05
+    assert entropy_weight(cfg, 2_500, 10_000) == pytest.approx(0.04)
+    assert entropy_weight(cfg, 10_000, 10_000) == pytest.approx(0.01)
+    assert entropy_weight(cfg, 12_000, 10_000) == pytest.approx(0.01)  # no overshoot
+    with pytest.raises(ValueError, match="entropy_coef_end must be >= 0"):
+        MARLPPOConfig(entropy_coef_end=-0.1)
+
+
+def test_an_optional_float_option_takes_a_number_or_none():
+    import argparse
+
+    from baselines.common import add_dataclass_args, dataclass_from_args
+
+    parser = argparse.ArgumentParser()
+    add_dataclass_args(parser, MARLPPOConfig)
+    cfg = dataclass_from_args(MARLPPOConfig, parser.parse_args([]))
+    assert cfg.entropy_coef_end is None
+    ns = parser.parse_args(["--entropy-coef-end", "0.002"])
+    assert dataclass_from_args(MARLPPOConfig, ns).entropy_coef_end == 0.002
+    ns = parser.parse_args(["--entropy-coef-end", "None"])
+    assert dataclass_from_args(MARLPPOConfig, ns).entropy_coef_end is None
+
+
+def test_a_decaying_entropy_bonus_is_applied_and_logged_per_iteration(tmp_path):
+    cfg = MARLPPOConfig(
+        algo="ippo",
+        team="5x2/k1/random",
+        total_frames=600,
+        worlds=8,
+        frames_per_batch=200,
+        epochs=1,
+        minibatch_size=64,
+        eval_episodes=0,
+        progress=False,
+        tensorboard=False,
+        seed=3,
+        entropy_coef=0.3,
+        entropy_coef_end=0.0,
+        out=str(tmp_path),
+    )
+    ckpt = train(cfg)
+    logged = [
+        (int(step), float(value))
+        for step, name, value, _ in (
+            line.split(",")
+            for line in (tmp_path / "metrics.csv").read_text().split()[1:]
+        )
+        if name == "train/entropy_coef"
+    ]
+    # 600 frames in three rollouts of 200: the weight after each rollout
+    assert logged == [(200, pytest.approx(0.2)), (400, pytest.approx(0.1)), (600, 0.0)]
+    constant = train(
+        MARLPPOConfig(**{**cfg.__dict__, "entropy_coef_end": None, "out": ""})
+    )
+    differs = any(
+        not torch.equal(v, constant["state_dict"][k])
+        for k, v in ckpt["state_dict"].items()
+    )
+    assert differs  # the schedule reached the gradient

@@ -135,6 +135,10 @@ def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tiny):
     [
         ("ablation-ppo-entropy", {"entropy_coef": 0.03}),
         ("ablation-ppo-lr", {"lr": 3e-4}),
+        (
+            "ablation-ppo-entropy-decay",
+            {"entropy_coef": 0.03, "entropy_coef_end": 0.0},
+        ),
     ],
 )
 def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(
