@@ -94,6 +94,17 @@ def overview_page(pages: dict[str, dict[str, list[Cell]]]) -> str:
                     f"| {' | '.join(row[3:5])} | {row[5]} "
                     f"| {row[6]} of {preset.repetitions} | {' | '.join(row[7:])} |"
                 )
+    curves = [
+        f"[{name}](curves/{name}.md)"
+        for name in STANDARD
+        if _has_learners(pages.get(name, {}))
+    ]
+    if curves:
+        lines += [
+            "",
+            "The kept learners' training curves beside their test success, per "
+            f"preset: {', '.join(curves)}.",
+        ]
     return "\n".join(lines) + "\n"
 
 
