@@ -9,6 +9,7 @@ if that record matches its task; anything else is retrained with a
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import warnings
@@ -55,6 +56,26 @@ def provenance(task: Task, config: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+def config_defaults(cfg: Any) -> dict[str, Any]:
+    """The declared defaults of a training config dataclass's fields (JSON values).
+
+    Keyed as the record of :func:`~baselines.common.training_config` flattens
+    them (``fields.NAME``), for :func:`mismatches`: a field that a saved record
+    lacks was added after the save, and at its default it does what the code
+    did before it existed.
+    """
+    out = {}
+    for f in dataclasses.fields(cfg):
+        if f.default is not dataclasses.MISSING:
+            value = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            value = f.default_factory()
+        else:
+            continue
+        out[f"fields.{f.name}"] = json.loads(json.dumps(value, default=repr))
+    return out
+
+
 def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
     if isinstance(value, Mapping):
         out: dict[str, Any] = {}
@@ -64,8 +85,20 @@ def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix.rstrip("."): value}
 
 
-def mismatches(ckpt: Mapping[str, Any], want: Mapping[str, Any]) -> dict[str, Any]:
-    """``field: (saved, wanted)`` where a checkpoint's record differs from ``want``."""
+def mismatches(
+    ckpt: Mapping[str, Any],
+    want: Mapping[str, Any],
+    defaults: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """``field: (saved, wanted)`` where a checkpoint's record differs from ``want``.
+
+    A config field the saved record lacks does not count when it is an env
+    field (added with the default that reproduces the env before it) or when
+    its wanted value is its declared default in ``defaults``
+    (:func:`config_defaults`): either was added after the learner was saved
+    and is set to what the code did then.
+    """
+    defaults = defaults or {}
     saved = ckpt.get("provenance")
     if not isinstance(saved, Mapping):
         return {"provenance": ("none recorded", "this task's")}
@@ -79,28 +112,41 @@ def mismatches(ckpt: Mapping[str, Any], want: Mapping[str, Any]) -> dict[str, An
         fields = {
             f"config.{k}": (old.get(k), new.get(k))
             for k in sorted(old.keys() | new.keys())
-            if old.get(k) != new.get(k) and not _added_env_default(k, old)
+            if old.get(k) != new.get(k) and not _added_default(k, old, new, defaults)
         }
         if not fields:
-            # Only env fields added to the config since it was saved differ:
-            # their defaults are what the code did before they existed.
+            # Only fields added to the config since it was saved differ, at
+            # their defaults: what the code did before they existed.
             del bad["config_hash"]
         bad.update(fields)
     return bad
 
 
-def _added_env_default(key: str, saved: Mapping[str, Any]) -> bool:
-    """An env default the saved record lacks: a field added after the save.
+def _added_default(
+    key: str,
+    saved: Mapping[str, Any],
+    wanted: Mapping[str, Any],
+    defaults: Mapping[str, Any],
+) -> bool:
+    """A field at its default that the saved record lacks: added after the save.
 
     Every env config field is added with the default that reproduces what the
     env did before it existed (the golden trajectories check it), so a learner
-    saved before the field existed trained in the same world.
+    saved before the field existed trained in the same world; an algorithm
+    field likewise, when it is wanted at its declared default.
     """
-    return key.startswith("env.") and key not in saved
+    if key in saved:
+        return False
+    if key.startswith("env."):
+        return True
+    return key in defaults and wanted.get(key) == defaults[key]
 
 
 def learner_checkpoint(
-    task: Task, train: Callable[[], dict[str, Any]], config: Mapping[str, Any]
+    task: Task,
+    train: Callable[[], dict[str, Any]],
+    config: Mapping[str, Any],
+    defaults: Mapping[str, Any] | None = None,
 ) -> tuple[dict[str, Any], bool]:
     """The task's learner: shipped with it, saved by an earlier run, or trained now.
 
@@ -118,6 +164,9 @@ def learner_checkpoint(
         train: Trains the learner; returns its checkpoint dict.
         config: The training config (JSON values): the algorithm's config
             fields and the env settings it trains on.
+        defaults: The config fields' declared defaults
+            (:func:`config_defaults`): a saved learner whose record lacks a
+            field (added since) is reused when the field is at its default.
 
     Returns:
         ``(checkpoint, for_driver)``: ``for_driver`` is true when the learner
@@ -136,7 +185,7 @@ def learner_checkpoint(
                 raise
             warnings.warn(f"{err}: retraining it", GridWarning, stacklevel=2)
     if ckpt is not None:
-        bad = mismatches(ckpt, want)
+        bad = mismatches(ckpt, want, defaults)
         if not bad:
             return ckpt, False
         text = ", ".join(

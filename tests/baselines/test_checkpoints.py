@@ -153,3 +153,36 @@ def test_an_env_field_added_since_the_save_does_not_retrain(tmp_path):
         checkpoints.learner_checkpoint(
             refuse, fake_training(calls), {"fields": {"lr": 0.1}, "env": {}}
         )
+
+
+@dataclasses.dataclass
+class _Config:
+    lr: float = 0.1
+    decay: float = 0.5  # a field added after the learner below was saved
+
+
+@pytest.mark.parametrize(("decay", "reused"), [(0.5, True), (0.25, False)])
+def test_a_field_added_since_the_save_counts_only_off_its_default(
+    tmp_path, decay, reused
+):
+    pytest.importorskip("torch")
+    path = tmp_path / "a.pt"
+    calls: list[int] = []
+    task = learner_task(checkpoint=str(path))
+    checkpoints.learner_checkpoint(task, fake_training(calls), {"fields": {"lr": 0.1}})
+    cfg = _Config(decay=decay)
+    defaults = checkpoints.config_defaults(cfg)
+    assert defaults == {"fields.lr": 0.1, "fields.decay": 0.5}
+    config = {"fields": dataclasses.asdict(cfg)}
+    if reused:
+        checkpoints.learner_checkpoint(task, fake_training(calls), config, defaults)
+        assert calls == [1]
+    else:
+        with pytest.warns(results.GridWarning, match=r"config\.fields\.decay"):
+            checkpoints.learner_checkpoint(task, fake_training(calls), config, defaults)
+        assert calls == [1, 1]
+    # Without the defaults, an added field always retrains.
+    path.unlink()
+    checkpoints.learner_checkpoint(task, fake_training(calls), {"fields": {"lr": 0.1}})
+    with pytest.warns(results.GridWarning, match=r"config\.fields\.decay"):
+        checkpoints.learner_checkpoint(task, fake_training(calls), config)

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from baselines.checkpoints import config_defaults, mismatches, provenance
+from baselines.common import training_config
 from baselines.results import read_rows, split_rows
 from baselines.suite_ablation import ablation_page, ablations
 from baselines.suite_curves import curves_page, runs_of
@@ -17,14 +19,17 @@ from baselines.suite_overview import (
     RETESTS,
     overview_page,
 )
-from baselines.suite_presets import LEARNERS, STANDARD
+from baselines.suite_presets import LEARNERS, STANDARD, SUITE_PRESETS
 from baselines.suite_report import cells_of, index_page, task_page
-from baselines.suite_study import SUITE_RUNS
+from baselines.suite_study import SUITE_RUNS, plan
+from baselines.suite_study import _config as suite_config
+from baselines.suite_study import _uncell as uncell
 
 FOLDER = Path(__file__).parents[2] / "docs" / "results" / "suite-v1"
 
 
 FOLDERS = {**PAGES, **RETESTS}
+ABLATIONS_OF = {v for _, v in ABLATIONS if v in SUITE_PRESETS}
 
 
 @functools.cache
@@ -62,6 +67,32 @@ def test_every_learner_row_names_a_kept_checkpoint(preset):
     for r in learners:
         assert re.fullmatch(r"checkpoints/[\w.-]+\.pt", r["checkpoint"])
         assert (FOLDER / r["checkpoint"]).stat().st_size > 1000, r["checkpoint"]
+
+
+@pytest.mark.parametrize(
+    "preset", sorted(p for p in FOLDERS if p in SUITE_PRESETS) + sorted(ABLATIONS_OF)
+)
+def test_every_kept_learner_is_the_one_the_runner_would_train_today(preset):
+    # A preset's repetitions must all train under one config: a kept learner
+    # whose record no longer matches its task would be trained otherwise by
+    # the repetitions still to run (and retrained if its rows were redone).
+    torch = pytest.importorskip("torch")
+    rows = read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
+    kept = {Path(r["checkpoint"]).name for r in rows if r["checkpoint"]}
+    tasks = {
+        Path(t.checkpoint).name: t
+        for t in plan(SUITE_PRESETS[preset], set(), FOLDER)
+        if t.checkpoint
+    }
+    assert kept <= set(tasks)
+    for name in sorted(kept):
+        task = tasks[name]
+        cfg = suite_config(
+            task.policy, uncell(task.train)[1], task.seed, task.overrides
+        )
+        want = provenance(task, training_config(cfg))
+        ckpt = torch.load(FOLDER / "checkpoints" / name, weights_only=False)
+        assert mismatches(ckpt, want, config_defaults(cfg)) == {}, name
 
 
 def test_the_overview_is_regenerated_and_lists_every_task():
