@@ -178,7 +178,9 @@ def backfill(
 
     Each learner (of ``tasks`` and ``policies``; empty ``tasks``: all) is
     trained again from its recorded config; the curve is written into its
-    checkpoint (atomically) only if the new weights equal the kept ones.
+    checkpoint (atomically) only if the new weights equal the kept ones, with
+    the machine that reproduced them (``reproduced_on``, as
+    :func:`~baselines.training.machine` records it).
 
     Returns:
         ``checkpoint path -> whether the weights matched`` for every learner
@@ -209,7 +211,10 @@ def backfill(
         again = retrain(ckpt)
         done[rel] = same_weights(ckpt, again)
         if done[rel]:
-            save_checkpoint({**ckpt, "curves": again["curves"]}, path)
+            # Where it first trained is unknown; where it trains bit for bit is.
+            save_checkpoint(
+                {**ckpt, "curves": again["curves"], "reproduced_on": machine()}, path
+            )
         if progress:
             verdict = "curve stored"
             if not done[rel]:

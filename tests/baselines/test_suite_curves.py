@@ -137,8 +137,10 @@ def test_backfill_stores_a_curve_only_where_training_again_gives_the_weights(
     con.close()
     done = suite_curves.backfill(db, "hand", progress=False)
     assert done == {"checkpoints/other.pt": False, "checkpoints/same.pt": True}
-    assert load_checkpoint(tmp_path / "checkpoints" / "same.pt")["curves"] == curves
-    assert "curves" not in load_checkpoint(tmp_path / "checkpoints" / "other.pt")
+    same = load_checkpoint(tmp_path / "checkpoints" / "same.pt")
+    assert same["curves"] == curves and same["reproduced_on"] == machine()
+    other = load_checkpoint(tmp_path / "checkpoints" / "other.pt")
+    assert "curves" not in other and "reproduced_on" not in other
     # the page has the stored curve and names the other as kept without one
     page = suite_curves.curves_page("hand", suite_curves.runs_of(db, "hand"))
     assert "repetitions 1." in page and "| 0 | 25.0 |" in page
