@@ -9,7 +9,6 @@ if that record matches its task; anything else is retrained with a
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import warnings
@@ -56,28 +55,21 @@ def provenance(task: Task, config: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def config_defaults(cfg: Any) -> dict[str, Any]:
-    """The declared defaults of a training config dataclass's fields (JSON values).
+#: Algorithm config fields added after learners were kept, with the value that
+#: does what the code did before each existed (and is its default). A kept
+#: learner whose record lacks such a field is reused when the field is wanted
+#: at that value. Add a field here when you add it to an algorithm's config;
+#: a test checks each value against the dataclass's default.
+ADDED_FIELDS: dict[str, dict[str, Any]] = {
+    "MARLPPOConfig": {"entropy_coef_end": None},
+}
 
-    Keyed as the record of :func:`~baselines.common.training_config` flattens
-    them (``fields.NAME``), for :func:`mismatches`: a field that a saved record
-    lacks was added after the save, and at its default it does what the code
-    did before it existed.
-    """
-    out = {}
-    for f in dataclasses.fields(cfg):
-        if f.default is not dataclasses.MISSING:
-            value = f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            value = f.default_factory()
-        else:
-            continue
-        out[f"fields.{f.name}"] = json.loads(json.dumps(value, default=repr))
-    return out
+_ABSENT = object()
 
 
 def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
-    if isinstance(value, Mapping):
+    # An empty mapping below the top is a value of its own, not an absence.
+    if isinstance(value, Mapping) and (value or not prefix):
         out: dict[str, Any] = {}
         for k, v in value.items():
             out.update(_flat(v, f"{prefix}{k}."))
@@ -85,20 +77,14 @@ def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix.rstrip("."): value}
 
 
-def mismatches(
-    ckpt: Mapping[str, Any],
-    want: Mapping[str, Any],
-    defaults: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+def mismatches(ckpt: Mapping[str, Any], want: Mapping[str, Any]) -> dict[str, Any]:
     """``field: (saved, wanted)`` where a checkpoint's record differs from ``want``.
 
     A config field the saved record lacks does not count when it is an env
-    field (added with the default that reproduces the env before it) or when
-    its wanted value is its declared default in ``defaults``
-    (:func:`config_defaults`): either was added after the learner was saved
-    and is set to what the code did then.
+    field (each is added with the default that reproduces the env before it)
+    or an algorithm field of :data:`ADDED_FIELDS` wanted at its listed value:
+    either was added after the learner was saved and does what the code did.
     """
-    defaults = defaults or {}
     saved = ckpt.get("provenance")
     if not isinstance(saved, Mapping):
         return {"provenance": ("none recorded", "this task's")}
@@ -108,45 +94,50 @@ def mismatches(
         if k != "config" and saved.get(k) != v
     }
     if "config_hash" in bad:
-        old, new = _flat(saved.get("config", {})), _flat(want["config"])
+        config = want["config"]
+        old, new = _flat(saved.get("config", {})), _flat(config)
+        added = ADDED_FIELDS.get(config.get("algorithm", ""), {})
         fields = {
             f"config.{k}": (old.get(k), new.get(k))
             for k in sorted(old.keys() | new.keys())
-            if old.get(k) != new.get(k) and not _added_default(k, old, new, defaults)
+            if old.get(k, _ABSENT) != new.get(k, _ABSENT)
+            and not _added(k, old, new, added)
         }
         if not fields:
             # Only fields added to the config since it was saved differ, at
-            # their defaults: what the code did before they existed.
+            # the values that do what the code did before they existed.
             del bad["config_hash"]
         bad.update(fields)
     return bad
 
 
-def _added_default(
+def _added(
     key: str,
     saved: Mapping[str, Any],
     wanted: Mapping[str, Any],
-    defaults: Mapping[str, Any],
+    added: Mapping[str, Any],
 ) -> bool:
-    """A field at its default that the saved record lacks: added after the save.
+    """A field the saved record lacks, added since at its old behaviour's value.
 
     Every env config field is added with the default that reproduces what the
     env did before it existed (the golden trajectories check it), so a learner
     saved before the field existed trained in the same world; an algorithm
-    field likewise, when it is wanted at its declared default.
+    field likewise when it is in :data:`ADDED_FIELDS` and wanted at its value.
     """
     if key in saved:
         return False
     if key.startswith("env."):
         return True
-    return key in defaults and wanted.get(key) == defaults[key]
+    name = key.removeprefix("fields.")
+    return (
+        key.startswith("fields.")
+        and name in added
+        and wanted.get(key, _ABSENT) == added[name]
+    )
 
 
 def learner_checkpoint(
-    task: Task,
-    train: Callable[[], dict[str, Any]],
-    config: Mapping[str, Any],
-    defaults: Mapping[str, Any] | None = None,
+    task: Task, train: Callable[[], dict[str, Any]], config: Mapping[str, Any]
 ) -> tuple[dict[str, Any], bool]:
     """The task's learner: shipped with it, saved by an earlier run, or trained now.
 
@@ -164,9 +155,6 @@ def learner_checkpoint(
         train: Trains the learner; returns its checkpoint dict.
         config: The training config (JSON values): the algorithm's config
             fields and the env settings it trains on.
-        defaults: The config fields' declared defaults
-            (:func:`config_defaults`): a saved learner whose record lacks a
-            field (added since) is reused when the field is at its default.
 
     Returns:
         ``(checkpoint, for_driver)``: ``for_driver`` is true when the learner
@@ -185,7 +173,7 @@ def learner_checkpoint(
                 raise
             warnings.warn(f"{err}: retraining it", GridWarning, stacklevel=2)
     if ckpt is not None:
-        bad = mismatches(ckpt, want, defaults)
+        bad = mismatches(ckpt, want)
         if not bad:
             return ckpt, False
         text = ", ".join(

@@ -32,7 +32,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from baselines.checkpoints import config_defaults, learner_checkpoint, training_cells
+from baselines.checkpoints import learner_checkpoint, training_cells
 from baselines.common import (
     OUTCOME_COLUMNS,
     OUTCOME_DEFAULTS,
@@ -332,7 +332,7 @@ def run_task(task: Task) -> Result:
     if task.policy in ALGOS or task.policy == "ddqn":
         cfg = _config(task)
         ckpt, for_driver = learner_checkpoint(
-            task, lambda: _train(task, cfg), training_config(cfg), config_defaults(cfg)
+            task, lambda: _train(task, cfg), training_config(cfg)
         )
         extra = training_cells(ckpt)
     rows = []

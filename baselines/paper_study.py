@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from baselines.checkpoints import config_defaults, learner_checkpoint, training_cells
+from baselines.checkpoints import learner_checkpoint, training_cells
 from baselines.common import (
     OUTCOME_DEFAULTS,
     Setup,
@@ -275,7 +275,7 @@ def run_task(task: Task) -> Result:
 
         cfg = _config({**task.overrides, "setup": task.train, "seed": task.seed})
         ckpt, for_driver = learner_checkpoint(
-            task, lambda: _train(cfg), training_config(cfg), config_defaults(cfg)
+            task, lambda: _train(cfg), training_config(cfg)
         )
         policy: Any = policy_from_checkpoint(ckpt)
         observation = ckpt["config"]["observation"]

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.ceiling import evaluate_ceiling
-from baselines.checkpoints import config_defaults, learner_checkpoint, training_cells
+from baselines.checkpoints import learner_checkpoint, training_cells
 from baselines.common import (
     OUTCOME_DEFAULTS,
     Setup,
@@ -208,7 +208,7 @@ def run_task(task: Task) -> Result:
         _, setup = _uncell(task.train)
         cfg = _config(task.policy, setup, task.seed, task.overrides)
         ckpt, for_driver = learner_checkpoint(
-            task, lambda: _train(cfg), training_config(cfg), config_defaults(cfg)
+            task, lambda: _train(cfg), training_config(cfg)
         )
         learner = _policy(task.policy, ckpt, task.seed)
         sensing = ckpt["config"]["sensing"]

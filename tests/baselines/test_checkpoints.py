@@ -155,34 +155,52 @@ def test_an_env_field_added_since_the_save_does_not_retrain(tmp_path):
         )
 
 
-@dataclasses.dataclass
-class _Config:
-    lr: float = 0.1
-    decay: float = 0.5  # a field added after the learner below was saved
-
-
-@pytest.mark.parametrize(("decay", "reused"), [(0.5, True), (0.25, False)])
-def test_a_field_added_since_the_save_counts_only_off_its_default(
-    tmp_path, decay, reused
+@pytest.mark.parametrize(
+    ("wanted", "reused"), [(0.5, True), (0.25, False), (None, False)]
+)
+def test_a_field_added_since_the_save_counts_only_off_its_old_value(
+    tmp_path, monkeypatch, wanted, reused
 ):
     pytest.importorskip("torch")
+    monkeypatch.setitem(checkpoints.ADDED_FIELDS, "Algo", {"decay": 0.5})
     path = tmp_path / "a.pt"
     calls: list[int] = []
     task = learner_task(checkpoint=str(path))
-    checkpoints.learner_checkpoint(task, fake_training(calls), {"fields": {"lr": 0.1}})
-    cfg = _Config(decay=decay)
-    defaults = checkpoints.config_defaults(cfg)
-    assert defaults == {"fields.lr": 0.1, "fields.decay": 0.5}
-    config = {"fields": dataclasses.asdict(cfg)}
+    saved = {"algorithm": "Algo", "fields": {"lr": 0.1}}
+    checkpoints.learner_checkpoint(task, fake_training(calls), saved)
+    config = {"algorithm": "Algo", "fields": {"lr": 0.1, "decay": wanted}}
     if reused:
-        checkpoints.learner_checkpoint(task, fake_training(calls), config, defaults)
-        assert calls == [1]
-    else:
-        with pytest.warns(results.GridWarning, match=r"config\.fields\.decay"):
-            checkpoints.learner_checkpoint(task, fake_training(calls), config, defaults)
-        assert calls == [1, 1]
-    # Without the defaults, an added field always retrains.
-    path.unlink()
-    checkpoints.learner_checkpoint(task, fake_training(calls), {"fields": {"lr": 0.1}})
-    with pytest.warns(results.GridWarning, match=r"config\.fields\.decay"):
         checkpoints.learner_checkpoint(task, fake_training(calls), config)
+        assert calls == [1]
+    else:  # None is not "absent": the field was not None before it existed
+        with pytest.warns(results.GridWarning, match=r"config\.fields\.decay"):
+            checkpoints.learner_checkpoint(task, fake_training(calls), config)
+        assert calls == [1, 1]
+
+
+def test_an_added_field_not_in_the_table_retrains():
+    def record(fields):
+        config = {"algorithm": "Algo", "fields": fields}
+        return {"config_hash": checkpoints.config_hash(config), "config": config}
+
+    ckpt = {"provenance": record({})}
+    assert checkpoints.mismatches(ckpt, record({})) == {}
+    bad = checkpoints.mismatches(ckpt, record({"new": None}))
+    assert bad["config.fields.new"] == (None, None) and "config_hash" in bad
+    # an empty mapping is a value, not an absence
+    assert "config.fields.new" in checkpoints.mismatches(ckpt, record({"new": {}}))
+
+
+def test_each_added_field_is_listed_at_its_config_default():
+    pytest.importorskip("torch")
+    from baselines import ddqn, marl_ppo, marl_value
+
+    configs = {
+        c.__name__: c
+        for c in (ddqn.DDQNConfig, marl_ppo.MARLPPOConfig, marl_value.MARLValueConfig)
+    }
+    assert set(checkpoints.ADDED_FIELDS) <= set(configs)
+    for algo, added in checkpoints.ADDED_FIELDS.items():
+        defaults = {f.name: f.default for f in dataclasses.fields(configs[algo])}
+        for name, value in added.items():
+            assert defaults[name] == value, f"{algo}.{name}"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from baselines.checkpoints import config_defaults, mismatches, provenance
+from baselines.checkpoints import mismatches, provenance
 from baselines.common import training_config
 from baselines.results import read_rows, split_rows
 from baselines.suite_ablation import ablation_page, ablations
@@ -76,7 +76,9 @@ def test_every_kept_learner_is_the_one_the_runner_would_train_today(preset):
     # A preset's repetitions must all train under one config: a kept learner
     # whose record no longer matches its task would be trained otherwise by
     # the repetitions still to run (and retrained if its rows were redone).
-    torch = pytest.importorskip("torch")
+    pytest.importorskip("torch")
+    from baselines.nets import load_checkpoint
+
     rows = read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
     kept = {Path(r["checkpoint"]).name for r in rows if r["checkpoint"]}
     tasks = {
@@ -91,8 +93,8 @@ def test_every_kept_learner_is_the_one_the_runner_would_train_today(preset):
             task.policy, uncell(task.train)[1], task.seed, task.overrides
         )
         want = provenance(task, training_config(cfg))
-        ckpt = torch.load(FOLDER / "checkpoints" / name, weights_only=False)
-        assert mismatches(ckpt, want, config_defaults(cfg)) == {}, name
+        ckpt = load_checkpoint(FOLDER / "checkpoints" / name)
+        assert mismatches(ckpt, want) == {}, name
 
 
 def test_the_overview_is_regenerated_and_lists_every_task():
