@@ -300,7 +300,10 @@ _DEFINITIONS: tuple[Task, ...] = (
             "The paper task at the largest setup of the paper's grid, where "
             "the paper reports capture growing with the number of robots: "
             "dense groups stretched into lines crossing at the centre (the "
-            "scripted robots themselves touch there)."
+            "scripted robots themselves touch there). The paper's actions all "
+            "move at full speed: the scripted policy snapped to them "
+            "(ceiling_discrete) reaches about the floor here, so a learner "
+            "must find another way through the crowd than slowing down."
         ),
         cite_for=(
             "Scaling claims and capture at high density (the paper's Fig. 8a "
