@@ -17,7 +17,10 @@ PPO (its other rows are copies), an ablation preset's own ``learners``:
   interval;
 - **p**: the exact *two-sided* Wilcoxon signed-rank test of the paired
   differences (an ablation asks whether the change matters, either way), and
-  **Holm p** over the table's comparisons.
+  **Holm p** over the table's comparisons;
+- for an ablation preset, the machines each side's learners trained on (from
+  their checkpoints): training is the same bit for bit only on one kind of
+  CPU, so a pair trained on two kinds shares its seed and test episodes only.
 
 Command::
 
@@ -120,12 +123,66 @@ def ablations(db: str | Path, base: str, variant: str) -> list[Ablation]:
     ]
 
 
+def training_machines(
+    db: str | Path, preset: str, found: Sequence[Ablation]
+) -> dict[str, int]:
+    """How many of ``preset``'s learners ``found`` compares trained on which machine.
+
+    Read from the kept checkpoints (next to ``db``, as the rows name them): the
+    CPU and torch's CPU capability a checkpoint records (``machine``), the
+    machine that trained it again bit for bit (``reproduced_on``), or "not
+    recorded" (kept before checkpoints recorded it).
+    """
+    from baselines.nets import load_checkpoint
+
+    compared = {
+        (a.variant.task, a.variant.setup, a.variant.policy, rep)
+        for a in found
+        for rep in a.repetitions
+    }
+    rows, _ = report_rows(db, SUITE_RUNS, preset)
+    files = sorted(
+        {
+            r["checkpoint"]
+            for r in rows
+            if r["checkpoint"]
+            and (r["task"], r["setup"], r["policy"], r["repetition"]) in compared
+        }
+    )
+    counts: dict[str, int] = {}
+    for rel in files:
+        path = Path(db).parent / rel
+        if not path.is_file():
+            label = "checkpoint not there"
+        else:
+            ckpt = load_checkpoint(path)
+            if ckpt.get("machine"):
+                label = "{cpu}, {cpu_capability}".format(**ckpt["machine"])
+            elif ckpt.get("reproduced_on"):
+                label = "reproduced on {cpu}, {cpu_capability}".format(
+                    **ckpt["reproduced_on"]
+                )
+            else:
+                label = "not recorded"
+        counts[label] = counts.get(label, 0) + 1
+    return dict(sorted(counts.items()))
+
+
 def _pct(x: float) -> str:
     return f"{100 * x:.1f}"
 
 
-def ablation_page(base: str, variant: str, found: Sequence[Ablation]) -> str:
-    """The Markdown table of an ablation, with each repetition's pair."""
+def ablation_page(
+    base: str,
+    variant: str,
+    found: Sequence[Ablation],
+    machines: dict[str, dict[str, int]] | None = None,
+) -> str:
+    """The Markdown table of an ablation, with each repetition's pair.
+
+    ``machines``: preset -> :func:`training_machines`, for an ablation preset
+    (a re-test tests the base's own learners, so it has none).
+    """
     n_min = min(len(a.repetitions) for a in found)
     episodes = sorted({a.variant.episodes for a in found})
     lines = [
@@ -168,6 +225,21 @@ def ablation_page(base: str, variant: str, found: Sequence[Ablation]) -> str:
             f"| {_pct(v.iqm)} [{_pct(vlo)}, {_pct(vhi)}] "
             f"| {a.poi:.3f} [{lo:.3f}, {hi:.3f}] | {a.p:.4f} | {a.holm_p:.4f}{star} |"
         )
+    if machines:
+        sides = "; ".join(
+            f"`{preset}`: "
+            + ", ".join(f"{label} ({n})" for label, n in machines[preset].items())
+            for preset in (base, variant)
+            if preset in machines
+        )
+        lines += [
+            "",
+            f"Trained on (the kept learners' checkpoints): {sides}. Training "
+            "is the same bit for bit only on one kind of CPU: where the two "
+            "sides trained on other or unrecorded machines, a pair shares its "
+            "seed and its test episodes but not its training's arithmetic, and "
+            "the pairing helps less.",
+        ]
     lines += ["", "Per repetition (base → variant):", ""]
     for a in found:
         pairs = ", ".join(
@@ -188,7 +260,10 @@ def report_ablation(
     found = ablations(db, base, variant)
     if not found:
         return f"no learner line of {variant!r} pairs with one of {base!r}"
-    text = ablation_page(base, variant, found)
+    machines = None
+    if RETEST_MARK not in variant:
+        machines = {p: training_machines(db, p, found) for p in (base, variant)}
+    text = ablation_page(base, variant, found, machines)
     if out is not None:
         atomic_write(Path(out), lambda tmp: Path(tmp).write_text(text))
     return text

@@ -92,3 +92,54 @@ def test_too_few_repetitions_are_marked_preliminary(db):
     assert a.p == pytest.approx(0.25)  # 2 / 2^3, the smallest two-sided p
     page = suite_ablation.ablation_page("base", "base@sample", [a])
     assert "**Preliminary**: with 3 paired repetitions" in page
+
+
+def test_an_ablation_page_says_where_each_side_trained(db):
+    pytest.importorskip("torch")
+    from baselines.nets import save_checkpoint
+
+    folder = db.parent / "checkpoints"
+    folder.mkdir()
+    intel = {"cpu": "Intel Xeon", "cpu_capability": "AVX512", "torch": "2.13.0"}
+    amd = {"cpu": "AMD EPYC", "cpu_capability": "AVX2", "torch": "2.13.0"}
+    records = [{"machine": amd}, {"reproduced_on": intel}, {}]  # base reps 0-2
+    con = connect(db, [SUITE_RUNS])
+    con.execute("delete from suite_runs where policy = 'ppo' and task = 'paper'")
+    for rep in range(4):
+        for preset, k, record in (
+            ("base", BASE[rep], records[rep] if rep < 3 else None),
+            ("abl", VARIANT[rep], {"machine": intel}),
+        ):
+            row = suite_row("ppo", rep, k, N, preset=preset)
+            row["checkpoint"] = f"checkpoints/{preset}-r{rep}.pt"
+            if record is not None:  # base repetition 3's file is missing
+                save_checkpoint(
+                    {"format": "segswarm-test-v1", "config": {}, "state_dict": {},
+                     **record},
+                    folder / f"{preset}-r{rep}.pt",
+                )  # fmt: skip
+            insert(con, row)
+    con.commit()
+    con.close()
+    found = suite_ablation.ablations(db, "base", "abl")
+    assert suite_ablation.training_machines(db, "base", found) == {
+        "AMD EPYC, AVX2": 1,
+        "checkpoint not there": 1,
+        "not recorded": 1,
+        "reproduced on Intel Xeon, AVX512": 1,
+    }
+    assert suite_ablation.training_machines(db, "abl", found) == {
+        "Intel Xeon, AVX512": 4
+    }
+    text = suite_ablation.report_ablation(db, "base", "abl")
+    assert "`abl`: Intel Xeon, AVX512 (4)" in text
+    assert "`base`: AMD EPYC, AVX2 (1), checkpoint not there (1)" in text
+    # only the repetitions both sides have count
+    con = connect(db, [SUITE_RUNS])
+    con.execute("delete from suite_runs where preset = 'abl' and repetition = 0")
+    con.commit()
+    con.close()
+    found = suite_ablation.ablations(db, "base", "abl")
+    assert "AMD EPYC, AVX2" not in suite_ablation.training_machines(db, "base", found)
+    # a re-test tests the base's own learners: no machines to compare
+    assert "Trained on" not in suite_ablation.report_ablation(db, "base", "base@greedy")

@@ -11,7 +11,7 @@ import pytest
 from baselines.checkpoints import mismatches, provenance
 from baselines.common import training_config
 from baselines.results import read_rows, split_rows
-from baselines.suite_ablation import ablation_page, ablations
+from baselines.suite_ablation import ablation_page, ablations, training_machines
 from baselines.suite_curves import curves_page, runs_of
 from baselines.suite_overview import (
     ABLATIONS,
@@ -21,6 +21,7 @@ from baselines.suite_overview import (
 )
 from baselines.suite_presets import LEARNERS, STANDARD, SUITE_PRESETS
 from baselines.suite_report import cells_of, index_page, task_page
+from baselines.suite_retest import RETEST_MARK
 from baselines.suite_study import SUITE_RUNS, plan
 from baselines.suite_study import _config as suite_config
 from baselines.suite_study import _uncell as uncell
@@ -130,4 +131,11 @@ def test_every_stored_ablation_is_regenerated(base, variant):
     found = ablations(FOLDER / "suite.sqlite", base, variant)
     assert path.exists() == bool(found)
     if found:
-        assert path.read_text() == ablation_page(base, variant, found)
+        machines = None
+        if RETEST_MARK not in variant:
+            machines = {
+                p: training_machines(FOLDER / "suite.sqlite", p, found)
+                for p in (base, variant)
+            }
+            assert "checkpoint not there" not in machines[variant]
+        assert path.read_text() == ablation_page(base, variant, found, machines)
