@@ -98,7 +98,7 @@ def mismatches(ckpt: Mapping[str, Any], want: Mapping[str, Any]) -> dict[str, An
         old, new = _flat(saved.get("config", {})), _flat(config)
         added = ADDED_FIELDS.get(config.get("algorithm", ""), {})
         fields = {
-            f"config.{k}": (old.get(k), new.get(k))
+            f"config.{k}": (old.get(k, "absent"), new.get(k, "absent"))
             for k in sorted(old.keys() | new.keys())
             if old.get(k, _ABSENT) != new.get(k, _ABSENT)
             and not _added(k, old, new, added)

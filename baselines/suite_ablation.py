@@ -129,43 +129,48 @@ def training_machines(
     """How many of ``preset``'s learners ``found`` compares trained on which machine.
 
     Read from the kept checkpoints (next to ``db``, as the rows name them): the
-    CPU and torch's CPU capability a checkpoint records (``machine``), the
-    machine that trained it again bit for bit (``reproduced_on``), or "not
-    recorded" (kept before checkpoints recorded it).
+    CPU, torch's CPU capability and torch version a checkpoint records
+    (``machine``), the machine that trained it again bit for bit
+    (``reproduced_on``), or "not recorded" (kept before checkpoints recorded
+    it); a learner row without a file counts as "no checkpoint".
     """
-    from baselines.nets import load_checkpoint
-
     compared = {
         (a.variant.task, a.variant.setup, a.variant.policy, rep)
         for a in found
         for rep in a.repetitions
     }
     rows, _ = report_rows(db, SUITE_RUNS, preset)
-    files = sorted(
-        {
-            r["checkpoint"]
-            for r in rows
-            if r["checkpoint"]
-            and (r["task"], r["setup"], r["policy"], r["repetition"]) in compared
-        }
-    )
+    learners = {
+        (r["task"], r["setup"], r["policy"], r["repetition"]): r["checkpoint"]
+        for r in rows
+        if (r["task"], r["setup"], r["policy"], r["repetition"]) in compared
+    }  # one learner per key, whatever splits it was tested on
+    files = sorted({f for f in learners.values() if f})
+    unnamed = sum(1 for f in learners.values() if not f)
     counts: dict[str, int] = {}
-    for rel in files:
-        path = Path(db).parent / rel
-        if not path.is_file():
-            label = "checkpoint not there"
-        else:
-            ckpt = load_checkpoint(path)
-            if ckpt.get("machine"):
-                label = "{cpu}, {cpu_capability}".format(**ckpt["machine"])
-            elif ckpt.get("reproduced_on"):
-                label = "reproduced on {cpu}, {cpu_capability}".format(
-                    **ckpt["reproduced_on"]
-                )
-            else:
-                label = "not recorded"
+    for label in [_machine_label(Path(db).parent / rel) for rel in files] + [
+        "no checkpoint"
+    ] * unnamed:
         counts[label] = counts.get(label, 0) + 1
     return dict(sorted(counts.items()))
+
+
+def _machine_label(path: Path) -> str:
+    """Where a kept checkpoint says it trained (CPU, torch's CPU capability, torch)."""
+    from baselines.nets import load_checkpoint
+
+    if not path.is_file():
+        return "checkpoint not there"
+    try:
+        ckpt = load_checkpoint(path)
+    except ValueError:
+        return "checkpoint unreadable"
+    for key, prefix in (("machine", ""), ("reproduced_on", "reproduced on ")):
+        record = ckpt.get(key)
+        if isinstance(record, dict) and record:
+            parts = (record.get(k, "?") for k in ("cpu", "cpu_capability", "torch"))
+            return prefix + ", ".join(map(str, parts))
+    return "not recorded"
 
 
 def _pct(x: float) -> str:

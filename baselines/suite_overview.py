@@ -50,6 +50,10 @@ ABLATIONS = {
     ("suite", "ablation-ppo-entropy"): "ppo-entropy",
     ("suite", "ablation-ppo-entropy-decay"): "ppo-entropy-decay",
 }
+#: The ablations whose variant is a preset of its own (it trained learners,
+#: so it has training curves, written under ``ABLATION_CURVES``).
+ABLATION_PRESETS = tuple(v for _, v in ABLATIONS if v in SUITE_PRESETS)
+ABLATION_CURVES = Path("curves") / "ablations"
 
 
 def overview_page(pages: dict[str, dict[str, list[Cell]]]) -> str:
@@ -114,6 +118,11 @@ def _pages(db: str | Path, name: str) -> tuple[dict[str, list[Cell]], str]:
     return (cells_of(rows) if rows else {}), note
 
 
+def _has_learner_rows(db: str | Path, preset: str) -> bool:
+    rows, _ = report_rows(db, SUITE_RUNS, preset)
+    return any(r["policy"] in LEARNERS for r in rows)
+
+
 def _has_learners(pages: dict[str, list[Cell]]) -> bool:
     return any(
         line.policy in LEARNERS
@@ -129,7 +138,8 @@ def report_standard(db: str | Path, out: str | Path) -> str:
     Each standard preset's pages go into ``OUT/<PAGES>``, each re-test's into
     ``OUT/<RETESTS>``, each ablation into ``OUT/ablations/<ABLATIONS>.md``
     (those with rows), each standard preset's learners' training curves into
-    ``OUT/curves/<preset>.md`` (:mod:`baselines.suite_curves`), and the
+    ``OUT/curves/<preset>.md`` (:mod:`baselines.suite_curves`), each
+    ablation preset's into ``OUT/curves/ablations/<preset>.md``, and the
     overview into ``OUT/index.md``. Each preset's rows are summarised once
     (the curves pages read their learner rows and checkpoints again).
     """
@@ -146,6 +156,8 @@ def report_standard(db: str | Path, out: str | Path) -> str:
     for (base, variant), page in ABLATIONS.items():
         # written only where the two presets share a learner line
         report_ablation(db, base, variant, out / "ablations" / f"{page}.md")
+        if variant in ABLATION_PRESETS and _has_learner_rows(db, variant):
+            report_curves(db, variant, out / ABLATION_CURVES)
     text = overview_page(standard)
     atomic_write(out / "index.md", lambda tmp: Path(tmp).write_text(text))
     return text

@@ -183,12 +183,13 @@ def test_an_added_field_not_in_the_table_retrains():
         config = {"algorithm": "Algo", "fields": fields}
         return {"config_hash": checkpoints.config_hash(config), "config": config}
 
-    ckpt = {"provenance": record({})}
-    assert checkpoints.mismatches(ckpt, record({})) == {}
-    bad = checkpoints.mismatches(ckpt, record({"new": None}))
-    assert bad["config.fields.new"] == (None, None) and "config_hash" in bad
+    ckpt = {"provenance": record({"lr": 0.1})}
+    assert checkpoints.mismatches(ckpt, record({"lr": 0.1})) == {}
+    bad = checkpoints.mismatches(ckpt, record({"lr": 0.1, "new": None}))
+    assert bad["config.fields.new"] == ("absent", None) and "config_hash" in bad
     # an empty mapping is a value, not an absence
-    assert "config.fields.new" in checkpoints.mismatches(ckpt, record({"new": {}}))
+    bad = checkpoints.mismatches(ckpt, record({"lr": 0.1, "new": {}}))
+    assert list(bad) == ["config_hash", "config.fields.new"]
 
 
 def test_each_added_field_is_listed_at_its_config_default():

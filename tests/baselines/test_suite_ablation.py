@@ -123,23 +123,35 @@ def test_an_ablation_page_says_where_each_side_trained(db):
     con.close()
     found = suite_ablation.ablations(db, "base", "abl")
     assert suite_ablation.training_machines(db, "base", found) == {
-        "AMD EPYC, AVX2": 1,
+        "AMD EPYC, AVX2, 2.13.0": 1,
         "checkpoint not there": 1,
         "not recorded": 1,
-        "reproduced on Intel Xeon, AVX512": 1,
+        "reproduced on Intel Xeon, AVX512, 2.13.0": 1,
     }
     assert suite_ablation.training_machines(db, "abl", found) == {
-        "Intel Xeon, AVX512": 4
+        "Intel Xeon, AVX512, 2.13.0": 4
     }
     text = suite_ablation.report_ablation(db, "base", "abl")
-    assert "`abl`: Intel Xeon, AVX512 (4)" in text
-    assert "`base`: AMD EPYC, AVX2 (1), checkpoint not there (1)" in text
+    assert "`abl`: Intel Xeon, AVX512, 2.13.0 (4)" in text
+    assert "`base`: AMD EPYC, AVX2, 2.13.0 (1), checkpoint not there (1)" in text
+    # a learner row without a file, and a machine record missing a key
+    con = connect(db, [SUITE_RUNS])
+    con.execute("update suite_runs set checkpoint = NULL where preset = 'abl'")
+    con.commit()
+    con.close()
+    assert suite_ablation.training_machines(db, "abl", found) == {"no checkpoint": 4}
+    save_checkpoint(
+        {"format": "segswarm-test-v1", "config": {}, "state_dict": {},
+         "machine": {"cpu": "Arm"}},
+        folder / "base-r0.pt",
+    )  # fmt: skip
+    assert "Arm, ?, ?" in suite_ablation.training_machines(db, "base", found)
     # only the repetitions both sides have count
     con = connect(db, [SUITE_RUNS])
     con.execute("delete from suite_runs where preset = 'abl' and repetition = 0")
     con.commit()
     con.close()
     found = suite_ablation.ablations(db, "base", "abl")
-    assert "AMD EPYC, AVX2" not in suite_ablation.training_machines(db, "base", found)
+    assert "Arm, ?, ?" not in suite_ablation.training_machines(db, "base", found)
     # a re-test tests the base's own learners: no machines to compare
     assert "Trained on" not in suite_ablation.report_ablation(db, "base", "base@greedy")

@@ -11,9 +11,11 @@ import pytest
 from baselines.checkpoints import mismatches, provenance
 from baselines.common import training_config
 from baselines.results import read_rows, split_rows
-from baselines.suite_ablation import ablation_page, ablations, training_machines
+from baselines.suite_ablation import ablations, report_ablation
 from baselines.suite_curves import curves_page, runs_of
 from baselines.suite_overview import (
+    ABLATION_CURVES,
+    ABLATION_PRESETS,
     ABLATIONS,
     PAGES,
     RETESTS,
@@ -30,7 +32,6 @@ FOLDER = Path(__file__).parents[2] / "docs" / "results" / "suite-v1"
 
 
 FOLDERS = {**PAGES, **RETESTS}
-ABLATIONS_OF = {v for _, v in ABLATIONS if v in SUITE_PRESETS}
 
 
 @functools.cache
@@ -71,7 +72,8 @@ def test_every_learner_row_names_a_kept_checkpoint(preset):
 
 
 @pytest.mark.parametrize(
-    "preset", sorted(p for p in FOLDERS if p in SUITE_PRESETS) + sorted(ABLATIONS_OF)
+    "preset",
+    sorted(p for p in FOLDERS if p in SUITE_PRESETS) + sorted(ABLATION_PRESETS),
 )
 def test_every_kept_learner_is_the_one_the_runner_would_train_today(preset):
     # A preset's repetitions must all train under one config: a kept learner
@@ -125,17 +127,23 @@ def test_every_stored_curves_page_is_regenerated(preset):
         assert path.read_text() == page
 
 
+@pytest.mark.parametrize("preset", sorted(ABLATION_PRESETS))
+def test_every_ablation_presets_curves_page_is_regenerated(preset):
+    path = FOLDER / ABLATION_CURVES / f"{preset}.md"
+    rows = read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
+    assert path.exists() == any(r["policy"] in LEARNERS for r in rows)
+    if path.exists():
+        page = curves_page(preset, runs_of(FOLDER / "suite.sqlite", preset))
+        assert path.read_text() == page
+
+
 @pytest.mark.parametrize(("base", "variant"), sorted(ABLATIONS))
 def test_every_stored_ablation_is_regenerated(base, variant):
     path = FOLDER / "ablations" / f"{ABLATIONS[base, variant]}.md"
     found = ablations(FOLDER / "suite.sqlite", base, variant)
     assert path.exists() == bool(found)
     if found:
-        machines = None
-        if RETEST_MARK not in variant:
-            machines = {
-                p: training_machines(FOLDER / "suite.sqlite", p, found)
-                for p in (base, variant)
-            }
-            assert "checkpoint not there" not in machines[variant]
-        assert path.read_text() == ablation_page(base, variant, found, machines)
+        text = report_ablation(FOLDER / "suite.sqlite", base, variant)
+        assert path.read_text() == text
+        # an ablation preset's page names its sides' machines; a re-test's not
+        assert ("Trained on" in text) == (RETEST_MARK not in variant)
