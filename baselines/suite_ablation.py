@@ -30,6 +30,7 @@ Command::
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -146,13 +147,9 @@ def training_machines(
         if (r["task"], r["setup"], r["policy"], r["repetition"]) in compared
     }  # one learner per key, whatever splits it was tested on
     files = sorted({f for f in learners.values() if f})
-    unnamed = sum(1 for f in learners.values() if not f)
-    counts: dict[str, int] = {}
-    for label in [_machine_label(Path(db).parent / rel) for rel in files] + [
-        "no checkpoint"
-    ] * unnamed:
-        counts[label] = counts.get(label, 0) + 1
-    return dict(sorted(counts.items()))
+    counts = Counter(_machine_label(Path(db).parent / rel) for rel in files)
+    counts["no checkpoint"] += sum(1 for f in learners.values() if not f)
+    return {label: n for label, n in sorted(counts.items()) if n}
 
 
 def _machine_label(path: Path) -> str:
