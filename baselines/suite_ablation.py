@@ -155,6 +155,7 @@ def training_machines(
 def _machine_label(path: Path) -> str:
     """Where a kept checkpoint says it trained (CPU, torch's CPU capability, torch)."""
     from baselines.nets import load_checkpoint
+    from baselines.training import machine_label
 
     if not path.is_file():
         return "checkpoint not there"
@@ -165,8 +166,7 @@ def _machine_label(path: Path) -> str:
     for key, prefix in (("machine", ""), ("reproduced_on", "reproduced on ")):
         record = ckpt.get(key)
         if isinstance(record, dict) and record:
-            parts = (record.get(k, "?") for k in ("cpu", "cpu_capability", "torch"))
-            return prefix + ", ".join(map(str, parts))
+            return prefix + machine_label(record)
     return "not recorded"
 
 

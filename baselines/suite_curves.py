@@ -43,7 +43,7 @@ from baselines.nets import DDQN_FORMAT, MARL_FORMAT, load_checkpoint, save_check
 from baselines.results import report_rows
 from baselines.suite_presets import LEARNERS
 from baselines.suite_study import SUITE_RUNS
-from baselines.training import machine
+from baselines.training import machine, machine_label
 
 #: Points of the trailing mean that finds a curve's peak.
 WINDOW = 5
@@ -218,14 +218,10 @@ def backfill(
         if progress:
             verdict = "curve stored"
             if not done[rel]:
-                was = ckpt.get("machine")
-                trained = (
-                    f"{was['cpu']}, {was['cpu_capability']}" if was else "not recorded"
-                )
-                here = machine()
+                trained = machine_label(ckpt.get("machine"))
+                here = machine_label(machine())
                 verdict = (
-                    "weights differ: not stored (trained on: "
-                    f"{trained}; here: {here['cpu']}, {here['cpu_capability']})"
+                    f"weights differ: not stored (trained on: {trained}; here: {here})"
                 )
             print(f"{rel}: trained again, {verdict}", flush=True)
     return done

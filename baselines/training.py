@@ -260,6 +260,18 @@ def machine() -> dict[str, str]:
     }
 
 
+def machine_label(record: Mapping[str, Any] | None) -> str:
+    """``record`` (as :func:`machine` writes it) in words: CPU, capability, torch.
+
+    A key the record lacks (an older checkpoint's) reads "?"; no record at all
+    reads "not recorded".
+    """
+    if not record:
+        return "not recorded"
+    keys = ("cpu", "cpu_capability", "torch")
+    return ", ".join(str(record.get(k, "?")) for k in keys)
+
+
 def team_checkpoint(
     cfg: TeamConfig,
     *,

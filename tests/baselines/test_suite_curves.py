@@ -150,7 +150,8 @@ def test_backfill_stores_a_curve_only_where_training_again_gives_the_weights(
     said = capsys.readouterr().out
     here = machine()
     assert said.startswith("checkpoints/other.pt: trained again, weights differ")
-    assert f"trained on: {here['cpu']}, {here['cpu_capability']}; here: " in said
+    trained = f"{here['cpu']}, {here['cpu_capability']}, {here['torch']}"
+    assert f"trained on: {trained}; here: {trained})" in said
     assert torch.equal(
         load_checkpoint(tmp_path / "checkpoints" / "same.pt")["state_dict"][first],
         ckpt["state_dict"][first],
