@@ -12,6 +12,7 @@ from baselines.marl_common import Team  # noqa: E402 - after the importorskip
 from baselines.marl_evaluate import evaluate_team, summarise_team  # noqa: E402
 from baselines.marl_ppo import MARLPPOConfig, entropy_weight, train  # noqa: E402
 from baselines.nets import load_team_policy  # noqa: E402
+from tests.baselines.tiny_ppo import tiny_ppo  # noqa: E402
 
 
 def test_config_validates_names_the_field():
@@ -23,16 +24,11 @@ def test_config_validates_names_the_field():
 
 @pytest.mark.parametrize("algo", ["mappo", "ippo"])
 def test_ppo_methods_train_save_and_act(algo, tmp_path):
-    cfg = MARLPPOConfig(
+    cfg = tiny_ppo(
         algo=algo,
         total_frames=400,
-        worlds=8,
-        frames_per_batch=200,
         epochs=2,
-        minibatch_size=64,
         eval_episodes=1,
-        progress=False,
-        tensorboard=False,
         seed=1,
         out=str(tmp_path),
     )
@@ -91,17 +87,10 @@ def test_an_optional_float_option_takes_a_number_or_none():
 
 
 def test_a_decaying_entropy_bonus_is_applied_and_logged_per_iteration(tmp_path):
-    cfg = MARLPPOConfig(
+    cfg = tiny_ppo(
         algo="ippo",
         team="5x2/k1/random",
         total_frames=600,
-        worlds=8,
-        frames_per_batch=200,
-        epochs=1,
-        minibatch_size=64,
-        eval_episodes=0,
-        progress=False,
-        tensorboard=False,
         seed=3,
         entropy_coef=0.3,
         entropy_coef_end=0.0,

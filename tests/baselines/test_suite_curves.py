@@ -12,6 +12,7 @@ from baselines.nets import MARL_FORMAT, save_checkpoint
 from baselines.results import connect
 from baselines.training import machine
 from tests.baselines.suite_rows import insert, suite_row
+from tests.baselines.tiny_ppo import tiny_ppo
 
 N = 20
 # PPO repetition 0 rises and stays; repetition 1 rises, then collapses.
@@ -103,22 +104,10 @@ def test_backfill_stores_a_curve_only_where_training_again_gives_the_weights(
 ):
     torch = pytest.importorskip("torch")
     pytest.importorskip("torchrl")
-    from baselines.marl_ppo import MARLPPOConfig, train
+    from baselines.marl_ppo import train
     from baselines.nets import load_checkpoint
 
-    cfg = MARLPPOConfig(
-        algo="ippo",
-        team="5x2/k1/random",
-        total_frames=400,
-        worlds=8,
-        frames_per_batch=200,
-        epochs=1,
-        minibatch_size=64,
-        eval_episodes=0,
-        progress=False,
-        tensorboard=False,
-        seed=7,
-    )
+    cfg = tiny_ppo(algo="ippo", team="5x2/k1/random", total_frames=400, seed=7)
     ckpt = train(cfg)
     curves = ckpt.pop("curves")  # kept as before curves were stored
     (tmp_path / "checkpoints").mkdir()
