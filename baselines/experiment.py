@@ -150,13 +150,17 @@ def build_parser(
 
 
 def _written(out: Path, db: Path, since: float) -> list[Path]:
-    """The database and every file under ``out`` modified since ``since``."""
-    files = [
-        db,
-        *sorted(
-            p for p in out.rglob("*") if p.is_file() and p.stat().st_mtime >= since - 1
-        ),
-    ]
+    """The database, and every file modified since ``since`` in ``out``.
+
+    The learners' folder beside the database counts as in ``out``.
+    """
+    found = {
+        p
+        for folder in (out, db.parent / "checkpoints")
+        for p in folder.rglob("*")
+        if p.is_file() and p.stat().st_mtime >= since - 1
+    }
+    files = [db, *sorted(found - {db})]
     return [p for p in files if not p.name.endswith(("-wal", "-shm", "-journal"))]
 
 

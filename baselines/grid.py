@@ -142,8 +142,11 @@ class Study:
     Attributes:
         name: Short name, for messages.
         table: The table its rows go to.
-        plan: ``plan(preset, done_keys, out) -> [Task]``: the tasks whose rows
-            are not all in ``done_keys``, in the order to run them.
+        plan: ``plan(preset, done_keys, folder) -> [Task]``: the tasks whose
+            rows are not all in ``done_keys``, in the order to run them; a
+            learner's checkpoint goes under ``folder / "checkpoints"``, and
+            ``folder`` is the database's (the rows name their learners'
+            files relative to it).
         run_task: ``run_task(task) -> Result``; a module-level function (it is
             pickled to pool and Ray workers).
         seed_tag: Salt of the study's evaluation seeds.
@@ -195,7 +198,7 @@ class _Claims:
     con: sqlite3.Connection
     study: Study
     preset: Any
-    out: Path
+    learners: Path  # the folder the learners' checkpoints/ is in: the database's
     owner: leases.Owner
     ttl: float
     invalid: dict[int, tuple[Any, ...]]  # rowid -> key of the invalid rows seen
@@ -226,7 +229,7 @@ class _Claims:
             if not table.problems(row):
                 done.add(table.key_of(row))
                 del self.invalid[rowid]
-        return self.study.plan(self.preset, done, self.out)
+        return self.study.plan(self.preset, done, self.learners)
 
     def claim(self) -> tuple[Task | None, int]:
         """Lease the first planned task nobody runs; ``(task, tasks others hold)``.
@@ -317,8 +320,10 @@ def run(
     Args:
         study: What to run.
         preset: Which of its grids.
-        out: Output folder (checkpoints, default database, report).
-        db: Database path (default ``out/segswarm.sqlite``).
+        out: Output folder (default database, report).
+        db: Database path (default ``out/segswarm.sqlite``). The learners are
+            kept beside it, under ``checkpoints/`` in its folder (``out``'s by
+            default), so that a database and its learners travel together.
         workers: Local processes; 0 runs tasks in this process.
         ray_address: Run on Ray at this address (``"auto"``, ``"local"``...).
         max_tasks: Stop after this many tasks (a deliberate partial run).
@@ -340,7 +345,7 @@ def run(
     out = Path(out)
     db = Path(db) if db is not None else out / DB_NAME
     log = log if log is not None else sys.stderr
-    for folder in (out, out / "checkpoints"):
+    for folder in dict.fromkeys((out, out / "checkpoints", db.parent / "checkpoints")):
         for path in clean_stale_temps(folder):
             print(f"[{preset.name}] removed {path} (a write killed midway)", file=log)
     con = connect(db, study.tables)
@@ -353,7 +358,7 @@ def run(
             con,
             study,
             preset,
-            out,
+            db.parent,
             owner,
             lease_seconds,
             {rowid: key for rowid, key, _ in bad},

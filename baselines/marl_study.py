@@ -160,7 +160,7 @@ MARL_RUNS = Table(
 # -- plan and task -------------------------------------------------------------------
 
 
-def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
+def plan(preset: MARLPreset, done: set[tuple[Any, ...]], folder: Path) -> list[Task]:
     """Missing tasks, repetition by repetition (rep 0 of everything first)."""
     tasks = []
 
@@ -197,7 +197,7 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[Task
                                 **world,
                             },
                             checkpoint=str(
-                                out
+                                folder
                                 / "checkpoints"
                                 / f"{preset.name}-{algo}-{slug}-r{rep}.pt"
                             ),
@@ -225,7 +225,7 @@ def plan(preset: MARLPreset, done: set[tuple[Any, ...]], out: Path) -> list[Task
                             ),
                             overrides={**preset.ddqn, **world},
                             checkpoint=str(
-                                out
+                                folder
                                 / "checkpoints"
                                 / f"{preset.name}-ddqn-{setup.name}-r{rep}.pt"
                             ),

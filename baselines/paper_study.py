@@ -212,7 +212,7 @@ RUNS = Table(
 # -- plan and task -------------------------------------------------------------------
 
 
-def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
+def plan(preset: Preset, done: set[tuple[Any, ...]], folder: Path) -> list[Task]:
     """The tasks whose rows are not all in ``done``, repetition by repetition.
 
     Repetition 0 of every setup and policy comes first, so a partial run (a time
@@ -229,7 +229,7 @@ def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
             )
             if tests:
                 name = f"{preset.name}-{LEARNER}-{train.name}-r{rep}.pt"
-                ckpt = out / "checkpoints" / name
+                ckpt = folder / "checkpoints" / name
                 tasks.append(
                     Task(
                         preset=preset.name,

@@ -24,8 +24,9 @@ repetition-level paired tests of :mod:`baselines.suite_report` compare a
 learner's repetition with the heuristics' on its own episodes.
 
 Every run - one (task, setup, split, repetition, policy) - is one row of the
-``suite_runs`` table; the learners are kept under ``OUT/checkpoints`` (their
-path is in the row) so that anyone can re-evaluate them. Run a preset::
+``suite_runs`` table; the learners are kept under ``checkpoints/`` beside the
+database (``OUT/checkpoints`` by default; the row names its file relative to
+the database's folder) so that anyone can re-evaluate them. Run a preset::
 
     python -m baselines.experiment --preset suite --out results/suite --workers 2
 """
@@ -120,7 +121,7 @@ SUITE_RUNS = Table(
         *MEAN_COLUMNS,
         ("explored_states", "INTEGER"),
         *TRAINING_COLUMNS,
-        ("checkpoint", "TEXT"),  # the learner's file, relative to the output folder
+        ("checkpoint", "TEXT"),  # the learner's file, relative to the database's folder
         *EVALUATION_COLUMNS,  # outcomes: a JSON list, every episode's outcome code
     ),
     key=("preset", "task", "setup", "split", "repetition", "policy"),
@@ -133,8 +134,12 @@ SUITE_RUNS = Table(
 # -- plan and task -------------------------------------------------------------------
 
 
-def plan(preset: SuitePreset, done: set[tuple[Any, ...]], out: Path) -> list[Task]:
-    """The tasks whose rows are not all in ``done``, repetition by repetition."""
+def plan(preset: SuitePreset, done: set[tuple[Any, ...]], folder: Path) -> list[Task]:
+    """The tasks whose rows are not all in ``done``, repetition by repetition.
+
+    The learners are saved under ``folder / "checkpoints"`` (the database's
+    folder: a row's ``checkpoint`` is relative to it).
+    """
     tasks = []
 
     def missing(task: str, setup: str, rep: int, policy: str) -> tuple[Any, ...]:
@@ -168,7 +173,7 @@ def plan(preset: SuitePreset, done: set[tuple[Any, ...]], out: Path) -> list[Tas
                         episodes=preset.episodes,
                         seed=derive_seed(*tag, preset.seed, task, setup, rep),
                         overrides=overrides,
-                        checkpoint=str(out / "checkpoints" / name),
+                        checkpoint=str(folder / "checkpoints" / name),
                     )
                 )
         for task in preset.tasks:

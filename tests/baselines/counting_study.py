@@ -1,6 +1,7 @@
 """A study for the engine's own tests: tasks that log each execution and sleep.
 
-Every task appends ``NAME RUNNER`` to ``OUT/executions.log`` when it runs (one
+Every task appends ``NAME RUNNER`` to ``executions.log`` in the database's
+folder (the one the engine hands a plan) when it runs (one
 short ``O_APPEND`` write: lines of concurrent writers do not mix), sleeps, and
 returns one row; ``RUNNER`` is the ``COUNTING_RUNNER`` variable of the runner
 that started it. No torch: a runner starts in a second. Run one with::
@@ -37,7 +38,7 @@ class Preset:
     seed: int = 0
 
 
-def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[grid.Task]:
+def plan(preset: Preset, done: set[tuple[Any, ...]], folder: Path) -> list[grid.Task]:
     """One task per missing row."""
     return [
         grid.Task(
@@ -48,7 +49,10 @@ def plan(preset: Preset, done: set[tuple[Any, ...]], out: Path) -> list[grid.Tas
             tests=(("-", "-"),),
             episodes=1,
             seed=i,
-            overrides={"log": str(out / "executions.log"), "seconds": preset.seconds},
+            overrides={
+                "log": str(folder / "executions.log"),
+                "seconds": preset.seconds,
+            },
         )
         for i in range(preset.tasks)
         if (preset.name, f"t{i:02d}") not in done

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import sqlite3
 import sys
 
 import pytest
@@ -42,6 +43,28 @@ def test_bad_preset_is_refused_by_the_parser(capsys):
     with pytest.raises(SystemExit):
         experiment.main(["--preset", "nope"])
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_the_learners_are_kept_beside_a_database_kept_elsewhere(tmp_path, capsys):
+    pytest.importorskip("torchrl")
+    out, db = tmp_path / "out", tmp_path / "store" / "runs.sqlite"
+    args = ["--preset", "tiny", "--out", str(out), "--db", str(db), "--workers", "0"]
+    assert experiment.main([*args, "--no-report"]) == 0
+    ckpt = db.parent / "checkpoints" / "tiny-ddqn-5x1-r0.pt"
+    assert ckpt.is_file() and not (out / "checkpoints").exists()
+    assert f"\n  {ckpt}  (" in capsys.readouterr().err  # said among the files written
+    # A runner on the database finds the learner there: a lost row of its is
+    # tested again with it, not trained again.
+    table = paper_study.RUNS.name
+    with sqlite3.connect(db) as con:
+        (before,) = con.execute(f"SELECT count(*) FROM {table}").fetchone()
+        con.execute(f"DELETE FROM {table} WHERE policy = 'ddqn'")
+    con.close()
+    kept = ckpt.stat().st_mtime_ns
+    assert experiment.main([*args, "--no-report"]) == 0
+    assert ckpt.stat().st_mtime_ns == kept
+    rows = results.read_rows(db, paper_study.RUNS)
+    assert len(rows) == before and any(r["policy"] == "ddqn" for r in rows)
 
 
 def test_a_partial_run_then_the_rest_and_the_report(tmp_path, capsys):

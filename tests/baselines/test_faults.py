@@ -98,7 +98,7 @@ def test_two_runners_on_one_database_run_each_task_once(tmp_path):
     (out / "go").touch()
     outputs = [r.communicate(timeout=120) for r in runners]
     assert [r.returncode for r in runners] == [0, 0], outputs
-    executions = (out / "executions.log").read_text().split("\n")[:-1]
+    executions = (db.parent / "executions.log").read_text().split("\n")[:-1]
     by_task = collections.Counter(line.split()[0] for line in executions)
     assert sorted(by_task) == [f"t{i:02d}" for i in range(16)]
     assert set(by_task.values()) == {1}  # no task ran twice
