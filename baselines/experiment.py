@@ -105,7 +105,12 @@ def build_parser(
         + " (default: quick)",
     )
     parser.add_argument("--out", default=None, help="output folder (results/PRESET)")
-    parser.add_argument("--db", default=None, help="SQLite path (OUT/segswarm.sqlite)")
+    parser.add_argument(
+        "--db",
+        default=None,
+        help="SQLite path (OUT/segswarm.sqlite); the learners are kept beside it, "
+        "in checkpoints/ of its folder",
+    )
     parser.add_argument(
         "--workers", type=int, default=1, help="local processes (0: this process)"
     )

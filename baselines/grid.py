@@ -302,6 +302,28 @@ def _warn_invalid(
 # -- the run loop --------------------------------------------------------------
 
 
+def _say_learners_left_behind(old: Path, learners: Path, preset: str, log: Any) -> None:
+    """Name the preset's learners an older runner left where this one won't look.
+
+    Runners before the learners moved beside the database kept them under
+    ``OUT/checkpoints`` whatever ``--db`` said; one resumed with ``--db``
+    elsewhere would train them again where their rows are not all written.
+    """
+    if old.resolve() == learners.resolve() or not old.is_dir():
+        return
+    behind = sorted(
+        p.name for p in old.glob(f"{preset}-*.pt") if not (learners / p.name).exists()
+    )
+    if behind:
+        print(
+            f"[{preset}] {len(behind)} learner(s) in {old} are not in {learners}, "
+            "beside the database, where this run keeps and looks for them (e.g. "
+            f"{behind[0]}): copy them there, or any whose rows are not all "
+            "written is trained again",
+            file=log,
+        )
+
+
 def run(
     study: Study,
     preset: Preset,
@@ -345,9 +367,11 @@ def run(
     out = Path(out)
     db = Path(db) if db is not None else out / DB_NAME
     log = log if log is not None else sys.stderr
-    for folder in dict.fromkeys((out, out / "checkpoints", db.parent / "checkpoints")):
+    learners = db.parent / "checkpoints"
+    for folder in dict.fromkeys((out, out / "checkpoints", learners)):
         for path in clean_stale_temps(folder):
             print(f"[{preset.name}] removed {path} (a write killed midway)", file=log)
+    _say_learners_left_behind(out / "checkpoints", learners, preset.name, log)
     con = connect(db, study.tables)
     owner = leases.Owner.me()
     try:

@@ -155,7 +155,7 @@ def plan(preset: SuitePreset, done: set[tuple[Any, ...]], folder: Path) -> list[
                 tests = missing(task, setup, rep, learner)
                 if not tests:
                     continue
-                name = f"{preset.name}-{learner}-{task}-{setup}-r{rep}.pt"
+                name = learner_file(preset.name, learner, task, setup, rep)
                 overrides = {
                     **preset.overrides(learner),
                     "task": task,
@@ -200,6 +200,11 @@ def plan(preset: SuitePreset, done: set[tuple[Any, ...]], folder: Path) -> list[
     return tasks
 
 
+def learner_file(preset: str, learner: str, task: str, setup: str, rep: int) -> str:
+    """The file name of a preset's learner, under ``checkpoints/``."""
+    return f"{preset}-{learner}-{task}-{setup}-r{rep}.pt"
+
+
 def run_task(task: Task) -> Result:
     """Train (or load) the learner, or make the comparison policy; test it."""
     ckpt: dict[str, Any] | None = None
@@ -221,10 +226,12 @@ def run_task(task: Task) -> Result:
         extra = {
             "explored_states": ckpt.get("explored_states"),
             **training_cells(ckpt),
-            "checkpoint": (
-                str(Path("checkpoints") / Path(task.checkpoint).name)
-                if task.checkpoint
-                else None
+            # Named from the task, not task.checkpoint: a worker without the
+            # driver's disk (Ray) gets the learner inside the task and no path,
+            # and the driver saves it under this name.
+            "checkpoint": str(
+                Path("checkpoints")
+                / learner_file(task.preset, task.policy, name, setup, task.repetition)
             ),
         }
         if not for_driver:

@@ -55,16 +55,22 @@ def test_the_learners_are_kept_beside_a_database_kept_elsewhere(tmp_path, capsys
     assert f"\n  {ckpt}  (" in capsys.readouterr().err  # said among the files written
     # A runner on the database finds the learner there: a lost row of its is
     # tested again with it, not trained again.
+    learners = sorted((db.parent / "checkpoints").glob("tiny-ddqn-*.pt"))
+    assert [p.name for p in learners] == ["tiny-ddqn-5x1-r0.pt", "tiny-ddqn-5x1-r1.pt"]
     table = paper_study.RUNS.name
+    first = results.read_rows(db, paper_study.RUNS)
     with sqlite3.connect(db) as con:
-        (before,) = con.execute(f"SELECT count(*) FROM {table}").fetchone()
         con.execute(f"DELETE FROM {table} WHERE policy = 'ddqn'")
     con.close()
-    kept = ckpt.stat().st_mtime_ns
+    kept = [p.stat().st_mtime_ns for p in learners]
     assert experiment.main([*args, "--no-report"]) == 0
-    assert ckpt.stat().st_mtime_ns == kept
-    rows = results.read_rows(db, paper_study.RUNS)
-    assert len(rows) == before and any(r["policy"] == "ddqn" for r in rows)
+    assert [p.stat().st_mtime_ns for p in learners] == kept  # none saved again
+    timing = ("created", "eval_seconds")
+    strip = lambda rows: sorted(  # noqa: E731
+        ({k: v for k, v in r.items() if k not in timing} for r in rows),
+        key=lambda r: [str(r[k]) for k in paper_study.RUNS.key],
+    )
+    assert strip(results.read_rows(db, paper_study.RUNS)) == strip(first)
 
 
 def test_a_partial_run_then_the_rest_and_the_report(tmp_path, capsys):

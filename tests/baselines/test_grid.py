@@ -405,11 +405,13 @@ def test_a_lease_is_renewed_while_its_task_runs(tmp_path):
 # -- files: temporaries of killed writes, foreign databases ------------------------
 
 
-def test_temporaries_of_dead_writers_are_removed_at_start(tmp_path):
+@pytest.mark.parametrize("store", [".", "store"])  # the database in OUT, or not
+def test_temporaries_of_dead_writers_are_removed_at_start(tmp_path, store):
     from segswarm._io import host_tag
 
-    ckpts = tmp_path / "checkpoints"
-    ckpts.mkdir()
+    db = tmp_path / store / "r.sqlite"
+    ckpts = db.parent / "checkpoints"  # where the learners are written
+    ckpts.mkdir(parents=True)
     tag = host_tag()
     dead = ckpts / f"tiny-ddqn-5x1-r0.pt.{tag}-{dead_pid()}-abcd_123.tmp"
     live = ckpts / f"tiny-ddqn-5x1-r1.pt.{tag}-{os.getpid()}-abcd_123.tmp"
@@ -418,10 +420,33 @@ def test_temporaries_of_dead_writers_are_removed_at_start(tmp_path):
     for path in (dead, live, remote, other):
         path.write_text("half")
     log = io.StringIO()
-    grid.run(STUDY, TOY, tmp_path, db=tmp_path / "r.sqlite", workers=0, log=log)
+    grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=log)
     assert not dead.exists() and f"removed {dead}" in log.getvalue()
     # A write in progress, another host's and a file not ours stay.
     assert live.exists() and remote.exists() and other.exists()
+
+
+def test_a_run_names_the_learners_an_older_run_left_under_out(tmp_path):
+    out, db = tmp_path / "out", tmp_path / "store" / "r.sqlite"
+    old, learners = out / "checkpoints", db.parent / "checkpoints"
+    old.mkdir(parents=True)
+    learners.mkdir(parents=True)
+    for name in ("toy-ddqn-5x1-r0.pt", "toy-ddqn-5x1-r1.pt", "other-ddqn-5x1-r0.pt"):
+        (old / name).write_bytes(b"kept by an older runner")
+    (learners / "toy-ddqn-5x1-r1.pt").write_bytes(b"copied already")
+    log = io.StringIO()
+    grid.run(STUDY, TOY, out, db=db, workers=0, log=log)
+    said = [line for line in log.getvalue().splitlines() if "learner(s) in" in line]
+    # only this preset's, only the one not copied
+    assert said == [
+        f"[toy] 1 learner(s) in {old} are not in {learners}, beside the database, "
+        "where this run keeps and looks for them (e.g. toy-ddqn-5x1-r0.pt): copy "
+        "them there, or any whose rows are not all written is trained again"
+    ]
+    # the database in OUT: nothing to say
+    log = io.StringIO()
+    grid.run(STUDY, TOY, out, db=out / "r.sqlite", workers=0, log=log)
+    assert "learner(s) in" not in log.getvalue()
 
 
 def test_a_garbage_database_is_named_not_a_results_database(tmp_path):

@@ -155,3 +155,14 @@ def test_an_ablation_page_says_where_each_side_trained(db):
     assert "Arm, ?, ?" not in suite_ablation.training_machines(db, "base", found)
     # a re-test tests the base's own learners: no machines to compare
     assert "Trained on" not in suite_ablation.report_ablation(db, "base", "base@greedy")
+
+
+def test_a_machine_record_in_words_tolerates_a_missing_key():
+    from baselines.training import machine, machine_label
+
+    here = machine()
+    assert machine_label(here) == (
+        f"{here['cpu']}, {here['cpu_capability']}, {here['torch']}"
+    )
+    assert machine_label({"cpu": "Arm"}) == "Arm, ?, ?"
+    assert machine_label(None) == machine_label({}) == "not recorded"

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
 
-from baselines import experiment, suite_study
+from baselines import experiment, grid, suite_study
 from baselines.common import Setup
 from baselines.results import read_rows
 from baselines.suite_presets import (
@@ -128,6 +129,30 @@ def test_suite_tiny_end_to_end_pairs_every_policy_on_the_same_episodes(tiny):
     page = (out / "ad-hoc.md").read_text()
     assert "held-out teammates (split test)" in page
     assert "training teammates (split train)" in page
+
+
+def test_a_learner_shipped_without_our_disk_gets_the_rows_it_got_at_home(tiny):
+    # A Ray worker gets the saved learner inside the task and no path; its rows
+    # must still name the file the driver keeps it in, and equal the local run's.
+    preset = SUITE_PRESETS["suite-tiny"]
+    stored = read_rows(tiny / "segswarm.sqlite", SUITE_RUNS, "suite-tiny")
+    home = {SUITE_RUNS.key_of(r): r for r in stored}
+    task = next(t for t in suite_study.plan(preset, set(), tiny) if t.policy == "ppo")
+    seeds = tuple(
+        grid.eval_seed(suite_study.STUDY.seed_tag, preset.seed, task.repetition, *t)
+        for t in task.tests
+    )
+    shipped = grid._ship(dataclasses.replace(task, seeds=seeds))
+    assert shipped.checkpoint is None and shipped.preloaded is not None
+    result = suite_study.run_task(shipped)
+    assert result.checkpoint is None  # reused: nothing for the driver to save
+    timing = ("eval_seconds", "created")
+    for row in result.rows:
+        want = home[SUITE_RUNS.key_of(row)]
+        assert row["checkpoint"] == want["checkpoint"]
+        assert (tiny / row["checkpoint"]).is_file()
+        got = {k: v for k, v in row.items() if k not in timing and k in want}
+        assert got == {k: want[k] for k in got}
 
 
 @pytest.mark.parametrize(
