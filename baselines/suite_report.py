@@ -18,7 +18,10 @@ and policy (:mod:`baselines.stats`):
   repetitions against the heuristic's on the same episodes
   (:func:`baselines.stats.signed_rank_p`), and **Holm p**: Holm's adjustment
   over the family of every (learner, heuristic) comparison on the page. A
-  verdict is starred where Holm p <= 0.01.
+  verdict is starred where Holm p <= 0.01;
+- **how the episodes ended**: each policy's successes and failures by kind
+  (collision, lost, captured, timeout, obstacle), as % of its episodes pooled
+  over repetitions - descriptive, no test.
 
 Figures: the IQM with its interval per policy and cell, and the performance
 profiles (fraction of repetitions above each success rate). Command::
@@ -30,14 +33,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from baselines.common import Setup, atomic_write
+from baselines.common import OUTCOME_COLUMNS, OUTCOME_DEFAULTS, Setup, atomic_write
 from baselines.heuristics import HEURISTICS
 from baselines.results import (
     no_rows_text,
@@ -71,6 +74,8 @@ class Line:
     policy: str
     scores: dict[int, float]  # repetition -> success rate
     episodes: int  # test episodes per repetition (the smallest, if they differ)
+    # how its episodes ended, summed over repetitions: outcome column -> count
+    ends: dict[str, int] = field(default_factory=dict)
 
     @property
     def values(self) -> np.ndarray:
@@ -110,11 +115,17 @@ def lines_of(rows: Sequence[dict[str, Any]]) -> dict[tuple[str, str, str, str], 
     """Each (task, setup, split, policy) line of the rows."""
     acc: dict[tuple[str, str, str, str], dict[int, float]] = {}
     eps: dict[tuple[str, str, str, str], int] = {}
+    ends: dict[tuple[str, str, str, str], dict[str, int]] = {}
     for r in rows:
         key = (r["task"], r["setup"], r["split"], r["policy"])
         acc.setdefault(key, {})[r["repetition"]] = r["success"] / r["episodes"]
         eps[key] = min(eps.get(key, r["episodes"]), r["episodes"])
-    return {k: Line(*k, scores=v, episodes=eps[k]) for k, v in acc.items()}
+        counts = ends.setdefault(key, dict.fromkeys(OUTCOME_COLUMNS, 0))
+        for f in OUTCOME_COLUMNS:  # a later column is 0 in an older row
+            counts[f] += (r.get(f) or 0) if f in OUTCOME_DEFAULTS else r[f]
+    return {
+        k: Line(*k, scores=v, episodes=eps[k], ends=ends[k]) for k, v in acc.items()
+    }
 
 
 def compare(learner: Line, heuristic: Line) -> Comparison:
@@ -272,6 +283,29 @@ def policy_table(cell: Cell) -> list[str]:
     return lines
 
 
+def outcome_table(cell: Cell) -> list[str]:
+    """How each policy's episodes ended, % of all its episodes in the cell.
+
+    Descriptive (episodes pooled over repetitions, no test). An outcome added
+    after the first databases (``obstacle``) shows only where some policy of
+    the cell has one.
+    """
+    shown = [
+        f
+        for f in OUTCOME_COLUMNS
+        if f not in OUTCOME_DEFAULTS or any(ln.ends.get(f) for ln in cell.lines)
+    ]
+    lines = [
+        "| policy | episodes | " + " | ".join(f"{f} %" for f in shown) + " |",
+        "| --- | --- |" + " --- |" * len(shown),
+    ]
+    for ln in cell.lines:
+        total = sum(ln.ends.values())
+        pct = [_pct(ln.ends.get(f, 0) / total) if total else "—" for f in shown]
+        lines.append(f"| {ln.policy} | {total} | " + " | ".join(pct) + " |")
+    return lines
+
+
 def comparison_table(cell: Cell) -> list[str]:
     """Each learner against each heuristic: P(improvement), p, Holm p."""
     lines = [
@@ -344,6 +378,12 @@ def task_page(task: str, cells: Sequence[Cell], preset: str | None) -> str:
         ]
         if cell.comparisons:
             lines += [*comparison_table(cell), ""]
+        lines += [
+            "How the episodes ended (all repetitions' episodes pooled; descriptive):",
+            "",
+            *outcome_table(cell),
+            "",
+        ]
     lines += [
         f"![IQM per policy]({task}-iqm.png)",
         "",

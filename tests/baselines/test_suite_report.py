@@ -203,3 +203,41 @@ def test_the_suite_command_line_writes_the_same_pages(db, tmp_path, capsys):
     assert "| [paper](paper.md) | 10r×3g | test |" in capsys.readouterr().out
     for name in ("index.md", "paper.md"):
         assert (a / name).read_text() == (b / name).read_text()
+
+
+def _ends_page(tmp_path, name, rows):
+    path = tmp_path / f"{name}.sqlite"
+    con = connect(path, [SUITE_RUNS])
+    for row in rows:
+        insert(con, row)
+    con.commit()
+    con.close()
+    suite_report.report(path, tmp_path / name)
+    return (tmp_path / name / "paper.md").read_text()
+
+
+def test_the_page_says_how_each_policys_episodes_ended(tmp_path):
+    # Two repetitions of 10 episodes: goal wins 3 + 5 and crashes the rest;
+    # ddqn wins 6 + 4, loses its group twice and hits a wall once in rep 0,
+    # and times out twice in rep 1 (the rest collisions).
+    walls = {**suite_row("ddqn", 0, 6, 10), "collision": 1, "lost": 2, "obstacle": 1}
+    walls["outcomes"] = "[1, 1, 1, 1, 1, 1, 2, 3, 3, 6]"
+    late = {**suite_row("ddqn", 1, 4, 10), "collision": 4, "timeout": 2}
+    late["outcomes"] = "[1, 1, 1, 1, 2, 2, 2, 2, 5, 5]"
+    goal = [suite_row("goal", 0, 3, 10), suite_row("goal", 1, 5, 10)]
+    page = _ends_page(tmp_path, "walls", [*goal, walls, late])
+    header = (
+        "| policy | episodes | success % | collision % | lost % | captured % "
+        "| timeout % | obstacle % |"
+    )
+    assert header in page.splitlines()
+    # of 20 episodes each: goal 8 won, 12 collisions; ddqn 10 won, 5 collisions,
+    # 2 lost, 2 timeouts, 1 obstacle
+    assert _table(page, "| policy | episodes |") == [
+        ["goal", "20", "40.0", "60.0", "0.0", "0.0", "0.0", "0.0"],
+        ["ddqn", "20", "50.0", "25.0", "10.0", "0.0", "10.0", "5.0"],
+    ]
+    # Where no policy hit an obstacle (a task without a map), no such column.
+    page = _ends_page(tmp_path, "open", [*goal, late])
+    assert header.removesuffix(" obstacle % |") in page.splitlines()
+    assert "obstacle %" not in page
