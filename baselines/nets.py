@@ -201,6 +201,40 @@ class GreedyPolicy:
         return int(np.argmax(self.q_values(obs)))
 
 
+class EpsilonGreedyPolicy:
+    """A greedy policy that takes a uniformly random action with probability ``eps``.
+
+    How Double DQN acts while it trains (its final exploration rate), and the
+    evaluation protocol of DQN on Atari (Mnih et al. 2015: epsilon = 0.05). One
+    generator, seeded once, draws both the coin and the random action, so a
+    seed fixes every action.
+
+    Attributes:
+        greedy: The greedy policy.
+        n_actions: The actions to draw from.
+        eps: The probability of a random action, in [0, 1].
+    """
+
+    def __init__(
+        self, greedy: GreedyPolicy, n_actions: int, eps: float, seed: int
+    ) -> None:
+        if not 0.0 <= eps <= 1.0:
+            raise ValueError(f"eps must be in [0, 1]: {eps!r}")
+        if n_actions < 1:
+            raise ValueError(f"n_actions must be >= 1: {n_actions!r}")
+        self.greedy = greedy
+        self.n_actions = int(n_actions)
+        self.eps = float(eps)
+        self.observation = greedy.observation
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, obs: np.ndarray) -> int:
+        """A random action with probability ``eps``, else the greedy one."""
+        if self.rng.random() < self.eps:
+            return int(self.rng.integers(self.n_actions))
+        return self.greedy(obs)
+
+
 def policy_from_checkpoint(
     ckpt: dict[str, Any],
     *,

@@ -360,7 +360,7 @@ def cmd_ablation(args: argparse.Namespace) -> int:
 
 
 def cmd_retest(args: argparse.Namespace) -> int:
-    """Re-test a preset's kept PPO learners (:mod:`baselines.suite_retest`)."""
+    """Re-test a preset's kept learners (:mod:`baselines.suite_retest`)."""
     import torch
 
     from baselines.suite_retest import retest, retested_preset
@@ -390,6 +390,11 @@ def cmd_curves(args: argparse.Namespace) -> int:
         print(f"{len(done)} learners trained again, {matched} with equal weights")
     print(report_curves(args.db, args.preset, args.out))
     return 0
+
+
+#: ``baselines.suite_retest.MODES``, spelled out: that module imports torch,
+#: the parser must not (a test checks that they agree).
+RETEST_MODES = ("epsilon", "greedy", "sample")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -432,10 +437,18 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--variant", required=True, help="the ablation preset")
     b.add_argument("--out", default=None, help="write the page here (Markdown)")
     b.set_defaults(func=cmd_ablation)
-    rt = sub.add_parser("retest", help="re-test a preset's kept PPO learners")
+    rt = sub.add_parser(
+        "retest", help="re-test a preset's kept learners, acting another way"
+    )
     rt.add_argument("--db", required=True, help="SQLite results database")
     rt.add_argument("--preset", required=True, help="the preset whose learners")
-    rt.add_argument("--mode", required=True, choices=("greedy", "sample"))
+    rt.add_argument(
+        "--mode",
+        required=True,
+        choices=RETEST_MODES,
+        help="greedy, sample: PPO's learners; epsilon: Double DQN's, epsilon-greedy "
+        "at its final exploration rate",
+    )
     rt.add_argument("--task", default="", help="only these tasks, commas")
     rt.set_defaults(func=cmd_retest)
     c = sub.add_parser("curves", help="a preset's kept learners' training curves")

@@ -49,7 +49,7 @@ from baselines.stats import (
 )
 from baselines.suite_presets import LEARNERS, SUITE_PRESETS
 from baselines.suite_report import Line, lines_of
-from baselines.suite_retest import RETEST_MARK
+from baselines.suite_retest import RETEST_MARK, retested_of
 from baselines.suite_study import SUITE_RUNS
 
 
@@ -79,9 +79,9 @@ def _only(line: Line, reps: Sequence[int]) -> Line:
 
 
 def changed_learners(variant: str) -> tuple[str, ...]:
-    """The learners a variant preset changes: PPO for a re-test, else its own."""
+    """The learners a variant preset changes: a re-test's one, else its own."""
     if RETEST_MARK in variant:
-        return ("ppo",)
+        return (retested_of(variant),)
     preset = SUITE_PRESETS.get(variant)
     return preset.learners if preset else LEARNERS
 
@@ -89,8 +89,9 @@ def changed_learners(variant: str) -> tuple[str, ...]:
 def ablations(db: str | Path, base: str, variant: str) -> list[Ablation]:
     """Every changed learner line the two presets share, compared, Holm-adjusted.
 
-    A re-test copies its other policies' rows unchanged, so only its PPO lines
-    are compared; an ablation preset's own learners are (its ``learners``).
+    A re-test copies its other policies' rows unchanged, so only the lines of
+    the learner it re-tested are compared; of an ablation preset, its own
+    learners' (its ``learners``).
     """
     rows_b, _ = report_rows(db, SUITE_RUNS, base)
     rows_v, _ = report_rows(db, SUITE_RUNS, variant)

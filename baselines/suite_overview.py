@@ -40,12 +40,16 @@ PAGES = {
 RETESTS = {
     "suite@greedy": "pages-greedy",
     "suite-adhoc@greedy": "pages-adhoc-greedy",
+    "suite@epsilon": "pages-epsilon",
+    "suite-maps@epsilon": "pages-maps-epsilon",
 }
 #: ... and ablations (:mod:`baselines.suite_ablation`), (base, variant) ->
 #: page name under ``ablations/``.
 ABLATIONS = {
     ("suite", "suite@greedy"): "greedy-paper",
     ("suite-adhoc", "suite-adhoc@greedy"): "greedy-adhoc",
+    ("suite", "suite@epsilon"): "epsilon-suite",
+    ("suite-maps", "suite-maps@epsilon"): "epsilon-maps",
     ("suite", "ablation-ppo-lr"): "ppo-lr",
     ("suite", "ablation-ppo-entropy"): "ppo-entropy",
     ("suite", "ablation-ppo-entropy-decay"): "ppo-entropy-decay",

@@ -1,20 +1,26 @@
-"""Re-test kept learners: a preset's PPO learners tested again, acting another way.
+"""Re-test kept learners: a preset's learners tested again, acting another way.
 
 The suite keeps every learner it trains (each learner row names its
-checkpoint). :func:`retest` loads the PPO learners of a preset's rows and tests
-each again on the row's own episodes - the same first seed, episode count,
-task, setup and split - choosing its actions by ``mode``:
+checkpoint). :func:`retest` loads the learners of a preset's rows that
+``mode`` applies to (:data:`RETESTED`) and tests each again on the row's own
+episodes - the same first seed, episode count, task, setup and split -
+choosing its actions by ``mode``:
 
-- ``"sample"``: as the study tests PPO, sampling its categorical policy with a
-  generator seeded by its training seed, running on from one split to the
-  next as in the study (this reproduces the stored rows exactly; tested);
-- ``"greedy"``: the policy's most probable action.
+- ``"sample"`` (PPO): as the study tests PPO, sampling its categorical policy
+  with a generator seeded by its training seed, running on from one split to
+  the next as in the study (this reproduces the stored rows exactly; tested);
+- ``"greedy"`` (PPO): the policy's most probable action;
+- ``"epsilon"`` (Double DQN, which the study tests greedily): a uniformly
+  random action with probability ``eps_end``, the exploration rate its
+  training ended at (0.05 in every suite preset, as DQN's Atari evaluation),
+  else the greedy one; the generator is seeded by its training seed and runs
+  on from one split to the next.
 
 Only valid rows are re-tested or copied. The new rows go into the same table
 under the preset ``<preset>@<mode>``, with the original row's training
 columns and checkpoint. Every other row of those
-tasks (Double DQN, the floor family, the ceilings: policies that do not
-change) is copied there as it is, so ``<preset>@<mode>`` is a whole preset:
+tasks (the other learner, the floor family, the ceilings: policies that do
+not change) is copied there as it is, so ``<preset>@<mode>`` is a whole preset:
 ``python -m baselines.suite report --preset <preset>@<mode>`` writes its pages
 (PPO acting by ``mode`` against the floor on the same episodes), and
 ``python -m baselines.suite ablation --base <preset> --variant <preset>@<mode>``
@@ -30,12 +36,19 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines.nets import load_checkpoint, team_policy_from_checkpoint
+from baselines.nets import (
+    EpsilonGreedyPolicy,
+    load_checkpoint,
+    policy_from_checkpoint,
+    team_policy_from_checkpoint,
+)
 from baselines.results import connect, read_rows, split_rows, transaction
 from baselines.suite_presets import splits
 from baselines.suite_study import SUITE_RUNS, measure
 
-MODES = ("greedy", "sample")
+#: Each mode, and the learner whose rows it re-tests.
+RETESTED = {"greedy": "ppo", "sample": "ppo", "epsilon": "ddqn"}
+MODES = tuple(RETESTED)
 #: Between a preset's name and the mode in a re-test's preset name.
 RETEST_MARK = "@"
 
@@ -57,9 +70,7 @@ def retest_rows(
     order = {split: i for i, split in enumerate(splits(rows[0]["task"]))}
     rows = sorted(rows, key=lambda r: order[r["split"]])
     ckpt = load_checkpoint(folder / rows[0]["checkpoint"])
-    seed = int(ckpt["config"]["seed"])
-    # one observation in, an action out (a team of one)
-    policy: Any = team_policy_from_checkpoint(ckpt, mode=mode, seed=seed)
+    policy = _acting(ckpt, mode)
     out = []
     for row in rows:
         cells = measure(
@@ -76,6 +87,26 @@ def retest_rows(
     return out
 
 
+def _acting(ckpt: dict[str, Any], mode: str) -> Any:
+    """The checkpoint's learner acting by ``mode``, seeded by its training seed."""
+    seed = int(ckpt["config"]["seed"])
+    if mode == "epsilon":
+        eps = float(ckpt["config"]["eps_end"])
+        return EpsilonGreedyPolicy(
+            policy_from_checkpoint(ckpt), int(ckpt["n_actions"]), eps, seed
+        )
+    # one observation in, an action out (a team of one)
+    return team_policy_from_checkpoint(ckpt, mode=mode, seed=seed)
+
+
+def retested_of(preset: str) -> str:
+    """The learner whose rows a preset name's re-test changed ("ppo", "ddqn")."""
+    mode = preset.rpartition(RETEST_MARK)[2]
+    if RETEST_MARK not in preset or mode not in RETESTED:
+        raise ValueError(f"{preset!r} is not a re-test's preset (<preset>@<mode>)")
+    return RETESTED[mode]
+
+
 def retest(
     db: str | Path,
     preset: str,
@@ -84,7 +115,7 @@ def retest(
     folder: str | Path | None = None,
     progress: bool = True,
 ) -> int:
-    """Re-test ``preset``'s PPO rows (of ``tasks``, or all) with ``mode``.
+    """Re-test ``preset``'s rows of ``mode``'s learner (of ``tasks``, or all).
 
     Args:
         db: The results database; the new rows are written into it.
@@ -101,14 +132,18 @@ def retest(
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}: {mode!r}")
+    learner = RETESTED[mode]
     mine, _ = split_rows(SUITE_RUNS, read_rows(db, SUITE_RUNS, preset))
     mine = [r for r in mine if not tasks or r["task"] in tasks]  # valid rows only
     learners: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in mine:
-        if r["policy"] == "ppo":
+        if r["policy"] == learner:
             learners.setdefault((r["task"], r["setup"], r["repetition"]), []).append(r)
     if not learners:
-        raise ValueError(f"no valid PPO rows of preset {preset!r} in {db}")
+        raise ValueError(
+            f"no valid {learner} rows of preset {preset!r} in {db} (mode {mode!r} "
+            f"re-tests {learner})"
+        )
     base = Path(folder) if folder is not None else Path(db).parent
     target = retested_preset(preset, mode)
     written = 0
@@ -119,7 +154,7 @@ def retest(
         done = {k[1:] for k in SUITE_RUNS.done_keys(con, target, invalid)}
         with transaction(con):  # the unchanged policies' rows, as they are
             for row in mine:
-                if row["policy"] != "ppo":
+                if row["policy"] != learner:
                     written += SUITE_RUNS.insert_over(
                         con, {**row, "preset": target}, invalid
                     )

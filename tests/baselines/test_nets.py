@@ -131,3 +131,40 @@ def test_a_network_of_the_wrong_size_is_refused_at_load(tmp_path):
     with pytest.raises(ValueError, match=r"16 inputs but the env has .* 19"):
         nets.load_policy(path, obs_size=19)
     assert nets.load_policy(path, n_actions=9, obs_size=16)(np.zeros(16)) in range(9)
+
+
+class _Fixed(nets.GreedyPolicy):
+    """A greedy policy that always answers action 2 (counts its calls)."""
+
+    def __init__(self):
+        super().__init__(torch.nn.Identity(), "paper")
+        self.calls = 0
+
+    def __call__(self, obs):
+        self.calls += 1
+        return 2
+
+
+def test_epsilon_greedy_acts_randomly_with_probability_eps():
+    obs = np.zeros(4, dtype=np.float32)
+    never = nets.EpsilonGreedyPolicy(_Fixed(), 5, 0.0, seed=1)
+    assert [never(obs) for _ in range(200)] == [2] * 200
+    always = nets.EpsilonGreedyPolicy(_Fixed(), 5, 1.0, seed=1)
+    draws = np.array([always(obs) for _ in range(5000)])
+    assert always.greedy.calls == 0  # every action drawn
+    counts = np.bincount(draws, minlength=5)
+    assert counts.sum() == 5000 and np.all(np.abs(counts - 1000) < 4 * 30)  # ~ 4 SD
+    # eps = 0.2 over 5 actions: the greedy policy is asked 80 % of the time,
+    # and 4/5 of the random draws miss its action: 16 % of the actions differ
+    some = nets.EpsilonGreedyPolicy(_Fixed(), 5, 0.2, seed=3)
+    acts = np.array([some(obs) for _ in range(10_000)])
+    assert abs(some.greedy.calls - 8000) < 4 * 40
+    assert abs(np.mean(acts != 2) - 0.16) < 4 * 0.0037
+    # one seed, one sequence of actions
+    again = nets.EpsilonGreedyPolicy(_Fixed(), 5, 0.2, seed=3)
+    assert [again(obs) for _ in range(10_000)] == acts.tolist()
+    for eps in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match=r"eps must be in \[0, 1\]"):
+            nets.EpsilonGreedyPolicy(_Fixed(), 5, eps, seed=0)
+    with pytest.raises(ValueError, match="n_actions must be >= 1"):
+        nets.EpsilonGreedyPolicy(_Fixed(), 0, 0.1, seed=0)

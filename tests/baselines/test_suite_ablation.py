@@ -166,3 +166,14 @@ def test_a_machine_record_in_words_tolerates_a_missing_key():
     )
     assert machine_label({"cpu": "Arm"}) == "Arm, ?, ?"
     assert machine_label(None) == machine_label({}) == "not recorded"
+
+
+def test_a_retest_changes_the_learner_its_mode_retests():
+    from baselines.suite import RETEST_MODES
+    from baselines.suite_retest import MODES, retested_of
+
+    assert sorted(MODES) == sorted(RETEST_MODES)  # the parser's choices
+    assert suite_ablation.changed_learners("suite@greedy") == ("ppo",)
+    assert suite_ablation.changed_learners("suite-maps@epsilon") == ("ddqn",)
+    with pytest.raises(ValueError, match="not a re-test's preset"):
+        retested_of("suite@nope")

@@ -186,6 +186,70 @@ def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(
     assert variant.seed == base.seed
 
 
+def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny, tmp_path):
+    import shutil
+
+    from baselines.evaluate import evaluate
+    from baselines.nets import EpsilonGreedyPolicy, load_checkpoint
+    from baselines.nets import policy_from_checkpoint as greedy_of
+    from baselines.suite_retest import retest
+    from segswarm.tasks import get_task
+
+    out = tmp_path / "st"
+    shutil.copytree(tiny, out)
+    db = out / "segswarm.sqlite"
+    stored = read_rows(db, SUITE_RUNS, "suite-tiny")
+    assert retest(db, "suite-tiny", "epsilon", progress=False) == len(stored)
+    again = read_rows(db, SUITE_RUNS, "suite-tiny@epsilon")
+    first = {SUITE_RUNS.key_of(r)[1:]: r for r in stored}
+    assert {SUITE_RUNS.key_of(r)[1:] for r in again} == set(first)
+    learners: dict[tuple, list] = {}
+    for r in again:
+        want = first[SUITE_RUNS.key_of(r)[1:]]
+        if r["policy"] != "ddqn":  # the other policies' rows, copied
+            assert r == {**want, "preset": "suite-tiny@epsilon"}
+            continue
+        assert r["checkpoint"] == want["checkpoint"]
+        learners.setdefault((r["task"], r["setup"], r["repetition"]), []).append(r)
+    assert len(learners) == 2 * 2  # two cells, two repetitions
+
+    def direct(rows, eps):
+        # one policy, its generator seeded by the training seed, split by split
+        rows = sorted(rows, key=lambda r: splits(r["task"]).index(r["split"]))
+        ckpt = load_checkpoint(out / rows[0]["checkpoint"])
+        policy = EpsilonGreedyPolicy(
+            greedy_of(ckpt), ckpt["n_actions"], eps, ckpt["config"]["seed"]
+        )
+        outcomes = []
+        for r in rows:
+            records = evaluate(
+                policy,
+                Setup.parse(r["setup"]),
+                r["episodes"],
+                seed=r["eval_seed"],
+                **get_task(r["task"]).env_fields(r["split"], r["setup"]),
+                sensing=ckpt["config"]["sensing"],
+                observation=ckpt["config"]["observation"],
+            )
+            outcomes.append([x.outcome for x in records])
+        return rows, outcomes, ckpt["config"]["eps_end"]
+
+    moved = []
+    for rows in learners.values():
+        rows, greedy, eps = direct(rows, 0.0)
+        home = [first[SUITE_RUNS.key_of(r)[1:]] for r in rows]
+        # at eps = 0 it is the study's greedy test: the stored rows' episodes
+        assert greedy == [json.loads(h["outcomes"]) for h in home]
+        assert eps == 0.05  # the rate training ended at
+        _, at_eps, _ = direct(rows, eps)
+        assert at_eps == [json.loads(r["outcomes"]) for r in rows]
+        moved += [
+            r["mean_return"] != h["mean_return"]
+            for r, h in zip(rows, home, strict=True)
+        ]
+    assert any(moved)  # the random actions changed some episodes
+
+
 def test_kept_learners_retest_on_their_own_episodes(tiny, tmp_path):
     import shutil
 
@@ -252,5 +316,5 @@ def test_kept_learners_retest_on_their_own_episodes(tiny, tmp_path):
     assert retest(db, "suite-tiny", "greedy", tasks=("ad-hoc",), progress=False) == 0
     with pytest.raises(ValueError, match="mode must be one of"):
         retest(db, "suite-tiny", "argmax")
-    with pytest.raises(ValueError, match="no valid PPO rows"):
+    with pytest.raises(ValueError, match="no valid ppo rows"):
         retest(db, "nope", "greedy")
