@@ -75,6 +75,7 @@ def _only(line: Line, reps: Sequence[int]) -> Line:
         line.policy,
         {r: line.scores[r] for r in reps},
         line.episodes,
+        {r: line.ends[r] for r in reps if r in line.ends},
     )
 
 

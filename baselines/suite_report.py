@@ -21,7 +21,7 @@ and policy (:mod:`baselines.stats`):
   verdict is starred where Holm p <= 0.01;
 - **how the episodes ended**: each policy's successes and failures by kind
   (collision, lost, captured, timeout, obstacle), as % of its episodes pooled
-  over repetitions - descriptive, no test.
+  over the repetitions every policy of the cell has - descriptive, no test.
 
 Figures: the IQM with its interval per policy and cell, and the performance
 profiles (fraction of repetitions above each success rate). Command::
@@ -74,8 +74,8 @@ class Line:
     policy: str
     scores: dict[int, float]  # repetition -> success rate
     episodes: int  # test episodes per repetition (the smallest, if they differ)
-    # how its episodes ended, summed over repetitions: outcome column -> count
-    ends: dict[str, int] = field(default_factory=dict)
+    # how its episodes ended: repetition -> outcome column -> count
+    ends: dict[int, dict[str, int]] = field(default_factory=dict)
 
     @property
     def values(self) -> np.ndarray:
@@ -115,14 +115,15 @@ def lines_of(rows: Sequence[dict[str, Any]]) -> dict[tuple[str, str, str, str], 
     """Each (task, setup, split, policy) line of the rows."""
     acc: dict[tuple[str, str, str, str], dict[int, float]] = {}
     eps: dict[tuple[str, str, str, str], int] = {}
-    ends: dict[tuple[str, str, str, str], dict[str, int]] = {}
+    ends: dict[tuple[str, str, str, str], dict[int, dict[str, int]]] = {}
     for r in rows:
         key = (r["task"], r["setup"], r["split"], r["policy"])
         acc.setdefault(key, {})[r["repetition"]] = r["success"] / r["episodes"]
         eps[key] = min(eps.get(key, r["episodes"]), r["episodes"])
-        counts = ends.setdefault(key, dict.fromkeys(OUTCOME_COLUMNS, 0))
-        for f in OUTCOME_COLUMNS:  # a later column is 0 in an older row
-            counts[f] += (r.get(f) or 0) if f in OUTCOME_DEFAULTS else r[f]
+        ends.setdefault(key, {})[r["repetition"]] = {  # a later column: 0 if absent
+            f: (r.get(f) or 0) if f in OUTCOME_DEFAULTS else r[f]
+            for f in OUTCOME_COLUMNS
+        }
     return {
         k: Line(*k, scores=v, episodes=eps[k], ends=ends[k]) for k, v in acc.items()
     }
@@ -283,25 +284,37 @@ def policy_table(cell: Cell) -> list[str]:
     return lines
 
 
-def outcome_table(cell: Cell) -> list[str]:
-    """How each policy's episodes ended, % of all its episodes in the cell.
+def shared_repetitions(cell: Cell) -> list[int]:
+    """The repetitions every policy of the cell has (the same test episodes)."""
+    reps = [set(ln.ends) for ln in cell.lines]
+    return sorted(set.intersection(*reps)) if reps else []
 
-    Descriptive (episodes pooled over repetitions, no test). An outcome added
-    after the first databases (``obstacle``) shows only where some policy of
-    the cell has one.
+
+def outcome_table(cell: Cell) -> list[str]:
+    """How each policy's episodes ended, % of its episodes in the cell.
+
+    Descriptive, no test: each policy's episodes of the repetitions every
+    policy of the cell has (:func:`shared_repetitions`), pooled, so that every
+    row counts the same seeded episodes. An outcome added after the first
+    databases (``obstacle``) shows only where some policy of the cell has one.
     """
+    reps = shared_repetitions(cell)
+    pooled = [
+        {f: sum(ln.ends[r][f] for r in reps) for f in OUTCOME_COLUMNS}
+        for ln in cell.lines
+    ]
     shown = [
         f
         for f in OUTCOME_COLUMNS
-        if f not in OUTCOME_DEFAULTS or any(ln.ends.get(f) for ln in cell.lines)
+        if f not in OUTCOME_DEFAULTS or any(counts[f] for counts in pooled)
     ]
     lines = [
         "| policy | episodes | " + " | ".join(f"{f} %" for f in shown) + " |",
         "| --- | --- |" + " --- |" * len(shown),
     ]
-    for ln in cell.lines:
-        total = sum(ln.ends.values())
-        pct = [_pct(ln.ends.get(f, 0) / total) if total else "—" for f in shown]
+    for ln, counts in zip(cell.lines, pooled, strict=True):
+        total = sum(counts.values())
+        pct = [_pct(counts[f] / total) if total else "—" for f in shown]
         lines.append(f"| {ln.policy} | {total} | " + " | ".join(pct) + " |")
     return lines
 
@@ -378,8 +391,10 @@ def task_page(task: str, cells: Sequence[Cell], preset: str | None) -> str:
         ]
         if cell.comparisons:
             lines += [*comparison_table(cell), ""]
+        shared = shared_repetitions(cell)
         lines += [
-            "How the episodes ended (all repetitions' episodes pooled; descriptive):",
+            "How the episodes ended (descriptive): each policy's episodes of the "
+            f"{len(shared)} repetition(s) every policy here has, pooled.",
             "",
             *outcome_table(cell),
             "",

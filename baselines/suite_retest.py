@@ -22,7 +22,7 @@ columns and checkpoint. Every other row of those
 tasks (the other learner, the floor family, the ceilings: policies that do
 not change) is copied there as it is, so ``<preset>@<mode>`` is a whole preset:
 ``python -m baselines.suite report --preset <preset>@<mode>`` writes its pages
-(PPO acting by ``mode`` against the floor on the same episodes), and
+(the re-tested learner acting by ``mode`` against the floor on the same episodes), and
 ``python -m baselines.suite ablation --base <preset> --variant <preset>@<mode>``
 compares the two ways of acting, repetition by repetition. Rows already there
 are kept (the command resumes). Command::

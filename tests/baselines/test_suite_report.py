@@ -237,7 +237,20 @@ def test_the_page_says_how_each_policys_episodes_ended(tmp_path):
         ["goal", "20", "40.0", "60.0", "0.0", "0.0", "0.0", "0.0"],
         ["ddqn", "20", "50.0", "25.0", "10.0", "0.0", "10.0", "5.0"],
     ]
+    assert "each policy's episodes of the 2 repetition(s) every policy" in page
     # Where no policy hit an obstacle (a task without a map), no such column.
     page = _ends_page(tmp_path, "open", [*goal, late])
     assert header.removesuffix(" obstacle % |") in page.splitlines()
     assert "obstacle %" not in page
+    # A policy with a repetition the others lack yet: only the shared one is
+    # pooled, for every policy (goal's rep 0: 3 won, 7 collisions; ddqn's: 6, 1,
+    # 2 lost, 1 obstacle); a row written before the obstacle column counts 0.
+    older = {k: v for k, v in suite_row("follow", 0, 5, 10).items() if k != "obstacle"}
+    assert "obstacle" not in older
+    page = _ends_page(tmp_path, "partial", [*goal, walls, older])
+    assert "of the 1 repetition(s) every policy" in page
+    assert _table(page, "| policy | episodes |") == [
+        ["goal", "10", "30.0", "70.0", "0.0", "0.0", "0.0", "0.0"],
+        ["follow", "10", "50.0", "50.0", "0.0", "0.0", "0.0", "0.0"],
+        ["ddqn", "10", "60.0", "10.0", "20.0", "0.0", "0.0", "10.0"],
+    ]
