@@ -186,17 +186,24 @@ def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(
     assert variant.seed == base.seed
 
 
-def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny, tmp_path):
+@pytest.fixture
+def tiny_copy(tiny, tmp_path):
+    """A copy of the suite-tiny output folder, for a test to write into."""
     import shutil
 
+    out = tmp_path / "st"
+    shutil.copytree(tiny, out)
+    return out
+
+
+def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny_copy):
     from baselines.evaluate import evaluate
     from baselines.nets import EpsilonGreedyPolicy, load_checkpoint
     from baselines.nets import policy_from_checkpoint as greedy_of
     from baselines.suite_retest import retest
     from segswarm.tasks import get_task
 
-    out = tmp_path / "st"
-    shutil.copytree(tiny, out)
+    out = tiny_copy
     db = out / "segswarm.sqlite"
     stored = read_rows(db, SUITE_RUNS, "suite-tiny")
     assert retest(db, "suite-tiny", "epsilon", progress=False) == len(stored)
@@ -250,16 +257,13 @@ def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny, tmp_path):
     assert any(moved)  # the random actions changed some episodes
 
 
-def test_kept_learners_retest_on_their_own_episodes(tiny, tmp_path):
-    import shutil
-
+def test_kept_learners_retest_on_their_own_episodes(tiny_copy):
     from baselines.evaluate import evaluate
     from baselines.nets import load_checkpoint, team_policy_from_checkpoint
     from baselines.suite_retest import retest
     from segswarm.tasks import get_task
 
-    out = tmp_path / "st"
-    shutil.copytree(tiny, out)
+    out = tiny_copy
     db = out / "segswarm.sqlite"
     stored = read_rows(db, SUITE_RUNS, "suite-tiny")
     # Sampling again with the training seed reproduces every stored row; the
