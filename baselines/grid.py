@@ -198,7 +198,7 @@ class _Claims:
     con: sqlite3.Connection
     study: Study
     preset: Any
-    learners: Path  # the folder the learners' checkpoints/ is in: the database's
+    folder: Path  # the database's: the learners go under its checkpoints/
     owner: leases.Owner
     ttl: float
     invalid: dict[int, tuple[Any, ...]]  # rowid -> key of the invalid rows seen
@@ -229,7 +229,7 @@ class _Claims:
             if not table.problems(row):
                 done.add(table.key_of(row))
                 del self.invalid[rowid]
-        return self.study.plan(self.preset, done, self.learners)
+        return self.study.plan(self.preset, done, self.folder)
 
     def claim(self) -> tuple[Task | None, int]:
         """Lease the first planned task nobody runs; ``(task, tasks others hold)``.

@@ -295,8 +295,9 @@ def outcome_table(cell: Cell) -> list[str]:
 
     Descriptive, no test: each policy's episodes of the repetitions every
     policy of the cell has (:func:`shared_repetitions`), pooled, so that every
-    row counts the same seeded episodes. An outcome added after the first
-    databases (``obstacle``) shows only where some policy of the cell has one.
+    row counts the same seeded episodes; the sentence above the table says how
+    many. An outcome added after the first databases (``obstacle``) shows only
+    where some policy of the cell has one.
     """
     reps = shared_repetitions(cell)
     pooled = [
@@ -309,6 +310,9 @@ def outcome_table(cell: Cell) -> list[str]:
         if f not in OUTCOME_DEFAULTS or any(counts[f] for counts in pooled)
     ]
     lines = [
+        "How the episodes ended (descriptive): each policy's episodes of the "
+        f"{len(reps)} repetition(s) every policy here has, pooled.",
+        "",
         "| policy | episodes | " + " | ".join(f"{f} %" for f in shown) + " |",
         "| --- | --- |" + " --- |" * len(shown),
     ]
@@ -391,14 +395,7 @@ def task_page(task: str, cells: Sequence[Cell], preset: str | None) -> str:
         ]
         if cell.comparisons:
             lines += [*comparison_table(cell), ""]
-        shared = shared_repetitions(cell)
-        lines += [
-            "How the episodes ended (descriptive): each policy's episodes of the "
-            f"{len(shared)} repetition(s) every policy here has, pooled.",
-            "",
-            *outcome_table(cell),
-            "",
-        ]
+        lines += [*outcome_table(cell), ""]
     lines += [
         f"![IQM per policy]({task}-iqm.png)",
         "",
