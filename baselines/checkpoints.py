@@ -62,6 +62,7 @@ def provenance(task: Task, config: Mapping[str, Any]) -> dict[str, Any]:
 #: a test checks each value against the dataclass's default.
 ADDED_FIELDS: dict[str, dict[str, Any]] = {
     "MARLPPOConfig": {"entropy_coef_end": None},
+    "DDQNConfig": {"keep": "final"},
 }
 
 _ABSENT = object()

@@ -137,6 +137,12 @@ class DDQNConfig(WorldConfig):
     obs_transform: str = common_field("obs_transform")
     eval_every: int = field_(20_000, "frames between deterministic evaluations")
     eval_episodes: int = field_(10, "episodes per evaluation (0: none)")
+    keep: str = field_(
+        "final",
+        "which Q-network the run keeps: final (its last weights) or best (the"
+        " weights of its best evaluation - success rate, then return - the final"
+        " weights included; needs eval_episodes >= 1)",
+    )
     explored_cap: int = field_(2_000_000, "memory cap of the explored-state set")
     torch_threads: int = common_field("torch_threads")
     out: str = common_field("out")
@@ -154,12 +160,25 @@ class DDQNConfig(WorldConfig):
                 "loss_function": ("l2", "l1", "smooth_l1"),
                 "target_update": ("hard", "soft"),
                 "obs_transform": ("symlog", "none"),
+                "keep": ("final", "best"),
             },
         )
         check_at_least_one(
             self,
-            ("total_frames", "worlds", "frames_per_batch", "batch_size", "buffer_size"),
+            (
+                "total_frames",
+                "worlds",
+                "frames_per_batch",
+                "batch_size",
+                "buffer_size",
+                "eval_every",
+            ),
         )
+        if self.keep == "best" and self.eval_episodes < 1:
+            raise ValueError(
+                "keep='best' chooses among the evaluations' weights: it needs "
+                f"eval_episodes >= 1 (got eval_episodes={self.eval_episodes})"
+            )
         check_interval(self, "updates_per_frame", 0, 64)
         EpsilonSchedule.check(self.eps_start, self.eps_end)
         self.check_network_and_world()
@@ -267,6 +286,10 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
     clock = dict.fromkeys(("collect", "replay", "update", "eval"), 0.0)
     outcomes: list[int] = []
     returns: list[float] = []
+    # keep="best": the best evaluation so far, its weights and frame count.
+    best: dict[str, float] | None = None
+    best_state: dict[str, torch.Tensor] = {}
+    best_frames = 0
     pbar = TrainingProgress(
         total_frames, f"ddqn {setup.label} seed {cfg.seed}", enabled=cfg.progress
     )
@@ -320,7 +343,10 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         if cfg.eval_episodes and frames >= next_eval:
             next_eval += cfg.eval_every
             t0 = time.perf_counter()
-            metrics.update(_eval_metrics(qnet, cfg, setup, frames))
+            scores = _eval_metrics(qnet, cfg, setup, frames)
+            metrics.update(scores)
+            if cfg.keep == "best" and _better(scores, best):
+                best, best_state, best_frames = scores, detached(qnet), frames
             clock["eval"] += time.perf_counter() - t0
         logger.log(metrics, frames)
         t_collect = time.perf_counter()
@@ -332,11 +358,17 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         t_start, setup_s, env_s, policy_clock.seconds, clock
     )
 
-    # Deterministic eval.
+    # Deterministic eval of the final weights (the curve's last point), then
+    # keep="best" takes an earlier evaluation's weights where they scored
+    # strictly better.
     final: dict[str, float] = {}
     if cfg.eval_episodes:
         final = _eval_metrics(qnet, cfg, setup, frames)
     log_final(logger, final, frames, train_seconds, stages)
+    kept, kept_frames = final, frames
+    if cfg.keep == "best" and best is not None and _better(best, final):
+        qnet.load_state_dict(best_state)
+        kept, kept_frames = best, best_frames
 
     # Checkpoint.
     ckpt = {
@@ -348,6 +380,10 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         "explored_states": len(explored),
         "explored_capped": explored.capped,
         "frames": frames,
+        # The weights kept (keep): trained for this many frames, and their
+        # evaluation (empty without one).
+        "kept_frames": kept_frames,
+        "kept_eval": kept,
         "updates": updates,
         "train_seconds": train_seconds,
         "update_seconds": stages["update"],
@@ -477,6 +513,14 @@ def _eval_metrics(
         "eval/episode_reward": s["mean_ret"],
         "eval/steps": s["mean_steps"],
     }
+
+
+def _better(scores: dict[str, float], than: dict[str, float] | None) -> bool:
+    """Whether an evaluation beats another: success rate, then mean return."""
+    if than is None:
+        return True
+    key = ("eval/success_rate", "eval/episode_reward")
+    return tuple(scores[k] for k in key) > tuple(than[k] for k in key)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

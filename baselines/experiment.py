@@ -6,7 +6,7 @@ the multi-agent study (:mod:`baselines.marl_study`: ``marl-tiny``, ``marl``) or
 the task-suite study (:mod:`baselines.suite_study`: ``suite-tiny``,
 ``suite-quick``, ``suite``, ``suite-adhoc``, ``suite-maps``, ``suite-rest``,
 ``suite-full``, ``ablation-ppo-entropy``, ``ablation-ppo-entropy-decay``,
-``ablation-ppo-lr``) - and runs on the
+``ablation-ppo-lr``, ``ablation-ddqn-best``) - and runs on the
 one experiment engine
 (:mod:`baselines.grid`): train, test,
 write ``OUT/segswarm.sqlite``, then print the study's tables and write them

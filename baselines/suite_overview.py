@@ -53,6 +53,7 @@ ABLATIONS = {
     ("suite", "ablation-ppo-lr"): "ppo-lr",
     ("suite", "ablation-ppo-entropy"): "ppo-entropy",
     ("suite", "ablation-ppo-entropy-decay"): "ppo-entropy-decay",
+    ("suite-maps", "ablation-ddqn-best"): "ddqn-best",
 }
 #: The ablations whose variant is a preset of its own (it trained learners,
 #: so it has training curves, written under ``ABLATION_CURVES``).

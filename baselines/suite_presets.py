@@ -135,6 +135,28 @@ def _paper_ppo_ablation(name: str, **ppo: Any) -> SuitePreset:
     )
 
 
+def _learner_ablation(
+    base: SuitePreset, name: str, learner: str, **fields: Any
+) -> SuitePreset:
+    """``base``'s ``learner`` with ``fields`` changed, on ``base``'s cells.
+
+    As for :func:`_paper_ppo_ablation`, its repetition r trains from ``base``'s
+    training seed r and is tested on ``base``'s episodes of repetition r.
+    """
+    return SuitePreset(
+        name=name,
+        cells=base.cells,
+        repetitions=base.repetitions,
+        episodes=base.episodes,
+        frames=base.frames,
+        heuristics=(),
+        ceilings=(),
+        learners=(learner,),
+        seed=base.seed,
+        **{learner: {**base.overrides(learner), **fields}},
+    )
+
+
 SUITE_PRESETS: dict[str, SuitePreset] = {
     "suite-tiny": SuitePreset(  # for tests: seconds
         name="suite-tiny",
@@ -261,6 +283,22 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         learners=LEARNERS,
     ),
 }
+
+
+# Model selection for Double DQN on the maps, where its final weights test far
+# below what it scored while it trained: a 20-episode evaluation every 25,000
+# frames (12 per run; episodes of their own, apart from the test's), keeping
+# the best evaluation's weights. Evaluating does not change the training (it
+# draws none of its random numbers; tested), so repetition r is the
+# `suite-maps` learner of repetition r with another network kept.
+SUITE_PRESETS["ablation-ddqn-best"] = _learner_ablation(
+    SUITE_PRESETS["suite-maps"],
+    "ablation-ddqn-best",
+    "ddqn",
+    keep="best",
+    eval_episodes=20,
+    eval_every=25_000,
+)
 
 
 #: The presets that together cover every task of the ladder once (one setup

@@ -102,9 +102,85 @@ def test_same_seed_same_weights():
         assert torch.equal(a["state_dict"][k], b["state_dict"][k])
 
 
+# -- keep: the final weights or the best evaluation's -------------------------------
+
+# Seed 0 of this schedule scores its best evaluation (2 of 2 episodes) at frame
+# 300 and none at the end, so keep="best" has something to choose.
+_SELECT = {**TINY, "total_frames": 600, "eval_every": 100, "eval_episodes": 2}
+
+
+def _logged_evals(out):
+    """frame -> (success rate, return) of each evaluation in a run's metrics.csv."""
+    evals: dict[int, dict[str, float]] = {}
+    for line in (out / "metrics.csv").read_text().split()[1:]:
+        step, name, value, _ = line.split(",")
+        if name in ("eval/success_rate", "eval/episode_reward"):
+            evals.setdefault(int(step), {})[name] = float(value)
+    return {
+        f: (e["eval/success_rate"], e["eval/episode_reward"]) for f, e in evals.items()
+    }
+
+
+@pytest.fixture(scope="module")
+def selected(tmp_path_factory):
+    out = {k: tmp_path_factory.mktemp(k) for k in ("best", "final")}
+    runs = {
+        k: train(DDQNConfig(setup="5x1", seed=0, keep=k, out=str(out[k]), **_SELECT))
+        for k in out
+    }
+    unevaluated = train(
+        DDQNConfig(setup="5x1", seed=0, **{**_SELECT, "eval_episodes": 0})
+    )
+    return runs, out, unevaluated
+
+
+def test_evaluating_during_training_does_not_change_the_training(selected):
+    runs, _, unevaluated = selected
+    # The evaluations draw no random number of the training's: keep="final"
+    # ends with the weights of the same run without any evaluation.
+    for k, v in unevaluated["state_dict"].items():
+        assert torch.equal(runs["final"]["state_dict"][k], v)
+    assert runs["final"]["kept_frames"] == runs["final"]["frames"] == 600
+
+
+def test_keep_best_keeps_the_weights_of_the_best_logged_evaluation(selected):
+    runs, out, _ = selected
+    best, final = runs["best"], runs["final"]
+    logged = _logged_evals(out["best"])
+    assert sorted(logged) == [100, 200, 300, 400, 500, 600]
+    # the same training, so the same evaluations as keep="final"'s
+    assert logged == _logged_evals(out["final"])
+    top = max(logged.values())  # success rate first, then return
+    first_top = min(f for f, v in logged.items() if v == top)
+    assert first_top < 600, "the schedule must leave keep='best' a choice"
+    assert best["kept_frames"] == first_top
+    kept = best["kept_eval"]
+    assert (kept["eval/success_rate"], kept["eval/episode_reward"]) == pytest.approx(
+        top, rel=1e-5
+    )
+    assert any(
+        not torch.equal(best["state_dict"][k], final["state_dict"][k])
+        for k in final["state_dict"]
+    )
+    # The kept weights, loaded from the file and tested again on the
+    # evaluation's episodes, score what the evaluation logged.
+    policy = load_policy(out["best"] / "checkpoint.pt")
+    again = summarise(
+        evaluate(policy, Setup(5, 1), 2, seed=10_000_000, observation="paper")
+    )
+    assert (again["success_rate"], again["mean_ret"]) == pytest.approx(top, rel=1e-5)
+
+
+def test_keep_best_needs_evaluations():
+    with pytest.raises(ValueError, match="eval_episodes >= 1"):
+        DDQNConfig(keep="best", eval_episodes=0)
+
+
 @pytest.mark.parametrize(
     "bad",
     [
+        {"keep": "last"},
+        {"eval_every": 0},
         {"sensing": "remote"},
         {"setup": "5by2"},
         {"eps_end": 2.0},

@@ -156,29 +156,38 @@ def test_a_learner_shipped_without_our_disk_gets_the_rows_it_got_at_home(tiny):
 
 
 @pytest.mark.parametrize(
-    ("name", "change"),
+    ("name", "change", "base_name", "learner"),
     [
-        ("ablation-ppo-entropy", {"entropy_coef": 0.03}),
-        ("ablation-ppo-lr", {"lr": 3e-4}),
+        ("ablation-ppo-entropy", {"entropy_coef": 0.03}, "suite", "ppo"),
+        ("ablation-ppo-lr", {"lr": 3e-4}, "suite", "ppo"),
         (
             "ablation-ppo-entropy-decay",
             {"entropy_coef": 0.03, "entropy_coef_end": 0.0},
+            "suite",
+            "ppo",
+        ),
+        (
+            "ablation-ddqn-best",
+            {"keep": "best", "eval_episodes": 20, "eval_every": 25_000},
+            "suite-maps",
+            "ddqn",
         ),
     ],
 )
 def test_an_ablation_preset_pairs_with_its_base_preset_run_for_run(
-    tmp_path, name, change
+    tmp_path, name, change, base_name, learner
 ):
-    base, variant = SUITE_PRESETS["suite"], SUITE_PRESETS[name]
-    ppo = {
+    base, variant = SUITE_PRESETS[base_name], SUITE_PRESETS[name]
+    learners = {
         (t.train, t.repetition): t
         for t in suite_study.plan(base, set(), tmp_path)
-        if t.policy == "ppo"
+        if t.policy == learner
     }
     tasks = suite_study.plan(variant, set(), tmp_path)
-    assert [t.policy for t in tasks] == ["ppo"] * variant.repetitions
+    cells = len(variant.cells)
+    assert [t.policy for t in tasks] == [learner] * variant.repetitions * cells
     for t in tasks:
-        b = ppo[(t.train, t.repetition)]
+        b = learners[(t.train, t.repetition)]
         assert t.seed == b.seed and t.tests == b.tests  # same training seed, tests
         assert t.overrides == {**b.overrides, **change}
     # The engine seeds a test from (study, preset seed, repetition, test) only,
