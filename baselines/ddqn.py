@@ -198,7 +198,11 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
         ``explored_states``, ``frames``, ``train_seconds``, ``fps`` and
         ``stage_seconds`` (where the wall time went: setup - building,
         first reset -, env, policy, collector - torchrl's plumbing -,
-        replay, update, eval, other).
+        replay, update, eval, other), ``kept_frames`` and ``kept_eval``: the
+        frames the kept weights had trained for (``cfg.keep``) and their
+        evaluation (``{}`` without one). ``kept_eval`` is the best of several
+        scores on the same evaluation episodes, so it overstates the kept
+        weights; only a test on other episodes estimates them.
     """
     t_start = time.perf_counter()
     # Seed.
@@ -360,7 +364,8 @@ def train(cfg: DDQNConfig) -> dict[str, Any]:
 
     # Deterministic eval of the final weights (the curve's last point), then
     # keep="best" takes an earlier evaluation's weights where they scored
-    # strictly better.
+    # strictly better (a tie goes to the final weights; among earlier ones,
+    # to the first).
     final: dict[str, float] = {}
     if cfg.eval_episodes:
         final = _eval_metrics(qnet, cfg, setup, frames)
