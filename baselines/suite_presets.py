@@ -114,38 +114,23 @@ def splits(task: str) -> tuple[str, ...]:
 _DDQN = {"eval_episodes": 0}
 
 
-def _paper_ppo_ablation(name: str, **ppo: Any) -> SuitePreset:
-    """The `suite` preset's PPO on paper 10x3 with the ``ppo`` fields changed.
-
-    Its training seeds and test episodes are those of `suite` (neither depends
-    on the preset's name), so repetition r pairs with `suite`'s PPO repetition
-    r (``python -m baselines.suite ablation``). Learner only: the comparison
-    policies of those episodes are already in `suite`.
-    """
-    return SuitePreset(
-        name=name,
-        cells=(("paper", "10x3"),),
-        repetitions=10,
-        episodes=200,
-        frames={"paper": 200_000},
-        heuristics=(),
-        ceilings=(),
-        learners=("ppo",),
-        ppo=ppo,
-    )
-
-
 def _learner_ablation(
-    base: SuitePreset, name: str, learner: str, **fields: Any
+    base: SuitePreset,
+    name: str,
+    learner: str,
+    cells: tuple[tuple[str, str], ...] | None = None,
+    **fields: Any,
 ) -> SuitePreset:
-    """``base``'s ``learner`` with ``fields`` changed, on ``base``'s cells.
+    """``base``'s ``learner`` with ``fields`` changed, on ``cells`` of ``base``'s.
 
-    As for :func:`_paper_ppo_ablation`, its repetition r trains from ``base``'s
-    training seed r and is tested on ``base``'s episodes of repetition r.
+    Its training seeds and test episodes are those of ``base`` (neither depends
+    on the preset's name), so repetition r pairs with ``base``'s repetition r
+    (``python -m baselines.suite ablation``). Learner only: the comparison
+    policies of those episodes are already in ``base``.
     """
     return SuitePreset(
         name=name,
-        cells=base.cells,
+        cells=base.cells if cells is None else cells,
         repetitions=base.repetitions,
         episodes=base.episodes,
         frames=base.frames,
@@ -246,18 +231,6 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
         ddqn={**_DDQN, "eval_every": 100_000},
         learners=LEARNERS,
     ),
-    # Ablations of PPO on the paper task: the `suite` preset's PPO with one
-    # field changed (`_paper_ppo_ablation`): three times the entropy bonus,
-    # and 0.3 x the learning rate (3e-4, PPO's common default).
-    "ablation-ppo-entropy": _paper_ppo_ablation(
-        "ablation-ppo-entropy", entropy_coef=0.03
-    ),
-    "ablation-ppo-lr": _paper_ppo_ablation("ablation-ppo-lr", lr=3e-4),
-    # The collapsed repetitions lose their entropy in the first quarter of
-    # training: three times the bonus early, falling linearly to none at the end.
-    "ablation-ppo-entropy-decay": _paper_ppo_ablation(
-        "ablation-ppo-entropy-decay", entropy_coef=0.03, entropy_coef_end=0.0
-    ),
     # Every task at every one of its setups: for a cluster.
     "suite-full": SuitePreset(
         name="suite-full",
@@ -284,6 +257,27 @@ SUITE_PRESETS: dict[str, SuitePreset] = {
     ),
 }
 
+
+# Ablations of PPO on the paper task: the `suite` preset's PPO with one field
+# changed: three times the entropy bonus, and 0.3 x the learning rate (3e-4,
+# PPO's common default). The collapsed repetitions lose their entropy in the
+# first quarter of training: three times the bonus early, falling linearly to
+# none at the end.
+SUITE_PRESETS.update(
+    {
+        name: _learner_ablation(
+            SUITE_PRESETS["suite"], name, "ppo", (("paper", "10x3"),), **change
+        )
+        for name, change in {
+            "ablation-ppo-entropy": {"entropy_coef": 0.03},
+            "ablation-ppo-lr": {"lr": 3e-4},
+            "ablation-ppo-entropy-decay": {
+                "entropy_coef": 0.03,
+                "entropy_coef_end": 0.0,
+            },
+        }.items()
+    }
+)
 
 # Model selection for Double DQN on the maps, where its final weights test far
 # below what it scored while it trained: a 20-episode evaluation every 25,000
