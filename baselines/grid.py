@@ -302,24 +302,29 @@ def _warn_invalid(
 # -- the run loop --------------------------------------------------------------
 
 
-def _say_learners_left_behind(old: Path, learners: Path, preset: str, log: Any) -> None:
-    """Name the preset's learners an older runner left where this one won't look.
+def _say_learners_left_behind(
+    old: Path, learners: Path, preset: str, planned: Sequence[Task], log: Any
+) -> None:
+    """Name the planned learners an older runner left where this one won't look.
 
     Runners before the learners moved beside the database kept them under
     ``OUT/checkpoints`` whatever ``--db`` said; one resumed with ``--db``
     elsewhere would train them again where their rows are not all written.
+    Only the learners of ``planned`` (tasks with rows still to write) count, by
+    their exact file names: a file of another preset whose name begins with
+    this one's (``suite-maps-...`` beside ``suite``) is not this preset's.
     """
     if old.resolve() == learners.resolve() or not old.is_dir():
         return
+    names = {Path(t.checkpoint).name for t in planned if t.checkpoint is not None}
     behind = sorted(
-        p.name for p in old.glob(f"{preset}-*.pt") if not (learners / p.name).exists()
+        n for n in names if (old / n).exists() and not (learners / n).exists()
     )
     if behind:
         print(
             f"[{preset}] {len(behind)} learner(s) in {old} are not in {learners}, "
             "beside the database, where this run keeps and looks for them (e.g. "
-            f"{behind[0]}): copy them there, or any whose rows are not all "
-            "written is trained again",
+            f"{behind[0]}): copy them there, or they are trained again",
             file=log,
         )
 
@@ -371,7 +376,6 @@ def run(
     for folder in dict.fromkeys((out, out / "checkpoints", learners)):
         for path in clean_stale_temps(folder):
             print(f"[{preset.name}] removed {path} (a write killed midway)", file=log)
-    _say_learners_left_behind(out / "checkpoints", learners, preset.name, log)
     con = connect(db, study.tables)
     owner = leases.Owner.me()
     try:
@@ -388,7 +392,11 @@ def run(
             {rowid: key for rowid, key, _ in bad},
             on_mismatch,
         )
-        planned = claims.plan()[:max_tasks]
+        planned = claims.plan()
+        _say_learners_left_behind(
+            out / "checkpoints", learners, preset.name, planned, log
+        )
+        planned = planned[:max_tasks]
         total = len(planned)
         print(
             f"[{preset.name}] {total} tasks, {sum(len(t.tests) for t in planned)} "

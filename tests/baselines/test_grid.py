@@ -6,6 +6,7 @@ second per task), so every executor runs the real task function.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import os
 import re
@@ -431,21 +432,29 @@ def test_a_run_names_the_learners_an_older_run_left_under_out(tmp_path):
     old, learners = out / "checkpoints", db.parent / "checkpoints"
     old.mkdir(parents=True)
     learners.mkdir(parents=True)
-    for name in ("toy-ddqn-5x1-r0.pt", "toy-ddqn-5x1-r1.pt", "other-ddqn-5x1-r0.pt"):
+    learning = dataclasses.replace(TOY, train_setups=(Setup(5, 1),))
+    for name in (
+        "toy-ddqn-5x1-r0.pt",
+        "toy-ddqn-5x1-r1.pt",
+        "other-ddqn-5x1-r0.pt",  # another preset's
+        "toy-maps-ddqn-5x1-r0.pt",  # a preset whose name begins with this one's
+        "toy-ddqn-5x1-r7.pt",  # not a repetition of this preset
+    ):
         (old / name).write_bytes(b"kept by an older runner")
     (learners / "toy-ddqn-5x1-r1.pt").write_bytes(b"copied already")
     log = io.StringIO()
-    grid.run(STUDY, TOY, out, db=db, workers=0, log=log)
+    # max_tasks=0: plan (and say), train nothing
+    grid.run(STUDY, learning, out, db=db, workers=0, log=log, max_tasks=0)
     said = [line for line in log.getvalue().splitlines() if "learner(s) in" in line]
-    # only this preset's, only the one not copied
+    # only this preset's planned learners, only the one not copied
     assert said == [
         f"[toy] 1 learner(s) in {old} are not in {learners}, beside the database, "
         "where this run keeps and looks for them (e.g. toy-ddqn-5x1-r0.pt): copy "
-        "them there, or any whose rows are not all written is trained again"
+        "them there, or they are trained again"
     ]
     # the database in OUT: nothing to say
     log = io.StringIO()
-    grid.run(STUDY, TOY, out, db=out / "r.sqlite", workers=0, log=log)
+    grid.run(STUDY, learning, out, db=out / "r.sqlite", workers=0, log=log, max_tasks=0)
     assert "learner(s) in" not in log.getvalue()
 
 
