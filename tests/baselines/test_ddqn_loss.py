@@ -13,7 +13,8 @@ from torchrl.modules import QValueActor  # noqa: E402
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate  # noqa: E402
 
 import baselines.ddqn as ddqn  # noqa: E402
-from baselines.ddqn import DDQNConfig, DoubleDQNLoss, loss_tensors, train  # noqa: E402
+from baselines.ddqn import DDQNConfig, train  # noqa: E402
+from baselines.ddqn_loss import DoubleDQNLoss, loss_tensors  # noqa: E402
 from baselines.nets import build_qnet  # noqa: E402
 
 OBS, ACTIONS = 16, 9
