@@ -11,7 +11,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from baselines.common import FAILURE_COLUMNS, OUTCOME_DEFAULTS, Setup
+from baselines.common import Setup
+from baselines.outcomes import FAILURE_COLUMNS, OUTCOME_DEFAULTS
 from baselines.paper_study import NO_TRAINING
 from baselines.stats import wilson_interval
 

@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from baselines.analysis_cells import Cell, setup_label, shown_failures, sorted_setups
-from baselines.common import FAILURE_COLUMNS, Setup
+from baselines.common import Setup
 from baselines.figures import pyplot, save_figure
+from baselines.outcomes import FAILURE_COLUMNS
 from baselines.paper_study import LEARNER, NO_TRAINING
 
 

@@ -59,7 +59,6 @@ from baselines.common import (
     check_interval,
     dataclass_from_args,
     field_,
-    outcome_rates,
     seed_everything,
 )
 from baselines.ddqn_loss import DoubleDQNLoss, loss_tensors
@@ -72,6 +71,7 @@ from baselines.nets import (
     parse_hidden,
     save_checkpoint,
 )
+from baselines.outcomes import outcome_rates
 from baselines.progress import TrainingProgress
 from baselines.torchrl_env import SegregationTorchEnv
 from baselines.training import (

@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from baselines.common import OUTCOME_COLUMNS, Setup, make_gym_env, outcome_counts
+from baselines.common import Setup, make_gym_env
 from baselines.heuristics import HEURISTICS, make_heuristic
+from baselines.outcomes import OUTCOME_COLUMNS, outcome_counts
 from segswarm.sim.outcomes import Outcome
 
 

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 import segswarm
-from baselines.common import outcome_counts
 from baselines.marl_common import Team, make_team_env
+from baselines.outcomes import outcome_counts
 from segswarm.sim.metrics import group_goal_distance, is_segregated
 from segswarm.sim.outcomes import Outcome, judge
 from segswarm.sim.sensing import learner_sensor

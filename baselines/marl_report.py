@@ -20,11 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from baselines.common import OUTCOME_COLUMNS, OUTCOME_DEFAULTS, atomic_write
+from baselines.common import atomic_write
 from baselines.figures import pyplot, save_figure
 from baselines.marl_common import Team
 from baselines.marl_presets import ALGOS, COMPARISONS, TEAMMATES, TRAIN_TEAMMATES
 from baselines.marl_study import MARL_RUNS
+from baselines.outcomes import OUTCOME_COLUMNS, OUTCOME_DEFAULTS
 from baselines.results import (
     no_rows_text,
     report_main,

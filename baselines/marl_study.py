@@ -33,17 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.checkpoints import learner_checkpoint, training_cells
-from baselines.common import (
-    OUTCOME_COLUMNS,
-    OUTCOME_DEFAULTS,
-    Setup,
-    derive_seed,
-    negative_columns,
-    outcome_row_problems,
-    parse_outcomes,
-    training_config,
-    world_config,
-)
+from baselines.common import Setup, derive_seed, training_config, world_config
 from baselines.grid import Result, Study, Task
 from baselines.marl_common import Team
 from baselines.marl_evaluate import (
@@ -59,6 +49,13 @@ from baselines.marl_presets import (
     TEAMMATES,
     VALUE_ALGOS,
     MARLPreset,
+)
+from baselines.outcomes import (
+    OUTCOME_COLUMNS,
+    OUTCOME_DEFAULTS,
+    negative_columns,
+    outcome_row_problems,
+    parse_outcomes,
 )
 from baselines.paper_study import RUNS
 from baselines.results import (

@@ -56,7 +56,6 @@ from baselines.common import (
     check_choices,
     check_interval,
     field_,
-    outcome_rates,
     seed_everything,
 )
 from baselines.marl_common import (
@@ -71,6 +70,7 @@ from baselines.nets import (
     detached,
     parse_hidden,
 )
+from baselines.outcomes import outcome_rates
 from baselines.progress import TrainingProgress
 from baselines.training import (
     ENV_FIELD_HELP,

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines import leases
-from baselines.common import OUTCOME_COLUMNS, outcome_column_type
+from baselines.outcomes import OUTCOME_COLUMNS, outcome_column_type
 
 
 class GridWarning(UserWarning):

@@ -42,9 +42,10 @@ from pathlib import Path
 from typing import Any
 
 from baselines.ceiling import evaluate_ceiling
-from baselines.common import Setup, atomic_write, derive_seed, outcome_counts
+from baselines.common import Setup, atomic_write, derive_seed
 from baselines.evaluate import EpisodeRecord, evaluate
 from baselines.heuristics import HEURISTICS, applicable, make_heuristic
+from baselines.outcomes import outcome_counts
 from baselines.results import env_version
 from segswarm.tasks import (
     SCORES_FILE,

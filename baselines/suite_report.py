@@ -40,8 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from baselines.common import OUTCOME_COLUMNS, OUTCOME_DEFAULTS, Setup, atomic_write
+from baselines.common import Setup, atomic_write
 from baselines.heuristics import HEURISTICS
+from baselines.outcomes import OUTCOME_COLUMNS, OUTCOME_DEFAULTS
 from baselines.results import (
     no_rows_text,
     report_main,

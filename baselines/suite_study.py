@@ -40,17 +40,11 @@ from typing import Any
 
 from baselines.ceiling import evaluate_ceiling
 from baselines.checkpoints import learner_checkpoint, training_cells
-from baselines.common import (
-    OUTCOME_DEFAULTS,
-    Setup,
-    derive_seed,
-    negative_columns,
-    outcome_list_problems,
-    training_config,
-)
+from baselines.common import Setup, derive_seed, training_config
 from baselines.evaluate import SUMMARY_COLUMNS, evaluate, summarise, summary_cells
 from baselines.grid import Result, Study, Task
 from baselines.heuristics import make_heuristic
+from baselines.outcomes import OUTCOME_DEFAULTS, negative_columns, outcome_list_problems
 from baselines.results import (
     EVALUATION_COLUMNS,
     MEAN_COLUMNS,

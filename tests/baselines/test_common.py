@@ -1,18 +1,15 @@
-"""The shared helpers: setups, outcome counts and rates, seeds, config CLI, files."""
+"""The shared helpers: setups, seeds, config CLI, files, logging."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from baselines.common import (
-    FAILURE_COLUMNS,
-    OUTCOME_COLUMNS,
     DistinctCounter,
     MetricLogger,
     Setup,
@@ -22,11 +19,8 @@ from baselines.common import (
     derive_seed,
     field_,
     make_gym_env,
-    outcome_counts,
-    outcome_rates,
     parse_bool,
 )
-from segswarm.sim.outcomes import Outcome
 
 
 def test_setups_parse_name_and_order_by_size():
@@ -41,50 +35,6 @@ def test_setups_parse_name_and_order_by_size():
     assert not Setup(10, 1).is_larger_or_equal(Setup(5, 2))
     with pytest.raises(ValueError, match="ROBOTSr×GROUPSg"):
         Setup.parse("5by2")
-
-
-def test_outcome_columns_follow_the_codes():
-    assert OUTCOME_COLUMNS == (
-        "success",
-        "collision",
-        "lost",
-        "captured",
-        "timeout",
-        "obstacle",
-    )
-    assert OUTCOME_COLUMNS[1:] == FAILURE_COLUMNS
-    assert [Outcome[c.upper()] for c in OUTCOME_COLUMNS] == list(Outcome)[1:]
-
-
-@pytest.mark.parametrize("outcome", list(Outcome)[1:], ids=lambda o: o.label)
-def test_one_episode_of_each_outcome_is_counted_in_its_column(outcome):
-    counts = outcome_counts([outcome])
-    assert counts == {c: int(c == outcome.label) for c in OUTCOME_COLUMNS}
-    rates = outcome_rates([outcome, Outcome.SUCCESS])
-    lost = outcome in (Outcome.LOST, Outcome.CAPTURED)
-    assert rates["lost_rate"] == (0.5 if lost else 0.0)
-    assert rates["captured_rate"] == (0.5 if outcome is Outcome.CAPTURED else 0.0)
-    assert rates["collision_rate"] == (0.5 if outcome is Outcome.COLLISION else 0.0)
-    assert rates["timeout_rate"] == (0.5 if outcome is Outcome.TIMEOUT else 0.0)
-    assert rates["obstacle_rate"] == (0.5 if outcome is Outcome.OBSTACLE else 0.0)
-    assert rates["success_rate"] == (1.0 if outcome is Outcome.SUCCESS else 0.5)
-
-
-def test_rates_of_a_mixed_batch_and_of_nothing():
-    codes = np.array([[1, 5], [5, 5], [3, 4], [2, 1]])  # team outcomes, any shape
-    assert outcome_counts(codes) == {
-        "success": 2,
-        "collision": 1,
-        "lost": 1,
-        "captured": 1,
-        "timeout": 3,
-        "obstacle": 0,
-    }
-    rates = outcome_rates(codes)
-    assert rates["lost_rate"] == 2 / 8  # timeouts are not losses
-    assert rates["timeout_rate"] == 3 / 8
-    assert all(math.isnan(v) for v in outcome_rates([]).values())
-    assert outcome_counts([0, 0])["success"] == 0  # running: in no column
 
 
 def test_derived_seeds_are_stable_across_runs_and_distinguish_parts():

@@ -12,9 +12,9 @@ pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
 from baselines import grid, results
-from baselines.common import OUTCOME_COLUMNS
 from baselines.marl_presets import ALGOS, MARL_PRESETS, MARLPreset
 from baselines.marl_study import MARL_RUNS, STUDY, plan
+from baselines.outcomes import OUTCOME_COLUMNS
 from segswarm.sim.outcomes import Outcome
 
 TINY = MARL_PRESETS["marl-tiny"]
