@@ -1,13 +1,15 @@
 """Reinforcement-learning baselines for segswarm (needs the ``[train]`` extra).
 
-Algorithms, one file each, importing only shared modules:
+Algorithms, one file each (Double DQN's loss apart), importing only shared modules:
 
-- :mod:`baselines.ddqn`: Double DQN on one learner (torchrl), with its config.
+- :mod:`baselines.ddqn`: Double DQN on one learner (torchrl), with its config;
+  its loss in :mod:`baselines.ddqn_loss`.
 - :mod:`baselines.marl_value`: IQL, VDN, QMIX; :mod:`baselines.marl_ppo`: MAPPO,
   IPPO (k learners).
 
 Shared: :mod:`baselines.nets` (networks, checkpoints, trained policies),
-:mod:`baselines.common`, :mod:`baselines.heuristics`, :mod:`baselines.evaluate`,
+:mod:`baselines.common`, :mod:`baselines.outcomes`, :mod:`baselines.heuristics`,
+:mod:`baselines.evaluate`,
 :mod:`baselines.marl_common`, :mod:`baselines.marl_evaluate`,
 :mod:`baselines.stats`.
 

@@ -95,7 +95,7 @@ def make_gym_env(setup: Setup, **fields: Any) -> gymnasium.Env:
     return gymnasium.make(ENV_ID, **kwargs)
 
 
-# -- outcomes -------------------------------------------------------------------
+# -- training configs -----------------------------------------------------------
 
 # Config fields that change where a run writes and what it shows, not what it
 # learns: left out of the training config a saved learner must match.

@@ -303,20 +303,22 @@ def _warn_invalid(
 
 
 def _say_learners_left_behind(
-    old: Path, learners: Path, preset: str, planned: Sequence[Task], log: Any
+    old: Path, learners: Path, preset: str, every: Sequence[Task], log: Any
 ) -> None:
-    """Name the planned learners an older runner left where this one won't look.
+    """Name the preset's learners an older runner left where this one won't look.
 
     Runners before the learners moved beside the database kept them under
     ``OUT/checkpoints`` whatever ``--db`` said; one resumed with ``--db``
-    elsewhere would train them again where their rows are not all written.
-    Only the learners of ``planned`` (tasks with rows still to write) count, by
-    their exact file names: a file of another preset whose name begins with
-    this one's (``suite-maps-...`` beside ``suite``) is not this preset's.
+    elsewhere would train them again where their rows are not all written, and
+    the re-tests and curves, which read a row's learner beside the database,
+    would not find them. ``every`` is the preset's whole plan (every task, done
+    or not): its learners' exact file names are the preset's, so a file of
+    another preset whose name begins with this one's (``suite-maps-...``
+    beside ``suite``) is not counted.
     """
     if old.resolve() == learners.resolve() or not old.is_dir():
         return
-    names = {Path(t.checkpoint).name for t in planned if t.checkpoint is not None}
+    names = {Path(t.checkpoint).name for t in every if t.checkpoint is not None}
     behind = sorted(
         n for n in names if (old / n).exists() and not (learners / n).exists()
     )
@@ -324,7 +326,8 @@ def _say_learners_left_behind(
         print(
             f"[{preset}] {len(behind)} learner(s) in {old} are not in {learners}, "
             "beside the database, where this run keeps and looks for them (e.g. "
-            f"{behind[0]}): copy them there, or they are trained again",
+            f"{behind[0]}): copy them there, or any whose rows are not all "
+            "written is trained again",
             file=log,
         )
 
@@ -392,11 +395,11 @@ def run(
             {rowid: key for rowid, key, _ in bad},
             on_mismatch,
         )
-        planned = claims.plan()
+        every = study.plan(preset, set(), db.parent)
         _say_learners_left_behind(
-            out / "checkpoints", learners, preset.name, planned, log
+            out / "checkpoints", learners, preset.name, every, log
         )
-        planned = planned[:max_tasks]
+        planned = claims.plan()[:max_tasks]
         total = len(planned)
         print(
             f"[{preset.name}] {total} tasks, {sum(len(t.tests) for t in planned)} "

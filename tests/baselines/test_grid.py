@@ -446,11 +446,11 @@ def test_a_run_names_the_learners_an_older_run_left_under_out(tmp_path):
     # max_tasks=0: plan (and say), train nothing
     grid.run(STUDY, learning, out, db=db, workers=0, log=log, max_tasks=0)
     said = [line for line in log.getvalue().splitlines() if "learner(s) in" in line]
-    # only this preset's planned learners, only the one not copied
+    # only this preset's learners, only the one not copied
     assert said == [
         f"[toy] 1 learner(s) in {old} are not in {learners}, beside the database, "
         "where this run keeps and looks for them (e.g. toy-ddqn-5x1-r0.pt): copy "
-        "them there, or they are trained again"
+        "them there, or any whose rows are not all written is trained again"
     ]
     # the database in OUT: nothing to say
     log = io.StringIO()
