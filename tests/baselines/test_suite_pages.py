@@ -147,3 +147,60 @@ def test_every_stored_ablation_is_regenerated(base, variant):
         assert path.read_text() == text
         # an ablation preset's page names its sides' machines; a re-test's not
         assert ("Trained on" in text) == (RETEST_MARK not in variant)
+
+
+def _overview_rows():
+    """The overview table's rows as dicts (the test above ties it to the DB)."""
+    lines = [
+        ln
+        for ln in (FOLDER / "index.md").read_text().splitlines()
+        if ln.startswith("| ") and "---" not in ln
+    ]
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    return [
+        dict(zip(head, [c.strip() for c in ln.strip("|").split("|")], strict=True))
+        for ln in lines[1:]
+    ]
+
+
+def test_the_readme_cites_the_stored_suite_numbers():
+    """Every success % and repetition count the README's results paragraph
+    states is one the overview holds: a floor, a ceiling, a learner's IQM, or
+    a preset's repetitions done (the README is written by hand)."""
+    readme = (FOLDER.parents[2] / "README.md").read_text()
+    start = readme.index("Stored results (`docs/results/suite-v1/`")
+    paragraph = readme[start : readme.index("\n\n", start)]
+    rows = _overview_rows()
+    stored = set()
+    for row in rows:
+        stored.add(row["floor"].split(" ")[0])
+        stored.add(row["ceiling"])
+        stored.add(row["IQM [95% CI]"].split(" ")[0])
+    cited = re.findall(r"(\d+\.\d) %", paragraph)
+    assert len(cited) >= 8, cited  # the paragraph still cites its numbers
+    assert [c for c in cited if c not in stored] == []
+    done = {
+        row["preset"].strip("`"): int(row["repetitions"].split(" of ")[0])
+        for row in rows
+    }
+    for row in rows:  # a preset is as far as its least-done learner
+        name = row["preset"].strip("`")
+        done[name] = min(done[name], int(row["repetitions"].split(" of ")[0]))
+    claims = re.findall(r"\(`([\w-]+)`,\s+(\d+)\s+repetitions", paragraph)
+    claims += re.findall(
+        r"the `([\w-]+)`\s+preset,\s+(\d+)\s+training\s+repetitions", paragraph
+    )
+    running = re.search(r"are still running:\s+([\d\s,and]+?)\s+of 10", paragraph)
+    assert claims, "the paragraph says how many repetitions stand behind it"
+    for name, count in claims:
+        assert done[name] == int(count), (name, count)
+    unfinished = sorted(n for n, k in done.items() if k < 10)
+    if running is None:
+        assert unfinished == [], f"{unfinished} are not complete: say so"
+    else:
+        # "(... `suite-maps`, and ... `suite-rest`, are still running: 8 and 7 of 10"
+        said = paragraph[paragraph.rfind("(", 0, running.start()) : running.start()]
+        names = re.findall(r"`(suite[\w-]*)`", said)
+        counts = [int(k) for k in re.findall(r"\d+", running.group(1))]
+        assert sorted(names) == unfinished
+        assert counts == [done[n] for n in names]
