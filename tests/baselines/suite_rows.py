@@ -42,3 +42,15 @@ def insert(con, row):
         f"({', '.join('?' * len(row))})",
         tuple(row.values()),
     )
+
+
+def markdown_table(text, header_start):
+    """The rows (lists of cells) of the first Markdown table whose header starts so."""
+    lines = text.splitlines()
+    i = next(j for j, ln in enumerate(lines) if ln.startswith(header_start))
+    out = []
+    for ln in lines[i + 2 :]:
+        if not ln.startswith("|"):
+            break
+        out.append([c.strip() for c in ln.strip("|").split("|")])
+    return out

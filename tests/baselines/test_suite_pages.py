@@ -27,6 +27,7 @@ from baselines.suite_retest import RETEST_MARK
 from baselines.suite_study import SUITE_RUNS, plan
 from baselines.suite_study import _config as suite_config
 from baselines.suite_study import _uncell as uncell
+from tests.baselines.suite_rows import markdown_table
 
 FOLDER = Path(__file__).parents[2] / "docs" / "results" / "suite-v1"
 
@@ -107,8 +108,7 @@ def test_the_overview_is_regenerated_and_lists_every_task():
     assert set(PAGES) == set(STANDARD)
     from segswarm.tasks import TASKS
 
-    body = [ln for ln in text.splitlines() if ln.startswith("| ") and "---" not in ln]
-    listed = {ln.split(" | ")[1].strip("[]").split("]")[0] for ln in body[1:]}
+    listed = {row["task"].strip("[").split("]")[0] for row in _overview_rows()}
     assert listed == set(TASKS)
     # A preset with rows has its pages; one without has none yet.
     for name, folder in PAGES.items():
@@ -151,15 +151,12 @@ def test_every_stored_ablation_is_regenerated(base, variant):
 
 def _overview_rows():
     """The overview table's rows as dicts (the test above ties it to the DB)."""
-    lines = [
-        ln
-        for ln in (FOLDER / "index.md").read_text().splitlines()
-        if ln.startswith("| ") and "---" not in ln
-    ]
-    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    text = (FOLDER / "index.md").read_text()
+    header = next(ln for ln in text.splitlines() if ln.startswith("| rung |"))
+    head = [c.strip() for c in header.strip("|").split("|")]
     return [
-        dict(zip(head, [c.strip() for c in ln.strip("|").split("|")], strict=True))
-        for ln in lines[1:]
+        dict(zip(head, cells, strict=True))
+        for cells in markdown_table(text, "| rung |")
     ]
 
 
@@ -179,13 +176,10 @@ def test_the_readme_cites_the_stored_suite_numbers():
     cited = re.findall(r"(\d+\.\d) %", paragraph)
     assert len(cited) >= 8, cited  # the paragraph still cites its numbers
     assert [c for c in cited if c not in stored] == []
-    done = {
-        row["preset"].strip("`"): int(row["repetitions"].split(" of ")[0])
-        for row in rows
-    }
+    done: dict[str, int] = {}
     for row in rows:  # a preset is as far as its least-done learner
-        name = row["preset"].strip("`")
-        done[name] = min(done[name], int(row["repetitions"].split(" of ")[0]))
+        name, k = row["preset"].strip("`"), int(row["repetitions"].split(" of ")[0])
+        done[name] = min(done.get(name, k), k)
     claims = re.findall(r"\(`([\w-]+)`,\s+(\d+)\s+repetitions", paragraph)
     claims += re.findall(
         r"the `([\w-]+)`\s+preset,\s+(\d+)\s+training\s+repetitions", paragraph

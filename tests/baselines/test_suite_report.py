@@ -10,7 +10,7 @@ import pytest
 from baselines import suite_report
 from baselines.results import connect
 from baselines.suite_study import SUITE_RUNS
-from tests.baselines.suite_rows import insert, suite_row
+from tests.baselines.suite_rows import insert, markdown_table, suite_row
 
 EPISODES = 20
 # Successes out of EPISODES per repetition (10 repetitions), paper 10x3.
@@ -39,18 +39,6 @@ def db(tmp_path):
     con.commit()
     con.close()
     return path
-
-
-def _table(text, header_start):
-    """The rows (lists of cells) of the first Markdown table whose header starts so."""
-    lines = text.splitlines()
-    i = next(j for j, ln in enumerate(lines) if ln.startswith(header_start))
-    out = []
-    for ln in lines[i + 2 :]:
-        if not ln.startswith("|"):
-            break
-        out.append([c.strip() for c in ln.strip("|").split("|")])
-    return out
 
 
 def _iqm(x):
@@ -110,7 +98,7 @@ def test_the_page_regenerates_every_number_from_the_database(db, tmp_path):
     floor = max(heur, key=lambda h: means[h])
     assert floor == "goal"
 
-    rows = _table(page, "| policy | role")
+    rows = markdown_table(page, "| policy | role")
     assert [r[0] for r in rows] == [*heur, "ceiling", "ddqn"]
     for r in rows:
         p = r[0]
@@ -131,7 +119,7 @@ def test_the_page_regenerates_every_number_from_the_database(db, tmp_path):
         else:
             assert r[6] == "—"
 
-    comps = _table(page, "| learner | vs")
+    comps = markdown_table(page, "| learner | vs")
     assert [c[1].replace(" (floor)", "") for c in comps] == heur
     assert comps[1][1] == "goal (floor)"
     # On integer success counts (same episodes per repetition): exact ties.
@@ -149,7 +137,7 @@ def test_the_page_regenerates_every_number_from_the_database(db, tmp_path):
     # The learner beats random, follow, follow-goal and keeper after Holm; not goal.
     assert [c[5].endswith("*") for c in comps] == [True, False, True, True, True]
 
-    idx = _table(index, "| task | setup")
+    idx = markdown_table(index, "| task | setup")
     assert len(idx) == 1
     r = idx[0]
     assert r[:3] == ["[paper](paper.md)", "10r×3g", "test"]
@@ -183,7 +171,7 @@ def test_few_repetitions_are_said_to_be_unable_to_reach_significance(tmp_path):
     assert (
         "smallest attainable p is 0.125, so no comparison can reach p <= 0.01" in page
     )
-    comps = _table(page, "| learner | vs")
+    comps = markdown_table(page, "| learner | vs")
     assert _pval(comps[0][4]) == pytest.approx(0.125)
     assert not comps[0][5].endswith("*")
 
@@ -233,7 +221,7 @@ def test_the_page_says_how_each_policys_episodes_ended(tmp_path):
     assert header in page.splitlines()
     # of 20 episodes each: goal 8 won, 12 collisions; ddqn 10 won, 5 collisions,
     # 2 lost, 2 timeouts, 1 obstacle
-    assert _table(page, "| policy | episodes |") == [
+    assert markdown_table(page, "| policy | episodes |") == [
         ["goal", "20", "40.0", "60.0", "0.0", "0.0", "0.0", "0.0"],
         ["ddqn", "20", "50.0", "25.0", "10.0", "0.0", "10.0", "5.0"],
     ]
@@ -249,7 +237,7 @@ def test_the_page_says_how_each_policys_episodes_ended(tmp_path):
     assert "obstacle" not in older
     page = _ends_page(tmp_path, "partial", [*goal, walls, older])
     assert "of the 1 repetition(s) every policy" in page
-    assert _table(page, "| policy | episodes |") == [
+    assert markdown_table(page, "| policy | episodes |") == [
         ["goal", "10", "30.0", "70.0", "0.0", "0.0", "0.0", "0.0"],
         ["follow", "10", "50.0", "50.0", "0.0", "0.0", "0.0", "0.0"],
         ["ddqn", "10", "60.0", "10.0", "20.0", "0.0", "0.0", "10.0"],
