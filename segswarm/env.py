@@ -149,14 +149,23 @@ from segswarm.tasks import task_config
 RUNNING, SUCCESS, COLLISION, LOST, CAPTURED, TIMEOUT = tuple(Outcome)[:6]
 
 
-class _Start(NamedTuple):
-    """A checked reset, ready to begin (see ``SegregationEnv._prepare_reset``)."""
+class PendingReset(NamedTuple):
+    """A reset checked and drawn, not begun: :meth:`SegregationEnv.prepare_reset`.
+
+    Attributes:
+        rng: The generator the episode runs on (the env's own when unseeded).
+        seed: The seed ``np_random_seed`` reports once it begins.
+        scene: The starting scene (positions, groups, goals).
+        learners: (k,) the robot each learner drives, in agent order.
+        undo: The env's generator state before the draw, when the scene was
+            drawn from it (no seed); None when a seed made a new generator.
+    """
 
     rng: np.random.Generator
     seed: int
     scene: Scene
     learners: np.ndarray
-    undo: Mapping[str, Any] | None  # the live generator's state before the draw
+    undo: Mapping[str, Any] | None
 
 
 # What step() returns: observations, rewards, terminations, truncations, infos.
@@ -279,15 +288,25 @@ class SegregationEnv(EnvViews, ParallelEnv):
         Returns:
             Observations and infos of every learner.
         """
-        return self._begin(self._prepare_reset(seed, options))
+        return self.begin_reset(self.prepare_reset(seed, options))
 
-    def _prepare_reset(self, seed: Any, options: Any) -> _Start:
+    # A reset in two phases, for callers that reset several envs as one (the
+    # vector env): prepare every env, then begin every one, or cancel the
+    # prepared ones when a later env's prepare raised, so that none changed.
+
+    def prepare_reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> PendingReset:
         """Check ``seed`` and ``options`` and draw the scene; begin nothing.
 
-        A bad seed or option raises with the env unchanged. Without a seed the
-        scene is drawn from ``np_random`` itself (the stream goes on as before);
-        :meth:`_cancel` undoes that draw, for a vector env whose later world's
-        reset raised.
+        The first half of :meth:`reset`, with the same arguments. A bad seed or
+        option raises (TypeError or ValueError) with the env unchanged. Without
+        a seed the scene is drawn from ``np_random`` itself, so the stream goes
+        on as in :meth:`reset`; :meth:`cancel_reset` puts that draw back.
+
+        Returns:
+            The pending reset, for :meth:`begin_reset` or :meth:`cancel_reset`
+            of this env (one of them, once).
         """
         seed = check_seed(seed)
         undo = None
@@ -299,23 +318,27 @@ class SegregationEnv(EnvViews, ParallelEnv):
             rng, used = self._np_random, self._np_random_seed or 0
             undo = rng.bit_generator.state
         scene, learners = initial_scene(self.config, rng, options)
-        return _Start(rng, used, scene, learners, undo)
+        return PendingReset(rng, used, scene, learners, undo)
 
-    def _cancel(self, start: _Start) -> None:
-        """Undo a :meth:`_prepare_reset` that will not be started."""
-        if start.undo is not None:
-            start.rng.bit_generator.state = start.undo
+    def cancel_reset(self, pending: PendingReset) -> None:
+        """Undo a :meth:`prepare_reset` that will not begin: the env is as before."""
+        if pending.undo is not None:
+            pending.rng.bit_generator.state = pending.undo
 
-    def _begin(
-        self, start: _Start
+    def begin_reset(
+        self, pending: PendingReset
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        """Begin the episode :meth:`_prepare_reset` drew: reset's second half."""
-        self._np_random, self._np_random_seed = start.rng, start.seed
+        """Begin the episode :meth:`prepare_reset` drew: the second half of reset.
+
+        Returns:
+            Observations and infos of every learner, as :meth:`reset` does.
+        """
+        self._np_random, self._np_random_seed = pending.rng, pending.seed
         if len(self._teammates) > 1:
             # The episode's teammates, drawn after the scene (same seed, same pick).
-            pick = int(start.rng.integers(len(self._teammates)))
+            pick = int(pending.rng.integers(len(self._teammates)))
             self._episode.policy = self._teammates[pick]
-        self._episode.start(start.scene, start.learners, start.rng)
+        self._episode.start(pending.scene, pending.learners, pending.rng)
         self._frozen = {}
         self.agents = list(self.possible_agents)
         every = np.arange(len(self.possible_agents))
@@ -475,6 +498,7 @@ __all__ = [
     "INFO_KEYS",
     "OUTCOMES",
     "STAGES",
+    "PendingReset",
     "SegregationEnv",
     "make_task",
     "parallel_env",

@@ -218,18 +218,18 @@ class SegregationVectorEnv(VectorEnv):
         A bad seed or option raises before any world is reset.
         """
         seeds = self._seeds(seed)
-        starts = []
+        pending = []
         try:
             for env, s in zip(self.envs, seeds, strict=True):
-                starts.append(env._prepare_reset(s, options))
+                pending.append(env.prepare_reset(s, options))
         except (TypeError, ValueError):
-            for env, start in zip(self.envs, starts, strict=False):
-                env._cancel(start)
+            for env, p in zip(self.envs, pending, strict=False):
+                env.cancel_reset(p)
             raise
         obs: list[np.ndarray] = []
         infos: dict[str, Any] = {}
-        for b, (env, start) in enumerate(zip(self.envs, starts, strict=True)):
-            o, info = env._begin(start)
+        for b, (env, p) in enumerate(zip(self.envs, pending, strict=True)):
+            o, info = env.begin_reset(p)
             if self.num_learners > 1:
                 o_b, info_b = self._team.start(b, o, info)
                 obs.append(o_b)

@@ -178,3 +178,28 @@ def test_aec_invalid_action_is_refused_at_its_turn_and_not_kept():
     aec.step(8)
     aec.step(8)
     assert aec.unwrapped.step_count == 1
+
+
+def test_two_phase_reset_is_reset_and_cancel_puts_the_draw_back():
+    kw = dict(n_groups=2, robots_per_group=5)
+    one, two = segswarm.parallel_env(**kw), segswarm.parallel_env(**kw)
+    for seed in (3, None):
+        obs, infos = one.reset(seed=seed)
+        obs2, infos2 = two.begin_reset(two.prepare_reset(seed=seed))
+        if seed is not None:
+            np.testing.assert_array_equal(obs["learner_0"], obs2["learner_0"])
+            assert infos == infos2 and one.np_random_seed == two.np_random_seed
+    # Unseeded, the scene comes from the env's own stream: cancelling puts the
+    # draw back, so the next reset is the one a plain reset would have been.
+    one.reset(seed=5)
+    two.reset(seed=5)
+    state = two.np_random.bit_generator.state
+    two.cancel_reset(two.prepare_reset())
+    assert two.np_random.bit_generator.state == state
+    np.testing.assert_array_equal(
+        one.reset()[0]["learner_0"], two.reset()[0]["learner_0"]
+    )
+    state = two.np_random.bit_generator.state
+    with pytest.raises(ValueError, match="seed"):
+        two.prepare_reset(seed=-1)
+    assert two.np_random.bit_generator.state == state
