@@ -32,7 +32,7 @@ import numpy as np
 from segswarm.actions import action_velocities, sector_directions
 from segswarm.config import SegregationConfig
 from segswarm.policies.base import ScriptedPolicy, SwarmView, learner_terms
-from segswarm.sim.contacts import in_contact, pair_codes, touching_pairs
+from segswarm.sim.contacts import pair_codes, touching_pairs
 from segswarm.sim.maps import map_centres, resolve_map
 from segswarm.sim.metrics import (
     is_segregated,
@@ -40,7 +40,7 @@ from segswarm.sim.metrics import (
 )
 from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.obstacles import OBSTACLE_RAYS, sector_obstacle_distance
-from segswarm.sim.outcomes import Outcome, is_terminal, judge, reward
+from segswarm.sim.outcomes import Outcome, is_terminal, judge_robots, reward
 from segswarm.sim.routes import Navigator, plan_grid
 from segswarm.sim.sensing import SensorReading, sense_step
 from segswarm.sim.spawn import Scene
@@ -411,32 +411,28 @@ class Episode:
         clock["neighbors"] += t2 - t1
         return pairs
 
-    def obstacle_touching(self) -> np.ndarray:
-        """(n,) bool: the robot touched a static obstacle in the last step."""
-        out = np.zeros(self.config.n_robots, dtype=bool)
-        out[self.last_obstacle_contacts[:, 0]] = True
-        return out
-
     def judge(self, learners: np.ndarray) -> Verdict:
         """Outcomes and rewards of the given learners after :meth:`advance`.
 
-        The rules are :func:`segswarm.sim.outcomes.judge` and
-        :func:`~segswarm.sim.outcomes.reward`; at ``max_steps`` every learner
-        still running is truncated with outcome TIMEOUT.
+        The rules are :func:`segswarm.sim.outcomes.judge_robots` (on this
+        step's sensing) and :func:`~segswarm.sim.outcomes.reward`; at
+        ``max_steps`` every learner still running is truncated with outcome
+        TIMEOUT.
         """
         cfg = self.config
         now, before = self.sensing, self.before
         if before is None:
             raise RuntimeError("judge() needs a step: call advance() first")
-        robots = self.learner_robots[learners]
-        sensor = now.sensor
-        outcomes = judge(
-            in_contact=in_contact(self.last_contacts, cfg.n_robots)[robots],
-            has_mate=sensor.has_mate[learners],
-            other_sectors=sensor.other_sectors[learners],
-            group_arrived=now.group_goal_distance[self.groups[robots]] < cfg.r2,
+        outcomes = judge_robots(
+            self.learner_robots[learners],
+            self.groups,
+            contacts=self.last_contacts,
+            obstacle_contacts=self.last_obstacle_contacts,
+            has_mate=now.sensor.has_mate[learners],
+            other_sectors=now.sensor.other_sectors[learners],
+            group_goal_distance=now.group_goal_distance,
+            r2=cfg.r2,
             n_sectors=cfg.n_sectors,
-            obstacle_contact=self.obstacle_touching()[robots],
         )
         rewards = reward(
             outcomes,

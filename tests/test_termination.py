@@ -9,6 +9,9 @@ import pytest
 
 import segswarm
 from segswarm.env import CAPTURED, COLLISION, LOST, SUCCESS, TIMEOUT
+from segswarm.sim.metrics import group_goal_distance
+from segswarm.sim.outcomes import Outcome, judge_robots
+from segswarm.sim.sensing import learner_sensor
 
 Q = 8
 GOAL_ACTION = Q
@@ -157,3 +160,50 @@ def test_finished_learner_robot_is_handed_to_scripted_policy():
     moved = env.positions[0] - p_before
     to_goal = env.goals[0] - p_before
     assert np.dot(moved, to_goal) > 0
+
+
+@pytest.mark.parametrize(
+    ("fields", "outcomes"),
+    [
+        (dict(n_groups=2, robots_per_group=5), {SUCCESS, COLLISION, LOST, CAPTURED}),
+        (dict(n_groups=4, robots_per_group=5, sensing="global"), {CAPTURED}),
+        (dict(n_groups=2, robots_per_group=5, map="doorway"), {Outcome.OBSTACLE}),
+    ],
+    ids=["local", "global", "doorway"],
+)
+def test_public_judge_gives_the_episodes_outcomes_on_real_episodes(fields, outcomes):
+    # What a caller with an env's public arrays gets from judge_robots is
+    # what the step core judged for its learners (TIMEOUT is the clock's).
+    env = segswarm.parallel_env(max_steps=150, n_learners=4, **fields)
+    cfg, rng, seen = env.config, np.random.default_rng(0), set()
+    for seed in range(4):
+        env.reset(seed=seed)
+        while env.agents:
+            live = env.live_agents
+            # Mostly for the goal, so that some learners arrive.
+            acts = {
+                a: GOAL_ACTION if rng.random() < 0.8 else int(rng.integers(Q + 1))
+                for a in live
+            }
+            infos = env.step(acts)[4]
+            robots = env.learner_robots[[env.possible_agents.index(a) for a in live]]
+            sensed = learner_sensor(
+                robots, env.groups, env.neighbors, cfg.r1, cfg.n_sectors
+            )
+            got = judge_robots(
+                robots,
+                env.groups,
+                contacts=env.last_contacts,
+                obstacle_contacts=env.last_obstacle_contacts,
+                has_mate=sensed.has_mate,
+                other_sectors=sensed.other_sectors,
+                group_goal_distance=group_goal_distance(
+                    env.positions, env.groups, env.goals
+                ),
+                r2=cfg.r2,
+                n_sectors=cfg.n_sectors,
+            )
+            want = np.array([infos[a]["outcome"] for a in live])
+            np.testing.assert_array_equal(got, np.where(want == TIMEOUT, 0, want))
+            seen.update(want.tolist())
+    assert outcomes <= seen

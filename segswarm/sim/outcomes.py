@@ -2,7 +2,10 @@
 
 Every part of segswarm that asks "how did this robot's episode end?" - the env,
 the vector env, the baselines' evaluation and the multi-agent study's scoring
-of scripted robots - uses :func:`judge`, so the rule lives in one place:
+of scripted robots - uses :func:`judge`, so the rule lives in one place. A caller
+holding a step's arrays (an env's contacts, its neighbour search's sensor, the
+groups' goal distances) calls :func:`judge_robots`, which feeds :func:`judge`
+exactly as the episode does for its learners:
 
 * **collision**: the robot's disc touched another robot's disc this step;
 * **obstacle**: its disc touched a static obstacle of the map this step (never
@@ -38,6 +41,8 @@ import math
 from enum import IntEnum
 
 import numpy as np
+
+from segswarm.sim.contacts import in_contact
 
 
 class Outcome(IntEnum):
@@ -125,6 +130,60 @@ def judge(
     return out.astype(np.int64)
 
 
+def judge_robots(
+    robots: np.ndarray,
+    groups: np.ndarray,
+    *,
+    contacts: np.ndarray,
+    obstacle_contacts: np.ndarray,
+    has_mate: np.ndarray,
+    other_sectors: np.ndarray,
+    group_goal_distance: np.ndarray,
+    r2: float,
+    n_sectors: int,
+) -> np.ndarray:
+    """The outcome of each of ``robots`` after a step, from the step's arrays.
+
+    :func:`judge` fed as :meth:`segswarm.episode.Episode.judge` feeds it for
+    its learners, for any robots, learners or scripted: an env gives the inputs
+    as ``env.last_contacts``, ``env.last_obstacle_contacts``, the sensor
+    :func:`segswarm.sim.sensing.learner_sensor` on ``env.neighbors`` and
+    :func:`segswarm.sim.metrics.group_goal_distance` on ``env.positions``.
+
+    Args:
+        robots: (k,) indices of the judged robots.
+        groups: (n,) every robot's group.
+        contacts: (c, 2) robot pairs that touched during the step.
+        obstacle_contacts: (c, 2) (robot, obstacle) pairs that touched during
+            the step (none on the empty map).
+        has_mate: (k,) bool, the judged robot's sensor: an own-group robot
+            lies within r2.
+        other_sectors: (k,) its sensor's sectors holding other-group robots
+            within r2.
+        group_goal_distance: (m,) each group's mean distance to its goal, m.
+        r2: The sensing (and "lost", and arrival) radius, m.
+        n_sectors: q.
+
+    Returns:
+        (k,) int64 :class:`Outcome` codes, as :func:`judge` (never TIMEOUT: the
+        episode's clock gives that).
+    """
+    robots = np.asarray(robots, dtype=np.intp)
+    groups = np.asarray(groups)
+    n = groups.shape[0]
+    hits = np.asarray(obstacle_contacts, dtype=np.intp).reshape(-1, 2)
+    on_obstacle = np.zeros(n, dtype=bool)
+    on_obstacle[hits[:, 0]] = True
+    return judge(
+        in_contact=in_contact(np.asarray(contacts, dtype=np.intp), n)[robots],
+        has_mate=has_mate,
+        other_sectors=other_sectors,
+        group_arrived=np.asarray(group_goal_distance)[groups[robots]] < r2,
+        n_sectors=n_sectors,
+        obstacle_contact=on_obstacle[robots],
+    )
+
+
 def is_failure(outcomes: np.ndarray) -> np.ndarray:
     """Elementwise: the code is collision, obstacle, lost or captured."""
     return _FAILURE_TABLE[np.asarray(outcomes)]
@@ -165,5 +224,6 @@ __all__ = [
     "is_failure",
     "is_terminal",
     "judge",
+    "judge_robots",
     "reward",
 ]
