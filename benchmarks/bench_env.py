@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 import segswarm
-from segswarm._io import atomic_write_json
 from segswarm.env import STAGES
+from segswarm.files import atomic_write_json
 from segswarm.setups import GROUPS_ROBOTS, format_setup, parse_setup
 
 

@@ -24,7 +24,7 @@ from typing import ClassVar
 import numpy as np
 
 import segswarm
-from segswarm._io import atomic_write_json
+from segswarm.files import atomic_write_json
 from segswarm.setups import GROUPS_ROBOTS, parse_setup
 
 

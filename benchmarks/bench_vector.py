@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from segswarm._io import atomic_write_json
+from segswarm.files import atomic_write_json
 from segswarm.setups import GROUPS_ROBOTS, parse_setup
 from segswarm.vector import SegregationVectorEnv
 

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from segswarm._io import atomic_write_json, atomic_write_text
 from segswarm.commands import _progress, cmd_demo, cmd_record
+from segswarm.files import atomic_write_json, atomic_write_text
 
 
 def _int_in(low: int, high: int | None = None) -> Any:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from segswarm._io import atomic_write_text
+from segswarm.files import atomic_write_text
 
 
 def _progress(done: int, total: int, label: str) -> None:
