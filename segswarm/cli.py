@@ -9,15 +9,24 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 import warnings
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
+from segswarm.commands import (
+    cmd_bench,
+    cmd_demo,
+    cmd_experiment,
+    cmd_record,
+    cmd_swarm_report,
+)
 
-from segswarm.commands import _progress, cmd_demo, cmd_record
-from segswarm.files import atomic_write_json, atomic_write_text
+# Also re-exported from here until the baselines import it from
+# segswarm.helpformat (issue 27).
+from segswarm.helpformat import HelpFormatter
+
+# This module is the parser and the dispatch: every command's implementation
+# is in segswarm.commands. (The docstring above is the parser's description.)
 
 
 def _int_in(low: int, high: int | None = None) -> Any:
@@ -151,25 +160,6 @@ def _json_out(text: str) -> str:
     return path
 
 
-def _experiment(argv: list[str]) -> int:
-    """``segswarm experiment ...``: ``python -m baselines.experiment ...``.
-
-    The baselines are not part of the installed package (research scripts with
-    heavy dependencies): they import only where a source checkout is on the
-    path, e.g. ``python -m`` from the repository root.
-    """
-    try:
-        from baselines.experiment import main as experiment_main
-    except ImportError as exc:
-        raise SystemExit(
-            "segswarm experiment needs the baselines of a source checkout: from "
-            "the repository root, after pip install -e '.[train]', run "
-            "python -m baselines.experiment (the same options), or put the "
-            f"checkout on PYTHONPATH (import failed: {exc})"
-        ) from None
-    return int(experiment_main(argv, prog="segswarm experiment"))
-
-
 def _episode_args(p: argparse.ArgumentParser) -> None:
     """The options of an episode (demo, record): sizes, policies, budget, seed."""
     p.add_argument("--groups", type=_positive_int, default=8, help="number of groups")
@@ -217,23 +207,6 @@ def _episode_args(p: argparse.ArgumentParser) -> None:
         "--every", type=_positive_int, default=2, help="keep every k-th frame"
     )
     p.add_argument("--seed", type=_non_negative_int, default=0, help="episode seed")
-
-
-class HelpFormatter(argparse.HelpFormatter):
-    """Help that shows each option's default (none for flags and unset options)."""
-
-    def _get_help_string(self, action: argparse.Action) -> str:
-        text = action.help or ""
-        default = action.default
-        if (
-            "%(default)" in text
-            or default is None
-            or isinstance(default, bool)
-            or default is argparse.SUPPRESS
-            or not action.option_strings
-        ):
-            return text
-        return text + " (default: %(default)s)"
 
 
 _Help = HelpFormatter
@@ -310,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="also write the results to this JSON file",
     )
-    b.set_defaults(func=cmd_bench_inline)
+    b.set_defaults(func=cmd_bench)
 
     r = sub.add_parser(
         "swarm-report",
@@ -371,85 +344,11 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def bench_steps(
-    groups: int, robots: int, steps: int, policy: str, seed: int = 0
-) -> dict[str, Any]:
-    """Steps/s of full env steps (1 learner, policy + ORCA + physics + sensing)."""
-    import segswarm
-
-    env = segswarm.parallel_env(
-        n_groups=groups,
-        robots_per_group=robots,
-        scripted_policy=policy,
-        max_steps=10**6,
-    )
-    env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    done_steps = 0
-    t0 = time.perf_counter()
-    while done_steps < steps:
-        if not env.agents:
-            env.reset()
-        env.step({a: int(rng.integers(env.config.n_sectors + 1)) for a in env.agents})
-        done_steps += 1
-    dt = time.perf_counter() - t0
-    return {
-        "groups": groups,
-        "robots_per_group": robots,
-        "n": groups * robots,
-        "policy": policy,
-        "steps": steps,
-        "seconds": dt,
-        "steps_per_s": steps / dt,
-        "robot_steps_per_s": steps * groups * robots / dt,
-    }
-
-
-def cmd_bench_inline(args: argparse.Namespace) -> int:
-    """``segswarm bench``: print steps/s per size (and write JSON)."""
-    from segswarm.setups import format_setup
-
-    rows = []
-    for g, r in args.sizes:
-        row = bench_steps(g, r, args.steps, args.policy)
-        rows.append(row)
-        print(
-            f"{format_setup(r, g):>9}  n={g * r:>6}  "
-            f"{row['steps_per_s']:9.1f} steps/s"
-            f"  {row['robot_steps_per_s']:11.0f} robot-steps/s"
-        )
-    if args.json:
-        atomic_write_json(args.json, rows)
-    return 0
-
-
-def cmd_swarm_report(args: argparse.Namespace) -> int:
-    """``segswarm swarm-report``: scripted-swarm quality table over a grid."""
-    from segswarm.report import format_table, format_terminal, swarm_report
-
-    rows = swarm_report(
-        args.robots,
-        args.groups,
-        args.policies,
-        args.seeds,
-        args.max_steps,
-        progress=_progress,
-        world_map=args.map,
-    )
-    table = format_table(rows)
-    print(format_terminal(rows))
-    if args.json:
-        atomic_write_json(args.json, rows)
-    if args.markdown:
-        atomic_write_text(args.markdown, table + "\n")
-    return 0
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``segswarm`` command."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["experiment"]:
-        return _experiment(argv[1:])
+        return cmd_experiment(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -459,6 +358,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         # unwritable output): one line, no traceback.
         parser.exit(2, f"segswarm {args.command}: error: {exc}\n")
     return 2
+
+
+__all__ = ["HelpFormatter", "build_parser", "main"]
 
 
 if __name__ == "__main__":
