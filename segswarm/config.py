@@ -6,6 +6,11 @@ raises :class:`ValueError` (or :class:`TypeError` for a wrong type) whose messag
 names the field and its valid range. Unknown keys passed to :meth:`from_kwargs`
 are an error that names the nearest valid key.
 
+This module defines the fields, their documentation and what is derived from
+them; the rules each field's value must keep, and the tuples of valid choices
+(:data:`OBSERVATIONS`, :data:`LAYOUTS`...; importable from here), are in
+:mod:`segswarm._config_rules`.
+
 Example:
     >>> from segswarm.config import SegregationConfig
     >>> cfg = SegregationConfig(n_groups=8, robots_per_group=10)
@@ -20,36 +25,22 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import numpy as np
-
-from segswarm._validate import (
-    check_choice,
-    check_float,
-    check_int,
-    check_map_name,
-    check_type,
-    reject_unknown,
+from segswarm._config_rules import (
+    FINISHED_AGENTS,
+    GOAL_DIRECTIONS,
+    LAYOUTS,
+    LEARNER_PLACEMENTS,
+    OBSERVATIONS,
+    SENSING,
+    check_fields,
 )
-from segswarm.actions import ACTION_SETS, action_count
+from segswarm._validate import reject_unknown
+from segswarm.actions import action_count
 from segswarm.policies import POLICIES
-from segswarm.policies.base import (
-    LEARNER_AVOIDANCE,
-    LEARNER_IN_GROUP,
-    LEARNER_IN_OTHERS,
-)
-from segswarm.sim.maps import BUILTIN_MAPS, resolve_map
-
-LAYOUTS = ("circle", "line")
-SENSING = ("local", "global")
-OBSERVATIONS = ("paper", "paper+goal", "paper+obstacles", "paper+goal+obstacles")
-LEARNER_PLACEMENTS = ("random", "one-per-group", "one-group")
-FINISHED_AGENTS = ("leave", "stay")
-GOAL_DIRECTIONS = ("route", "straight")
 
 
 @dataclass(frozen=True)
@@ -201,176 +192,9 @@ class SegregationConfig:
         numpy integer and floating scalars are accepted where an int or a float
         is, and every field is stored as a plain Python value (so equality,
         hashing, ``repr`` and JSON do not depend on how a value was spelt).
+        The rules are :func:`segswarm._config_rules.check_fields`.
         """
-
-        def put(name: str, value: Any) -> None:
-            object.__setattr__(self, name, value)
-
-        put("n_groups", check_int("n_groups", self.n_groups, 1, 64))
-        put(
-            "robots_per_group",
-            check_int("robots_per_group", self.robots_per_group, 2, 100_000),
-        )
-        n = self.n_robots
-        put("n_learners", self._checked_n_learners(n))
-        k = self.num_learners
-        if self.learner_groups is not None:
-            put("learner_groups", self._checked_learner_groups(k))
-        put(
-            "learner_placement",
-            check_choice(
-                "learner_placement", self.learner_placement, LEARNER_PLACEMENTS
-            ),
-        )
-        if self.learner_placement == "one-group" and k > self.robots_per_group:
-            raise ValueError(
-                f"learner_placement 'one-group' needs n_learners <= robots_per_group"
-                f"={self.robots_per_group}: got {k}"
-            )
-        put(
-            "finished_agents",
-            check_choice("finished_agents", self.finished_agents, FINISHED_AGENTS),
-        )
-        put("robot_radius", check_float("robot_radius", self.robot_radius, 0.0, 10.0))
-        if self.group_radii is not None:
-            put("group_radii", self._checked_per_group("group_radii", 10.0))
-        # The largest disc bounds what must fit (sensing, spacing), the
-        # smallest what may tunnel (one name for messages: the field's own).
-        big, big_name = self.max_robot_radius, "robot_radius"
-        small, small_name = self.min_robot_radius, "robot_radius"
-        if self.group_radii is not None:
-            big_name, small_name = "max(group_radii)", "min(group_radii)"
-        put("r2", check_float("r2", self.r2, 0.0, 1e4))
-        put("r1", check_float("r1", self.r1, 0.0, None))
-        if self.r1 >= self.r2:
-            raise ValueError(f"r1 must be in (0, r2={self.r2}): got {self.r1}")
-        if self.r1 <= 2 * big:
-            raise ValueError(
-                f"r1 must be > 2*{big_name}={2 * big:g} (a touching "
-                f"neighbour must be sensed in sigma_1): got {self.r1}"
-            )
-        put("n_sectors", check_int("n_sectors", self.n_sectors, 1, 360))
-        put("speed", check_float("speed", self.speed, 0.0, 1e3))
-        if self.group_speeds is not None:
-            put("group_speeds", self._checked_per_group("group_speeds", 1e3))
-        fast, fast_name = self.max_speed, "speed"
-        if self.group_speeds is not None:
-            fast_name = "max(group_speeds)"
-        put("dt", check_float("dt", self.dt, 0.0, 10.0))
-        put("substeps", check_int("substeps", self.substeps, 1, 1000))
-        if fast * self.dt / self.substeps > 0.5 * small + 1e-12:
-            # inf for a robot_radius so small that the ratio overflows.
-            needed = fast * self.dt / (0.5 * small)
-            fix = (
-                f"raise substeps to at least {math.ceil(needed)}"
-                if needed <= 1000
-                else "more substeps than their maximum 1000 would be needed: "
-                f"lower {fast_name}*dt or raise {small_name}"
-            )
-            raise ValueError(
-                f"substeps must make {fast_name}*dt/substeps <= {small_name}/2 "
-                "(no tunnelling):"
-                f" {fast_name}*dt/substeps = {fast * self.dt / self.substeps:g} > "
-                f"{0.5 * small:g}; {fix}"
-            )
-        put("layout", check_choice("layout", self.layout, LAYOUTS))
-        if self.spawn_radius is not None:
-            put(
-                "spawn_radius",
-                check_float("spawn_radius", self.spawn_radius, 0.0, 1e5),
-            )
-        put(
-            "spawn_spacing",
-            check_float(
-                "spawn_spacing",
-                self.spawn_spacing,
-                2 * big,
-                1e3,
-                low_open=False,
-                low_name=f"2*{big_name}",
-            ),
-        )
-        put("max_steps", check_int("max_steps", self.max_steps, 1, 10_000_000))
-        put("reward_scale", check_float("reward_scale", self.reward_scale, 0.0, 1e9))
-        put("sensing", check_choice("sensing", self.sensing, SENSING))
-        put("observation", check_choice("observation", self.observation, OBSERVATIONS))
-        put(
-            "scripted_policy",
-            check_choice(
-                "scripted_policy", self.scripted_policy, tuple(sorted(POLICIES))
-            ),
-        )
-        put("max_neighbors", check_int("max_neighbors", self.max_neighbors, 1, 1000))
-        put(
-            "collision_slop",
-            check_float(
-                "collision_slop",
-                self.collision_slop,
-                0.0,
-                small,
-                low_open=False,
-                high_name=small_name,
-            ),
-        )
-        put(
-            "segregation_sample",
-            check_int("segregation_sample", self.segregation_sample, 2, 10**7),
-        )
-        put("policy_params", self._checked_policy_params())
-        put(
-            "learner_avoidance",
-            check_choice(
-                "learner_avoidance", self.learner_avoidance, tuple(LEARNER_AVOIDANCE)
-            ),
-        )
-        put(
-            "learner_in_group",
-            check_choice("learner_in_group", self.learner_in_group, LEARNER_IN_GROUP),
-        )
-        put(
-            "learner_in_others",
-            check_choice(
-                "learner_in_others", self.learner_in_others, LEARNER_IN_OTHERS
-            ),
-        )
-        put("action_set", check_choice("action_set", self.action_set, ACTION_SETS))
-        self._check_teammates()
-        put("map", check_map_name("map", self.map, BUILTIN_MAPS))
-        put(
-            "goal_direction",
-            check_choice("goal_direction", self.goal_direction, GOAL_DIRECTIONS),
-        )
-        if self.map != "empty":
-            try:
-                resolve_map(self)
-            except ValueError as exc:
-                raise ValueError(f"map={self.map!r}: {exc}") from None
-
-    def _checked_n_learners(self, n: int) -> int | Literal["all"]:
-        valid = f"an int in [0, {n}] or 'all'"
-        if isinstance(self.n_learners, str):
-            if self.n_learners != "all":
-                raise ValueError(f"n_learners must be {valid}: got {self.n_learners!r}")
-            return "all"
-        check_type("n_learners", self.n_learners, (int,), valid)
-        return check_int("n_learners", self.n_learners, 0, n)
-
-    def _checked_per_group(self, name: str, high: float) -> tuple[float, ...]:
-        """``group_speeds`` / ``group_radii``: one float in (0, high] per group."""
-        vals: Any = getattr(self, name)
-        if isinstance(vals, np.ndarray):
-            vals = vals.tolist() if vals.ndim == 1 else vals
-        check_type(
-            name, vals, (tuple, list), "a tuple of floats (one per group) or None"
-        )
-        if len(vals) != self.n_groups:
-            raise ValueError(
-                f"{name} must have one entry per group (n_groups={self.n_groups}): "
-                f"got {len(vals)}"
-            )
-        return tuple(
-            check_float(f"{name}[{g}]", v, 0.0, high) for g, v in enumerate(vals)
-        )
+        check_fields(self)
 
     @property
     def speeds_by_group(self) -> tuple[float, ...]:
@@ -406,56 +230,6 @@ class SegregationConfig:
         """Groups differ in speed or radius (``group_speeds`` / ``group_radii``)."""
         return self.group_speeds is not None or self.group_radii is not None
 
-    def _checked_learner_groups(self, k: int) -> tuple[int, ...]:
-        lg: Any = self.learner_groups
-        if isinstance(lg, np.ndarray):
-            lg = lg.tolist() if lg.ndim == 1 else lg
-        # A list or tuple (an empty one when there are no learners); a string
-        # is a sequence too, but never of groups.
-        check_type(
-            "learner_groups",
-            lg,
-            (tuple, list),
-            "a tuple of ints (one group per learner) or None",
-        )
-        if len(lg) != k:
-            raise ValueError(
-                f"learner_groups must have one entry per learner ({k}): got {len(lg)}"
-            )
-        out = tuple(
-            check_int(f"learner_groups[{i}]", g, 0, self.n_groups - 1)
-            for i, g in enumerate(lg)
-        )
-        for g in sorted(set(out)):
-            if out.count(g) > self.robots_per_group:
-                raise ValueError(
-                    f"learner_groups pins {out.count(g)} learners to group {g}, "
-                    f"which has only robots_per_group={self.robots_per_group}"
-                )
-        return out
-
-    def _checked_policy_params(self) -> dict[str, Any]:
-        params = self.policy_params
-        check_type(
-            "policy_params",
-            params,
-            (Mapping,),
-            "a mapping of parameter names to values",
-        )
-        for key in params:
-            if not isinstance(key, str):
-                raise TypeError(f"policy_params keys must be str: got {key!r}")
-        # Build the policy config now so a bad policy parameter fails here.
-        try:
-            policy = self.policy_config()
-        except (TypeError, ValueError) as exc:
-            raise type(exc)(
-                f"policy_params of {self.scripted_policy!r}: {exc}"
-            ) from None
-        # The policy config's own validated (plain Python) values, in a dict of
-        # our own: mutating the caller's mapping later changes nothing here.
-        return {key: getattr(policy, key) for key in params}
-
     def __hash__(self) -> int:
         """Hash of every field (``policy_params`` by its sorted items)."""
         return hash(
@@ -464,23 +238,6 @@ class SegregationConfig:
                 for v in (getattr(self, f.name) for f in dataclasses.fields(self))
             )
         )
-
-    def _check_teammates(self) -> None:
-        mates = self.teammates
-        if isinstance(mates, list):
-            mates = tuple(mates)
-            object.__setattr__(self, "teammates", mates)
-        check_type("teammates", mates, (tuple,), "a tuple of policy names")
-        for name in mates:
-            check_choice("teammates[i]", name, tuple(sorted(POLICIES)))
-        if len(set(mates)) != len(mates):
-            raise ValueError(f"teammates must not repeat a name: got {mates}")
-        if mates and (self.scripted_policy != "fl-orca" or self.policy_params):
-            raise ValueError(
-                "teammates draws each episode's scripted policy: leave "
-                "scripted_policy and policy_params at their defaults "
-                f"(got {self.scripted_policy!r}, {dict(self.policy_params)!r})"
-            )
 
     @classmethod
     def resolve(
@@ -532,3 +289,14 @@ class SegregationConfig:
         goal = 3 if "+goal" in self.observation else 0
         obstacles = self.n_sectors if self.observation.endswith("+obstacles") else 0
         return 2 * self.n_sectors + goal + obstacles
+
+
+__all__ = [
+    "FINISHED_AGENTS",
+    "GOAL_DIRECTIONS",
+    "LAYOUTS",
+    "LEARNER_PLACEMENTS",
+    "OBSERVATIONS",
+    "SENSING",
+    "SegregationConfig",
+]

@@ -138,11 +138,12 @@ from segswarm._env_views import EnvViews
 from segswarm._validate import check_seed, check_type, shown
 from segswarm.actions import parse_actions
 from segswarm.config import SegregationConfig
-from segswarm.episode import INFO_KEYS, STAGES, Episode, Transition
+from segswarm.episode import Episode
 from segswarm.options import initial_scene
 from segswarm.policies import make_policy
 from segswarm.sim.outcomes import OUTCOMES, Outcome
 from segswarm.sim.spawn import Scene
+from segswarm.step_records import INFO_KEYS, STAGES, Transition
 from segswarm.tasks import task_config
 
 # Bare names kept for code that imported them from here; use Outcome.
@@ -290,23 +291,18 @@ class SegregationEnv(EnvViews, ParallelEnv):
         """
         return self.begin_reset(self.prepare_reset(seed, options))
 
-    # A reset in two phases, for callers that reset several envs as one (the
-    # vector env): prepare every env, then begin every one, or cancel the
-    # prepared ones when a later env's prepare raised, so that none changed.
-
     def prepare_reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> PendingReset:
-        """Check ``seed`` and ``options`` and draw the scene; begin nothing.
+        """Check ``seed`` and ``options`` and draw the scene: reset's first half.
 
-        The first half of :meth:`reset`, with the same arguments. A bad seed or
-        option raises (TypeError or ValueError) with the env unchanged. Without
-        a seed the scene is drawn from ``np_random`` itself, so the stream goes
-        on as in :meth:`reset`; :meth:`cancel_reset` puts that draw back.
-
-        Returns:
-            The pending reset, for :meth:`begin_reset` or :meth:`cancel_reset`
-            of this env (one of them, once).
+        For callers that reset several envs as one (the vector env): prepare
+        each, then :meth:`begin_reset` each, or :meth:`cancel_reset` the
+        prepared ones if a later prepare raised, and no env changed. A bad seed
+        or option raises (TypeError or ValueError) with the env unchanged.
+        Without a seed the scene is drawn from ``np_random`` itself, as in
+        :meth:`reset`; cancelling puts that draw back. Each pending reset is
+        begun or cancelled once, by the env that prepared it.
         """
         seed = check_seed(seed)
         undo = None
@@ -328,11 +324,7 @@ class SegregationEnv(EnvViews, ParallelEnv):
     def begin_reset(
         self, pending: PendingReset
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        """Begin the episode :meth:`prepare_reset` drew: the second half of reset.
-
-        Returns:
-            Observations and infos of every learner, as :meth:`reset` does.
-        """
+        """Begin the episode :meth:`prepare_reset` drew: reset's second half."""
         self._np_random, self._np_random_seed = pending.rng, pending.seed
         if len(self._teammates) > 1:
             # The episode's teammates, drawn after the scene (same seed, same pick).

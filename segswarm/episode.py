@@ -19,12 +19,15 @@ One control step, stage by stage (:meth:`Episode.step` runs 2-6 in order):
 6. :meth:`~Episode.finish`: finished learners' robots go scripted.
 
 Learners are addressed by their index in agent order (``learner_i`` is i).
+What the stages produce (:class:`~segswarm.step_records.Sensing`,
+:class:`~segswarm.step_records.Verdict`,
+:class:`~segswarm.step_records.Transition`, the info keys and the stage names)
+is in :mod:`segswarm.step_records`; they are importable from here too.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,83 +41,13 @@ from segswarm.sim.metrics import (
     is_segregated,
     segregation_subsample,
 )
-from segswarm.sim.neighbors import Neighbors
 from segswarm.sim.obstacles import OBSTACLE_RAYS, sector_obstacle_distance
 from segswarm.sim.outcomes import Outcome, is_terminal, judge_robots, reward
 from segswarm.sim.routes import Navigator, plan_grid
-from segswarm.sim.sensing import SensorReading, sense_step
+from segswarm.sim.sensing import sense_step
 from segswarm.sim.spawn import Scene
 from segswarm.sim.world import World
-
-# Wall-time stages of a step, accumulated in ``Episode.stage_seconds``.
-STAGES = ("policy", "orca", "physics", "neighbors", "observations")
-# Every learner's info, at reset and at every step, has exactly these keys.
-INFO_KEYS = (
-    "outcome",
-    "distance_to_goal",
-    "group_distance_to_goal",
-    "swarm_segregated",
-    "collisions_so_far",
-    "robot_index",
-)
-
-
-@dataclass(frozen=True)
-class Sensing:
-    """What is sensed at the positions of one step.
-
-    Attributes:
-        neighbors: The neighbour search (pairs within r2), reused by everyone.
-        goal_distance: (k,) each learner's distance to its group's goal, m.
-        group_goal_distance: (n_groups,) each group's mean distance to its goal.
-        sensor: The learners' sensors, one row per learner (agent order).
-    """
-
-    neighbors: Neighbors
-    goal_distance: np.ndarray
-    group_goal_distance: np.ndarray
-    sensor: SensorReading
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """How the learners that acted in a step fared, one row per learner.
-
-    Attributes:
-        learners: (j,) the judged learners' indices, in agent order.
-        outcomes: (j,) :class:`Outcome` codes (TIMEOUT for the truncated).
-        rewards: (j,) rewards.
-        terminated: (j,) bool, success or a failure ended the learner's episode.
-        truncated: (j,) bool, ``max_steps`` cut it short.
-        timed_out: The step reached ``max_steps``.
-    """
-
-    learners: np.ndarray
-    outcomes: np.ndarray
-    rewards: np.ndarray
-    terminated: np.ndarray
-    truncated: np.ndarray
-    timed_out: bool
-
-    @property
-    def done(self) -> np.ndarray:
-        """(j,) bool, the learner's episode ended at this step."""
-        return self.terminated | self.truncated
-
-
-@dataclass(frozen=True)
-class Transition:
-    """One step for the learners that acted in it (rows as in ``verdict``).
-
-    Attributes:
-        verdict: Outcomes, rewards and done flags.
-        observations: (j, obs_size) float32 observations after the step.
-        infos: One info record (keys :data:`INFO_KEYS`) per learner.
-    """
-
-    verdict: Verdict
-    observations: np.ndarray
-    infos: list[dict[str, Any]]
+from segswarm.step_records import INFO_KEYS, STAGES, Sensing, Transition, Verdict
 
 
 def scripted_step(
@@ -197,7 +130,7 @@ class Episode:
 
     @property
     def sensing(self) -> Sensing:
-        """This step's :class:`Sensing` (raises before :meth:`start`)."""
+        """This step's :class:`~segswarm.step_records.Sensing` (raises before start)."""
         if self.now is None:
             raise RuntimeError("call reset() first")
         return self.now
@@ -478,7 +411,7 @@ class Episode:
     def learner_infos(
         self, learners: np.ndarray, outcomes: np.ndarray
     ) -> list[dict[str, Any]]:
-        """One info record per given learner: :data:`INFO_KEYS`, Python numbers."""
+        """Each learner's info: :data:`~segswarm.step_records.INFO_KEYS`, as numbers."""
         if not len(learners):
             return []
         seg = self.swarm_segregated()

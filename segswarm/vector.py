@@ -53,10 +53,11 @@ from segswarm._validate import check_int, check_seed, shown
 from segswarm.actions import parse_action
 from segswarm.config import SegregationConfig
 from segswarm.env import SegregationEnv
-from segswarm.episode import STAGES, Episode, Transition, scripted_step
+from segswarm.episode import Episode, scripted_step
 from segswarm.policies import make_policy
 from segswarm.policies.base import SwarmView
 from segswarm.sim.neighbors import stack_neighbors
+from segswarm.step_records import STAGES, Transition
 
 AGENT = "learner_0"
 
