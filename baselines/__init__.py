@@ -2,23 +2,23 @@
 
 Algorithms, one file each (Double DQN's loss apart), importing only shared modules:
 
-- :mod:`baselines.ddqn`: Double DQN on one learner (torchrl), with its config;
-  its loss in :mod:`baselines.ddqn_loss`.
-- :mod:`baselines.marl_value`: IQL, VDN, QMIX; :mod:`baselines.marl_ppo`: MAPPO,
+- :mod:`baselines.learners.ddqn`: Double DQN on one learner (torchrl), with its config;
+  its loss in :mod:`baselines.learners.ddqn_loss`.
+- :mod:`baselines.learners.value`: IQL, VDN, QMIX; :mod:`baselines.learners.ppo`: MAPPO,
   IPPO (k learners).
 
-Shared: :mod:`baselines.nets` (networks, checkpoints, trained policies),
-:mod:`baselines.common`, :mod:`baselines.outcomes`, :mod:`baselines.heuristics`,
-:mod:`baselines.evaluate`,
-:mod:`baselines.marl_common`, :mod:`baselines.marl_evaluate`,
-:mod:`baselines.stats`.
+Shared: :mod:`baselines.learners.nets` (networks, checkpoints, trained policies),
+:mod:`baselines.common`, :mod:`baselines.scoring.outcomes`, :mod:`baselines.scoring.heuristics`,
+:mod:`baselines.scoring.evaluate`,
+:mod:`baselines.teams`, :mod:`baselines.scoring.team_evaluate`,
+:mod:`baselines.scoring.stats`.
 
-Experiments: :mod:`baselines.grid` (the engine: resume, plan, seeds),
-:mod:`baselines.results` (the results database, valid rows),
-:mod:`baselines.checkpoints` (when a saved learner is reused),
-:mod:`baselines.executors` (this process, a pool, Ray),
-:mod:`baselines.leases` (runners sharing a database), :mod:`baselines.paper_study`
-and :mod:`baselines.marl_study` (presets and task functions),
-:mod:`baselines.analysis` and :mod:`baselines.marl_report` (tables, figures),
-:mod:`baselines.experiment` (the command line).
+Experiments: :mod:`baselines.engine.grid` (the engine: resume, plan, seeds),
+:mod:`baselines.engine.results` (the results database, valid rows),
+:mod:`baselines.engine.checkpoints` (when a saved learner is reused),
+:mod:`baselines.engine.executors` (this process, a pool, Ray),
+:mod:`baselines.engine.leases` (runners sharing a database), :mod:`baselines.studies.paper.study`
+and :mod:`baselines.studies.marl.study` (presets and task functions),
+:mod:`baselines.studies.paper.report` and :mod:`baselines.studies.marl.report` (tables, figures),
+:mod:`baselines.run` (the command line).
 """

@@ -105,7 +105,7 @@ COSMETIC_FIELDS = ("out", "progress", "tensorboard")
 def training_config(cfg: Any) -> dict[str, Any]:
     """Everything that shapes a learner: its algorithm config and the env's defaults.
 
-    A saved learner is reused only when this matches (:mod:`baselines.checkpoints`):
+    A saved learner is reused only when this matches (:mod:`baselines.engine.checkpoints`):
     a changed hyper-parameter, or a changed env default, retrains it.
     """
     fields = {

@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, list[float]]]:
                         "ray-cluster": ["--ray", address],
                     }[mode]
                     with tempfile.TemporaryDirectory() as out:
-                        command = [sys.executable, "-m", "baselines.experiment"]
+                        command = [sys.executable, "-m", "baselines.run"]
                         command += ["--preset", preset, "--out", out, "--no-report"]
                         seconds = _run([*command, *extra], env)
                     times[preset][mode].append(seconds)

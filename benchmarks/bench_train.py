@@ -81,15 +81,15 @@ def parse_sets(items: list[str]) -> dict[str, Any]:
 def make_config(algo: str, unit: str, frames: int, overrides: dict[str, Any]) -> Any:
     """The config of one run (``unit``: a setup for DDQN, a team for the rest)."""
     if algo == "ddqn":
-        from baselines.ddqn import DDQNConfig as cls
+        from baselines.learners.ddqn import DDQNConfig as cls
 
         base: dict[str, Any] = {"setup": unit, "eval_episodes": 0}
     elif algo in ("iql", "vdn", "qmix"):
-        from baselines.marl_value import MARLValueConfig as cls  # type: ignore[assignment]
+        from baselines.learners.value import MARLValueConfig as cls  # type: ignore[assignment]
 
         base = {"algo": algo, "team": unit, "eval_episodes": 0}
     else:
-        from baselines.marl_ppo import MARLPPOConfig as cls  # type: ignore[assignment]
+        from baselines.learners.ppo import MARLPPOConfig as cls  # type: ignore[assignment]
 
         base = {"algo": algo, "team": unit, "eval_episodes": 0}
     fields = {f.name for f in dataclasses.fields(cls)}
@@ -106,11 +106,11 @@ def make_config(algo: str, unit: str, frames: int, overrides: dict[str, Any]) ->
 def train_fn(algo: str) -> Any:
     """The ``train`` function of ``algo``."""
     if algo == "ddqn":
-        from baselines.ddqn import train
+        from baselines.learners.ddqn import train
     elif algo in ("iql", "vdn", "qmix"):
-        from baselines.marl_value import train  # type: ignore[assignment]
+        from baselines.learners.value import train  # type: ignore[assignment]
     else:
-        from baselines.marl_ppo import train  # type: ignore[assignment]
+        from baselines.learners.ppo import train  # type: ignore[assignment]
     return train
 
 
@@ -193,9 +193,9 @@ def learn_one(job: tuple[str, dict[str, Any], int, str, int, int]) -> dict[str, 
     import torch
 
     from baselines.common import Setup
-    from baselines.ddqn import train
-    from baselines.evaluate import evaluate, summarise
-    from baselines.nets import policy_from_checkpoint
+    from baselines.learners.ddqn import train
+    from baselines.learners.nets import policy_from_checkpoint
+    from baselines.scoring.evaluate import evaluate, summarise
 
     torch.set_num_threads(1)
     arm, overrides, seed, setup, frames, episodes = job

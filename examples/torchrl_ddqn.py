@@ -5,7 +5,7 @@
 The single-learner Gymnasium env wrapped by torchrl's ``GymWrapper``; a
 ``QValueActor`` explored epsilon-greedily by ``EGreedyModule``; a ``Collector``;
 a uniform ``ReplayBuffer``; ``DQNLoss(double_dqn=True)`` with a soft-updated
-target network; then a greedy evaluation on fresh seeds. ``baselines/ddqn.py``
+target network; then a greedy evaluation on fresh seeds. ``baselines/learners/ddqn.py``
 is the full version (logging, checkpoints, every hyper-parameter).
 """
 

@@ -209,7 +209,7 @@ def main() -> None:
     args = parser.parse_args()
     hashes = compute()
     if args.presets:
-        hashes.update(preset_hashes([sys.executable, "-m", "baselines.experiment"]))
+        hashes.update(preset_hashes([sys.executable, "-m", "baselines", "run"]))
     print(json.dumps(hashes, indent=2))
     if args.write:
         DATA.parent.mkdir(exist_ok=True)

@@ -28,6 +28,6 @@ def test_vector_env_trajectory_matches_recorded_hash():
 
 def test_tiny_presets_rows_match_recorded_hashes():
     pytest.importorskip("torchrl")
-    got = golden.preset_hashes([sys.executable, "-m", "baselines.experiment"])
+    got = golden.preset_hashes([sys.executable, "-m", "baselines", "run"])
     want = {k: v for k, v in STORED.items() if k.startswith("preset:")}
     assert got == want

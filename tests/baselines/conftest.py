@@ -80,9 +80,9 @@ def fake_ray(monkeypatch):
     # torchrl's modules probe for ray when first imported: let them see none,
     # whichever test of this worker is the first to train.
     with contextlib.suppress(ImportError):
-        import baselines.ddqn
-        import baselines.marl_ppo
-        import baselines.marl_value  # noqa: F401
+        import baselines.learners.ddqn
+        import baselines.learners.ppo
+        import baselines.learners.value  # noqa: F401
     fake = FakeRay()
     monkeypatch.setitem(sys.modules, "ray", fake)
     return fake
@@ -104,8 +104,8 @@ def staggered():
     second episode (rows 6-8) starts from a random scene.
     """
     torch = pytest.importorskip("torch")
-    from baselines.marl_common import Team, team_transitions
-    from baselines.torchrl_env import TeamTorchEnv
+    from baselines.learners.torchrl_env import TeamTorchEnv
+    from baselines.teams import Team, team_transitions
 
     env = TeamTorchEnv(
         1, **Team.parse("5x2/k2/one-per-group").env_fields(), max_steps=6

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from baselines import grid, results
+from baselines.engine import grid, results
 
 TABLE = results.Table(
     "counted",

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 
-from baselines.suite_presets import LEARNERS
+from baselines.studies.suite.presets import LEARNERS
 
 
 def suite_row(policy, rep, k, n, preset="hand", task="paper", setup="10x3"):

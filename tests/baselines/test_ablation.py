@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from baselines.ablation import main, parse_variant
+from baselines.studies.paper.ablation import main, parse_variant
 
 
 def test_variant_values_take_the_fields_types():

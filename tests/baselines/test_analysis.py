@@ -6,9 +6,14 @@ import re
 
 import pytest
 
-from baselines import results
-from baselines.analysis import aggregate, markdown_tables, report, statistics_note
-from baselines.paper_study import RUNS, STUDY
+from baselines.engine import results
+from baselines.studies.paper.report import (
+    aggregate,
+    markdown_tables,
+    report,
+    statistics_note,
+)
+from baselines.studies.paper.study import RUNS, STUDY
 
 
 def row(train, test, policy, success, episodes=50, rep=0, sensing="local", **fails):
@@ -127,7 +132,7 @@ def test_the_stored_paper_small_page_is_what_its_database_gives():
     # stored rows (the relabelled, repetition-level page), number for number.
     from pathlib import Path
 
-    from baselines.results import read_rows, split_rows
+    from baselines.engine.results import read_rows, split_rows
 
     folder = Path(__file__).parents[2] / "docs" / "results" / "paper-small"
     rows, bad = split_rows(RUNS, read_rows(folder / "segswarm.sqlite", RUNS))

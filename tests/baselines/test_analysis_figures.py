@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from baselines import analysis_figures as analysis
-from baselines.analysis import aggregate, markdown_tables
+from baselines.studies.paper import figures as analysis
+from baselines.studies.paper.report import aggregate, markdown_tables
 from tests.baselines.test_analysis import row
 
 pytest.importorskip("matplotlib")
@@ -50,7 +50,7 @@ def test_degenerate_axes_tick_only_the_values_there_are():
 def test_figures_at_a_one_setup_preset_have_titles_and_only_real_legend_entries(
     tmp_path, monkeypatch
 ):
-    from baselines import analysis_figures
+    from baselines.studies.paper import figures as analysis_figures
 
     saved = {}
 

@@ -1,4 +1,4 @@
-"""The ceiling evaluator (baselines.ceiling) on constructed scenes."""
+"""The ceiling evaluator (baselines.scoring.ceiling) on constructed scenes."""
 
 from __future__ import annotations
 
@@ -6,8 +6,12 @@ import numpy as np
 import pytest
 
 import segswarm
-from baselines.ceiling import evaluate_ceiling, nearest_actions, run_seat_episode
 from baselines.common import Setup
+from baselines.scoring.ceiling import (
+    evaluate_ceiling,
+    nearest_actions,
+    run_seat_episode,
+)
 from segswarm.sim.outcomes import Outcome
 
 # One group of three on the x axis, 6 m from its goal; the seat is robot 2.

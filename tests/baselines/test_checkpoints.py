@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from baselines import checkpoints, grid, results
+from baselines.engine import checkpoints, grid, results
 
 
 def learner_task(**kw):
@@ -115,7 +115,7 @@ def test_a_worker_without_our_disk_sends_its_learner_back(tmp_path):
 
 def test_a_worker_whose_driver_died_writes_no_checkpoint(tmp_path, monkeypatch):
     pytest.importorskip("torch")
-    from baselines import executors
+    from baselines.engine import executors
 
     path = tmp_path / "a.pt"
     assert executors.driver_alive()
@@ -194,7 +194,9 @@ def test_an_added_field_not_in_the_table_retrains():
 
 def test_each_added_field_is_listed_at_its_config_default():
     pytest.importorskip("torch")
-    from baselines import ddqn, marl_ppo, marl_value
+    from baselines.learners import ddqn
+    from baselines.learners import ppo as marl_ppo
+    from baselines.learners import value as marl_value
 
     configs = {
         c.__name__: c

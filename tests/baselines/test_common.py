@@ -110,7 +110,7 @@ def test_gym_env_of_a_setup():
 
 def test_a_training_config_takes_its_tasks_observation_unless_told():
     from baselines.common import resolve_observation
-    from baselines.ddqn import DDQNConfig
+    from baselines.learners.ddqn import DDQNConfig
 
     # The doorway task defines its observation; '' takes it, a value wins.
     assert resolve_observation("doorway", {}, "") == "paper+goal+obstacles"

@@ -6,9 +6,9 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
 from baselines.common import CURVE_METRICS, Setup  # noqa: E402 - after importorskip
-from baselines.ddqn import DDQNConfig, train  # noqa: E402
-from baselines.evaluate import evaluate, summarise  # noqa: E402
-from baselines.nets import DDQN_FORMAT, load_policy  # noqa: E402
+from baselines.learners.ddqn import DDQNConfig, train  # noqa: E402
+from baselines.learners.nets import DDQN_FORMAT, load_policy  # noqa: E402
+from baselines.scoring.evaluate import evaluate, summarise  # noqa: E402
 
 TINY = dict(
     total_frames=400,

@@ -12,10 +12,10 @@ from torchrl.data import Categorical  # noqa: E402
 from torchrl.modules import QValueActor  # noqa: E402
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate  # noqa: E402
 
-import baselines.ddqn as ddqn  # noqa: E402
-from baselines.ddqn import DDQNConfig, train  # noqa: E402
-from baselines.ddqn_loss import DoubleDQNLoss, loss_tensors  # noqa: E402
-from baselines.nets import build_qnet  # noqa: E402
+import baselines.learners.ddqn as ddqn  # noqa: E402
+from baselines.learners.ddqn import DDQNConfig, train  # noqa: E402
+from baselines.learners.ddqn_loss import DoubleDQNLoss, loss_tensors  # noqa: E402
+from baselines.learners.nets import build_qnet  # noqa: E402
 
 OBS, ACTIONS = 16, 9
 

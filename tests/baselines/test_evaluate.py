@@ -8,8 +8,14 @@ import math
 import pytest
 
 from baselines.common import Setup
-from baselines.evaluate import EpisodeRecord, evaluate, main, make_policy, summarise
-from baselines.heuristics import FollowGroupPolicy, GoalPolicy
+from baselines.scoring.evaluate import (
+    EpisodeRecord,
+    evaluate,
+    main,
+    make_policy,
+    summarise,
+)
+from baselines.scoring.heuristics import FollowGroupPolicy, GoalPolicy
 from segswarm.sim.outcomes import Outcome
 
 

@@ -8,19 +8,16 @@ import sys
 
 import pytest
 
-from baselines import (
-    analysis,
-    experiment,
-    grid,
-    marl_presets,
-    marl_report,
-    marl_study,
-    paper_study,
-    results,
-    suite_presets,
-    suite_report,
-    suite_study,
-)
+from baselines import run as experiment
+from baselines.engine import grid, results
+from baselines.studies.marl import presets as marl_presets
+from baselines.studies.marl import report as marl_report
+from baselines.studies.marl import study as marl_study
+from baselines.studies.paper import report as analysis
+from baselines.studies.paper import study as paper_study
+from baselines.studies.suite import presets as suite_presets
+from baselines.studies.suite import report as suite_report
+from baselines.studies.suite import study as suite_study
 
 
 def test_every_preset_of_every_study_is_a_choice():
@@ -140,7 +137,7 @@ def test_segswarm_experiment_without_the_baselines_says_where_to_run(monkeypatch
     from segswarm.cli import main
 
     path = list(sys.path)
-    monkeypatch.setitem(sys.modules, "baselines.experiment", None)
+    monkeypatch.setitem(sys.modules, "baselines.run", None)
     with pytest.raises(SystemExit, match=r"python -m baselines\.experiment"):
         main(["experiment", "--preset", "tiny"])
     assert sys.path == path  # nothing put on the path

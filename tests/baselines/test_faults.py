@@ -2,7 +2,7 @@
 
 * Two runners on one database run every task once between them (leases).
 * The ``tiny`` preset with a worker pool, its driver killed mid checkpoint
-  write (the write held by ``baselines.nets.PAUSE_ENV``) and after its first
+  write (the write held by ``baselines.learners.nets.PAUSE_ENV``) and after its first
   row, then restarted: the rows are those of an uninterrupted run (the hashes
   recorded in ``tests/data/golden.json``), no worker outlives its driver, and
   no temporary file is left.
@@ -119,7 +119,7 @@ def test_tiny_killed_mid_write_and_after_a_row_resumes_to_the_same_rows(tmp_path
     db = out / "segswarm.sqlite"
     pause = tmp_path / "pause"
     pause.mkdir()
-    command = [sys.executable, "-m", "baselines.experiment", "--preset", "tiny"]
+    command = [sys.executable, "-m", "baselines.run", "--preset", "tiny"]
     command += ["--out", str(out), "--workers", "1", "--no-report"]
     tag = uuid.uuid4().hex
 
@@ -185,7 +185,7 @@ def test_tiny_killed_mid_write_and_after_a_row_resumes_to_the_same_rows(tmp_path
 WATCHED = """
 import os, sys, time
 sys.platform = "darwin"  # no parent-death signal: only the watchdog is left
-from baselines import executors
+from baselines.engine import executors
 executors._worker_init(os.getppid())
 print(os.getpid(), flush=True)
 time.sleep(60)

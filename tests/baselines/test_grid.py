@@ -20,8 +20,9 @@ from pathlib import Path
 
 import pytest
 
-from baselines import executors, grid, leases, paper_study, results
 from baselines.common import Setup
+from baselines.engine import executors, grid, leases, results
+from baselines.studies.paper import study as paper_study
 
 TOY = paper_study.Preset(
     name="toy",
@@ -259,7 +260,7 @@ def test_an_invalid_row_is_redone_and_replaced_with_a_warning(tmp_path, spoil):
 
 def test_reports_leave_invalid_rows_out_and_say_so(tmp_path):
     pytest.importorskip("matplotlib")
-    from baselines import analysis
+    from baselines.studies.paper import report as analysis
 
     db = tmp_path / "r.sqlite"
     grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from baselines.heuristics import (
+from baselines.scoring.heuristics import (
     FollowGroupPolicy,
     GoalPolicy,
     RandomPolicy,

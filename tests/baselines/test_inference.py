@@ -10,8 +10,8 @@ import pytest
 torch = pytest.importorskip("torch")
 
 import segswarm  # noqa: E402 - after the importorskip
-from baselines import nets  # noqa: E402
-from baselines.inference import (  # noqa: E402
+from baselines.learners import nets  # noqa: E402
+from baselines.learners.inference import (  # noqa: E402
     export_npz,
     load_policy,
     shipped_checkpoints,

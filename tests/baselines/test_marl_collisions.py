@@ -7,8 +7,8 @@ import pytest
 
 pytest.importorskip("torch")
 
-from baselines.marl_collisions import collision_partners
-from baselines.marl_common import Team
+from baselines.studies.marl.collisions import collision_partners
+from baselines.teams import Team
 
 
 def scene():

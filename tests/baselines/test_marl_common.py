@@ -13,7 +13,7 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from baselines.marl_common import (  # noqa: E402 - after the importorskip
+from baselines.teams import (  # noqa: E402 - after the importorskip
     Team,
     finished_episodes,
     masked_gae,

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from baselines.marl_common import Team, make_team_env
-from baselines.marl_evaluate import (
+from baselines.scoring.team_evaluate import (
     TeamEpisode,
     evaluate_scripted,
     evaluate_team,
@@ -16,6 +15,7 @@ from baselines.marl_evaluate import (
     scripted_outcomes,
     summarise_team,
 )
+from baselines.teams import Team, make_team_env
 from segswarm.sim.outcomes import Outcome
 
 TEAM = Team.parse("5x2/k2/one-group")  # learners: robots 0 and 1 of group 0

@@ -8,10 +8,10 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from baselines.marl_common import Team  # noqa: E402 - after the importorskip
-from baselines.marl_evaluate import evaluate_team, summarise_team  # noqa: E402
-from baselines.marl_ppo import MARLPPOConfig, entropy_weight, train  # noqa: E402
-from baselines.nets import load_team_policy  # noqa: E402
+from baselines.learners.nets import load_team_policy  # noqa: E402
+from baselines.learners.ppo import MARLPPOConfig, entropy_weight, train  # noqa: E402
+from baselines.scoring.team_evaluate import evaluate_team, summarise_team  # noqa: E402
+from baselines.teams import Team  # noqa: E402 - after the importorskip
 from tests.baselines.tiny_ppo import tiny_ppo  # noqa: E402
 
 

@@ -8,9 +8,9 @@ import sqlite3
 
 import pytest
 
-from baselines import results
-from baselines.marl_report import markdown, pool, report
-from baselines.marl_study import MARL_RUNS, STUDY
+from baselines.engine import results
+from baselines.studies.marl.report import markdown, pool, report
+from baselines.studies.marl.study import MARL_RUNS, STUDY
 
 TEAM = "5x2/k2/one-per-group"
 SOLO = "5x2/k1/random"

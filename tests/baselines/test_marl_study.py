@@ -11,10 +11,10 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from baselines import grid, results
-from baselines.marl_presets import ALGOS, MARL_PRESETS, MARLPreset
-from baselines.marl_study import MARL_RUNS, STUDY, plan
-from baselines.outcomes import OUTCOME_COLUMNS
+from baselines.engine import grid, results
+from baselines.scoring.outcomes import OUTCOME_COLUMNS
+from baselines.studies.marl.presets import ALGOS, MARL_PRESETS, MARLPreset
+from baselines.studies.marl.study import MARL_RUNS, STUDY, plan
 from segswarm.sim.outcomes import Outcome
 
 TINY = MARL_PRESETS["marl-tiny"]
@@ -30,7 +30,7 @@ def expected_keys(p):
                 for t, c in p.tests_for(team):
                     keys.add((p.name, algo, team, rep, t, c))
         for t, c in tests:
-            ddqn_train = f"{p.ddqn_setup_for(t).name}/k1/random"
+            ddqn_train = f"{p.single_setup_for(t).name}/k1/random"
             keys.add((p.name, "ddqn", ddqn_train, rep, t, c))
             for name in ("follow", "random", "scripted"):
                 keys.add((p.name, name, "-", rep, t, c))
@@ -63,9 +63,9 @@ def test_preset_validation_names_the_field():
 
 def test_the_single_learner_trains_on_the_setup_a_test_team_extends():
     marl = MARL_PRESETS["marl"]
-    assert marl.ddqn_setup_for("5x2/k1/random").name == "5x2"
-    assert marl.ddqn_setup_for("10x2/k2/one-per-group").name == "5x2"
-    assert marl.ddqn_setup_for("5x3/k3/one-per-group").name == "5x3"
+    assert marl.single_setup_for("5x2/k1/random").name == "5x2"
+    assert marl.single_setup_for("10x2/k2/one-per-group").name == "5x2"
+    assert marl.single_setup_for("5x3/k3/one-per-group").name == "5x3"
 
 
 def test_plan_trains_each_algorithm_once_per_team_and_repetition(tmp_path):
@@ -154,7 +154,7 @@ def test_a_presets_task_reaches_training_and_every_test(tmp_path):
     # default world would take action q (the goal move) and the env would
     # refuse it, so the follow rows exist only if the task's action set reached
     # the heuristic; the learners' configs carry the task.
-    from baselines.marl_study import _config, _test_fields, run_task
+    from baselines.studies.marl.study import _config, _test_fields, run_task
 
     with pytest.raises(ValueError, match="task must be one of"):
         dataclasses.replace(TINY, name="x", task="easy")

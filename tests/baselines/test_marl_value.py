@@ -8,14 +8,14 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from baselines.marl_value import (  # noqa: E402 - after the importorskip
+from baselines.learners.nets import build_qnet, load_team_policy  # noqa: E402
+from baselines.learners.value import (  # noqa: E402 - after the importorskip
     MARLValueConfig,
     _StateMixer,
     _SumMixer,
     td_loss,
     train,
 )
-from baselines.nets import build_qnet, load_team_policy  # noqa: E402
 
 
 def test_config_validates_names_the_field():

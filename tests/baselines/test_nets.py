@@ -7,7 +7,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from baselines import nets  # noqa: E402 - after the importorskip
+from baselines.learners import nets  # noqa: E402 - after the importorskip
 
 
 def ddqn_ckpt(seed=0, hidden="8,8"):

@@ -1,7 +1,7 @@
 """Results databases written before the obstacle outcome stay valid and resumable.
 
 A row of an older database has no ``obstacle`` column (or NULL in it once
-:meth:`~baselines.results.Table.create` added it): it holds 0 obstacle episodes,
+:meth:`~baselines.engine.results.Table.create` added it): it holds 0 obstacle episodes,
 is valid, is not redone, and the reports count it so.
 """
 
@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from baselines import analysis, results
-from baselines.marl_study import MARL_RUNS
-from baselines.paper_study import RUNS, STUDY
+from baselines.engine import results
+from baselines.studies.marl.study import MARL_RUNS
+from baselines.studies.paper import report as analysis
+from baselines.studies.paper.study import RUNS, STUDY
 
 ROOT = Path(__file__).resolve().parents[2]
 

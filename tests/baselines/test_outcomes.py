@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from baselines.outcomes import (
+from baselines.scoring.outcomes import (
     FAILURE_COLUMNS,
     OUTCOME_COLUMNS,
     outcome_counts,

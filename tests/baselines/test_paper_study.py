@@ -6,8 +6,8 @@ import sqlite3
 
 import pytest
 
-from baselines import grid, results
-from baselines.paper_study import PRESETS, RUNS, STUDY, plan
+from baselines.engine import grid, results
+from baselines.studies.paper.study import PRESETS, RUNS, STUDY, plan
 
 TINY = PRESETS["tiny"]
 
@@ -227,7 +227,7 @@ def test_ray_path_writes_rows_and_ships_saved_learners(tmp_path, torchrl, fake_r
 
 
 def test_a_preset_world_reaches_training_and_every_test(tmp_path):
-    from baselines.paper_study import run_task
+    from baselines.studies.paper.study import run_task
 
     preset = dataclasses.replace(
         TINY,

@@ -25,7 +25,8 @@ from pathlib import Path
 
 import pytest
 
-from baselines import executors, grid, paper_study, results
+from baselines.engine import executors, grid, results
+from baselines.studies.paper import study as paper_study
 from tests import golden
 
 ray = pytest.importorskip(
@@ -73,7 +74,7 @@ def test_tiny_presets_through_ray_give_the_pools_rows(cluster, tmp_path, preset,
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     env.pop("RAY_ADDRESS", None)
-    command = [sys.executable, "-m", "baselines.experiment", "--preset", preset]
+    command = [sys.executable, "-m", "baselines.run", "--preset", preset]
     command += ["--out", str(out), "--no-report", "--ray"]
     if reach == "--ray":
         command.append(cluster)

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from baselines.stats import ALPHA, Z99, fisher_p, wilson_interval
+from baselines.scoring.stats import ALPHA, Z99, fisher_p, wilson_interval
 
 
 def test_wilson_interval_hand_computed():
@@ -48,7 +48,7 @@ import itertools  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import stats as sps  # noqa: E402
 
-from baselines.stats import (  # noqa: E402
+from baselines.scoring.stats import (  # noqa: E402
     holm,
     iqm,
     min_signed_rank_p,

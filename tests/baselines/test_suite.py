@@ -1,4 +1,4 @@
-"""The suite's floors and ceilings (baselines.suite) at a tiny size."""
+"""The suite's floors and ceilings (baselines.studies.suite.floors) at a tiny size."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import math
 
 import pytest
 
-from baselines import suite
-from baselines.heuristics import HEURISTICS
+from baselines.scoring.heuristics import HEURISTICS
+from baselines.studies.suite import floors as suite
 from segswarm.tasks import TASKS, Score
 
 # Short episodes on a small world: seconds, not minutes.

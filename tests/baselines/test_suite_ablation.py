@@ -6,9 +6,9 @@ import itertools
 
 import pytest
 
-from baselines import suite_ablation
-from baselines.results import connect
-from baselines.suite_study import SUITE_RUNS
+from baselines.engine.results import connect
+from baselines.studies.suite import ablation as suite_ablation
+from baselines.studies.suite.study import SUITE_RUNS
 from tests.baselines.suite_rows import insert, suite_row
 
 N = 20  # test episodes per repetition
@@ -96,7 +96,7 @@ def test_too_few_repetitions_are_marked_preliminary(db):
 
 def test_an_ablation_page_says_where_each_side_trained(db):
     pytest.importorskip("torch")
-    from baselines.nets import save_checkpoint
+    from baselines.learners.nets import save_checkpoint
 
     folder = db.parent / "checkpoints"
     folder.mkdir()
@@ -158,7 +158,7 @@ def test_an_ablation_page_says_where_each_side_trained(db):
 
 
 def test_a_machine_record_in_words_tolerates_a_missing_key():
-    from baselines.training import machine, machine_label
+    from baselines.learners.training import machine, machine_label
 
     here = machine()
     assert machine_label(here) == (
@@ -169,8 +169,8 @@ def test_a_machine_record_in_words_tolerates_a_missing_key():
 
 
 def test_a_retest_changes_the_learner_its_mode_retests():
-    from baselines.suite import RETEST_MODES
-    from baselines.suite_retest import MODES, retested_of
+    from baselines.studies.suite.floors import RETEST_MODES
+    from baselines.studies.suite.retest import MODES, retested_of
 
     assert sorted(MODES) == sorted(RETEST_MODES)  # the parser's choices
     assert suite_ablation.changed_learners("suite@greedy") == ("ppo",)

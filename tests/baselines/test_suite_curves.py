@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from baselines import suite_curves
-from baselines.nets import MARL_FORMAT, save_checkpoint
-from baselines.results import connect
-from baselines.training import machine
+from baselines.engine.results import connect
+from baselines.learners.nets import MARL_FORMAT, save_checkpoint
+from baselines.learners.training import machine
+from baselines.studies.suite import curves as suite_curves
 from tests.baselines.suite_rows import insert, suite_row
 from tests.baselines.tiny_ppo import tiny_ppo
 
@@ -104,8 +104,8 @@ def test_backfill_stores_a_curve_only_where_training_again_gives_the_weights(
 ):
     torch = pytest.importorskip("torch")
     pytest.importorskip("torchrl")
-    from baselines.marl_ppo import train
-    from baselines.nets import load_checkpoint
+    from baselines.learners.nets import load_checkpoint
+    from baselines.learners.ppo import train
 
     cfg = tiny_ppo(algo="ippo", team="5x2/k1/random", total_frames=400, seed=7)
     ckpt = train(cfg)

@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from baselines.checkpoints import mismatches, provenance
 from baselines.common import training_config
-from baselines.results import read_rows, split_rows
-from baselines.suite_ablation import ablations, report_ablation
-from baselines.suite_curves import curves_page, runs_of
-from baselines.suite_overview import (
+from baselines.engine.checkpoints import mismatches, provenance
+from baselines.engine.results import read_rows, split_rows
+from baselines.studies.suite.ablation import ablations, report_ablation
+from baselines.studies.suite.curves import curves_page, runs_of
+from baselines.studies.suite.overview import (
     ABLATION_CURVES,
     ABLATION_PRESETS,
     ABLATIONS,
@@ -21,12 +21,12 @@ from baselines.suite_overview import (
     RETESTS,
     overview_page,
 )
-from baselines.suite_presets import LEARNERS, STANDARD, SUITE_PRESETS
-from baselines.suite_report import cells_of, index_page, task_page
-from baselines.suite_retest import RETEST_MARK
-from baselines.suite_study import SUITE_RUNS, plan
-from baselines.suite_study import _config as suite_config
-from baselines.suite_study import _uncell as uncell
+from baselines.studies.suite.presets import LEARNERS, STANDARD, SUITE_PRESETS
+from baselines.studies.suite.report import cells_of, index_page, task_page
+from baselines.studies.suite.retest import RETEST_MARK
+from baselines.studies.suite.study import SUITE_RUNS, plan
+from baselines.studies.suite.study import _config as suite_config
+from baselines.studies.suite.study import _uncell as uncell
 from tests.baselines.suite_rows import markdown_table
 
 FOLDER = Path(__file__).parents[2] / "docs" / "results" / "suite-v1"
@@ -81,7 +81,7 @@ def test_every_kept_learner_is_the_one_the_runner_would_train_today(preset):
     # whose record no longer matches its task would be trained otherwise by
     # the repetitions still to run (and retrained if its rows were redone).
     pytest.importorskip("torch")
-    from baselines.nets import load_checkpoint
+    from baselines.learners.nets import load_checkpoint
 
     rows = read_rows(FOLDER / "suite.sqlite", SUITE_RUNS, preset)
     kept = {Path(r["checkpoint"]).name for r in rows if r["checkpoint"]}

@@ -7,9 +7,9 @@ import itertools
 import numpy as np
 import pytest
 
-from baselines import suite_report
-from baselines.results import connect
-from baselines.suite_study import SUITE_RUNS
+from baselines.engine.results import connect
+from baselines.studies.suite import report as suite_report
+from baselines.studies.suite.study import SUITE_RUNS
 from tests.baselines.suite_rows import insert, markdown_table, suite_row
 
 EPISODES = 20
@@ -183,7 +183,7 @@ def test_an_empty_database_has_no_pages(tmp_path):
 
 
 def test_the_suite_command_line_writes_the_same_pages(db, tmp_path, capsys):
-    from baselines import suite
+    from baselines.studies.suite import floors as suite
 
     a, b = tmp_path / "a", tmp_path / "b"
     suite_report.report(db, a)

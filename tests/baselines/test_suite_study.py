@@ -7,17 +7,19 @@ import json
 
 import pytest
 
-from baselines import experiment, grid, suite_study
+from baselines import run as experiment
 from baselines.common import Setup
-from baselines.results import read_rows
-from baselines.suite_presets import (
+from baselines.engine import grid
+from baselines.engine.results import read_rows
+from baselines.studies.suite import study as suite_study
+from baselines.studies.suite.presets import (
     LEARNERS,
     STANDARD,
     SUITE_PRESETS,
     SuitePreset,
     splits,
 )
-from baselines.suite_study import SUITE_RUNS
+from baselines.studies.suite.study import SUITE_RUNS
 
 
 def test_standard_preset_meets_the_protocol():
@@ -206,10 +208,10 @@ def tiny_copy(tiny, tmp_path):
 
 
 def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny_copy):
-    from baselines.evaluate import evaluate
-    from baselines.nets import EpsilonGreedyPolicy, load_checkpoint
-    from baselines.nets import policy_from_checkpoint as greedy_of
-    from baselines.suite_retest import retest
+    from baselines.learners.nets import EpsilonGreedyPolicy, load_checkpoint
+    from baselines.learners.nets import policy_from_checkpoint as greedy_of
+    from baselines.scoring.evaluate import evaluate
+    from baselines.studies.suite.retest import retest
     from segswarm.tasks import get_task
 
     out = tiny_copy
@@ -267,9 +269,9 @@ def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny_copy):
 
 
 def test_kept_learners_retest_on_their_own_episodes(tiny_copy):
-    from baselines.evaluate import evaluate
-    from baselines.nets import load_checkpoint, team_policy_from_checkpoint
-    from baselines.suite_retest import retest
+    from baselines.learners.nets import load_checkpoint, team_policy_from_checkpoint
+    from baselines.scoring.evaluate import evaluate
+    from baselines.studies.suite.retest import retest
     from segswarm.tasks import get_task
 
     out = tiny_copy

@@ -11,7 +11,7 @@ pytest.importorskip("torchrl")
 from torchrl.envs.utils import check_env_specs  # noqa: E402 - after the importorskip
 
 import segswarm  # noqa: E402
-from baselines.torchrl_env import SegregationTorchEnv, TeamTorchEnv  # noqa: E402
+from baselines.learners.torchrl_env import SegregationTorchEnv, TeamTorchEnv  # noqa: E402
 
 KW = dict(n_groups=2, robots_per_group=5, max_steps=40)
 TEAM = dict(KW, n_learners=2, learner_placement="one-per-group")

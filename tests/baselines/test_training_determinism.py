@@ -25,7 +25,9 @@ def run_digest(algo: str, out: str) -> str:
     """Train ``algo`` tiny, seeded; the sha256 of its weights and its log."""
     import hashlib
 
-    from baselines import ddqn, marl_ppo, marl_value
+    from baselines.learners import ddqn
+    from baselines.learners import ppo as marl_ppo
+    from baselines.learners import value as marl_value
 
     common = dict(seed=4, progress=False, tensorboard=False, out=out)
     if algo == "ddqn":

@@ -17,6 +17,6 @@ TINY = {
 
 def tiny_ppo(**fields: Any) -> Any:
     """``MARLPPOConfig`` at test size; ``fields`` set the rest or override."""
-    from baselines.marl_ppo import MARLPPOConfig
+    from baselines.learners.ppo import MARLPPOConfig
 
     return MARLPPOConfig(**{**TINY, **fields})

@@ -1,0 +1,234 @@
+r"""The task suite's commands: floors, their tables, the study's pages and checks.
+
+Run through the one command line (:mod:`baselines.cli`)::
+
+    python -m baselines floors --task all --episodes 30 --out results/suite
+    python -m baselines table --results results/suite/floors.json
+    python -m baselines store --results results/suite/floors.json
+    python -m baselines report --db results/suite/segswarm.sqlite --out DIR
+    python -m baselines standard --db DB --out DIR   # every standard preset
+    python -m baselines ablation --db DB --base suite --variant NAME
+    python -m baselines retest --db DB --preset suite --mode greedy
+    python -m baselines curves --db DB --preset suite-rest --out DIR
+
+(``python -m baselines.suite COMMAND`` is the former spelling, kept for one
+release.) The measurements themselves are in :mod:`baselines.studies.suite.floors`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from baselines.common import Setup
+from baselines.studies.suite.floors import (
+    format_outcomes,
+    format_table,
+    load_results,
+    measure_cell,
+    plan_cells,
+    score,
+    stored_scores,
+    write_results,
+)
+from segswarm.tasks import SCORES_FILE
+
+
+def cmd_floors(args: argparse.Namespace) -> int:
+    """Measure every missing cell, writing ``DIR/floors.json`` after each."""
+    path = Path(args.out) / "floors.json"
+    data = load_results(path)
+    done = {(c["task"], c["setup"]) for c in data["cells"]}
+    setups = (
+        [Setup.from_input(s).name for s in args.setups.split(",")]
+        if args.setups
+        else None
+    )
+    todo = [c for c in plan_cells(args.task.split(","), setups) if c not in done]
+    jobs = [(t, s, args.episodes, args.seed) for t, s in todo]
+    if args.workers > 1:
+        with ProcessPoolExecutor(args.workers) as pool:
+            for cell in pool.map(_measure, jobs):
+                _add(path, data, cell)
+    else:
+        for job in jobs:
+            _add(path, data, _measure(job))
+    print(format_table(data["cells"]))
+    return 0
+
+
+def _measure(job: tuple[str, str, int, int]) -> dict[str, Any]:
+    return measure_cell(*job)
+
+
+def _add(path: Path, data: dict[str, Any], cell: dict[str, Any]) -> None:
+    data["cells"].append(cell)
+    write_results(path, data)
+    s = score(cell)
+    print(
+        f"{cell['task']:>11} {cell['setup']:>5}: floor {s['floor']:.2f} "
+        f"({s['floor_policy']}), ceiling {s['ceiling']:.2f} / "
+        f"{s['ceiling_discrete']:.2f}, {cell['seconds']:.0f} s",
+        flush=True,
+    )
+
+
+def cmd_store(args: argparse.Namespace) -> int:
+    """Write the floors and ceilings of a ``floors.json`` into the package."""
+    import segswarm
+
+    data = load_results(Path(args.results))
+    target = Path(args.to or Path(segswarm.__file__).parent / SCORES_FILE)
+    write_results(target, stored_scores(data, args.note))
+    print(f"wrote {target}: {len(data['cells'])} cells")
+    return 0
+
+
+def cmd_table(args: argparse.Namespace) -> int:
+    """Print the Markdown table of a ``floors.json`` (and how episodes ended)."""
+    cells = load_results(Path(args.results))["cells"]
+    print(format_table(cells))
+    if args.outcomes:
+        print()
+        print(format_outcomes(cells))
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Write the suite study's results pages (:mod:`baselines.studies.suite.report`)."""
+    from baselines.studies.suite.report import report
+
+    print(report(args.db, args.out, args.preset))
+    return 0
+
+
+def cmd_standard(args: argparse.Namespace) -> int:
+    """The standard presets' pages and overview (:mod:`baselines.studies.suite.overview`)."""
+    from baselines.studies.suite.overview import report_standard
+
+    print(report_standard(args.db, args.out))
+    return 0
+
+
+def cmd_ablation(args: argparse.Namespace) -> int:
+    """An ablation preset against its base (:mod:`baselines.studies.suite.ablation`)."""
+    from baselines.studies.suite.ablation import report_ablation
+
+    print(report_ablation(args.db, args.base, args.variant, args.out))
+    return 0
+
+
+def cmd_retest(args: argparse.Namespace) -> int:
+    """Re-test a preset's kept learners (:mod:`baselines.studies.suite.retest`)."""
+    import torch
+
+    from baselines.studies.suite.retest import retest, retested_preset
+
+    torch.set_num_threads(1)  # a small network, one observation per call
+    tasks = [t for t in args.task.split(",") if t]
+    n = retest(args.db, args.preset, args.mode, tasks)
+    print(f"{n} rows of {retested_preset(args.preset, args.mode)} written")
+    return 0
+
+
+def cmd_curves(args: argparse.Namespace) -> int:
+    """A preset's learners' training curves (:mod:`baselines.studies.suite.curves`)."""
+    from baselines.studies.suite.curves import backfill, report_curves
+
+    if (args.task or args.policy) and not args.backfill:
+        print(
+            "note: --task and --policy choose what --backfill trains; the page "
+            "covers every learner of the preset"
+        )
+    if args.backfill:
+        tasks = [t for t in args.task.split(",") if t]
+        policies = [p for p in args.policy.split(",") if p]
+        done = backfill(args.db, args.preset, tasks, policies)
+        matched = sum(done.values())
+        print(f"{len(done)} learners trained again, {matched} with equal weights")
+    print(report_curves(args.db, args.preset, args.out))
+    return 0
+
+
+#: ``baselines.studies.suite.retest.MODES``, spelled out: that module imports torch,
+#: the parser must not (a test checks that they agree).
+RETEST_MODES = ("epsilon", "greedy", "sample")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m baselines.suite`` argument parser."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    f = sub.add_parser("floors", help="measure floors and ceilings")
+    f.add_argument("--task", default="all", help="task names, commas, or all")
+    f.add_argument("--setups", default="", help="setups, commas (default: the task's)")
+    f.add_argument("--episodes", type=int, default=30, help="episodes per cell")
+    f.add_argument("--seed", type=int, default=FIRST_SEED, help="first episode seed")
+    f.add_argument("--out", required=True, help="output folder (floors.json)")
+    f.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    f.set_defaults(func=cmd_floors)
+    t = sub.add_parser("table", help="print the table of a floors.json")
+    t.add_argument("--results", required=True, help="a floors.json")
+    t.add_argument(
+        "--outcomes", action="store_true", help="also how the episodes ended"
+    )
+    t.set_defaults(func=cmd_table)
+    s = sub.add_parser("store", help="store floors and ceilings in the package")
+    s.add_argument("--results", required=True, help="a floors.json")
+    s.add_argument("--to", default=None, help="target (default: the package's)")
+    s.add_argument("--note", default="", help="provenance note stored with them")
+    s.set_defaults(func=cmd_store)
+    r = sub.add_parser("report", help="results pages of a suite study's database")
+    r.add_argument("--db", required=True, help="SQLite results database")
+    r.add_argument("--out", required=True, help="folder for the pages")
+    r.add_argument("--preset", default=None, help="only this preset's rows")
+    r.set_defaults(func=cmd_report)
+    a = sub.add_parser(
+        "standard", help="the standard presets' pages and the suite's overview"
+    )
+    a.add_argument("--db", required=True, help="SQLite results database")
+    a.add_argument("--out", required=True, help="folder of the overview and pages")
+    a.set_defaults(func=cmd_standard)
+    b = sub.add_parser("ablation", help="an ablation preset against its base preset")
+    b.add_argument("--db", required=True, help="SQLite results database")
+    b.add_argument("--base", required=True, help="the base preset, e.g. suite")
+    b.add_argument("--variant", required=True, help="the ablation preset")
+    b.add_argument("--out", default=None, help="write the page here (Markdown)")
+    b.set_defaults(func=cmd_ablation)
+    rt = sub.add_parser(
+        "retest", help="re-test a preset's kept learners, acting another way"
+    )
+    rt.add_argument("--db", required=True, help="SQLite results database")
+    rt.add_argument("--preset", required=True, help="the preset whose learners")
+    rt.add_argument(
+        "--mode",
+        required=True,
+        choices=RETEST_MODES,
+        help="greedy, sample: PPO's learners; epsilon: Double DQN's, epsilon-greedy "
+        "at its final exploration rate",
+    )
+    rt.add_argument("--task", default="", help="only these tasks, commas")
+    rt.set_defaults(func=cmd_retest)
+    c = sub.add_parser("curves", help="a preset's kept learners' training curves")
+    c.add_argument("--db", required=True, help="SQLite results database")
+    c.add_argument("--preset", required=True, help="the preset whose learners")
+    c.add_argument("--out", required=True, help="folder for the page and figures")
+    c.add_argument(
+        "--backfill",
+        action="store_true",
+        help="first train learners kept without a curve again (their recorded "
+        "config) and store the curve where the weights match",
+    )
+    c.add_argument("--task", default="", help="backfill only these tasks, commas")
+    c.add_argument("--policy", default="", help="backfill only these learners, commas")
+    c.set_defaults(func=cmd_curves)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line (module doc)."""
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
