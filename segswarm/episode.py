@@ -47,7 +47,10 @@ from segswarm.sim.routes import Navigator, plan_grid
 from segswarm.sim.sensing import sense_step
 from segswarm.sim.spawn import Scene
 from segswarm.sim.world import World
-from segswarm.step_records import INFO_KEYS, STAGES, Sensing, Transition, Verdict
+
+# The records, importable from here as before (documented in step_records).
+from segswarm.step_records import INFO_KEYS as INFO_KEYS
+from segswarm.step_records import STAGES, Sensing, Transition, Verdict
 
 
 def scripted_step(
@@ -485,12 +488,4 @@ class Episode:
         return int(is_segregated(pos[s], self.groups[s], self.config.n_groups))
 
 
-__all__ = [
-    "INFO_KEYS",
-    "STAGES",
-    "Episode",
-    "Sensing",
-    "Transition",
-    "Verdict",
-    "scripted_step",
-]
+__all__ = ["Episode", "scripted_step"]
