@@ -49,7 +49,7 @@ from baselines.studies.paper import study as paper_study
 from baselines.studies.suite import presets as suite_presets
 from baselines.studies.suite import report as suite_report
 from baselines.studies.suite import study as suite_study
-from segswarm.cli import HelpFormatter
+from segswarm.helpformat import HelpFormatter
 
 
 @dataclass(frozen=True)

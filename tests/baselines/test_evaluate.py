@@ -7,12 +7,12 @@ import math
 
 import pytest
 
+from baselines.cli import evaluate_main as main
+from baselines.cli import make_policy
 from baselines.common import Setup
 from baselines.scoring.evaluate import (
     EpisodeRecord,
     evaluate,
-    main,
-    make_policy,
     summarise,
 )
 from baselines.scoring.heuristics import FollowGroupPolicy, GoalPolicy

@@ -60,7 +60,7 @@ from baselines.scoring.team_evaluate import (
     summarise_team,
 )
 from baselines.studies.marl.presets import TEAMMATES, MARLPreset
-from baselines.studies.paper.study import RUNS
+from baselines.studies.tables import RUNS
 from baselines.teams import Team
 from segswarm.sim.outcomes import Outcome
 

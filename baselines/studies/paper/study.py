@@ -35,27 +35,17 @@ from baselines.common import (
 from baselines.engine.checkpoints import learner_checkpoint, training_cells
 from baselines.engine.grid import Result, Study, Task
 from baselines.engine.results import (
-    EVALUATION_COLUMNS,
-    MEAN_COLUMNS,
-    OUTCOME_COUNT_COLUMNS,
-    TRAINING_COLUMNS,
-    Table,
     env_version,
     evaluation_cells,
 )
 from baselines.learners import get_learner, is_learner
 from baselines.scoring.evaluate import (
-    SUMMARY_COLUMNS,
     evaluate,
     summarise,
     summary_cells,
 )
 from baselines.scoring.heuristics import make_heuristic
-from baselines.scoring.outcomes import (
-    OUTCOME_DEFAULTS,
-    negative_columns,
-    outcome_list_problems,
-)
+from baselines.studies.tables import RUNS
 
 #: The paper's learner, Double DQN: every paper preset's default.
 LEARNER = "ddqn"
@@ -182,67 +172,12 @@ PRESETS: dict[str, Preset] = {
 }
 
 
-# -- the table ---------------------------------------------------------------------
-
-
 def learner_of(keys: Iterable[tuple[str, ...]]) -> str:
     """The trained policy of a preset's cells or rows (their key's last field).
 
     A paper preset trains one learner; :data:`LEARNER` where none is there yet.
     """
     return next((k[-1] for k in keys if k[0] != NO_TRAINING), LEARNER)
-
-
-def check_run(row: Mapping[str, Any]) -> list[str]:
-    """Why a ``runs`` row is inconsistent (its columns are there, of their types)."""
-    n = row["episodes"]
-    if n < 1:
-        return [f"episodes is {n}"]
-    out = negative_columns(
-        row,
-        (
-            "repetition",
-            "mean_steps",
-            "mean_segregated",
-            "explored_states",
-            "train_frames",
-            "train_seconds",
-            "train_fps",
-            "eval_seconds",
-        ),
-    )
-    if row["mean_segregated"] > 1 + 1e-9:
-        out.append(f"mean_segregated {row['mean_segregated']} > 1")
-    if is_learner(row["policy"]):  # the paper's failure analysis counts states
-        out += [
-            f"{k} NULL"
-            for k in ("explored_states", "train_frames")
-            if row.get(k) is None
-        ]
-    return out + outcome_list_problems(row, n)
-
-
-RUNS = Table(
-    name="runs",
-    columns=(
-        ("preset", "TEXT NOT NULL"),
-        ("train_setup", "TEXT NOT NULL"),
-        ("repetition", "INTEGER NOT NULL"),
-        ("test_setup", "TEXT NOT NULL"),
-        ("sensing", "TEXT NOT NULL"),
-        ("policy", "TEXT NOT NULL"),
-        ("episodes", "INTEGER"),
-        *OUTCOME_COUNT_COLUMNS,
-        *MEAN_COLUMNS,
-        ("explored_states", "INTEGER"),
-        *TRAINING_COLUMNS,
-        *EVALUATION_COLUMNS,  # outcomes: a JSON list, every episode's outcome code
-    ),
-    key=("preset", "train_setup", "repetition", "test_setup", "sensing", "policy"),
-    required=(*SUMMARY_COLUMNS, "eval_seed", "outcomes"),
-    check=check_run,
-    defaults=OUTCOME_DEFAULTS,
-)
 
 
 # -- plan and task -------------------------------------------------------------------
