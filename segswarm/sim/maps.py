@@ -1,4 +1,4 @@
-"""Static obstacles: the map data model, the built-in maps and the map file format.
+"""Static obstacles: the built-in maps, and maps resolved and checked for a config.
 
 A map is a frozen set of static obstacles plus, optionally, where each group
 starts and where its goal is. Three kinds of obstacle, all convex:
@@ -31,36 +31,27 @@ robot's radius (the doorway's gap and the pillars' spacing grow with it):
   starts at the end of arm g (west, south, east, north) and its goal is at the
   end of the opposite arm. At most 4 groups.
 
-User maps are JSON files (:func:`load_map_file`, format in ``docs/maps.md``)::
-
-    {
-      "obstacles": [
-        {"type": "circle", "center": [0.0, 1.0], "radius": 0.5},
-        {"type": "segment", "a": [-2.0, 3.0], "b": [2.0, 3.0], "radius": 0.05},
-        {"type": "polygon", "vertices": [[1, -1], [2, -1], [2, 0], [1, 0]]}
-      ],
-      "starts": [[-5.0, 0.0], [5.0, 0.0]],
-      "goals": [[5.0, 0.0], [-5.0, 0.0]]
-    }
-
-``starts`` and ``goals`` (group centres and goals, one per group, metres) are
-optional together: without them the configured layout's are used. A map is
-checked by :func:`check_map` against the config: every obstacle well formed
-(finite, positive radii, polygons simple and convex), every group's spawn disc
-clear of every obstacle by more than a robot radius, every goal outside every
-obstacle by more than a robot radius, and every goal reachable from its group's
-start by a robot (a path on the planning grid at least a robot radius from
-every obstacle). With ``group_radii`` "a robot radius" is the largest group's
-in all three: one planning grid serves every group, so each group's route is
-one its robots fit through. Errors are :class:`MapError`, a
-:class:`ValueError` naming the map and the item at fault.
+User maps are JSON files, read by :mod:`segswarm.sim.map_file`
+(:func:`load_map_file`, :func:`parse_map` and :func:`map_to_json` are
+re-exported here; format in ``docs/maps.md``), which checks a document's shape
+and values alone. ``starts`` and ``goals`` (group centres and goals, one per
+group, metres) are optional together: without them the configured layout's are
+used. A map is checked by :func:`check_map` against the config: its starts one
+per group, every group's spawn disc inside the world's range
+(:data:`segswarm.sim.world.MAX_COORDINATE`) and apart from every other group's
+by ``spawn_spacing`` (as the layouts keep them), clear of every obstacle by
+more than a robot radius, every goal outside every obstacle by more than a
+robot radius, and every goal reachable from its group's start by a robot (a
+path on the planning grid at least a robot radius from every obstacle). With
+``group_radii`` "a robot radius" is the largest group's in all three: one
+planning grid serves every group, so each group's route is one its robots fit
+through. Errors are :class:`MapError`, a :class:`ValueError` naming the map and
+the item at fault.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -72,19 +63,22 @@ from segswarm.sim.layout import (
     group_disc_radius,
     layout_centres,
 )
+
+# Re-exported: the map file format lived here before it moved to map_file.py.
+from segswarm.sim.map_file import load_map_file as load_map_file
+from segswarm.sim.map_file import map_to_json as map_to_json
+from segswarm.sim.map_file import parse_map as parse_map
+from segswarm.sim.map_values import MapError as MapError
 from segswarm.sim.obstacles import (
     Circle,
     Map,
-    MapError,
     Obstacle,
     Polygon,
     Segment,
-    _point,
-    _radius,
     obstacle_distance,
-    polygon,
 )
 from segswarm.sim.routes import plan_grid
+from segswarm.sim.world import MAX_COORDINATE
 
 
 class MapConfig(LayoutConfig, Protocol):
@@ -268,143 +262,6 @@ def _builtin(cfg: MapConfig) -> Map:
     raise MapError(f"map must be one of {BUILTIN_MAPS} or a path to a .json map file")
 
 
-# --- map files --------------------------------------------------------------------
-
-
-def parse_map(data: Any, name: str = "map") -> Map:
-    """A :class:`Map` from a decoded map document (module doc); checked shapes.
-
-    Raises:
-        MapError: naming ``name`` and the entry at fault.
-    """
-    if not isinstance(data, dict):
-        raise MapError(f"{name}: a map is a JSON object with an 'obstacles' list")
-    unknown = set(data) - {"obstacles", "starts", "goals", "bounds", "comment"}
-    if unknown:
-        raise MapError(
-            f"{name}: unknown key(s) {sorted(unknown)} (valid: obstacles, starts, "
-            "goals, bounds, comment)"
-        )
-    raw = data.get("obstacles", [])
-    if not isinstance(raw, list):
-        raise MapError(f"{name}: 'obstacles' must be a list")
-    obstacles: list[Obstacle] = []
-    for i, ob in enumerate(raw):
-        where = f"{name}: obstacles[{i}]"
-        if not isinstance(ob, dict) or "type" not in ob:
-            raise MapError(f"{where} must be an object with a 'type'")
-        kind = ob["type"]
-        keys = {
-            "circle": {"center", "radius"},
-            "segment": {"a", "b", "radius"},
-            "polygon": {"vertices"},
-        }.get(kind)
-        if keys is None:
-            raise MapError(
-                f"{where}: type must be 'circle', 'segment' or 'polygon': got {kind!r}"
-            )
-        extra = set(ob) - keys - {"type"}
-        missing = keys - set(ob) - ({"radius"} if kind == "segment" else set())
-        if extra or missing:
-            raise MapError(
-                f"{where} ({kind}) takes {sorted(keys)}: "
-                + (
-                    f"unknown {sorted(extra)}"
-                    if extra
-                    else f"missing {sorted(missing)}"
-                )
-            )
-        if kind == "circle":
-            obstacles.append(
-                Circle(
-                    _point(f"{where}.center", ob["center"]),
-                    _radius(f"{where}.radius", ob["radius"], zero=False),
-                )
-            )
-        elif kind == "segment":
-            a = _point(f"{where}.a", ob["a"])
-            b = _point(f"{where}.b", ob["b"])
-            if a == b:
-                raise MapError(f"{where}: a segment needs distinct ends a and b")
-            r = _radius(f"{where}.radius", ob.get("radius", 0.0), zero=True)
-            obstacles.append(Segment(a, b, r))
-        else:
-            obstacles.append(polygon(ob["vertices"], f"{where} (polygon)"))
-    if ("starts" in data) != ("goals" in data):
-        raise MapError(f"{name}: give 'starts' and 'goals' together (or neither)")
-    starts = goals = None
-    if "starts" in data:
-        for key in ("starts", "goals"):
-            if not isinstance(data[key], list) or not data[key]:
-                raise MapError(f"{name}: '{key}' must be a list of points [x, y]")
-        starts = tuple(
-            _point(f"{name}: starts[{i}]", p) for i, p in enumerate(data["starts"])
-        )
-        goals = tuple(
-            _point(f"{name}: goals[{i}]", p) for i, p in enumerate(data["goals"])
-        )
-        if len(starts) != len(goals):
-            raise MapError(f"{name}: 'starts' and 'goals' must have the same length")
-    bounds = None
-    if "bounds" in data:
-        b = data["bounds"]
-        try:
-            arr = np.asarray(b, dtype=np.float64)
-        except (TypeError, ValueError):
-            arr = np.zeros(0)
-        if (
-            arr.shape != (4,)
-            or not np.all(np.isfinite(arr))
-            or not (arr[0] < arr[2] and arr[1] < arr[3])
-        ):
-            raise MapError(
-                f"{name}: 'bounds' must be [xmin, ymin, xmax, ymax] with min < max"
-            )
-        bounds = (float(arr[0]), float(arr[1]), float(arr[2]), float(arr[3]))
-    return Map(name, tuple(obstacles), starts, goals, bounds)
-
-
-def load_map_file(path: str | os.PathLike[str]) -> Map:
-    """Read and parse a JSON map file (shapes checked; see :func:`check_map`)."""
-    name = os.fspath(path)
-    try:
-        with open(name, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except OSError as exc:
-        raise MapError(f"map file {name!r} cannot be read: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise MapError(f"map file {name!r} is not valid JSON: {exc}") from None
-    return parse_map(data, f"map file {name!r}")
-
-
-def map_to_json(m: Map) -> dict[str, Any]:
-    """The map document of ``m`` (what :func:`parse_map` reads back)."""
-    obs: list[dict[str, Any]] = []
-    for ob in m.obstacles:
-        if isinstance(ob, Circle):
-            obs.append(
-                {"type": "circle", "center": list(ob.center), "radius": ob.radius}
-            )
-        elif isinstance(ob, Segment):
-            obs.append(
-                {
-                    "type": "segment",
-                    "a": list(ob.a),
-                    "b": list(ob.b),
-                    "radius": ob.radius,
-                }
-            )
-        else:
-            obs.append({"type": "polygon", "vertices": [list(v) for v in ob.vertices]})
-    out: dict[str, Any] = {"obstacles": obs}
-    if m.starts is not None and m.goals is not None:
-        out["starts"] = [list(p) for p in m.starts]
-        out["goals"] = [list(p) for p in m.goals]
-    if m.bounds is not None:
-        out["bounds"] = list(m.bounds)
-    return out
-
-
 # --- resolving and checking against a config ----------------------------------------
 
 
@@ -469,11 +326,44 @@ def map_centres(m: Map, cfg: MapConfig) -> tuple[np.ndarray, np.ndarray]:
     return np.array(m.starts, dtype=np.float64), np.array(m.goals, dtype=np.float64)
 
 
+def _check_spawn_discs(
+    name: str, starts: np.ndarray, rho: float, cfg: MapConfig
+) -> None:
+    """Raise MapError unless the groups' spawn discs are in range and apart.
+
+    The layouts' rule (:func:`segswarm.sim.layout.min_spawn_radius`): discs of
+    radius ``rho`` at least ``spawn_spacing`` apart, so that no two robots
+    spawn closer than that; and every robot within the world's range, as
+    ``reset`` positions must be.
+    """
+    far = np.abs(starts).max(axis=1) + rho
+    g = int(np.argmax(far))
+    if far[g] > MAX_COORDINATE:
+        raise MapError(
+            f"{name}: starts[{g}] ({starts[g, 0]:g}, {starts[g, 1]:g}): group {g}'s "
+            f"spawn disc (radius {rho:.3g} m) must lie within [-{MAX_COORDINATE:g}, "
+            f"{MAX_COORDINATE:g}] m on both axes (the world's range)"
+        )
+    need = 2 * rho + cfg.spawn_spacing
+    gap = np.hypot(*(starts[:, None, :] - starts[None, :, :]).transpose(2, 0, 1))
+    gap[np.diag_indices(len(starts))] = np.inf
+    i, j = np.unravel_index(int(np.argmin(gap)), gap.shape)
+    if gap[i, j] < need:
+        a, b = min(i, j), max(i, j)
+        raise MapError(
+            f"{name}: groups {a} and {b} start {gap[a, b]:.3g} m apart (starts[{a}] "
+            f"and starts[{b}]): their spawn discs (radius {rho:.3g} m for "
+            f"robots_per_group={cfg.robots_per_group}) must be spawn_spacing="
+            f"{cfg.spawn_spacing:g} m apart, so starts at least {need:.4g} m apart"
+        )
+
+
 def check_map(m: Map, cfg: MapConfig) -> None:
     """Check that ``m`` can host ``cfg``'s groups (module doc).
 
     Raises:
-        MapError: wrong number of starts, a spawn disc or a goal touching an
+        MapError: wrong number of starts, a spawn disc out of range, too near
+            another group's or touching an obstacle, a goal touching an
             obstacle, or a goal unreachable from its group's start.
     """
     if m.starts is not None and len(m.starts) != cfg.n_groups:
@@ -481,10 +371,14 @@ def check_map(m: Map, cfg: MapConfig) -> None:
             f"{m.name}: has starts and goals for {len(m.starts)} groups, the "
             f"config n_groups={cfg.n_groups}"
         )
-    if m.empty:
-        return
     starts, goals = map_centres(m, cfg)
     rho = group_disc_radius(cfg.robots_per_group, cfg.spawn_spacing)
+    # Built-in maps place their groups apart by construction (and a layout
+    # radius too small for its groups is spawn_radius's error, named so).
+    if m.starts is not None and not is_builtin(m.name):
+        _check_spawn_discs(m.name, starts, rho, cfg)
+    if m.empty:
+        return
     # Every check is for the largest robot (any group's robot may be anywhere
     # in its spawn disc, and one planning grid serves all groups).
     robot, field_name = cfg.max_robot_radius, radius_name(cfg)

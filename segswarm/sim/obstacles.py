@@ -21,10 +21,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-
-class MapError(ValueError):
-    """A map that is malformed, or unusable with the config."""
-
+# MapError is re-exported: it was defined here before the value checks moved.
+from segswarm.sim.map_values import MapError as MapError
+from segswarm.sim.map_values import convex_ccw, items, point
 
 Point = tuple[float, float]
 
@@ -224,101 +223,26 @@ def obstacle_distance(m: Map, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return nearest_obstacle(verts, starts, radii, pts)
 
 
-def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
-
-
-def _segments_cross(
-    p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray
-) -> bool:
-    """Whether closed segments p1p2 and q1q2 share a point."""
-    d1, d2 = _cross(q1, q2, p1), _cross(q1, q2, p2)
-    d3, d4 = _cross(p1, p2, q1), _cross(p1, p2, q2)
-    if (
-        ((d1 > 0) != (d2 > 0))
-        and d1 != 0
-        and d2 != 0
-        and ((d3 > 0) != (d4 > 0))
-        and d3 != 0
-        and d4 != 0
-    ):
-        return True
-
-    def on(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: float) -> bool:
-        return (
-            d == 0
-            and min(a[0], b[0]) <= c[0] <= max(a[0], b[0])
-            and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
-        )
-
-    return (
-        on(q1, q2, p1, d1)
-        or on(q1, q2, p2, d2)
-        or on(p1, p2, q1, d3)
-        or on(p1, p2, q2, d4)
-    )
-
-
-def _point(where: str, value: Any) -> Point:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise MapError(f"{where} must be a point [x, y]: got {value!r}") from None
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise MapError(f"{where} must be a finite point [x, y]: got {value!r}")
-    return (float(arr[0]), float(arr[1]))
-
-
-def _radius(where: str, value: Any, *, zero: bool) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise MapError(f"{where} must be a real number: got {value!r}")
-    r = float(value)
-    if not math.isfinite(r) or r < 0 or (r == 0 and not zero):
-        bound = ">= 0" if zero else "> 0"
-        raise MapError(f"{where} must be finite and {bound}: got {value!r}")
-    return r
-
-
-def polygon(vertices: Any, where: str = "polygon") -> Polygon:
+def polygon(
+    vertices: Any, where: str = "polygon", *, limit: float = math.inf
+) -> Polygon:
     """A :class:`Polygon`, checked and ordered counter-clockwise.
 
+    Args:
+        vertices: At least 3 points [x, y] (:func:`segswarm.sim.map_values.point`).
+        where: What messages call the polygon.
+        limit: The largest absolute coordinate accepted, m.
+
     Raises:
-        MapError: fewer than 3 vertices, a non-finite or repeated vertex, zero
-            area, crossing edges (self-intersecting) or a reflex corner
-            (not convex).
+        MapError: fewer than 3 vertices, a vertex that is not a point of finite
+            numbers within ``limit``, or a polygon that is not convex
+            (:func:`segswarm.sim.map_values.convex_ccw`).
     """
-    if not isinstance(vertices, (list, tuple, np.ndarray)) or len(vertices) < 3:
+    given = items(vertices)
+    if given is None or len(given) < 3:
         raise MapError(f"{where}: a polygon needs at least 3 vertices [[x, y], ...]")
-    pts = [_point(f"{where}.vertices[{i}]", v) for i, v in enumerate(vertices)]
-    arr = np.array(pts)
-    k = arr.shape[0]
-    for i in range(k):
-        if np.array_equal(arr[i], arr[(i + 1) % k]):
-            raise MapError(f"{where}: vertices {i} and {(i + 1) % k} coincide")
-    for i in range(k):
-        for j in range(i + 1, k):
-            if j == i + 1 or (i == 0 and j == k - 1):
-                continue  # neighbouring edges share a vertex
-            if _segments_cross(arr[i], arr[(i + 1) % k], arr[j], arr[(j + 1) % k]):
-                raise MapError(
-                    f"{where}: edges {i} and {j} cross (the polygon is "
-                    "self-intersecting)"
-                )
-    area = 0.5 * sum(
-        arr[i, 0] * arr[(i + 1) % k, 1] - arr[(i + 1) % k, 0] * arr[i, 1]
-        for i in range(k)
-    )
-    if abs(area) < 1e-12:
-        raise MapError(f"{where}: the polygon has zero area")
-    if area < 0:
-        arr = arr[::-1]
-    for i in range(k):
-        if _cross(arr[i - 1], arr[i], arr[(i + 1) % k]) <= 0:
-            raise MapError(
-                f"{where}: the polygon is not convex (reflex or straight corner "
-                f"at vertex {i if area > 0 else k - 1 - i}); split it into "
-                "convex parts"
-            )
+    pts = [point(f"{where}.vertices[{i}]", v, limit) for i, v in enumerate(given)]
+    arr = convex_ccw(np.array(pts, dtype=np.float64), where)
     return Polygon(tuple((float(x), float(y)) for x, y in arr))
 
 

@@ -211,7 +211,10 @@ def _plan_grid(
         x0, y0 = pts.min(axis=0) - reach - _PAD
         x1, y1 = pts.max(axis=0) + reach + _PAD
     cell = robot_radius
-    while (x1 - x0) * (y1 - y0) / cell**2 > _MAX_CELLS:
+    # The side test bounds a thin strip's cells too (by area alone, a strip
+    # 1e-9 m tall and 1e6 m long would get 1e7 of them).
+    side = max(x1 - x0, y1 - y0)
+    while (x1 - x0) * (y1 - y0) / cell**2 > _MAX_CELLS or side / cell > _MAX_CELLS:
         cell *= 1.5
     nx = max(1, math.ceil((x1 - x0) / cell))
     ny = max(1, math.ceil((y1 - y0) / cell))

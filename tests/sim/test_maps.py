@@ -94,7 +94,10 @@ def test_polygon_checks():
         ({"obstacles": [{"type": "segment", "a": [0, 0], "b": [0, 0]}]}, "distinct"),
         ({"obstacles": [], "starts": [[0, 0]]}, "together"),
         ({"obstacles": [], "bounds": [1, 0, 0, 1]}, "bounds"),
-        ({"obstacles": [{"type": "circle", "center": [0, "x"], "radius": 1}]}, "point"),
+        (
+            {"obstacles": [{"type": "circle", "center": [0, "x"], "radius": 1}]},
+            "center.1.",
+        ),
     ],
 )
 def test_parse_errors_name_the_entry(doc, message):
