@@ -22,7 +22,7 @@ import gymnasium
 import numpy as np
 
 import segswarm  # registers segswarm/Segregation-v1 on import
-from segswarm._io import atomic_write as atomic_write  # the baselines write with it
+from segswarm.files import atomic_write as atomic_write  # the baselines write with it
 from segswarm.config import OBSERVATIONS, SegregationConfig
 from segswarm.setups import (
     ROBOTS_GROUPS,
@@ -33,7 +33,7 @@ from segswarm.setups import (
 )
 from segswarm.tasks import task_config
 
-ENV_ID = "segswarm/Segregation-v1"
+ENV_ID = segswarm.ENV_ID  # the env the single-learner baselines train on
 
 T = TypeVar("T")
 

@@ -1,6 +1,6 @@
 """What every results figure shares: a headless pyplot, and atomic saving.
 
-A figure is written like every other result file (:func:`segswarm._io.atomic_write`):
+A figure is written like every other result file (:func:`segswarm.files.atomic_write`):
 to a temporary file beside its path, then renamed, so an interrupted report
 never leaves a half-written PNG beside complete tables.
 """

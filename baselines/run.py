@@ -79,9 +79,9 @@ def entries() -> dict[str, Entry]:
 
 
 def build_parser(
-    prog: str = "python -m baselines.experiment",
+    prog: str = "python -m baselines run",
 ) -> argparse.ArgumentParser:
-    """The argument parser of ``python -m baselines.experiment`` (or ``prog``)."""
+    """The argument parser of ``python -m baselines run`` (or ``prog``)."""
     parser = argparse.ArgumentParser(
         prog=prog,
         formatter_class=HelpFormatter,

@@ -212,22 +212,22 @@ def cmd_swarm_report(args: argparse.Namespace) -> int:
 
 
 def cmd_experiment(argv: list[str]) -> int:
-    """``segswarm experiment ...``: ``python -m baselines.experiment ...``.
+    """``segswarm experiment ...``: ``python -m baselines run ...``.
 
     The baselines are not part of the installed package (research scripts with
     heavy dependencies): they import only where a source checkout is on the
     path, e.g. ``python -m`` from the repository root.
     """
     try:
-        from baselines.experiment import main as experiment_main
+        from baselines.run import main as run_main
     except ImportError as exc:
         raise SystemExit(
             "segswarm experiment needs the baselines of a source checkout: from "
             "the repository root, after pip install -e '.[train]', run "
-            "python -m baselines.experiment (the same options), or put the "
+            "python -m baselines run (the same options), or put the "
             f"checkout on PYTHONPATH (import failed: {exc})"
         ) from None
-    return int(experiment_main(argv, prog="segswarm experiment"))
+    return int(run_main(argv, prog="segswarm experiment"))
 
 
 __all__ = [

@@ -62,7 +62,7 @@ from baselines.engine.executors import (
 )
 from baselines.engine.results import GridWarning, Table, connect, transaction
 from baselines.progress import Progress
-from segswarm._io import clean_stale_temps
+from segswarm.files import clean_stale_temps
 from segswarm.setups import format_setup
 
 DB_NAME = "segswarm.sqlite"  # the default database, in the output folder

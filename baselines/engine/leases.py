@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from segswarm._io import pid_alive
+from segswarm.files import pid_alive
 
 TABLE = "leases"
 SECONDS = 120.0  # default time-to-live; renewed every quarter of it

@@ -5,7 +5,7 @@ observation (``obs (k, d) -> actions (k,)``), so trained teams, the
 single-learner DDQN deployed to k seats (:func:`per_learner`) and the heuristics
 are tested on the same seeded episodes. :func:`evaluate_scripted` scores the
 purely scripted swarm on those scenes: the robots in the learners' seats are
-judged each step by the env's own rule (:func:`segswarm.sim.outcomes.judge`,
+judged each step by the env's own rule (:func:`segswarm.sim.outcomes.judge_robots`,
 fed by the public sensor :func:`segswarm.sim.sensing.learner_sensor`).
 """
 
@@ -21,7 +21,7 @@ import segswarm
 from baselines.scoring.outcomes import outcome_counts
 from baselines.teams import Team, make_team_env
 from segswarm.sim.metrics import group_goal_distance, is_segregated
-from segswarm.sim.outcomes import Outcome, judge
+from segswarm.sim.outcomes import Outcome, judge_robots
 from segswarm.sim.sensing import learner_sensor
 
 TeamPolicy = Callable[[np.ndarray], np.ndarray]
@@ -106,8 +106,8 @@ def scripted_outcomes(
 ) -> np.ndarray:
     """The env's outcome rule applied to (scripted) ``robots`` at this step.
 
-    The same inputs the env gives :func:`~segswarm.sim.outcomes.judge` for its
-    learners: the pairs in contact during the step (``env.last_contacts``), the
+    The env's own judge (:func:`~segswarm.sim.outcomes.judge_robots`) on the
+    inputs it uses for its learners: the pairs in contact during the step (``env.last_contacts``), the
     robots touching an obstacle (``env.last_obstacle_contacts``), the
     public sensor on this step's neighbour search (own-group mate within r2,
     sectors holding other groups), and whether each robot's group has arrived.
@@ -115,20 +115,17 @@ def scripted_outcomes(
     """
     cfg = env.config
     robots = np.asarray(robots, dtype=np.intp)
-    groups = env.groups
-    in_contact = np.zeros(cfg.n_robots, dtype=bool)
-    in_contact[env.last_contacts.ravel()] = True
-    on_obstacle = np.zeros(cfg.n_robots, dtype=bool)
-    on_obstacle[env.last_obstacle_contacts[:, 0]] = True
-    sensed = learner_sensor(robots, groups, env.neighbors, cfg.r1, cfg.n_sectors)
-    gdist = group_goal_distance(env.positions, groups, env.goals)
-    out = judge(
-        in_contact=in_contact[robots],
+    sensed = learner_sensor(robots, env.groups, env.neighbors, cfg.r1, cfg.n_sectors)
+    out = judge_robots(
+        robots,
+        env.groups,
+        contacts=env.last_contacts,
+        obstacle_contacts=env.last_obstacle_contacts,
         has_mate=sensed.has_mate,
         other_sectors=sensed.other_sectors,
-        group_arrived=gdist[groups[robots]] < cfg.r2,
+        group_goal_distance=group_goal_distance(env.positions, env.groups, env.goals),
+        r2=cfg.r2,
         n_sectors=cfg.n_sectors,
-        obstacle_contact=on_obstacle[robots],
     )
     return np.where(np.asarray(running, dtype=bool), out, Outcome.RUNNING)
 

@@ -200,7 +200,7 @@ time.sleep(60)
 
 @needs_proc
 def test_a_worker_without_the_death_signal_exits_by_its_watchdog(tmp_path):
-    from segswarm._io import pid_alive
+    from segswarm.files import pid_alive
 
     parent = subprocess.Popen(
         [sys.executable, "-c", PARENT, WATCHED],

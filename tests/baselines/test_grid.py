@@ -409,7 +409,7 @@ def test_a_lease_is_renewed_while_its_task_runs(tmp_path):
 
 @pytest.mark.parametrize("store", [".", "store"])  # the database in OUT, or not
 def test_temporaries_of_dead_writers_are_removed_at_start(tmp_path, store):
-    from segswarm._io import host_tag
+    from segswarm.files import host_tag
 
     db = tmp_path / store / "r.sqlite"
     ckpts = db.parent / "checkpoints"  # where the learners are written
