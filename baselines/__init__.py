@@ -1,24 +1,21 @@
 """Reinforcement-learning baselines for segswarm (needs the ``[train]`` extra).
 
-Algorithms, one file each (Double DQN's loss apart), importing only shared modules:
+One package per layer, each importing only from the layers below it (the
+import-linter contracts of ``pyproject.toml`` check it):
 
-- :mod:`baselines.learners.ddqn`: Double DQN on one learner (torchrl), with its config;
-  its loss in :mod:`baselines.learners.ddqn_loss`.
-- :mod:`baselines.learners.value`: IQL, VDN, QMIX; :mod:`baselines.learners.ppo`: MAPPO,
-  IPPO (k learners).
-
-Shared: :mod:`baselines.learners.nets` (networks, checkpoints, trained policies),
-:mod:`baselines.common`, :mod:`baselines.scoring.outcomes`, :mod:`baselines.scoring.heuristics`,
-:mod:`baselines.scoring.evaluate`,
-:mod:`baselines.teams`, :mod:`baselines.scoring.team_evaluate`,
-:mod:`baselines.scoring.stats`.
-
-Experiments: :mod:`baselines.engine.grid` (the engine: resume, plan, seeds),
-:mod:`baselines.engine.results` (the results database, valid rows),
-:mod:`baselines.engine.checkpoints` (when a saved learner is reused),
-:mod:`baselines.engine.executors` (this process, a pool, Ray),
-:mod:`baselines.engine.leases` (runners sharing a database), :mod:`baselines.studies.paper.study`
-and :mod:`baselines.studies.marl.study` (presets and task functions),
-:mod:`baselines.studies.paper.report` and :mod:`baselines.studies.marl.report` (tables, figures),
-:mod:`baselines.run` (the command line).
+- :mod:`baselines.cli`: the one command line, ``python -m baselines COMMAND``
+  (``run`` a study preset: :mod:`baselines.run`).
+- :mod:`baselines.studies`: one folder per study, each with its presets, its
+  study (results table, plan, task function) and its report -
+  :mod:`baselines.studies.paper` (the paper's single-learner grid),
+  :mod:`baselines.studies.marl` (multi-agent), :mod:`baselines.studies.suite`
+  (the task suite: floors, ceilings, learners per task).
+- :mod:`baselines.engine`: the experiment engine (results database, resume,
+  plan, seeds, checkpoints, leases, executors), which knows no study.
+- :mod:`baselines.learners`: the learner registry and one module per algorithm
+  (Double DQN; IQL, VDN, QMIX; MAPPO, IPPO), none importing another.
+- :mod:`baselines.scoring`: evaluation of one learner or a team, the floor
+  heuristics, the scripted reference in the learner's seat, outcomes, statistics.
+- Shared: :mod:`baselines.common`, :mod:`baselines.teams`,
+  :mod:`baselines.figures`, :mod:`baselines.progress`.
 """

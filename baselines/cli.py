@@ -47,8 +47,10 @@ class Command:
         """The command's ``main`` (imported only when the command runs)."""
         module, name = self.target.split(":")
         if module == __name__:
-            return globals()[name]  # type: ignore[no-any-return]
-        return getattr(importlib.import_module(module), name)  # type: ignore[no-any-return]
+            function: Callable[[list[str]], int] = globals()[name]
+        else:
+            function = getattr(importlib.import_module(module), name)
+        return function
 
 
 _SUITE = "baselines.studies.suite.cli:main"
@@ -116,7 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def train_main(argv: Sequence[str]) -> int:
-    """``python -m baselines train NAME ...``: a registered learner's own command line."""
+    """``python -m baselines train NAME ...``: a learner's own command line."""
     if not argv or argv[0] in ("-h", "--help"):
         print(
             "usage: python -m baselines train NAME [ARGS ...]\n\nlearners: "

@@ -22,8 +22,8 @@ import gymnasium
 import numpy as np
 
 import segswarm  # registers segswarm/Segregation-v1 on import
-from segswarm.files import atomic_write as atomic_write  # the baselines write with it
 from segswarm.config import OBSERVATIONS, SegregationConfig
+from segswarm.files import atomic_write as atomic_write  # the baselines write with it
 from segswarm.setups import (
     ROBOTS_GROUPS,
     format_setup,
@@ -105,8 +105,9 @@ COSMETIC_FIELDS = ("out", "progress", "tensorboard")
 def training_config(cfg: Any) -> dict[str, Any]:
     """Everything that shapes a learner: its algorithm config and the env's defaults.
 
-    A saved learner is reused only when this matches (:mod:`baselines.engine.checkpoints`):
-    a changed hyper-parameter, or a changed env default, retrains it.
+    A saved learner is reused only when this matches
+    (:mod:`baselines.engine.checkpoints`): a changed hyper-parameter, or a changed env
+    default, retrains it.
     """
     fields = {
         k: v for k, v in dataclasses.asdict(cfg).items() if k not in COSMETIC_FIELDS

@@ -1,8 +1,9 @@
 """The command line over every experiment preset: run it, resume it, report it.
 
 Each preset belongs to one study - the paper's single-learner grid
-(:mod:`baselines.studies.paper.study`: ``tiny``, ``quick``, ``paper-small``, ``paper``) or
-the multi-agent study (:mod:`baselines.studies.marl.study`: ``marl-tiny``, ``marl``) or
+(:mod:`baselines.studies.paper.study`: ``tiny``, ``quick``, ``paper-small``, ``paper``)
+or the multi-agent study (:mod:`baselines.studies.marl.study`: ``marl-tiny``, ``marl``)
+or
 the task-suite study (:mod:`baselines.studies.suite.study`: ``suite-tiny``,
 ``suite-quick``, ``suite``, ``suite-adhoc``, ``suite-maps``, ``suite-rest``,
 ``suite-full``, ``ablation-ppo-entropy``, ``ablation-ppo-entropy-decay``,
@@ -12,9 +13,9 @@ one experiment engine
 write ``OUT/segswarm.sqlite``, then print the study's tables and write them
 with the figures into ``OUT``::
 
-    python -m baselines.experiment --preset quick --out results/quick
-    python -m baselines.experiment --preset marl --out results/marl --workers 2
-    python -m baselines.experiment --preset paper --ray --out results/paper
+    python -m baselines run --preset quick --out results/quick
+    python -m baselines run --preset marl --out results/marl --workers 2
+    python -m baselines run --preset paper --ray --out results/paper
 
 ``--workers N`` runs N tasks at once on a local process pool (0: in this
 process); ``--ray [ADDRESS]`` sends them to a Ray cluster instead (the ``[ray]``

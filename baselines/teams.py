@@ -104,7 +104,7 @@ def make_team_env(team: Team, **fields: Any) -> segswarm.SegregationEnv:
 
 
 def team_transitions(data: Any) -> Any:
-    """A collector batch of :class:`~baselines.learners.torchrl_env.TeamTorchEnv` as rows.
+    """A team collector batch as rows (``TeamTorchEnv``'s, any batch shape).
 
     ``data`` has any batch shape (the collector's is (worlds, steps)); the
     result is one row per world step, with the flat keys every loss here reads:

@@ -176,7 +176,7 @@ def rows_hash(db: Path) -> dict[str, str]:
 
 
 def preset_hashes(command: list[str]) -> dict[str, str]:
-    """Run the tiny single-learner, MARL and suite presets through a CLI; hash the rows."""
+    """Run the tiny single-learner, MARL and suite presets through a CLI; hash rows."""
     out = {}
     for preset in ("tiny", "marl-tiny", "suite-tiny"):
         with tempfile.TemporaryDirectory() as tmp:

@@ -2,9 +2,10 @@
 
 An experiment is a *study* - a results table, a ``plan`` that lists the tasks
 whose rows are missing, and a task function - run on one of its presets by
-:func:`run`. The single-learner study (:mod:`baselines.studies.paper.study`) and the
-multi-agent study (:mod:`baselines.studies.marl.study`) are two such studies; the
-command line over both is :mod:`baselines.run`. The results database
+:func:`run`. Every study of :mod:`baselines.studies` is one (the paper's
+single-learner grid, the multi-agent study, the task suite); the engine knows
+none of them, nor any algorithm (the import contracts check it), and the
+command line over all of them is :mod:`baselines.cli`. The results database
 is :mod:`baselines.engine.results`; the checkpoints a task reuses, and when, are
 :mod:`baselines.engine.checkpoints`.
 

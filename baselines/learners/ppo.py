@@ -425,7 +425,7 @@ def make_config(
 def trained_policy(
     learner: Learner, ckpt: dict[str, Any], seed: int
 ) -> TeamGreedyPolicy:
-    """The tested team policy: the actor's actions, sampled from a generator seeded by ``seed``."""
+    """The tested team policy: the actor's actions, sampled (generator: ``seed``)."""
     return team_policy_from_checkpoint(ckpt, seed=seed)
 
 

@@ -1,7 +1,8 @@
 """What the training scripts share around their loops: schedule, clocks, run's end.
 
-:mod:`baselines.learners.ddqn`, :mod:`baselines.learners.value` and :mod:`baselines.learners.ppo`
-each keep their own loss and loop; this module holds the parts they would
+:mod:`baselines.learners.ddqn`, :mod:`baselines.learners.value` and
+:mod:`baselines.learners.ppo` each keep their own loss and loop; this module holds the
+parts they would
 otherwise write three times (two times for the team trainers): their configs'
 world checks, the rounding of the frame schedule to whole batches, the epsilon
 schedule, the split of the wall time, the closing log lines, and - for a team -

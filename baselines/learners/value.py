@@ -22,8 +22,8 @@ Experience comes from ``--worlds`` team worlds stepped together by torchrl's
 ``--updates-per-frame`` gradient steps per frame, fractions carried over, each
 batch's minibatches drawn in one call, epsilon annealed over frames.
 
-The script follows :mod:`baselines.learners.ddqn`: seed -> env -> model -> exploration ->
-collector -> replay buffer -> loss -> target updates -> optimiser -> logger ->
+The script follows :mod:`baselines.learners.ddqn`: seed -> env -> model -> exploration
+-> collector -> replay buffer -> loss -> target updates -> optimiser -> logger ->
 loop -> deterministic eval -> checkpoint. ``python -m baselines.learners.value --help``
 lists every option, e.g.::
 

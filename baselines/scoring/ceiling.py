@@ -22,7 +22,7 @@ where the other robots treat the seat as an ordinary scripted robot.
 
 Example::
 
-    python -m baselines.scoring.ceiling --setup 10x3 --episodes 10 --task paper
+    python -m baselines ceiling --setup 10x3 --episodes 10 --task paper
 """
 
 from __future__ import annotations

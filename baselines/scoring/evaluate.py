@@ -2,14 +2,14 @@ r"""Run a policy for K episodes on a setup and record how every episode ended.
 
 A policy is any callable ``obs -> action`` for the learner's seat: a trained
 learner (:func:`baselines.learners.nets.load_policy`), or a heuristic
-(:mod:`baselines.scoring.heuristics`). Episodes are seeded ``seed, seed + 1, ...`` so two
-policies evaluated with the same seed face the same initial scenes (common
+(:mod:`baselines.scoring.heuristics`). Episodes are seeded ``seed, seed + 1, ...`` so
+two policies evaluated with the same seed face the same initial scenes (common
 random numbers: their difference has less variance than independent runs').
 
 Example::
 
-    python -m baselines.scoring.evaluate --policy follow --setup 5x2 --episodes 20
-    python -m baselines.scoring.evaluate --policy segswarm/checkpoints/ddqn-5x1.pt \\
+    python -m baselines evaluate --policy follow --setup 5x2 --episodes 20
+    python -m baselines evaluate --policy segswarm/checkpoints/ddqn-5x1.pt \\
         --setup 10x1 --sensing global
 """
 

@@ -7,8 +7,8 @@ env's action set (``action_set``): ``a < q`` moves towards the centre of sector
 ``a``; action ``q`` is the goal move (``"sectors+goal"``), standing still
 (``"sectors+stay"``) or absent (``"sectors"``). None imports torch.
 
-The *floor family* of the task suite (:mod:`baselines.studies.suite.floors`), fixed before any
-of it was measured: ``random``, ``goal``, ``follow``, ``follow-goal`` and
+The *floor family* of the task suite (:mod:`baselines.studies.suite.floors`), fixed
+before any of it was measured: ``random``, ``goal``, ``follow``, ``follow-goal`` and
 ``keeper``. A task's floor at a setup is the best of them there.
 
 Where a heuristic wants "the goal" but the action set has no goal action, it

@@ -107,8 +107,9 @@ def scripted_outcomes(
     """The env's outcome rule applied to (scripted) ``robots`` at this step.
 
     The env's own judge (:func:`~segswarm.sim.outcomes.judge_robots`) on the
-    inputs it uses for its learners: the pairs in contact during the step (``env.last_contacts``), the
-    robots touching an obstacle (``env.last_obstacle_contacts``), the
+    inputs it uses for its learners: the pairs in contact during the step
+    (``env.last_contacts``), the robots touching an obstacle
+    (``env.last_obstacle_contacts``), the
     public sensor on this step's neighbour search (own-group mate within r2,
     sectors holding other groups), and whether each robot's group has arrived.
     Robots not ``running`` get ``RUNNING`` (0).

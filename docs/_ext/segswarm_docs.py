@@ -213,6 +213,17 @@ def tasks_markdown() -> str:
     return "\n".join(out) + "\n"
 
 
+def baselines_commands() -> str:
+    """The commands of ``python -m baselines`` as a table, from its command table."""
+    from baselines.cli import COMMANDS
+
+    out = ["| command | what | where it lives |", "| --- | --- | --- |"]
+    for name, command in COMMANDS.items():
+        module = command.target.split(":")[0]
+        out.append(f"| `{name}` | {command.help} | `{module}` |")
+    return "\n".join(out) + "\n"
+
+
 def expand(kind: str, arg: str, docname: str) -> str:
     """The Markdown one marker stands for (a warning and '' if it is unknown)."""
     if kind == "docstring":
@@ -231,6 +242,8 @@ def expand(kind: str, arg: str, docname: str) -> str:
         return cli_help()
     if kind == "tasks":
         return tasks_markdown()
+    if kind == "baselines-commands":
+        return baselines_commands()
     if kind == "ifexists":
         return arg if (DOCS / f"{arg}.md").is_file() else ""
     if kind == "glob":

@@ -50,7 +50,7 @@ def _rows(db, table, policy):
 def test_the_registry_refuses_what_it_cannot_run(toys):
     with pytest.raises(ValueError, match="already registered"):
         register(TOY)
-    with pytest.raises(ValueError, match="unknown learner 'nobody'.*registered"):
+    with pytest.raises(ValueError, match=r"unknown learner 'nobody'.*registered"):
         get_learner("nobody")
     # A team algorithm cannot take one seat, nor a one-seat learner a team.
     with pytest.raises(ValueError, match="for seats='one'"):

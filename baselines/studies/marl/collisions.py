@@ -4,7 +4,7 @@ Runs a trained team (any MARL checkpoint) for K seeded episodes and classifies
 every learner whose episode ended in a collision by its nearest robot at that
 step (the one it touched): a learner or a scripted robot. Example::
 
-    python -m baselines.studies.marl.collisions --team 5x2/k4/one-per-group \
+    python -m baselines collisions --team 5x2/k4/one-per-group \
         --checkpoint results/marl/checkpoints/marl-iql-5x2_k4_one-per-group-r0.pt
 """
 

@@ -1,4 +1,4 @@
-"""Tables and figures of the multi-agent study, from its ``marl_runs`` rows.
+r"""Tables and figures of the multi-agent study, from its ``marl_runs`` rows.
 
 Learner-episodes are pooled over repetitions and trainings of one (policy, test
 team, teammates); rates carry 99% Wilson intervals and Fisher's exact test
@@ -6,7 +6,8 @@ against the random policy (:mod:`baselines.scoring.stats`). Trained teams appear
 their own training team in the main tables; the ad-hoc and composition tables
 show them among other teammates and on other teams. Example::
 
-    python -m baselines.studies.marl.report --db results/marl/segswarm.sqlite --out results/marl
+    python -m baselines marl-report --db results/marl/segswarm.sqlite \\
+        --out results/marl
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ from baselines.engine.results import (
     report_rows,
 )
 from baselines.figures import pyplot, save_figure
+from baselines.learners import learner_names
 from baselines.scoring.outcomes import OUTCOME_COLUMNS, OUTCOME_DEFAULTS
 from baselines.scoring.stats import fisher_p, wilson_interval
-from baselines.learners import learner_names
 from baselines.studies.marl.presets import (
     SCRIPTED_COMPARISONS,
     TEAMMATES,

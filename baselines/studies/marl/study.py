@@ -21,7 +21,7 @@ repetition, test team, teammates); :mod:`baselines.engine.grid` runs, resumes an
 seeds the tasks (in this process, on a process pool or on Ray), and
 :mod:`baselines.studies.marl.report` makes the tables and figures::
 
-    python -m baselines.experiment --preset marl --out results/marl --workers 2
+    python -m baselines run --preset marl --out results/marl --workers 2
 """
 
 from __future__ import annotations

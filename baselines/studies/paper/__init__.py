@@ -1,1 +1,1 @@
-"""TODO."""
+"""The paper's study: one learner, Fixed vs Extrapolation, local vs global sensing."""

@@ -7,7 +7,7 @@ comparison (the env version is printed with the table).
 
 Example::
 
-    python -m baselines.studies.paper.ablation --setup 5x2 --episodes 100 \
+    python -m baselines paper-ablation --setup 5x2 --episodes 100 \
         --variants "paper-40k:total_frames=40000" \
         "goal-40k:total_frames=40000,observation=paper+goal"
 """

@@ -1,8 +1,8 @@
 """The single-learner study's rows pooled into cells, for its tables and figures.
 
 A :class:`Cell` is one (train setup, test setup, sensing, policy) pooled over
-the repetitions (:func:`aggregate`); :mod:`baselines.studies.paper.report` makes the tables
-of them and :mod:`baselines.studies.paper.figures` the figures.
+the repetitions (:func:`aggregate`); :mod:`baselines.studies.paper.report` makes the
+tables of them and :mod:`baselines.studies.paper.figures` the figures.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Figures of the single-learner study (paper Fig. 3-7 style), from its cells.
 
-:func:`plot_all` draws, from :func:`baselines.studies.paper.cells.aggregate`'s cells, the
-Fixed / Extrapolation bars per training setup beside the heuristics, local
+:func:`plot_all` draws, from :func:`baselines.studies.paper.cells.aggregate`'s cells,
+the Fixed / Extrapolation bars per training setup beside the heuristics, local
 against global sensing, the failure breakdown and the explored states; the
 tables are :mod:`baselines.studies.paper.report`'s.
 """

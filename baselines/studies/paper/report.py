@@ -1,4 +1,4 @@
-"""Tables and figures of the single-learner study, from its ``runs`` rows.
+r"""Tables and figures of the single-learner study, from its ``runs`` rows.
 
 - **Success rate**: successes / episodes, pooled over the repetitions of a
   (training setup, test setup, sensing, policy) combination. The spread of the
@@ -22,7 +22,8 @@ The figures follow the paper's: bar pairs Fixed / Extrapolation with CI whiskers
 
 Example::
 
-    python -m baselines.studies.paper.report --db results/quick/segswarm.sqlite --out results/quick
+    python -m baselines paper-report --db results/quick/segswarm.sqlite \\
+        --out results/quick
 """
 
 from __future__ import annotations
@@ -303,8 +304,8 @@ def _local_global_table(cells: dict[tuple[str, str, str, str], Cell]) -> list[st
 def report(db: str | Path, out: str | Path, preset: str | None = None) -> str:
     """Tables (written to ``out/results.md`` and returned) and figures.
 
-    Invalid rows (:meth:`baselines.engine.results.Table.problems`: a hand edit, a partial
-    write) are left out of the tables, and listed below them.
+    Invalid rows (:meth:`baselines.engine.results.Table.problems`: a hand edit, a
+    partial write) are left out of the tables, and listed below them.
     """
     rows, note = report_rows(db, RUNS, preset)
     if not rows:

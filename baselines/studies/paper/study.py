@@ -1,19 +1,20 @@
 """The paper's single-learner study: Fixed and Extrapolation, on the experiment grid.
 
-For every training setup S of a preset and every repetition, one Double DQN
-learner is trained on S (local sensing, as in the paper), then tested for K
-episodes on S (*Fixed*) and on every larger setup T of the preset
-(*Extrapolation*: at least as many robots per group and groups), under each
-sensing mode of the preset. The heuristics (:mod:`baselines.scoring.heuristics`) are
+For every training setup S of a preset and every repetition, one learner (the
+paper's Double DQN unless the preset names another registered one) is trained
+on S (local sensing, as in the paper), then tested for K episodes on S
+(*Fixed*) and on every larger setup T of the preset (*Extrapolation*: at least
+as many robots per group and groups), under each sensing mode of the preset. The heuristics (:mod:`baselines.scoring.heuristics`) are
 tested on the same episodes (the same seeds) of every test setup, so they sit
 in the same tables.
 
 Every run - one (train setup, repetition, test setup, sensing, policy) - is one
-row of the ``runs`` table; :mod:`baselines.engine.grid` runs the tasks, resumes and
-seeds them, and :mod:`baselines.studies.paper.report` makes the tables and figures. Run a
-preset end to end with the experiment command line::
+row of the ``runs`` table (:mod:`baselines.studies.tables`);
+:mod:`baselines.engine.grid` runs the tasks, resumes and seeds them, and
+:mod:`baselines.studies.paper.report` makes the tables and figures. Run a preset
+end to end with the experiment command line::
 
-    python -m baselines.experiment --preset quick --out results/quick
+    python -m baselines run --preset quick --out results/quick
 """
 
 from __future__ import annotations

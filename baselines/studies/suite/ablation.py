@@ -24,7 +24,7 @@ PPO (its other rows are copies), an ablation preset's own ``learners``:
 
 Command::
 
-    python -m baselines.suite ablation --db DB --base suite --variant NAME
+    python -m baselines ablation --db DB --base suite --variant NAME
 """
 
 from __future__ import annotations

@@ -25,6 +25,7 @@ from typing import Any
 
 from baselines.common import Setup
 from baselines.studies.suite.floors import (
+    FIRST_SEED,
     format_outcomes,
     format_table,
     load_results,
@@ -106,7 +107,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_standard(args: argparse.Namespace) -> int:
-    """The standard presets' pages and overview (:mod:`baselines.studies.suite.overview`)."""
+    """The standard pages and overview (:mod:`baselines.studies.suite.overview`)."""
     from baselines.studies.suite.overview import report_standard
 
     print(report_standard(args.db, args.out))

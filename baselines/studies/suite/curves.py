@@ -23,8 +23,8 @@ again from the configs they recorded (training is deterministic on one
 machine), storing the curve only where the new weights equal the kept ones
 bit for bit. Commands::
 
-    python -m baselines.suite curves --db DB --preset suite-rest --out DIR
-    python -m baselines.suite curves --db DB --preset suite --task paper \
+    python -m baselines curves --db DB --preset suite-rest --out DIR
+    python -m baselines curves --db DB --preset suite --task paper \
         --backfill --out DIR
 """
 

@@ -15,8 +15,9 @@ learner's normalised score is (success - floor) / (ceiling - floor)
 (:func:`segswarm.tasks.normalised_score`).
 
 The commands over them are in :mod:`baselines.studies.suite.cli`
-(``python -m baselines floors|table|store``). ``floors`` writes ``DIR/floors.json`` after every cell and skips cells already
-there (so it resumes); ``store`` writes the floors and ceilings into the
+(``python -m baselines floors|table|store``). ``floors`` writes ``DIR/floors.json``
+after every cell and skips cells already there (so it resumes); ``store`` writes the
+floors and ceilings into the
 package's ``segswarm/task_scores.json``, which :data:`segswarm.tasks.TASKS`
 reads.
 """

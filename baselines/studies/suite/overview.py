@@ -10,7 +10,7 @@ preset has not run yet is listed as such, so the page shows what stands behind
 the suite's claims and what does not yet. Every statistic is the one of the
 task's own page (the Holm family is that page's comparisons). Command::
 
-    python -m baselines.suite standard --db DB --out docs/results/suite-v1
+    python -m baselines standard --db DB --out docs/results/suite-v1
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ PAGES = {
 }
 
 
-#: Stored beside them: re-tests of kept learners (:mod:`baselines.studies.suite.retest`),
-#: preset -> pages folder ...
+#: Stored beside them: re-tests of kept learners
+#: (:mod:`baselines.studies.suite.retest`), preset -> pages folder ...
 RETESTS = {
     "suite@greedy": "pages-greedy",
     "suite-adhoc@greedy": "pages-adhoc-greedy",

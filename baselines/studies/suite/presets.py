@@ -142,7 +142,7 @@ def _learner_ablation(
 
     Its training seeds and test episodes are those of ``base`` (neither depends
     on the preset's name), so repetition r pairs with ``base``'s repetition r
-    (``python -m baselines.suite ablation``). Learner only: the comparison
+    (``python -m baselines ablation``). Learner only: the comparison
     policies of those episodes are already in ``base``.
     """
     return SuitePreset(

@@ -1,4 +1,4 @@
-"""Results pages of the task-suite study (:mod:`baselines.studies.suite.study`), per task.
+"""Results pages of the task-suite study (:mod:`baselines.studies.suite.study`).
 
 Every number on a page is at the level of the **training repetition**: a
 policy's score in a repetition is its success rate on that repetition's K test
@@ -26,7 +26,7 @@ and policy (:mod:`baselines.scoring.stats`):
 Figures: the IQM with its interval per policy and cell, and the performance
 profiles (fraction of repetitions above each success rate). Command::
 
-    python -m baselines.studies.suite.report --db results/suite/segswarm.sqlite --out DIR
+    python -m baselines report --db results/suite/segswarm.sqlite --out DIR
 """
 
 from __future__ import annotations

@@ -21,13 +21,13 @@ under the preset ``<preset>@<mode>``, with the original row's training
 columns and checkpoint. Every other row of those
 tasks (the other learner, the floor family, the ceilings: policies that do
 not change) is copied there as it is, so ``<preset>@<mode>`` is a whole preset:
-``python -m baselines.suite report --preset <preset>@<mode>`` writes its pages
+``python -m baselines report --preset <preset>@<mode>`` writes its pages
 (the re-tested learner acting by ``mode`` against the floor on the same episodes), and
-``python -m baselines.suite ablation --base <preset> --variant <preset>@<mode>``
+``python -m baselines ablation --base <preset> --variant <preset>@<mode>``
 compares the two ways of acting, repetition by repetition. Rows already there
 are kept (the command resumes). Command::
 
-    python -m baselines.suite retest --db DB --preset suite --mode greedy
+    python -m baselines retest --db DB --preset suite --mode greedy
 """
 
 from __future__ import annotations

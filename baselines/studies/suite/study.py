@@ -28,7 +28,7 @@ Every run - one (task, setup, split, repetition, policy) - is one row of the
 database (``OUT/checkpoints`` by default; the row names its file relative to
 the database's folder) so that anyone can re-evaluate them. Run a preset::
 
-    python -m baselines.experiment --preset suite --out results/suite --workers 2
+    python -m baselines run --preset suite --out results/suite --workers 2
 """
 
 from __future__ import annotations
