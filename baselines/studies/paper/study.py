@@ -4,9 +4,9 @@ For every training setup S of a preset and every repetition, one learner (the
 paper's Double DQN unless the preset names another registered one) is trained
 on S (local sensing, as in the paper), then tested for K episodes on S
 (*Fixed*) and on every larger setup T of the preset (*Extrapolation*: at least
-as many robots per group and groups), under each sensing mode of the preset. The heuristics (:mod:`baselines.scoring.heuristics`) are
-tested on the same episodes (the same seeds) of every test setup, so they sit
-in the same tables.
+as many robots per group and groups), under each sensing mode of the preset.
+The heuristics (:mod:`baselines.scoring.heuristics`) are tested on the same
+episodes (the same seeds) of every test setup, so they sit in the same tables.
 
 Every run - one (train setup, repetition, test setup, sensing, policy) - is one
 row of the ``runs`` table (:mod:`baselines.studies.tables`);
