@@ -5,6 +5,13 @@
  * segswarm.render, goals as squares, every learner ringed and its sensor (r1
  * disc, r2 ring, sector lines) while it acts, its outcome from the step it came;
  * play / pause and a scrubber. The element's data-frame holds the frame shown.
+ *
+ * A recording is checked whole before anything is drawn (checkRecording): every
+ * count, size and coordinate a finite number in range, every array as long as
+ * its counts say. A file that fails shows the reason in the page (and in the
+ * element's data-error) instead of a viewer, so that a corrupt or hostile file
+ * can neither throw half-way through a frame nor hang the page (a loop over
+ * 3e9 sensor sectors).
  */
 (function () {
   "use strict";
@@ -13,6 +20,117 @@
     [255, 127, 14], [23, 190, 207], [227, 119, 194], [140, 86, 75], [127, 127, 127],
   ];
   const FPS = 15;
+  const FORMAT = "segswarm-episode/1";
+  // Upper bounds, with room, of what segswarm records: n_sectors and n_groups
+  // are the config's limits; the rest keep the work per frame (and the check)
+  // that of a page, whatever the file claims.
+  const LIMITS = {
+    sectors: 360,
+    groups: 64,
+    robots: 100000,
+    frames: 1000000,
+    points: 10000000, // robot positions in all frames together
+    coordinate: 1e7, // m: the world's range (1e6 m) plus the sensor's
+    step: 1e7,
+  };
+
+  function shown(v) {
+    const text = JSON.stringify(v);
+    const s = text === undefined ? String(v) : text;
+    return s.length > 40 ? `${s.slice(0, 37)}...` : s;
+  }
+
+  function fail(field, what, v) {
+    throw new Error(`${field} must be ${what}: got ${shown(v)}`);
+  }
+
+  const isInt = (v, lo, hi) => Number.isInteger(v) && v >= lo && v <= hi;
+  const isNum = (v, lo, hi) =>
+    typeof v === "number" && Number.isFinite(v) && v >= lo && v <= hi;
+
+  function list(field, v, lo, hi) {
+    if (!Array.isArray(v) || v.length < lo || v.length > hi) {
+      const size = lo === hi ? `${lo}` : `${lo} to ${hi}`;
+      fail(field, `an array of ${size} items`, Array.isArray(v) ? `${v.length} items` : v);
+    }
+    return v;
+  }
+
+  function point(field, p) {
+    const c = LIMITS.coordinate;
+    if (!Array.isArray(p) || p.length !== 2 || !isNum(p[0], -c, c) || !isNum(p[1], -c, c)) {
+      fail(field, `a point [x, y] of finite numbers within ±${c}`, p);
+    }
+  }
+
+  function checkRecording(doc) {
+    if (doc === null || typeof doc !== "object" || Array.isArray(doc)) {
+      fail("the document", "a JSON object", doc);
+    }
+    if (doc.format !== FORMAT) fail("format", `"${FORMAT}"`, doc.format);
+    for (const key of ["setup", "policy", "learner_policy"]) {
+      if (typeof doc[key] !== "string") fail(key, "a string", doc[key]);
+    }
+    if (!(doc.seed === null || Number.isInteger(doc.seed))) {
+      fail("seed", "an integer or null", doc.seed);
+    }
+    if (!isInt(doc.n_sectors, 1, LIMITS.sectors)) {
+      fail("n_sectors", `an integer in [1, ${LIMITS.sectors}]`, doc.n_sectors);
+    }
+    for (const key of ["r1", "r2", "robot_radius", "extent"]) {
+      if (!isNum(doc[key], 0, LIMITS.coordinate) || doc[key] === 0) {
+        fail(key, `a number in (0, ${LIMITS.coordinate}]`, doc[key]);
+      }
+    }
+    const goals = list("goals", doc.goals, 1, LIMITS.groups);
+    goals.forEach((g, i) => point(`goals[${i}]`, g));
+    const groups = list("groups", doc.groups, 1, LIMITS.robots);
+    groups.forEach((g, i) => {
+      if (!isInt(g, 0, goals.length - 1)) {
+        fail(`groups[${i}]`, `a group index in [0, ${goals.length - 1}] (one goal each)`, g);
+      }
+    });
+    const n = groups.length;
+    const learners = list("learners", doc.learners, 0, n);
+    learners.forEach((r, k) => {
+      if (!isInt(r, 0, n - 1)) fail(`learners[${k}]`, `a robot index in [0, ${n - 1}]`, r);
+    });
+    const k = learners.length;
+    const agents = list("agents", doc.agents, k, k);
+    agents.forEach((a, i) => {
+      if (typeof a !== "string") fail(`agents[${i}]`, "a string", a);
+    });
+    const outcomes = doc.outcomes;
+    if (outcomes === null || typeof outcomes !== "object" || Array.isArray(outcomes)) {
+      fail("outcomes", "an object", outcomes);
+    }
+    for (const [agent, o] of Object.entries(outcomes)) {
+      const field = `outcomes[${shown(agent)}]`;
+      if (!agents.includes(agent)) fail(field, "the outcome of one of the agents", agent);
+      if (o === null || typeof o !== "object" || typeof o.outcome !== "string") {
+        fail(field, "{outcome: string, step: integer}", o);
+      }
+      if (!isInt(o.step, 0, LIMITS.step)) {
+        fail(`${field}.step`, `an integer in [0, ${LIMITS.step}]`, o.step);
+      }
+    }
+    const frames = list("frames", doc.frames, 1, LIMITS.frames);
+    if (frames.length * n > LIMITS.points) {
+      fail("frames", `at most ${LIMITS.points} robot positions in all`, frames.length * n);
+    }
+    frames.forEach((f, t) => {
+      const field = `frames[${t}]`;
+      if (f === null || typeof f !== "object") fail(field, "an object", f);
+      if (!isInt(f.step, 0, LIMITS.step)) {
+        fail(`${field}.step`, `an integer in [0, ${LIMITS.step}]`, f.step);
+      }
+      list(`${field}.pos`, f.pos, n, n).forEach((p, i) => point(`${field}.pos[${i}]`, p));
+      list(`${field}.active`, f.active, k, k).forEach((a, j) => {
+        if (typeof a !== "boolean") fail(`${field}.active[${j}]`, "true or false", a);
+      });
+    });
+    return doc;
+  }
 
   function colour(g) {
     const base = PALETTE[g % PALETTE.length];
@@ -33,21 +151,18 @@
       const url = new URL(el.dataset.src, siteRoot());
       fetch(url)
         .then((r) => {
-          if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`);
+          if (!r.ok) throw new Error(`HTTP ${r.status}`);
           return r.json();
         })
         .then((doc) => this.init(doc))
         .catch((err) => {
-          el.textContent = `episode viewer: ${err.message}`;
+          el.textContent = `episode viewer: ${el.dataset.src}: ${err.message}`;
           el.dataset.error = err.message;
         });
     }
 
     init(doc) {
-      if (doc.format !== "segswarm-episode/1") {
-        throw new Error(`unknown episode format ${doc.format}`);
-      }
-      this.doc = doc;
+      this.doc = checkRecording(doc);
       const size = Number(this.el.dataset.size || 360);
       this.canvas = document.createElement("canvas");
       this.canvas.width = this.canvas.height = size;

@@ -442,6 +442,82 @@ def test_the_episode_viewer_loads_plays_and_scrubs(site_url, browser):
     assert errors == [], errors
 
 
+def _hostile(doc: dict) -> list[tuple[object, str]]:
+    """Recordings that must not be drawn: (the recording, what the error names)."""
+    n_robots, frame = len(doc["groups"]), doc["frames"][0]
+    return [
+        ({**doc, "n_sectors": 3e9}, "n_sectors must be an integer in [1, 360]"),
+        ({**doc, "n_sectors": 2.5}, "n_sectors must be an integer"),
+        ({**doc, "extent": None}, "extent must be a number"),
+        ({**doc, "frames": []}, "frames must be an array of 1 to"),
+        (
+            {**doc, "frames": [{**frame, "pos": frame["pos"][:-1]}]},
+            f"frames[0].pos must be an array of {n_robots} items",
+        ),
+        (
+            {**doc, "frames": [{**frame, "pos": [[0, "1"]] * n_robots}]},
+            "frames[0].pos[0] must be a point",
+        ),
+        ({**doc, "groups": [*doc["groups"][:-1], 99]}, f"groups[{n_robots - 1}]"),
+        ({**doc, "learners": [n_robots]}, "learners[0] must be a robot index"),
+        ({**doc, "format": "other/1"}, "format must be"),
+        ([1, 2], "the document must be a JSON object"),
+    ]
+
+
+# Shows a recording in a new viewer element (the page's Viewer class, from a
+# blob URL); resolves to [ready, error, shown text, has a canvas] once it drew
+# or refused.
+_SHOW_JS = """
+(async (doc) => {
+  const V = document.querySelector('.segswarm-viewer').segswarmViewer.constructor;
+  const el = document.createElement('div');
+  const blob = new Blob([JSON.stringify(doc)], {type: 'application/json'});
+  el.dataset.src = URL.createObjectURL(blob);
+  document.body.append(el);
+  new V(el);
+  for (let i = 0; i < 250 && !el.dataset.ready && !el.dataset.error; i++) {
+    await new Promise((done) => setTimeout(done, 20));
+  }
+  const out = [el.dataset.ready || '', el.dataset.error || '', el.textContent,
+               el.querySelector('canvas') !== null];
+  el.remove();
+  return out;
+})
+"""
+
+
+def test_the_episode_viewer_refuses_a_hostile_recording(site_url, browser):
+    # A recording claiming 3e9 sensor sectors froze the page (a loop over
+    # them per learner per frame); now every recording is checked first and
+    # a bad one shows why, in the page, at once.
+    doc = json.loads((SITE / "_static" / "episodes" / "success.json").read_text())
+    session, errors = open_page(browser, site_url + "baselines.html")
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        ready = "document.querySelector('.segswarm-viewer').dataset.ready"
+        while browser.evaluate(session, ready) != "1":
+            assert time.monotonic() < deadline, "the page's viewers did not load"
+            time.sleep(0.2)
+
+        def show(recording):
+            started = time.monotonic()
+            out = browser.evaluate(session, f"{_SHOW_JS}({json.dumps(recording)})")
+            return out, time.monotonic() - started
+
+        (ready, error, _, canvas), _ = show(doc)
+        assert (ready, error, canvas) == ("1", "", True)  # the harness draws
+        for recording, names in _hostile(doc):
+            (ready, error, text, canvas), took = show(recording)
+            assert names in error, (names, error)
+            assert ready == "" and not canvas and "episode viewer: blob:" in text
+            assert error in text  # the reason is shown in the page
+            assert took < 5.0, (names, took)
+    finally:
+        close_page(browser, session)
+    assert errors == [], errors
+
+
 def segswarm_outcomes() -> list[str]:
     """The outcomes an episode on the empty map can end with (the page's)."""
     from segswarm import OUTCOMES
