@@ -63,12 +63,13 @@ def items(value: Any) -> list[Any] | None:
     return None
 
 
-def _range(limit: float) -> str:
-    return "finite" if math.isinf(limit) else f"within [-{limit:g}, {limit:g}]"
-
-
-def number(where: str, value: Any, limit: float = math.inf) -> float:
+def number(
+    where: str, value: Any, limit: float = math.inf, *, low: float | None = None
+) -> float:
     """``value`` as a float: a real number, finite, ``|value| <= limit`` (module doc).
+
+    ``low``: the range's low end as messages give it (default ``-limit``; a
+    radius gives 0, its sign checked after).
 
     Raises:
         MapError: naming ``where``.
@@ -85,7 +86,9 @@ def number(where: str, value: Any, limit: float = math.inf) -> float:
     except OverflowError:  # an int beyond the float range: as far out as inf
         x = math.inf
     if not math.isfinite(x) or abs(x) > limit:
-        raise MapError(f"{where} must be {_range(limit)}: got {shown(value)}")
+        lo = -limit if low is None else low
+        span = "finite" if math.isinf(limit) else f"within [{lo:g}, {limit:g}]"
+        raise MapError(f"{where} must be {span}: got {shown(value)}")
     return x
 
 
@@ -107,7 +110,7 @@ def radius(where: str, value: Any, *, zero: bool, limit: float = math.inf) -> fl
     Raises:
         MapError: naming ``where``.
     """
-    r = number(where, value, limit)
+    r = number(where, value, limit, low=0.0)
     if r < 0 or (r == 0 and not zero):
         raise MapError(f"{where} must be {'>= 0' if zero else '> 0'}: got {r:g}")
     return r

@@ -133,7 +133,8 @@ def test_an_unhashable_or_unknown_type_names_the_field(tmp_path, kind):
 )  # fmt: skip
 def test_numbers_beyond_the_world_range_name_the_field(tmp_path, doc, field):
     msg = _refused(tmp_path, doc, field)
-    assert f"within [-{MAX_COORDINATE:g}, {MAX_COORDINATE:g}]" in msg
+    low = "0" if field.endswith("radius") else f"-{MAX_COORDINATE:g}"
+    assert f"within [{low}, {MAX_COORDINATE:g}]" in msg
 
 
 def test_a_spawn_disc_must_lie_in_the_world_range(tmp_path):
