@@ -79,39 +79,31 @@ def parse_sets(items: list[str]) -> dict[str, Any]:
 
 
 def make_config(algo: str, unit: str, frames: int, overrides: dict[str, Any]) -> Any:
-    """The config of one run (``unit``: a setup for DDQN, a team for the rest)."""
-    if algo == "ddqn":
-        from baselines.learners.ddqn import DDQNConfig as cls
+    """The config of one run (``unit``: a setup for one seat, a team for a team).
 
-        base: dict[str, Any] = {"setup": unit, "eval_episodes": 0}
-    elif algo in ("iql", "vdn", "qmix"):
-        from baselines.learners.value import MARLValueConfig as cls  # type: ignore[assignment]
+    The learner comes from the registry (:mod:`baselines.learners`); overrides
+    that are not fields of its config are dropped (``--set`` is shared by all).
+    """
+    from baselines.learners import get_learner
 
-        base = {"algo": algo, "team": unit, "eval_episodes": 0}
-    else:
-        from baselines.learners.ppo import MARLPPOConfig as cls  # type: ignore[assignment]
-
-        base = {"algo": algo, "team": unit, "eval_episodes": 0}
-    fields = {f.name for f in dataclasses.fields(cls)}
+    learner = get_learner(algo)
+    fields = {f.name for f in dataclasses.fields(learner.api().CONFIG)}
     wanted = {
-        **base,
+        "eval_episodes": 0,
         "total_frames": frames,
-        "progress": False,
         "tensorboard": False,
         **overrides,
     }
-    return cls(**{k: v for k, v in wanted.items() if k in fields})
+    seed = int(wanted.pop("seed", 0))
+    cfg = learner.config(seed, unit, {k: v for k, v in wanted.items() if k in fields})
+    return dataclasses.replace(cfg, progress=False)
 
 
 def train_fn(algo: str) -> Any:
-    """The ``train`` function of ``algo``."""
-    if algo == "ddqn":
-        from baselines.learners.ddqn import train
-    elif algo in ("iql", "vdn", "qmix"):
-        from baselines.learners.value import train  # type: ignore[assignment]
-    else:
-        from baselines.learners.ppo import train  # type: ignore[assignment]
-    return train
+    """The ``train`` function of ``algo`` (its registry entry's)."""
+    from baselines.learners import get_learner
+
+    return get_learner(algo).train
 
 
 def time_one(algo: str, cfg: Any) -> dict[str, Any]:
@@ -136,8 +128,10 @@ def speed(args: argparse.Namespace) -> dict[str, Any]:
     overrides = parse_sets(args.set)
     algos = [a.strip() for a in args.algos.split(",") if a.strip()]
     rows = []
+    from baselines.learners import get_learner
+
     for algo in algos:
-        unit = args.setup if algo == "ddqn" else args.team
+        unit = args.setup if get_learner(algo).seats == "one" else args.team
         cfg = make_config(algo, unit, args.frames, overrides)
         runs = [time_one(algo, cfg) for _ in range(args.repeat)]
         fps = [r["frames"] / r["wall_s"] for r in runs]

@@ -52,12 +52,19 @@ def export_npz(ckpt: dict[str, Any], path: str | Path) -> Path:
 
 
 def load_policy(path: str | Path) -> Any:
-    """An ``obs -> action`` callable from a ``.npz`` (numpy) or ``.pt`` (torch)."""
+    """An ``obs -> action`` callable from a ``.npz`` (numpy) or ``.pt`` (torch).
+
+    A ``.pt`` is any registered learner's checkpoint (:mod:`baselines.learners`
+    finds the learner by its format and algorithm); it acts as in the studies'
+    tests (a sampling policy seeded with 0).
+    """
     path = Path(path)
     if path.suffix == ".pt":
-        from baselines.learners.nets import load_policy as load_pt
+        from baselines.learners import for_checkpoint
+        from baselines.learners.nets import load_checkpoint
 
-        return load_pt(path)
+        ckpt = load_checkpoint(path)
+        return for_checkpoint(ckpt).policy(ckpt, 0)
     return load_npz(path)
 
 
@@ -68,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     from baselines.learners.nets import load_checkpoint
 
     parser = argparse.ArgumentParser(description="Export a checkpoint for numpy.")
-    parser.add_argument("checkpoint", help="a baselines.learners.ddqn .pt checkpoint")
+    parser.add_argument("checkpoint", help="a Double DQN .pt checkpoint")
     parser.add_argument("out", help="the .npz to write (a .json config beside it)")
     args = parser.parse_args(argv)
     ckpt = load_checkpoint(args.checkpoint)

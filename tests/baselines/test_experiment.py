@@ -104,10 +104,15 @@ def test_without_the_training_extra_it_says_what_to_install(monkeypatch, tmp_pat
     assert not (tmp_path / grid.DB_NAME).exists()
 
 
-def test_old_runner_command_forwards_here():
-    from baselines import runner
+def test_the_former_entry_points_forward_to_the_one_command_line():
+    from baselines import cli, suite
+    from baselines import experiment as former
+    from baselines.studies.suite import cli as suite_cli
 
-    assert runner.main is experiment.main
+    assert former.main is experiment.main
+    assert suite.main is suite_cli.main
+    assert cli.COMMANDS["run"].function() is experiment.main
+    assert cli.COMMANDS["floors"].function() is suite_cli.main
 
 
 def test_terminal_view_aligns_the_first_table():
@@ -138,7 +143,7 @@ def test_segswarm_experiment_without_the_baselines_says_where_to_run(monkeypatch
 
     path = list(sys.path)
     monkeypatch.setitem(sys.modules, "baselines.run", None)
-    with pytest.raises(SystemExit, match=r"python -m baselines\.experiment"):
+    with pytest.raises(SystemExit, match=r"python -m baselines run"):
         main(["experiment", "--preset", "tiny"])
     assert sys.path == path  # nothing put on the path
 

@@ -134,7 +134,13 @@ def test_ray_path_returns_learners_to_the_driver(tmp_path, fake_ray):
 
 def test_a_checkpoint_trained_otherwise_is_retrained_or_refused(tmp_path):
     run(TINY, tmp_path, db=tmp_path / "a.sqlite", workers=0, max_tasks=1)
-    other = dataclasses.replace(TINY, value={**TINY.value, "total_frames": 200})
+    other = dataclasses.replace(
+        TINY,
+        settings={
+            **TINY.settings,
+            "value": {**TINY.overrides("iql"), "total_frames": 200},
+        },
+    )
     with pytest.raises(ValueError, match=rf"{CKPT}.*total_frames"):
         run(
             other,

@@ -140,7 +140,9 @@ def test_a_learner_trained_otherwise_is_retrained_not_reused(tmp_path, torchrl):
     saved = torch_load(ckpt)["provenance"]
     assert (saved["preset"], saved["train"], saved["repetition"]) == ("tiny", "5x1", 0)
     # The same preset, changed: its learner is trained again, over the old one.
-    longer = dataclasses.replace(TINY, ddqn={**TINY.ddqn, "total_frames": 400})
+    longer = dataclasses.replace(
+        TINY, settings={"ddqn": {**TINY.overrides(), "total_frames": 400}}
+    )
     with pytest.warns(results.GridWarning, match=r"config\.fields\.total_frames"):
         run(longer, tmp_path, db=tmp_path / "b.sqlite", workers=0, max_tasks=1)
     assert torch_load(ckpt)["provenance"]["config"]["fields"]["total_frames"] == 400

@@ -9,6 +9,7 @@ import math
 import pytest
 
 from baselines.scoring.heuristics import HEURISTICS
+from baselines.studies.suite import cli as suite_cli
 from baselines.studies.suite import floors as suite
 from segswarm.tasks import TASKS, Score
 
@@ -54,13 +55,13 @@ def test_stored_scores_and_table(cell, tmp_path):
 def test_floors_command_resumes_and_store_writes_the_scores(tmp_path, monkeypatch):
     monkeypatch.setitem(suite.TASKS, TINY.name, TINY)
     args = ["floors", "--task", TINY.name, "--episodes", "2", "--out", str(tmp_path)]
-    assert suite.main(args) == 0
+    assert suite_cli.main(args) == 0
     path = tmp_path / "floors.json"
     first = json.loads(path.read_text())
-    assert suite.main(args) == 0  # nothing left to do
+    assert suite_cli.main(args) == 0  # nothing left to do
     assert json.loads(path.read_text()) == first
     target = tmp_path / "scores.json"
-    suite.main(["store", "--results", str(path), "--to", str(target)])
+    suite_cli.main(["store", "--results", str(path), "--to", str(target)])
     stored = json.loads(target.read_text())
     assert Score(**stored["tasks"][TINY.name]["3x2"]).episodes == 2
 

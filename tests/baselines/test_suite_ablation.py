@@ -169,7 +169,7 @@ def test_a_machine_record_in_words_tolerates_a_missing_key():
 
 
 def test_a_retest_changes_the_learner_its_mode_retests():
-    from baselines.studies.suite.floors import RETEST_MODES
+    from baselines.studies.suite.cli import RETEST_MODES
     from baselines.studies.suite.retest import MODES, retested_of
 
     assert sorted(MODES) == sorted(RETEST_MODES)  # the parser's choices

@@ -11,6 +11,7 @@ import pytest
 from baselines.common import training_config
 from baselines.engine.checkpoints import mismatches, provenance
 from baselines.engine.results import read_rows, split_rows
+from baselines.learners import get_learner
 from baselines.studies.suite.ablation import ablations, report_ablation
 from baselines.studies.suite.curves import curves_page, runs_of
 from baselines.studies.suite.overview import (
@@ -25,7 +26,6 @@ from baselines.studies.suite.presets import LEARNERS, STANDARD, SUITE_PRESETS
 from baselines.studies.suite.report import cells_of, index_page, task_page
 from baselines.studies.suite.retest import RETEST_MARK
 from baselines.studies.suite.study import SUITE_RUNS, plan
-from baselines.studies.suite.study import _config as suite_config
 from baselines.studies.suite.study import _uncell as uncell
 from tests.baselines.suite_rows import markdown_table
 
@@ -93,8 +93,8 @@ def test_every_kept_learner_is_the_one_the_runner_would_train_today(preset):
     assert kept <= set(tasks)
     for name in sorted(kept):
         task = tasks[name]
-        cfg = suite_config(
-            task.policy, uncell(task.train)[1], task.seed, task.overrides
+        cfg = get_learner(task.policy).config(
+            task.seed, uncell(task.train)[1], task.overrides
         )
         want = provenance(task, training_config(cfg))
         ckpt = load_checkpoint(FOLDER / "checkpoints" / name)

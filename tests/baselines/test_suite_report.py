@@ -183,11 +183,11 @@ def test_an_empty_database_has_no_pages(tmp_path):
 
 
 def test_the_suite_command_line_writes_the_same_pages(db, tmp_path, capsys):
-    from baselines.studies.suite import floors as suite
+    from baselines.cli import main
 
     a, b = tmp_path / "a", tmp_path / "b"
     suite_report.report(db, a)
-    assert suite.main(["report", "--db", str(db), "--out", str(b)]) == 0
+    assert main(["report", "--db", str(db), "--out", str(b)]) == 0
     assert "| [paper](paper.md) | 10r×3g | test |" in capsys.readouterr().out
     for name in ("index.md", "paper.md"):
         assert (a / name).read_text() == (b / name).read_text()

@@ -68,7 +68,10 @@ def test_bad_preset_fields_are_refused_early():
         SuitePreset(
             "x", cells=(("paper", "5x2"),), repetitions=1, episodes=1, heuristics=("x",)
         )
-    with pytest.raises(ValueError, match=r"learners: 'sac' is not one of"):
+    with pytest.raises(
+        ValueError,
+        match=r"learners: unknown learner 'sac' for seats='one': registered are",
+    ):
         SuitePreset(
             "x", cells=(("paper", "5x2"),), repetitions=1, episodes=1, learners=("sac",)
         )
@@ -81,7 +84,7 @@ def test_each_learner_has_its_own_budget_and_training_seed(tmp_path):
         repetitions=1,
         episodes=1,
         learners=("ddqn", "ppo"),
-        ppo={"total_frames": 1234},
+        settings={"ppo": {"total_frames": 1234}},
     )
     assert p.total_frames("paper", "ppo") == 1234
     assert p.total_frames("paper", "ddqn") == 200_000  # the task's budget
