@@ -29,6 +29,7 @@ import importlib
 import inspect
 import os
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -214,7 +215,14 @@ def tasks_markdown() -> str:
 
 
 def baselines_commands() -> str:
-    """The commands of ``python -m baselines`` as a table, from its command table."""
+    """The commands of ``python -m baselines`` as a table, from its command table.
+
+    The baselines are not installed with the package: they are read from the
+    source checkout these docs are built in.
+    """
+    root = str(DOCS.parent)
+    if root not in sys.path:
+        sys.path.append(root)
     from baselines.cli import COMMANDS
 
     out = ["| command | what | where it lives |", "| --- | --- | --- |"]

@@ -52,18 +52,33 @@ def test_stored_scores_and_table(cell, tmp_path):
     assert "| tiny-no-goal | 3r×2g |" in table
 
 
-def test_floors_command_resumes_and_store_writes_the_scores(tmp_path, monkeypatch):
+def test_floors_command_runs_on_the_engine_resumes_and_stores(tmp_path, monkeypatch):
     monkeypatch.setitem(suite.TASKS, TINY.name, TINY)
     args = ["floors", "--task", TINY.name, "--episodes", "2", "--out", str(tmp_path)]
+    args += ["--workers", "0"]  # the tiny task is registered in this process only
     assert suite_cli.main(args) == 0
-    path = tmp_path / "floors.json"
-    first = json.loads(path.read_text())
-    assert suite_cli.main(args) == 0  # nothing left to do
-    assert json.loads(path.read_text()) == first
+    db = tmp_path / "floors.sqlite"
+    first = suite.floor_cells(db, "floors-e2-s1000")
+    assert [(c["task"], c["setup"]) for c in first] == [(TINY.name, "3x2")]
+    assert set(first[0]["policies"]) == (set(HEURISTICS) - {"goal"}) | set(
+        suite.CEILINGS
+    )
+    assert suite_cli.main(args) == 0  # nothing left to do: the same rows
+    assert suite.floor_cells(db, "floors-e2-s1000") == first
+    # The engine's cell is measure_cell's on the same episodes (the row's seed).
+    again = suite.measure_cell(
+        TINY, "3x2", 2, seed=first[0]["seed"], policies=("ceiling",)
+    )
+    assert again["policies"]["ceiling"]["codes"] == (
+        first[0]["policies"]["ceiling"]["codes"]
+    )
     target = tmp_path / "scores.json"
-    suite_cli.main(["store", "--results", str(path), "--to", str(target)])
+    store = ["store", "--db", str(db), "--preset", "floors-e2-s1000"]
+    suite_cli.main([*store, "--to", str(target)])
     stored = json.loads(target.read_text())
     assert Score(**stored["tasks"][TINY.name]["3x2"]).episodes == 2
+    with pytest.raises(SystemExit, match="no rows of preset 'floors-e9-s1'"):
+        suite_cli.main(["table", "--db", str(db), "--preset", "floors-e9-s1"])
 
 
 def test_normalise_uses_the_stored_scores():

@@ -3,8 +3,8 @@ r"""The task suite's commands: floors, their tables, the study's pages and check
 Run through the one command line (:mod:`baselines.cli`)::
 
     python -m baselines floors --task all --episodes 30 --out results/suite
-    python -m baselines table --results results/suite/floors.json
-    python -m baselines store --results results/suite/floors.json
+    python -m baselines table --db results/suite/floors.sqlite --preset floors-e30-s1000
+    python -m baselines store --db results/suite/floors.sqlite --preset floors-e30-s1000
     python -m baselines report --db results/suite/segswarm.sqlite --out DIR
     python -m baselines standard --db DB --out DIR   # every standard preset
     python -m baselines ablation --db DB --base suite --variant NAME
@@ -18,79 +18,83 @@ release.) The measurements themselves are in :mod:`baselines.studies.suite.floor
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from baselines.common import Setup
 from baselines.studies.suite.floors import (
     FIRST_SEED,
+    floor_cells,
+    floors_preset,
     format_outcomes,
     format_table,
     load_results,
-    measure_cell,
-    plan_cells,
-    score,
     stored_scores,
     write_results,
 )
 from segswarm.tasks import SCORES_FILE
 
+#: The database a ``floors`` run writes in its ``--out`` folder.
+FLOORS_DB = "floors.sqlite"
+
 
 def cmd_floors(args: argparse.Namespace) -> int:
-    """Measure every missing cell, writing ``DIR/floors.json`` after each."""
-    path = Path(args.out) / "floors.json"
-    data = load_results(path)
-    done = {(c["task"], c["setup"]) for c in data["cells"]}
+    """Measure every missing cell on the engine: rows in ``DIR/floors.sqlite``.
+
+    The cells are the runs of a floors preset
+    (:func:`~baselines.studies.suite.floors.floors_preset`) of the suite study,
+    planned, leased and resumed as every study's are.
+    """
+    from baselines.engine import grid
+    from baselines.studies.suite.study import STUDY
+
     setups = (
         [Setup.from_input(s).name for s in args.setups.split(",")]
         if args.setups
         else None
     )
-    todo = [c for c in plan_cells(args.task.split(","), setups) if c not in done]
-    jobs = [(t, s, args.episodes, args.seed) for t, s in todo]
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as pool:
-            for cell in pool.map(_measure, jobs):
-                _add(path, data, cell)
-    else:
-        for job in jobs:
-            _add(path, data, _measure(job))
-    print(format_table(data["cells"]))
+    preset = floors_preset(args.task.split(","), setups, args.episodes, args.seed)
+    db = Path(args.out) / FLOORS_DB
+    stats = grid.run(STUDY, preset, args.out, db=db, workers=args.workers)
+    print(f"[{preset.name}] {stats} -> {db}", file=sys.stderr)
+    cells = [
+        c
+        for c in floor_cells(db, preset.name)
+        if (c["task"], c["setup"]) in set(preset.cells)
+    ]
+    print(format_table(cells))
     return 0
 
 
-def _measure(job: tuple[str, str, int, int]) -> dict[str, Any]:
-    return measure_cell(*job)
-
-
-def _add(path: Path, data: dict[str, Any], cell: dict[str, Any]) -> None:
-    data["cells"].append(cell)
-    write_results(path, data)
-    s = score(cell)
-    print(
-        f"{cell['task']:>11} {cell['setup']:>5}: floor {s['floor']:.2f} "
-        f"({s['floor_policy']}), ceiling {s['ceiling']:.2f} / "
-        f"{s['ceiling_discrete']:.2f}, {cell['seconds']:.0f} s",
-        flush=True,
-    )
+def _cells(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The cells ``--db`` (a floors preset's rows) or ``--results`` names."""
+    if bool(args.db) == bool(args.results):
+        raise SystemExit("error: give one of --db (with --preset) or --results")
+    if args.db:
+        cells = floor_cells(args.db, args.preset)
+        if not cells:
+            raise SystemExit(f"error: no rows of preset {args.preset!r} in {args.db}")
+        return cells
+    stored: list[dict[str, Any]] = load_results(Path(args.results))["cells"]
+    return stored
 
 
 def cmd_store(args: argparse.Namespace) -> int:
-    """Write the floors and ceilings of a ``floors.json`` into the package."""
+    """Write the floors and ceilings of a floors run into the package."""
     import segswarm
 
-    data = load_results(Path(args.results))
+    cells = _cells(args)
     target = Path(args.to or Path(segswarm.__file__).parent / SCORES_FILE)
-    write_results(target, stored_scores(data, args.note))
-    print(f"wrote {target}: {len(data['cells'])} cells")
+    write_results(target, stored_scores({"cells": cells}, args.note))
+    print(f"wrote {target}: {len(cells)} cells")
     return 0
 
 
 def cmd_table(args: argparse.Namespace) -> int:
-    """Print the Markdown table of a ``floors.json`` (and how episodes ended)."""
-    cells = load_results(Path(args.results))["cells"]
+    """Print the Markdown table of a floors run (and how episodes ended)."""
+    cells = _cells(args)
     print(format_table(cells))
     if args.outcomes:
         print()
@@ -159,6 +163,16 @@ def cmd_curves(args: argparse.Namespace) -> int:
 RETEST_MODES = ("epsilon", "greedy", "sample")
 
 
+def _floors_source(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--db", default="", help=f"a floors database ({FLOORS_DB})")
+    parser.add_argument(
+        "--preset",
+        default=f"floors-e30-s{FIRST_SEED}",
+        help="the floors preset of --db (floors-e<EPISODES>-s<SEED>)",
+    )
+    parser.add_argument("--results", default="", help="or a floors.json (older runs)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m baselines.suite`` argument parser."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
@@ -167,18 +181,22 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--task", default="all", help="task names, commas, or all")
     f.add_argument("--setups", default="", help="setups, commas (default: the task's)")
     f.add_argument("--episodes", type=int, default=30, help="episodes per cell")
-    f.add_argument("--seed", type=int, default=FIRST_SEED, help="first episode seed")
-    f.add_argument("--out", required=True, help="output folder (floors.json)")
-    f.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    f.add_argument(
+        "--seed", type=int, default=FIRST_SEED, help="base seed of the episodes"
+    )
+    f.add_argument("--out", required=True, help=f"output folder ({FLOORS_DB})")
+    f.add_argument(
+        "--workers", type=int, default=1, help="local processes (0: this process)"
+    )
     f.set_defaults(func=cmd_floors)
-    t = sub.add_parser("table", help="print the table of a floors.json")
-    t.add_argument("--results", required=True, help="a floors.json")
+    t = sub.add_parser("table", help="print the table of a floors run")
+    _floors_source(t)
     t.add_argument(
         "--outcomes", action="store_true", help="also how the episodes ended"
     )
     t.set_defaults(func=cmd_table)
     s = sub.add_parser("store", help="store floors and ceilings in the package")
-    s.add_argument("--results", required=True, help="a floors.json")
+    _floors_source(s)
     s.add_argument("--to", default=None, help="target (default: the package's)")
     s.add_argument("--note", default="", help="provenance note stored with them")
     s.set_defaults(func=cmd_store)

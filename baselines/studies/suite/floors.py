@@ -31,11 +31,13 @@ from pathlib import Path
 from typing import Any
 
 from baselines.common import Setup, atomic_write, derive_seed
-from baselines.engine.results import env_version
+from baselines.engine.results import env_version, report_rows
 from baselines.scoring.ceiling import evaluate_ceiling
 from baselines.scoring.evaluate import EpisodeRecord, evaluate
 from baselines.scoring.heuristics import HEURISTICS, applicable, make_heuristic
-from baselines.scoring.outcomes import outcome_counts
+from baselines.scoring.outcomes import outcome_counts, parse_outcomes
+from baselines.studies.suite.presets import CEILINGS, SuitePreset
+from baselines.studies.suite.study import SUITE_RUNS
 from segswarm.tasks import (
     TASKS,
     Task,
@@ -44,7 +46,6 @@ from segswarm.tasks import (
     parse_setup,
 )
 
-CEILINGS = ("ceiling", "ceiling_discrete")
 FIRST_SEED = 1000
 
 
@@ -116,6 +117,67 @@ def measure_cell(
     out["seconds"] = time.perf_counter() - t0
     out["env_version"] = env_version()
     return out
+
+
+def floors_preset(
+    tasks: Sequence[str],
+    setups: Sequence[str] | None,
+    episodes: int,
+    seed: int = FIRST_SEED,
+) -> SuitePreset:
+    """The preset that measures floors and ceilings on the engine (no learners).
+
+    One repetition of every heuristic of the floor family applicable to a
+    task and both ceilings, on each (task, setup) cell of ``tasks``
+    (``["all"]``: every task; ``setups``: each task's own when ``None``), on
+    the same ``episodes`` seeded episodes per cell (derived from ``seed``). Its
+    name carries the episodes and the seed, so measurements of another size
+    never mix in one database; rerunning resumes.
+    """
+    return SuitePreset(
+        name=f"floors-e{episodes}-s{seed}",
+        cells=tuple(plan_cells(tasks, setups)),
+        repetitions=1,
+        episodes=episodes,
+        heuristics=HEURISTICS,
+        ceilings=CEILINGS,
+        learners=(),
+        seed=seed,
+    )
+
+
+def floor_cells(db: str | Path, preset: str) -> list[dict[str, Any]]:
+    """A floors preset's rows as cells (a ``floors.json``'s ``cells``).
+
+    The scoring split (``test``) only; each cell holds every policy's success
+    rate and outcome counts, as :func:`measure_cell` returns them.
+    """
+    rows, _ = report_rows(db, SUITE_RUNS, preset)
+    cells: dict[tuple[str, str], dict[str, Any]] = {}
+    for r in rows:
+        if r["split"] != "test":
+            continue
+        cell = cells.setdefault(
+            (r["task"], r["setup"]),
+            {
+                "task": r["task"],
+                "setup": r["setup"],
+                "episodes": r["episodes"],
+                "seed": r["eval_seed"],
+                "policies": {},
+                "seconds": 0.0,
+                "env_version": r["env_version"],
+            },
+        )
+        codes = parse_outcomes(r["outcomes"])
+        cell["policies"][r["policy"]] = {
+            "success": r["success"] / r["episodes"],
+            "outcomes": outcome_counts(codes),
+            "mean_steps": r["mean_steps"],
+            "codes": codes,
+        }
+        cell["seconds"] += r["eval_seconds"] or 0.0
+    return list(cells.values())
 
 
 def score(cell: dict[str, Any]) -> dict[str, Any]:

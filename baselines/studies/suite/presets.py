@@ -37,7 +37,8 @@ class SuitePreset:
             ``train_frames``); a learner's ``total_frames`` setting wins
             over both.
         learners: The learners trained (registered one-seat learners,
-            :func:`baselines.learners.get_learner`).
+            :func:`baselines.learners.get_learner`); none in a floors preset
+            (:func:`baselines.studies.suite.floors.floors_preset`).
         heuristics: The floor family (those applicable to a task's action set
             and observation are run).
         ceilings: ``ceiling`` (commanded) and/or ``ceiling_discrete``.
@@ -73,8 +74,11 @@ class SuitePreset:
         for c in self.ceilings:
             if c not in CEILINGS:
                 raise ValueError(f"ceilings: {c!r} is not one of {CEILINGS}")
-        if not self.learners:
-            raise ValueError(f"learners must name at least one of {LEARNERS}")
+        if not (self.learners or self.heuristics or self.ceilings):
+            raise ValueError(
+                "a preset must run something: learners, heuristics or ceilings "
+                "(a floors preset has no learners)"
+            )
         for ln in self.learners:
             try:
                 get_learner(ln, seats="one")
