@@ -70,9 +70,6 @@ COMMANDS: dict[str, Command] = {
     "paper-report": Command(
         "baselines.studies.paper.report:main", "the paper study's tables and figures"
     ),
-    "paper-ablation": Command(
-        "baselines.studies.paper.ablation:main", "learner variants on one setup"
-    ),
     "marl-report": Command(
         "baselines.studies.marl.report:main", "the multi-agent study's tables"
     ),
