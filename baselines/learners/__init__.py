@@ -30,6 +30,8 @@ vdn       team   value decomposition (:mod:`baselines.learners.value`)
 qmix      team   QMIX (:mod:`baselines.learners.value`)
 mappo     team   PPO with a centralised critic (:mod:`baselines.learners.ppo`)
 ippo      team   independent PPO (:mod:`baselines.learners.ppo`)
+rule-     one    the searched floor: CMA-ES over a memoryless rule family
+search           (:mod:`baselines.learners.rule_search`)
 ========  =====  ===========================================================
 
 A preset holds each learner's config overrides under the learner's
@@ -135,6 +137,14 @@ LEARNERS: dict[str, Learner] = {
         Learner("qmix", _VALUE, "team", "value", "qmix", _MARL_FORMAT, "QMIX"),
         Learner("mappo", _PPO, "team", "ppo", "mappo", _MARL_FORMAT, "MAPPO"),
         Learner("ippo", _PPO, "team", "ppo", "ippo", _MARL_FORMAT, "IPPO"),
+        Learner(
+            "rule-search",
+            "baselines.learners.rule_search",
+            "one",
+            "rule-search",
+            format="segswarm-rules-v1",
+            title="searched rule (CMA-ES)",
+        ),
     )
 }
 

@@ -305,6 +305,9 @@ def search(
     x0: Sequence[float] | np.ndarray | None = None,
     worlds: int = WORLDS,
     log: Callable[[str], None] | None = None,
+    configs: dict[str, SegregationConfig] | None = None,
+    seeds_of: Callable[[int, int], list[int]] | None = None,
+    max_frames: int | None = None,
 ) -> dict[str, Any]:
     """CMA-ES over the rule family on training seeds; the chosen parameters.
 
@@ -318,6 +321,14 @@ def search(
         x0: Start (default :data:`baselines.scoring.rules.DEFAULTS`).
         worlds: Batched worlds per evaluation.
         log: Called with a line per generation, if given.
+        configs: The env configs to search in, by name (default: each task's
+            training split at ``setup``, :func:`task_configs`).
+        seeds_of: ``(generation, episodes) -> seeds`` of a generation (its
+            selection episodes are asked for as generation ``-1``); default
+            the seed blocks of ``seed`` (:func:`train_seeds`).
+        max_frames: Stop after the generation whose episodes bring the
+            learner-seat steps to this many (``budget.generations`` stays the
+            cap); the finalists' re-scoring comes on top.
 
     Returns:
         A JSON-ready dict: ``params`` (name -> value), ``vector``, ``train``
@@ -327,9 +338,18 @@ def search(
     """
     import cma  # only the search needs it
 
-    if not 0 <= seed < (HELD_OUT_SEEDS - TRAIN_SEEDS) // BLOCK:
+    if seeds_of is None and not 0 <= seed < (HELD_OUT_SEEDS - TRAIN_SEEDS) // BLOCK:
         raise ValueError(f"seed must be in [0, 100): got {seed}")
-    configs = task_configs(tasks, setup)
+    if configs is None:
+        configs = task_configs(tasks, setup)
+
+    def generation_seeds(g: int, episodes: int) -> list[int]:
+        if seeds_of is not None:
+            return seeds_of(g, episodes)
+        if g < 0:
+            return selection_seeds(seed, episodes)
+        return train_seeds(seed, g, episodes)
+
     start = np.asarray(DEFAULTS if x0 is None else x0, dtype=np.float64)
     es = cma.CMAEvolutionStrategy(
         start.tolist(),
@@ -340,10 +360,15 @@ def search(
     t0 = time.perf_counter()
     history: list[dict[str, Any]] = []
     gen_best: list[tuple[float, int, np.ndarray]] = []
+    frames = 0
     for g in range(budget.generations):
-        seeds = train_seeds(seed, g, budget.episodes)
+        if max_frames is not None and frames >= max_frames:
+            break
+        seeds = generation_seeds(g, budget.episodes)
         xs = [np.asarray(x, dtype=np.float64) for x in es.ask()]
-        fits = [mean_objective(score(x, configs, seeds, worlds=worlds)) for x in xs]
+        results = [score(x, configs, seeds, worlds=worlds) for x in xs]
+        frames += sum(e.steps for res in results for r in res.values() for e in r)
+        fits = [mean_objective(res) for res in results]
         es.tell([x.tolist() for x in xs], [-f for f in fits])  # cma minimises
         best = int(np.argmax(fits))
         gen_best.append((fits[best], g, xs[best]))
@@ -354,6 +379,7 @@ def search(
                 "best": fits[best],
                 "median": float(np.median(fits)),
                 "sigma": float(es.sigma),
+                "frames": frames,
                 "seconds": time.perf_counter() - t0,
             }
         )
@@ -366,10 +392,11 @@ def search(
     top = sorted(gen_best, key=lambda t: (t[0], t[1]), reverse=True)
     candidates = [(f"gen {g}", x) for _, g, x in top[: budget.finalists]]
     candidates.append(("mean", np.asarray(es.mean, dtype=np.float64)))
-    sel = selection_seeds(seed, budget.selection)
+    sel = generation_seeds(-1, budget.selection)
     finalists = []
     for label, x in candidates:
         res = score(x, configs, sel, worlds=worlds)
+        frames += sum(e.steps for r in res.values() for e in r)
         finalists.append(
             {
                 "label": label,
@@ -394,9 +421,13 @@ def search(
         "x0": start.tolist(),
         "objective": f"success rate + {PROGRESS_WEIGHT} x mean progress",
         "seeds": {
-            "train": [train_seeds(seed, 0, budget.episodes)[0], sel[0] - 1],
+            "train": (
+                [train_seeds(seed, 0, budget.episodes)[0], sel[0] - 1]
+                if seeds_of is None
+                else "drawn per generation by the caller (seeds_of)"
+            ),
             "per_generation": budget.episodes,
-            "selection": [sel[0], sel[-1]],
+            "selection": [sel[0], sel[-1]] if seeds_of is None else sel,
         },
         "params": as_mapping(chosen["vector"]),
         "vector": chosen["vector"],
@@ -404,6 +435,7 @@ def search(
         "train": chosen["train"],
         "finalists": finalists,
         "history": history,
+        "frames": frames,
         "seconds": seconds,
     }
 

@@ -9,6 +9,7 @@ the ladder once - the standard suite.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -316,6 +317,40 @@ SUITE_PRESETS["ablation-ddqn-best"] = _learner_ablation(
     eval_every=25_000,
 )
 
+
+# The searched floor (the `rule-search` learner: CMA-ES over a memoryless rule
+# family with the learners' interaction budget, the best of it and the
+# hand-written heuristics kept on training episodes) on the tasks where a
+# learner was said to beat the hand-written floor. Its training seeds differ
+# from the learners' (another learner, another tag), its test episodes are
+# theirs: repetition r pairs with the standard presets' repetition r.
+SUITE_PRESETS["floor-search"] = SuitePreset(
+    name="floor-search",
+    cells=(
+        ("paper", "10x3"),
+        ("unassisted", "10x3"),
+        ("no-goal", "10x3"),
+        ("doorway", "10x3"),
+        ("pillars", "10x3"),
+    ),
+    repetitions=10,
+    episodes=200,
+    frames=SUITE_PRESETS["suite"].frames,
+    heuristics=(),
+    ceilings=(),
+    learners=("rule-search",),
+)
+# The same search with twice the budget on repetitions 0-2: the floor must
+# not move much (a search that stopped early is not a floor).
+SUITE_PRESETS["floor-search-x2"] = dataclasses.replace(
+    SUITE_PRESETS["floor-search"],
+    name="floor-search-x2",
+    repetitions=3,
+    frames={
+        task: 2 * SUITE_PRESETS["floor-search"].total_frames(task, "rule-search")
+        for task in SUITE_PRESETS["floor-search"].tasks
+    },
+)
 
 #: The presets that together cover every task of the ladder once (one setup
 #: each): the standard suite, whose results pages a paper cites.
