@@ -42,7 +42,6 @@ What the engine guarantees, whatever the study:
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import sqlite3
 import sys
@@ -68,6 +67,7 @@ from segswarm.setups import format_setup
 
 DB_NAME = "segswarm.sqlite"  # the default database, in the output folder
 ON_MISMATCH = ("retrain", "refuse")
+RELEASE_SECONDS = 5.0  # how long a run that failed tries to release its leases
 
 
 # -- tasks ---------------------------------------------------------------------
@@ -383,7 +383,6 @@ def run(
     con = connect(db, study.tables)
     owner = leases.Owner.me()
     try:
-        leases.create(con)
         bad = study.table.scan(con, preset.name)
         _warn_invalid(study.table, bad)
         claims = _Claims(
@@ -418,11 +417,48 @@ def run(
             stats = _loop(study, preset, claims, executor, max_tasks, total, log)
         return {**stats, "taken_over": claims.taken_over}
     finally:
-        # Leases of tasks left unfinished (an interruption): free them now
-        # rather than at their expiry. A kill -9 leaves them to the next run.
-        with contextlib.suppress(sqlite3.Error):
-            leases.release_all(con, owner)
+        _release_leases(
+            con, owner, db, preset.name, (out / "checkpoints", learners), log
+        )
         con.close()
+
+
+def _release_leases(
+    con: sqlite3.Connection,
+    owner: leases.Owner,
+    db: Path,
+    preset: str,
+    temps: Sequence[Path],
+    log: Any,
+) -> None:
+    """Free the leases of tasks left unfinished (an interruption, an error).
+
+    Freed now rather than at their expiry; a kill -9 leaves them to the next
+    run. A release the database refuses (its disk full) is tried again for a
+    few seconds, each time once the temporary files in ``temps`` of writers
+    now gone are removed: workers stopped midway leave theirs, which may be
+    what fills the disk. A database that still takes no write keeps the
+    leases, and the log says so.
+    """
+    deadline = time.monotonic() + RELEASE_SECONDS
+    while True:
+        try:
+            if leases.count(con, owner):
+                leases.release_all(con, owner)
+            return
+        except sqlite3.Error as err:
+            removed = [p for folder in temps for p in clean_stale_temps(folder)]
+            if removed or time.monotonic() < deadline:
+                if not removed:  # the stopped workers may not have exited yet
+                    time.sleep(0.1)
+                continue
+            print(
+                f"[{preset}] this runner's leases in {db} are left ({err}): they "
+                "stop counting when this process exits (on another host, at "
+                "their expiry)",
+                file=log,
+            )
+            return
 
 
 def _loop(

@@ -29,11 +29,19 @@ from segswarm.files import pid_alive
 TABLE = "leases"
 SECONDS = 120.0  # default time-to-live; renewed every quarter of it
 
+COLUMNS = (
+    ("task", "TEXT PRIMARY KEY"),
+    ("owner", "TEXT NOT NULL"),
+    ("host", "TEXT NOT NULL"),
+    ("pid", "INTEGER NOT NULL"),
+    ("pid_start", "INTEGER"),
+    ("claimed", "REAL NOT NULL"),
+    ("expires", "REAL NOT NULL"),
+)
+KEY = ("task",)
 SCHEMA = (
-    f"CREATE TABLE IF NOT EXISTS {TABLE} ("
-    "task TEXT PRIMARY KEY, owner TEXT NOT NULL, host TEXT NOT NULL, "
-    "pid INTEGER NOT NULL, pid_start INTEGER, claimed REAL NOT NULL, "
-    "expires REAL NOT NULL)"
+    f"CREATE TABLE IF NOT EXISTS {TABLE} "
+    f"({', '.join(f'{name} {kind}' for name, kind in COLUMNS)})"
 )
 
 
@@ -133,6 +141,12 @@ def release(con: sqlite3.Connection, task: str, owner: Owner) -> bool:
         f"DELETE FROM {TABLE} WHERE task = ? AND owner = ?", (task, owner.ident)
     )
     return cur.rowcount == 1
+
+
+def count(con: sqlite3.Connection, owner: Owner) -> int:
+    """How many leases ``owner`` holds."""
+    cur = con.execute(f"SELECT COUNT(*) FROM {TABLE} WHERE owner = ?", (owner.ident,))
+    return int(cur.fetchone()[0])
 
 
 def release_all(con: sqlite3.Connection, owner: Owner) -> int:

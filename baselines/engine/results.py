@@ -7,6 +7,15 @@ NULL, of the wrong SQL type or failing the study's own checks is *invalid*
 reports leave it out (:func:`split_rows`, :func:`invalid_note`). Reports read a
 stored database read-only (:func:`read_rows`); every row records the env's
 code (:func:`env_version`).
+
+A database carries its schema version (:data:`SCHEMA_VERSION`) in SQLite's
+``user_version``. One of another version, or whose tables differ from this
+version's in anything but columns it can add (a column's type or ``NOT NULL``,
+a column of its own, another key), is refused with
+:class:`SchemaMismatch`, which names the file and the differences. A write the
+database refuses (its disk full, it read-only) raises
+:class:`DatabaseWriteError`, naming the file, once the transaction is rolled
+back: nothing of it is kept.
 """
 
 from __future__ import annotations
@@ -33,6 +42,27 @@ class GridWarning(UserWarning):
 
 class NotAResultsDatabase(ValueError):
     """A ``--db`` that is not SQLite, or a SQLite file of something else."""
+
+
+class SchemaMismatch(NotAResultsDatabase):
+    """A results database of another schema version, or with other tables.
+
+    The message names the file and, table by table, the columns and keys that
+    differ from what this version writes.
+    """
+
+
+class DatabaseWriteError(RuntimeError):
+    """A write the results database refused: its disk is full, or it is read-only.
+
+    Raised once the transaction is rolled back: nothing of it was kept. The
+    message names the file and the cause.
+    """
+
+
+#: The schema this version writes, stamped in each database's ``user_version``.
+#: A database without a stamp (0) is of version 1 if its tables match.
+SCHEMA_VERSION = 1
 
 
 # -- the results table ---------------------------------------------------------
@@ -76,16 +106,25 @@ class Table:
 
     def create(self, con: sqlite3.Connection) -> None:
         """Create the table if needed; add columns an older database lacks."""
+        for sql in self.changes(con):
+            con.execute(sql)
+        con.commit()
+
+    def changes(self, con: sqlite3.Connection) -> list[str]:
+        """The statements that create the table, or add the columns it lacks."""
         cols = ", ".join(f"{n} {t}" for n, t in self.columns)
-        con.execute(
+        create = (
             f"CREATE TABLE IF NOT EXISTS {self.name} "
             f"({cols}, UNIQUE ({', '.join(self.key)}))"
         )
-        have = {r[1] for r in con.execute(f"PRAGMA table_info({self.name})")}
-        for name, kind in self.columns:
-            if name not in have:
-                con.execute(f"ALTER TABLE {self.name} ADD COLUMN {name} {kind}")
-        con.commit()
+        return _changes(con, self.name, self.columns, create)
+
+    def differences(self, con: sqlite3.Connection) -> list[str]:
+        """How the table in ``con`` differs from this one (nothing: it does not).
+
+        Columns it lacks are no difference (:meth:`changes` adds them).
+        """
+        return _differences(con, self.name, self.columns, self.key)
 
     def key_of(self, row: Mapping[str, Any]) -> tuple[Any, ...]:
         """The row's key values."""
@@ -161,9 +200,12 @@ class Table:
         of them is replaced, any other stays and ``row`` is dropped.
         """
         names = self.names
+        # Only a row of the same key is passed over: any other constraint a
+        # row breaks raises (INSERT OR IGNORE would count it a duplicate).
         sql = (
-            f"INSERT OR IGNORE INTO {self.name} ({', '.join(names)}) "
-            f"VALUES ({', '.join('?' for _ in names)})"
+            f"INSERT INTO {self.name} ({', '.join(names)}) "
+            f"VALUES ({', '.join('?' for _ in names)}) "
+            f"ON CONFLICT ({', '.join(self.key)}) DO NOTHING"
         )
         values = [row.get(n) for n in names]
         if con.execute(sql, values).rowcount == 1:
@@ -252,28 +294,167 @@ def transaction(con: sqlite3.Connection) -> Generator[None, None, None]:
     IMMEDIATE takes the write lock at the start: two runners' transactions on
     one database run one after the other, so what one reads still holds when
     it writes.
+
+    Raises:
+        DatabaseWriteError: The database refused a write of the transaction
+            (its disk is full, it is read-only); the transaction is rolled back.
     """
-    con.execute("BEGIN IMMEDIATE")
     try:
-        yield
-    except BaseException:
-        con.execute("ROLLBACK")
-        raise
-    con.execute("COMMIT")
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            yield
+            con.execute("COMMIT")
+        except BaseException:
+            # SQLite rolls some failed transactions back itself (a full disk):
+            # a second ROLLBACK would fail and hide why.
+            if con.in_transaction:
+                con.execute("ROLLBACK")
+            raise
+    except sqlite3.OperationalError as err:
+        refused = _write_error(_db_file(con), err)
+        if refused is None:
+            raise
+        raise refused from err
+
+
+def _db_file(con: sqlite3.Connection) -> str:
+    """The file of ``con``'s main database."""
+    return next(r[2] for r in con.execute("PRAGMA database_list") if r[1] == "main")
+
+
+def _write_error(db: str | Path, err: sqlite3.Error) -> DatabaseWriteError | None:
+    """``err`` told as a :class:`DatabaseWriteError` if the disk refused a write."""
+    # The primary result code: extended codes (SQLITE_READONLY_DBMOVED...) add
+    # bits above the low byte.
+    code = (getattr(err, "sqlite_errorcode", None) or 0) & 0xFF
+    if code == sqlite3.SQLITE_FULL:
+        why = f"disk full ({err})"
+    elif code == sqlite3.SQLITE_READONLY:
+        why = f"read-only, a read-only mount or a file this user may not write ({err})"
+    else:
+        return None
+    return DatabaseWriteError(
+        f"cannot write the results database {db}: {why}; the transaction was "
+        "rolled back, nothing of it is kept"
+    )
 
 
 def _not_ours(db: str | Path, err: BaseException | str) -> NotAResultsDatabase:
     return NotAResultsDatabase(f"{db} is not a segswarm results database ({err})")
 
 
+# -- the schema ------------------------------------------------------------------
+
+
+def _declared(kind: str) -> tuple[str, bool]:
+    """``(SQL type, NOT NULL)`` of a column declaration (``TEXT NOT NULL``)."""
+    return kind.split()[0].upper(), "NOT NULL" in " ".join(kind.upper().split())
+
+
+def _changes(
+    con: sqlite3.Connection,
+    name: str,
+    columns: Sequence[tuple[str, str]],
+    create: str,
+) -> list[str]:
+    """``[create]`` if table ``name`` is not there, else its missing columns' ALTERs."""
+    have = {r[1] for r in con.execute(f"PRAGMA table_info({name})")}
+    if not have:
+        return [create]
+    return [
+        f"ALTER TABLE {name} ADD COLUMN {n} {kind}"
+        for n, kind in columns
+        if n not in have
+    ]
+
+
+def _differences(
+    con: sqlite3.Connection,
+    name: str,
+    columns: Sequence[tuple[str, str]],
+    key: Sequence[str],
+) -> list[str]:
+    """How table ``name`` in ``con`` differs from ``columns`` keyed by ``key``.
+
+    Compared: each column's SQL type and ``NOT NULL``, columns of its own, and
+    its unique keys. Defaults are not: every insert sets every column. A
+    missing column is a difference only where it cannot be added to the rows
+    there (``NOT NULL``); nothing differs in a table that is not there.
+    """
+    info = list(con.execute(f"PRAGMA table_info({name})"))
+    if not info:
+        return []
+    have = {r[1]: (r[2].upper(), bool(r[3])) for r in info}
+    want = {n: _declared(kind) for n, kind in columns}
+    out = []
+    for col, (kind, not_null) in have.items():
+        shown = f"{kind} NOT NULL" if not_null else kind
+        if col not in want:
+            out.append(f"column {col} {shown} is not this version's")
+        elif (kind, not_null) != want[col]:
+            wanted = f"{want[col][0]} NOT NULL" if want[col][1] else want[col][0]
+            out.append(f"{col} is {shown} (this version: {wanted})")
+    out += [
+        f"column {col} is missing and, NOT NULL, cannot be added"
+        for col, (_, not_null) in want.items()
+        if col not in have and not_null and col not in key
+    ]
+    keys = []
+    for index in con.execute(f"PRAGMA index_list({name})"):
+        if index[2]:  # unique
+            cols = con.execute(f'PRAGMA index_info("{index[1]}")')
+            keys.append(tuple(r[2] for r in cols))
+    if sorted(map(sorted, keys)) != [sorted(key)]:
+        shown = " and ".join(f"({', '.join(k)})" for k in keys) or "none"
+        out.append(f"its key is {shown} (this version: ({', '.join(key)}))")
+    return out
+
+
+def _check_schema(
+    db: str | Path, con: sqlite3.Connection, tables: Sequence[Table]
+) -> int:
+    """``con``'s schema version, checked with its ``tables`` and the leases.
+
+    Raises:
+        SchemaMismatch: Another version, or a table that differs.
+    """
+    version = con.execute("PRAGMA user_version").fetchone()[0]
+    if version not in (0, SCHEMA_VERSION):
+        newer = " (a newer segswarm wrote it?)" if version > SCHEMA_VERSION else ""
+        raise SchemaMismatch(
+            f"{db} is a results database of schema version {version}{newer}; this "
+            f"segswarm reads and writes version {SCHEMA_VERSION}: use another --db"
+        )
+    found = [(t.name, t.differences(con)) for t in tables]
+    found.append(
+        (leases.TABLE, _differences(con, leases.TABLE, leases.COLUMNS, leases.KEY))
+    )
+    bad = [f"table {name}: {'; '.join(diffs)}" for name, diffs in found if diffs]
+    if bad:
+        raise SchemaMismatch(
+            f"{db} is not a results database of this version (schema version "
+            f"{SCHEMA_VERSION}): {' / '.join(bad)}; this version neither writes "
+            "nor reads it: use another --db"
+        )
+    return int(version)
+
+
 def connect(db: str | Path, tables: Sequence[Table]) -> sqlite3.Connection:
     """Open (creating if needed) a results database with ``tables`` in it.
+
+    The tables and the leases are created, columns an older database lacks
+    added, and the schema version stamped, in one transaction. A database
+    that needs only its stamp and takes no write (read-only) is opened
+    without it: it fails at its first write, if any.
 
     The connection commits each statement unless a :func:`transaction` is open.
 
     Raises:
         NotAResultsDatabase: The file is not SQLite, or holds tables but none
             of ours.
+        SchemaMismatch: The database is of another schema version, or one of
+            its tables differs from ours.
+        DatabaseWriteError: The tables or columns it lacks cannot be written.
     """
     Path(db).parent.mkdir(parents=True, exist_ok=True)
     con = sqlite3.connect(str(db), timeout=60.0, isolation_level=None)
@@ -295,9 +476,27 @@ def connect(db: str | Path, tables: Sequence[Table]) -> sqlite3.Connection:
         raise _not_ours(
             db, f"its tables {sorted(have)} are none of {sorted(ours - {leases.TABLE})}"
         )
-    for table in tables:
-        table.create(con)
+    try:
+        version = _check_schema(db, con, tables)
+        if version != SCHEMA_VERSION or _schema_changes(con, tables):
+            try:
+                with transaction(con):  # changes seen again under the write lock
+                    for sql in _schema_changes(con, tables):
+                        con.execute(sql)
+                    con.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+            except DatabaseWriteError:
+                if _schema_changes(con, tables):
+                    raise
+    except BaseException:
+        con.close()
+        raise
     return con
+
+
+def _schema_changes(con: sqlite3.Connection, tables: Sequence[Table]) -> list[str]:
+    """What a database of this version lacks: tables, columns, the leases table."""
+    out = [sql for table in tables for sql in table.changes(con)]
+    return out + _changes(con, leases.TABLE, leases.COLUMNS, leases.SCHEMA)
 
 
 def read_rows(
@@ -306,17 +505,21 @@ def read_rows(
     """Every row of ``table`` (of ``preset``, if given) as a dict, valid or not.
 
     The database is opened read-only: reading a stored database for a report
-    never changes it. A missing file or table has no rows. Columns an older
-    database lacks read as their :attr:`Table.defaults` (:meth:`Table.fill`).
+    never changes it (nor stamps its version). A missing file or table has no
+    rows. Columns an older database lacks read as their :attr:`Table.defaults`
+    (:meth:`Table.fill`).
 
     Raises:
         NotAResultsDatabase: The file is not SQLite.
+        SchemaMismatch: The database is of another schema version, or
+            ``table`` in it differs from ours.
     """
     if not Path(db).exists():
         return []
     con = sqlite3.connect(Path(db).resolve().as_uri() + "?mode=ro", uri=True)
     con.row_factory = sqlite3.Row
     try:
+        _check_schema(db, con, [table])
         sql = f"SELECT * FROM {table.name}" + (" WHERE preset = ?" if preset else "")
         cur = con.execute(sql, (preset,) if preset else ())
         return [table.fill(dict(r)) for r in cur]
