@@ -240,6 +240,9 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     args = (build_parser(prog) if prog else build_parser()).parse_args(argv)
     entry = entries()[args.preset]
     _require_training_extra()
+    # Imports torch: only once it is known to be there.
+    from baselines.learners.nets import CheckpointNotSaved
+
     progress.plain_torchrl_logs()
     out = Path(args.out or f"results/{args.preset}")
     db = Path(args.db) if args.db else out / grid.DB_NAME
@@ -270,7 +273,12 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
             progress.written_summary(_written(out, db, started), args.preset),
             file=sys.stderr,
         )
-    except results.NotAResultsDatabase as err:
+    except (
+        results.NotAResultsDatabase,
+        results.DatabaseWriteError,
+        CheckpointNotSaved,
+    ) as err:
+        # Each message names the file and what is wrong: a traceback buries it.
         raise SystemExit(f"error: {err}") from None
     finally:
         signal.signal(signal.SIGTERM, previous)

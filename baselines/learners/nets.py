@@ -11,6 +11,7 @@ no algorithm module to run a trained learner.
 
 from __future__ import annotations
 
+import errno
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -76,6 +77,14 @@ PAUSE_ENV = "SEGSWARM_PAUSE_CHECKPOINT_WRITE"
 PAUSE_SECONDS = 120.0
 
 
+class CheckpointNotSaved(OSError):
+    """A learner file that could not be written (a full disk, a read-only one).
+
+    The message names the file and why; its temporary file is removed and the
+    file at the target, if any, left as it was.
+    """
+
+
 def save_checkpoint(
     ckpt: dict[str, Any],
     path: str | Path,
@@ -86,16 +95,53 @@ def save_checkpoint(
 
     ``before_rename`` runs right before the rename and may raise to abandon the
     write (a pool worker checks there that its driver still runs).
+
+    Raises:
+        CheckpointNotSaved: The file could not be written: ``disk full`` where
+            the system said ENOSPC, else its words, or torch's.
     """
 
     def write(tmp: str) -> None:
-        torch.save(ckpt, tmp)
+        # torch writes through a file of ours, closed when the write fails: a
+        # file torch opened itself stays open as long as its error's traceback,
+        # and the removed temporary's blocks with it (the disk stays full).
+        try:
+            with open(tmp, "wb") as f:
+                torch.save(ckpt, f)
+        except (OSError, RuntimeError) as err:  # torch words our OSError its own way
+            raise CheckpointNotSaved(_not_saved(path, err)) from err
         pause = os.environ.get(PAUSE_ENV)
         if pause:
             Path(pause, f"paused-{os.getpid()}").write_text(tmp)
             time.sleep(PAUSE_SECONDS)
 
-    return atomic_write(path, write, before_rename=before_rename)
+    try:
+        return atomic_write(path, write, before_rename=before_rename)
+    except CheckpointNotSaved:
+        raise
+    except OSError as err:  # the temporary file not made, or not renamed
+        raise CheckpointNotSaved(_not_saved(path, err)) from err
+
+
+def _not_saved(path: str | Path, err: BaseException) -> str:
+    """Why ``path`` was not written: the first errno in ``err``'s chain, or its text."""
+    seen: BaseException | None = err
+    for _ in range(8):  # a chain is short; a cycle in one must not hang us
+        if seen is None:
+            break
+        if isinstance(seen, OSError) and seen.errno is not None:
+            why = {
+                errno.ENOSPC: "disk full",
+                errno.EDQUOT: "disk quota exceeded",
+                errno.EROFS: "read-only file system",
+            }.get(seen.errno, os.strerror(seen.errno))
+            return f"cannot save the learner {path}: {why} ({seen.strerror})"
+        seen = seen.__cause__ or seen.__context__
+    text = str(err).strip().splitlines()
+    return (
+        f"cannot save the learner {path}: {type(err).__name__}: "
+        f"{text[0][:200] if text else 'no message'}"
+    )
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
