@@ -67,6 +67,9 @@ COMMANDS: dict[str, Command] = {
     "ablation": Command(_SUITE, "an ablation preset against its base", ("ablation",)),
     "retest": Command(_SUITE, "re-test a preset's kept learners", ("retest",)),
     "curves": Command(_SUITE, "a preset's kept learners' curves", ("curves",)),
+    "confirm": Command(
+        "baselines.studies.suite.confirm:main", "learners against the searched floor"
+    ),
     "paper-report": Command(
         "baselines.studies.paper.report:main", "the paper study's tables and figures"
     ),

@@ -1,0 +1,307 @@
+r"""Learners against the searched floor: the confirmatory comparisons, by repetition.
+
+The floor of a task is the searched one (the ``rule-search`` learner of a
+floor-search preset: the best memoryless rule found, on training episodes,
+with a learner's interaction budget). Its repetition r ran on the same test
+episodes as repetition r of every learner of the standard presets (the test
+seeds depend on the base seed, the repetition, the cell and the split only;
+checked row by row here), so each learner's repetition is paired with the
+floor's.
+
+**The confirmatory family** is every (learner, task) of the floor preset's
+cells, on the scoring split (``test``): for each, the one-sided exact
+signed-rank test of "the learner succeeds more often than the floor" over the
+paired repetitions, Holm-adjusted over the family; a learner *beats the floor*
+on a task where the adjusted p is at most 0.01 and its probability of
+improvement over the floor is at least 0.75. Every other number on the page is
+descriptive. **Claim tasks** are those where the best policy measured on the
+cell (learners, floor, hand-written heuristics, the scripted reference in the
+learner's seat) is at least 25 points above the floor's mean: elsewhere the
+search leaves too little room for a learner to show anything.
+
+Command::
+
+    python -m baselines confirm \
+        --floor-db docs/results/floor-search/floor-search.sqlite \
+        --db docs/results/suite-v1/suite.sqlite \
+        --out docs/results/floor-search/index.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.common import Setup, atomic_write
+from baselines.engine.results import report_rows
+from baselines.learners import is_learner
+from baselines.scoring.stats import (
+    holm,
+    iqm,
+    min_signed_rank_p,
+    probability_of_improvement,
+    signed_rank_p,
+    stratified_bootstrap_ci,
+)
+from baselines.studies.suite.presets import STANDARD, SUITE_PRESETS
+from baselines.studies.suite.study import SUITE_RUNS
+
+FLOOR = "rule-search"
+ALPHA = 0.01
+#: P(learner > floor) a confirmed win needs besides the adjusted p.
+MIN_IMPROVEMENT = 0.75
+#: Points (of success %) between the best policy and the floor a claim task needs.
+CLAIM_GAP = 25.0
+
+
+@dataclass(frozen=True)
+class Pairing:
+    """One learner's repetitions paired with the floor's on one cell.
+
+    Attributes:
+        task: Task name.
+        setup: Setup key.
+        learner: The learner.
+        repetitions: The repetitions both have, in order.
+        learner_rates: The learner's success rate per repetition.
+        floor_rates: The floor's success rate per repetition (same episodes).
+    """
+
+    task: str
+    setup: str
+    learner: str
+    repetitions: tuple[int, ...]
+    learner_rates: tuple[float, ...]
+    floor_rates: tuple[float, ...]
+
+    @property
+    def p(self) -> float:
+        """One-sided signed-rank p of "learner > floor" (NaN with no pair)."""
+        if not self.repetitions:
+            return math.nan
+        diff = np.subtract(self.learner_rates, self.floor_rates)
+        return signed_rank_p(diff, "greater")
+
+    @property
+    def improvement(self) -> float:
+        """P(learner > floor) over the repetitions (Agarwal et al.)."""
+        return probability_of_improvement(
+            list(self.learner_rates), list(self.floor_rates)
+        )
+
+
+def _rate(row: Mapping[str, Any]) -> float:
+    return float(row["success"]) / float(row["episodes"])
+
+
+def pairings(
+    floor_rows: Sequence[Mapping[str, Any]],
+    rows: Sequence[Mapping[str, Any]],
+    cells: Iterable[tuple[str, str]],
+) -> list[Pairing]:
+    """Every learner of ``rows`` paired with the floor of ``floor_rows``, per cell.
+
+    Only the scoring split counts; a repetition pairs only where both ran on
+    the same first episode seed (a ``ValueError`` names the row otherwise).
+    """
+    floor = {
+        (r["task"], r["setup"], r["repetition"]): r
+        for r in floor_rows
+        if r["policy"] == FLOOR and r["split"] == "test"
+    }
+    by_learner: dict[tuple[str, str, str], dict[int, Mapping[str, Any]]] = defaultdict(
+        dict
+    )
+    for r in rows:
+        if r["split"] == "test" and is_learner(r["policy"]) and r["policy"] != FLOOR:
+            by_learner[(r["task"], r["setup"], r["policy"])][r["repetition"]] = r
+    out = []
+    for task, setup in cells:
+        learners = sorted(ln for t, s, ln in by_learner if (t, s) == (task, setup))
+        for learner in learners:
+            mine = by_learner[(task, setup, learner)]
+            reps = tuple(sorted(k for k in mine if (task, setup, k) in floor))
+            for rep in reps:
+                a, b = mine[rep], floor[(task, setup, rep)]
+                if a["eval_seed"] != b["eval_seed"] or a["episodes"] != b["episodes"]:
+                    raise ValueError(
+                        f"{learner} {task} {setup} repetition {rep}: its episodes "
+                        f"(seed {a['eval_seed']}, {a['episodes']}) are not the "
+                        f"floor's (seed {b['eval_seed']}, {b['episodes']})"
+                    )
+            out.append(
+                Pairing(
+                    task,
+                    setup,
+                    learner,
+                    reps,
+                    tuple(_rate(mine[k]) for k in reps),
+                    tuple(_rate(floor[(task, setup, k)]) for k in reps),
+                )
+            )
+    return out
+
+
+def _kept_heuristics(folder: Path, rows: Sequence[Mapping[str, Any]]) -> str:
+    """How many of the floor's searches kept a hand-written heuristic, and which."""
+    from baselines.learners.nets import load_checkpoint
+
+    kept = []
+    for r in rows:
+        path = folder / str(r.get("checkpoint") or "")
+        if not r.get("checkpoint") or not path.is_file():
+            return "?"  # a learner not kept beside the database
+        choice = load_checkpoint(path).get("kept", "rule")
+        if choice != "rule":
+            kept.append(choice)
+    names = ", ".join(sorted(set(kept)))
+    return f"{len(kept)} of {len(rows)}" + (f" ({names})" if names else "")
+
+
+def _pct(x: float) -> str:
+    return "—" if math.isnan(x) else f"{100 * x:.1f}"
+
+
+def _ci(rates: Sequence[float]) -> str:
+    if len(rates) < 2:
+        return ""
+    lo, hi = stratified_bootstrap_ci(list(rates), iqm)
+    return f" [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+
+def confirm_page(
+    floor_db: str | Path,
+    db: str | Path,
+    floor_preset: str = "floor-search",
+    presets: Sequence[str] = STANDARD,
+) -> str:
+    """The page: floor per cell, claim tasks, the confirmatory family's verdicts."""
+    floor_rows, floor_note = report_rows(floor_db, SUITE_RUNS, floor_preset)
+    cells = list(SUITE_PRESETS[floor_preset].cells)
+    rows: list[dict[str, Any]] = []
+    notes = [floor_note] if floor_note else []
+    for name in presets:
+        got, note = report_rows(db, SUITE_RUNS, name)
+        rows += [r for r in got if (r["task"], r["setup"]) in cells]
+        if note:
+            notes.append(note)
+    pairs = pairings(floor_rows, rows, cells)
+    adjusted = holm([pr.p for pr in pairs])
+    n_max = max((len(pr.repetitions) for pr in pairs), default=0)
+    lines = [
+        "# Learners against the searched floor",
+        "",
+        f"The floor is `{FLOOR}` (preset `{floor_preset}`): CMA-ES over a "
+        "memoryless, observation-only rule family with a learner's interaction "
+        "budget, the best of it and the hand-written heuristics kept on training "
+        "episodes, then tested on the suite's test episodes. Each learner's "
+        "repetition is paired with the floor's repetition on the same episodes.",
+        "",
+        "## The floor and the room above it",
+        "",
+        "| task | setup | floor mean % (repetitions) | floor kept a heuristic "
+        "| best policy measured | best % | gap (points) | claim task |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    claim: dict[tuple[str, str], bool] = {}
+    for task, setup in cells:
+        mine = [
+            r
+            for r in floor_rows
+            if (r["task"], r["setup"], r["split"]) == (task, setup, "test")
+            and r["policy"] == FLOOR
+        ]
+        floor_mean = float(np.mean([_rate(r) for r in mine])) if mine else math.nan
+        means: dict[str, list[float]] = defaultdict(list)
+        for r in rows:
+            if (r["task"], r["setup"], r["split"]) == (task, setup, "test"):
+                means[r["policy"]].append(_rate(r))
+        if mine:
+            means[FLOOR] = [_rate(r) for r in mine]
+        best = max(means, key=lambda p: float(np.mean(means[p])), default="")
+        best_mean = float(np.mean(means[best])) if best else math.nan
+        gap = 100 * (best_mean - floor_mean)
+        claim[(task, setup)] = bool(mine) and gap >= CLAIM_GAP
+        label = Setup.parse(setup).label
+        if not mine:
+            lines.append(
+                f"| {task} | {label} | not run yet (0) | — | {best or '—'} "
+                f"| {_pct(best_mean)} | — | — |"
+            )
+            continue
+        kept = _kept_heuristics(Path(floor_db).parent, mine)
+        lines.append(
+            f"| {task} | {label} | {_pct(floor_mean)} ({len(mine)}) | {kept} "
+            f"| {best} | {_pct(best_mean)} | {gap:+.1f} "
+            f"| {'yes' if claim[(task, setup)] else 'no'} |"
+        )
+    lines += [
+        "",
+        "## The confirmatory family: each learner against the floor",
+        "",
+        f"One-sided exact signed-rank test of learner > floor over the paired "
+        f"repetitions, Holm-adjusted over the {len(pairs)} comparisons below; "
+        f"**beats the floor** where the adjusted p <= {ALPHA} and "
+        f"P(learner > floor) >= {MIN_IMPROVEMENT}. With {n_max} paired "
+        f"repetitions the smallest attainable p is "
+        f"{min_signed_rank_p(n_max):.2g}.",
+        "",
+        "| task | setup | learner | pairs | learner IQM % [95% CI] | learner mean % "
+        "| floor mean % | P(learner > floor) | p | Holm p | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for pr, adj in zip(pairs, adjusted, strict=True):
+        if not pr.repetitions:
+            lines.append(
+                f"| {pr.task} | {Setup.parse(pr.setup).label} | {pr.learner} | 0 "
+                "| — | — | — | — | — | — | no paired repetition yet |"
+            )
+            continue
+        lr, fr = list(pr.learner_rates), list(pr.floor_rates)
+        improvement = pr.improvement
+        if adj <= ALPHA and improvement >= MIN_IMPROVEMENT:
+            verdict = "**beats the floor**"
+        elif np.mean(lr) < np.mean(fr):
+            verdict = "below the floor"
+        else:
+            verdict = "not shown"
+        if not claim.get((pr.task, pr.setup), False):
+            verdict += " (not a claim task)"
+        lines.append(
+            f"| {pr.task} | {Setup.parse(pr.setup).label} | {pr.learner} "
+            f"| {len(pr.repetitions)} | {100 * iqm(lr):.1f}{_ci(lr)} "
+            f"| {_pct(float(np.mean(lr)))} | {_pct(float(np.mean(fr)))} "
+            f"| {improvement:.2f} | {pr.p:.3g} | {adj:.3g} | {verdict} |"
+        )
+    lines.append("")
+    lines += notes
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: write (and print) the confirmatory page."""
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines confirm",
+        description="Learners against the searched floor, repetition by repetition.",
+    )
+    parser.add_argument("--floor-db", required=True, help="the floor search's rows")
+    parser.add_argument("--db", required=True, help="the learners' rows")
+    parser.add_argument("--floor-preset", default="floor-search")
+    parser.add_argument("--out", default="", help="write the page here (Markdown)")
+    args = parser.parse_args(argv)
+    text = confirm_page(args.floor_db, args.db, args.floor_preset)
+    if args.out:
+
+        def write(tmp: str) -> None:
+            Path(tmp).write_text(text)
+
+        atomic_write(Path(args.out), write)
+    print(text)
+    return 0
