@@ -87,6 +87,9 @@ COMMANDS: dict[str, Command] = {
     "export": Command(
         "baselines.learners.inference:main", "export a learner for numpy inference"
     ),
+    "marl-eval": Command(
+        "baselines.export:main", "write a results database as marl-eval JSON"
+    ),
 }
 
 

@@ -69,8 +69,9 @@ def test_floors_command_runs_on_the_engine_resumes_and_stores(tmp_path, monkeypa
     again = suite.measure_cell(
         TINY, "3x2", 2, seed=first[0]["seed"], policies=("ceiling",)
     )
-    assert again["policies"]["ceiling"]["codes"] == (
-        first[0]["policies"]["ceiling"]["codes"]
+    assert (
+        again["policies"]["ceiling"]["codes"]
+        == (first[0]["policies"]["ceiling"]["codes"])
     )
     target = tmp_path / "scores.json"
     store = ["store", "--db", str(db), "--preset", "floors-e2-s1000"]
