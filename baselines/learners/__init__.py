@@ -32,6 +32,8 @@ mappo     team   PPO with a centralised critic (:mod:`baselines.learners.ppo`)
 ippo      team   independent PPO (:mod:`baselines.learners.ppo`)
 rule-     one    the searched floor: CMA-ES over a memoryless rule family
 search           (:mod:`baselines.learners.rule_search`)
+imitation one    the scripted policy imitated from the learner's observation
+                 (DAgger; :mod:`baselines.learners.imitation`), a reference
 ========  =====  ===========================================================
 
 A preset holds each learner's config overrides under the learner's
@@ -144,6 +146,14 @@ LEARNERS: dict[str, Learner] = {
             "rule-search",
             format="segswarm-rules-v1",
             title="searched rule (CMA-ES)",
+        ),
+        Learner(
+            "imitation",
+            "baselines.learners.imitation",
+            "one",
+            "imitation",
+            format="segswarm-imitation-v1",
+            title="imitation of the scripted policy (DAgger)",
         ),
     )
 }

@@ -352,6 +352,18 @@ SUITE_PRESETS["floor-search-x2"] = dataclasses.replace(
     },
 )
 
+# An observation-limited reference on the same cells and test episodes: the
+# scripted policy imitated from the learner's own observation (DAgger, 4
+# rounds, 100,000 labelled seat steps per run). What a memoryless policy can
+# reach by matching the swarm; not a floor, not a budget-matched learner.
+SUITE_PRESETS["reference-imitation"] = dataclasses.replace(
+    SUITE_PRESETS["floor-search"],
+    name="reference-imitation",
+    frames={},
+    learners=("imitation",),
+    settings={"imitation": {"total_frames": 100_000}},
+)
+
 #: The presets that together cover every task of the ladder once (one setup
 #: each): the standard suite, whose results pages a paper cites.
 STANDARD = ("suite", "suite-adhoc", "suite-maps", "suite-rest")
