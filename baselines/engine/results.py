@@ -25,6 +25,7 @@ import contextlib
 import functools
 import hashlib
 import json
+import os
 import sqlite3
 import time
 from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
@@ -454,10 +455,21 @@ def connect(db: str | Path, tables: Sequence[Table]) -> sqlite3.Connection:
             of ours.
         SchemaMismatch: The database is of another schema version, or one of
             its tables differs from ours.
-        DatabaseWriteError: The tables or columns it lacks cannot be written.
+        DatabaseWriteError: The file cannot be created (a read-only folder,
+            a full disk), or the tables or columns it lacks cannot be written.
     """
-    Path(db).parent.mkdir(parents=True, exist_ok=True)
-    con = sqlite3.connect(str(db), timeout=60.0, isolation_level=None)
+    try:
+        Path(db).parent.mkdir(parents=True, exist_ok=True)
+        con = sqlite3.connect(str(db), timeout=60.0, isolation_level=None)
+    except (OSError, sqlite3.OperationalError) as err:
+        why = err.strerror if isinstance(err, OSError) else str(err)
+        folder = Path(db).parent
+        # SQLite's words ("unable to open database file") do not say why.
+        if folder.is_dir() and not os.access(folder, os.W_OK):
+            why = f"read-only, its folder {folder} takes no new file ({why})"
+        raise DatabaseWriteError(
+            f"cannot create the results database {db}: {why}"
+        ) from err
     try:
         have = {
             r[0]

@@ -8,7 +8,7 @@
   every task's rows all there or none; a rerun with room completes.
 * A database on a read-only mount (root) or of read-only files (anyone else)
   with rows to do: an error naming it and "read-only", the file unchanged; one
-  with nothing to do runs, and is not stamped.
+  with nothing to do runs, and is not stamped; a new one there is refused.
 * The command line prints each as one ``error:`` line.
 """
 
@@ -68,35 +68,36 @@ class ReadOnly:
     """``folder`` seen read-only at :attr:`path` until :meth:`lift`.
 
     Root writes any file whatever its mode bits, so as root :attr:`path` is a
-    read-only bind mount of ``folder``; anyone else gets ``folder`` itself,
-    its files' and its own write bits taken away.
+    read-only bind mount of ``folder``. Anyone else (or a root that may not
+    mount) gets ``folder`` itself, its files' and its own write bits taken
+    away; the test is skipped where that leaves them writable.
     """
 
     def __init__(self, folder: Path, tmp_path: Path) -> None:
         self.folder = folder
-        self.mounted = os.geteuid() == 0
-        if self.mounted:
-            self.path = tmp_path / "read-only"
-            self.path.mkdir()
-            for args in (
-                ("--bind", str(folder), str(self.path)),
-                ("-o", "remount,bind,ro", str(self.path)),
-            ):
-                done = _mount(*args)
-                if done.returncode:
-                    self.lift()
-                    pytest.skip(f"cannot bind-mount read-only: {done.stderr.strip()}")
-        else:
+        self.path = tmp_path / "read-only"
+        self.mounted = os.geteuid() == 0 and self._mount()
+        if not self.mounted:
             self.path = folder
             for p in [*folder.iterdir(), folder]:
                 p.chmod(p.stat().st_mode & ~0o222)
         if os.access(self.path / "r.sqlite", os.W_OK):
             self.lift()
-            pytest.skip("this user writes read-only files")
+            pytest.skip("this user writes read-only files and cannot mount")
+
+    def _mount(self) -> bool:
+        self.path.mkdir()
+        if _mount("--bind", str(self.folder), str(self.path)).returncode:
+            return False
+        if _mount("-o", "remount,bind,ro", str(self.path)).returncode:
+            subprocess.run(["umount", str(self.path)], check=False)
+            return False
+        return True
 
     def lift(self) -> None:
         if self.mounted:
             subprocess.run(["umount", "-l", str(self.path)], check=False)
+            self.mounted = False
         else:
             for p in [self.folder, *self.folder.iterdir()]:
                 p.chmod(p.stat().st_mode | 0o200)
@@ -267,6 +268,18 @@ def test_a_read_only_database_with_nothing_to_do_runs_and_is_not_stamped(
     )
     assert stats["tasks"] == 0
     assert db.read_bytes() == before
+
+
+def test_a_new_database_in_a_read_only_folder_is_refused_by_name(tmp_path, read_only):
+    folder = tmp_path / "results"
+    folder.mkdir()
+    (folder / "r.sqlite").touch()  # the view checks that this one is read-only
+    view = read_only(folder)
+    db = view.path / "new.sqlite"
+    msg = f"cannot create the results database {db}: read-only"
+    with pytest.raises(results.DatabaseWriteError, match=re.escape(msg)):
+        grid.run(disk_study.STUDY, disk_study.Preset(), view.path, db=db, workers=0)
+    assert sorted(p.name for p in folder.iterdir()) == ["r.sqlite"]
 
 
 @pytest.mark.parametrize(
