@@ -29,9 +29,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,7 +47,7 @@ from baselines.common import (
     world_fields,
 )
 from baselines.scoring.heuristics import HEURISTICS, applicable, make_heuristic
-from baselines.scoring.rules import PARAM_NAMES, RulePolicy
+from baselines.scoring.rules import DEFAULTS, PARAM_NAMES, RulePolicy
 from baselines.scoring.search import (
     HELD_OUT_SEEDS,
     TRAIN_SEEDS,
@@ -54,6 +56,7 @@ from baselines.scoring.search import (
     evaluate,
     objective,
     search,
+    summarise,
 )
 
 if TYPE_CHECKING:
@@ -61,6 +64,19 @@ if TYPE_CHECKING:
     from segswarm.config import SegregationConfig
 
 FORMAT = "segswarm-rules-v1"
+START_CHOICES = ("prior", "defaults")
+#: Earlier searches' rules per task, found on training episodes only (the
+#: file says which): where a search starts with ``start="prior"``.
+STARTS_FILE = Path(__file__).parents[1] / "scoring" / "rule_starts.json"
+
+
+def start_vector(task: str, start: str) -> np.ndarray:
+    """Where a search on ``task`` starts: a prior rule, else the family's defaults."""
+    if start == "prior":
+        prior = json.loads(STARTS_FILE.read_text())["tasks"].get(task)
+        if prior is not None:
+            return np.asarray(prior["vector"], dtype=np.float64)
+    return np.asarray(DEFAULTS, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -80,6 +96,9 @@ class RuleSearchConfig:
     max_generations: int = field_(200, "cap on generations")
     finalists: int = field_(3, "best generations re-scored at the end")
     selection: int = field_(50, "episodes of the final selection")
+    start: str = field_(
+        "prior", "prior (an earlier search's rule for the task) or defaults"
+    )
     sigma: float = field_(1.0, "CMA-ES's initial step size")
     worlds: int = field_(8, "batched worlds per evaluation")
     out: str = field_("", "unused (no files): the study saves the checkpoint")
@@ -93,6 +112,8 @@ class RuleSearchConfig:
                 raise ValueError(f"{name} must be >= 1: got {getattr(self, name)}")
         if self.population < 2:
             raise ValueError(f"population must be >= 2: got {self.population}")
+        if self.start not in START_CHOICES:
+            raise ValueError(f"start must be one of {START_CHOICES}: {self.start!r}")
 
 
 def train_config(cfg: RuleSearchConfig) -> SegregationConfig:
@@ -131,6 +152,7 @@ def train(cfg: RuleSearchConfig) -> dict[str, Any]:
         budget,
         seed=cfg.seed,
         sigma=cfg.sigma,
+        x0=start_vector(cfg.task, cfg.start),
         worlds=cfg.worlds,
         configs={cfg.task or "world": env_cfg},
         seeds_of=seeds_of,
@@ -139,24 +161,35 @@ def train(cfg: RuleSearchConfig) -> dict[str, Any]:
     )
     selection = found["seeds"]["selection"]
     frames = int(found["frames"])
-    choices = {"rule": max(f["objective"] for f in found["finalists"])}
+    best = max(found["finalists"], key=lambda f: f["objective"])
+    # Every candidate's score on the same selection episodes: the search's
+    # pick, its start (a search never keeps less than it began with), and the
+    # hand-written heuristics (random draws: no fixed rule to keep).
+    choices = {"search": float(best["objective"])}
+    summaries = {"search": next(iter(best["train"].values()))}
+    x0 = start_vector(cfg.task, cfg.start)
+    candidates: dict[str, Any] = {"start": RulePolicy.for_config(x0, env_cfg)}
     for name in HEURISTICS:
-        if name == "random" or not applicable(
+        if name != "random" and applicable(
             name, env_cfg.action_set, env_cfg.observation
         ):
-            continue  # random draws: no fixed rule to keep
-        heuristic = make_heuristic(
-            name,
-            env_cfg.n_sectors,
-            cfg.seed,
-            action_set=env_cfg.action_set,
-            observation=env_cfg.observation,
-        )
-        res = evaluate(RowPolicy(heuristic), env_cfg, selection, worlds=cfg.worlds)
+            candidates[name] = RowPolicy(
+                make_heuristic(
+                    name,
+                    env_cfg.n_sectors,
+                    cfg.seed,
+                    action_set=env_cfg.action_set,
+                    observation=env_cfg.observation,
+                )
+            )
+    for name, policy in candidates.items():
+        res = evaluate(policy, env_cfg, selection, worlds=cfg.worlds)
         frames += sum(r.steps for r in res)
-        choices[name] = objective(res)
-    # The searched rule wins ties: it is what the search was for.
-    kept = max(choices, key=lambda k: (choices[k], k == "rule"))
+        choices[name], summaries[name] = objective(res), summarise(res)
+    # Ties: the search's pick, then the start, then the heuristics in order.
+    order = list(choices)
+    choice = max(order, key=lambda k: (choices[k], -order.index(k)))
+    params = {"search": best["vector"], "start": x0.tolist()}.get(choice, x0.tolist())
     seconds = time.perf_counter() - t0
     return {
         "format": FORMAT,
@@ -165,11 +198,12 @@ def train(cfg: RuleSearchConfig) -> dict[str, Any]:
             "sensing": env_cfg.sensing,
             "observation": env_cfg.observation,
         },
-        "kept": kept,
-        "params": [float(x) for x in found["vector"]],
+        "kept": "rule" if choice in ("search", "start") else choice,
+        "choice": choice,
+        "params": [float(x) for x in params],
         "param_names": list(PARAM_NAMES),
         "selection_objective": choices,
-        "selection": summarise_kept(found, kept),
+        "selection": summaries[choice],
         "history": found["history"],
         "n_sectors": env_cfg.n_sectors,
         "action_set": env_cfg.action_set,
@@ -179,14 +213,6 @@ def train(cfg: RuleSearchConfig) -> dict[str, Any]:
         "fps": frames / max(seconds, 1e-9),
         "explored_states": None,
     }
-
-
-def summarise_kept(found: dict[str, Any], kept: str) -> dict[str, Any]:
-    """The chosen rule's selection summary (empty when a heuristic was kept)."""
-    if kept != "rule":
-        return {}
-    train: dict[str, Any] = next(iter(found["train"].values()))
-    return train
 
 
 def trained_policy(learner: Learner, ckpt: dict[str, Any], seed: int) -> Any:

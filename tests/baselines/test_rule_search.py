@@ -12,9 +12,11 @@ from baselines.learners import get_learner
 from baselines.learners.rule_search import (
     RuleSearchConfig,
     _seed_source,
+    start_vector,
     train,
     train_config,
 )
+from baselines.scoring.rules import DEFAULTS
 from baselines.scoring.search import HELD_OUT_SEEDS, TRAIN_SEEDS
 
 pytest.importorskip("cma")
@@ -42,15 +44,27 @@ def test_the_search_is_deterministic_and_stops_at_its_frame_budget(ckpt):
     assert frames[-1] >= TINY["total_frames"] > frames[-2]
     assert ckpt["frames"] >= frames[-1]  # the final selection comes on top
     other = train(get_learner("rule-search").config(8, "5x1", TINY))
-    assert other["params"] != ckpt["params"]
+    # Another seed searches on other episodes (its pick may still be the start).
+    assert [h["best"] for h in other["history"]] != [h["best"] for h in ckpt["history"]]
 
 
 def test_the_kept_policy_is_the_best_on_the_selection_episodes(ckpt):
     scores = ckpt["selection_objective"]
-    assert "rule" in scores and "random" not in scores  # no fixed random rule
-    best = max(scores.values())
-    assert scores[ckpt["kept"]] == best
-    assert ckpt["kept"] == "rule" or scores["rule"] < best  # the rule wins ties
+    assert {"search", "start"} <= set(scores) and "random" not in scores
+    assert scores[ckpt["choice"]] == max(scores.values())
+    rule = ckpt["choice"] in ("search", "start")
+    assert ckpt["kept"] == ("rule" if rule else ckpt["choice"])
+    if ckpt["choice"] == "start":
+        assert ckpt["params"] == start_vector("unassisted", "prior").tolist()
+
+
+def test_a_search_starts_from_the_prior_rule_of_its_task():
+    prior = start_vector("paper", "prior")
+    assert prior.shape == DEFAULTS.shape and not np.array_equal(prior, DEFAULTS)
+    assert np.array_equal(start_vector("paper", "defaults"), DEFAULTS)
+    assert np.array_equal(start_vector("crowded", "prior"), DEFAULTS)  # none stored
+    with pytest.raises(ValueError, match="start must be one of"):
+        RuleSearchConfig(start="best")
 
 
 def test_training_seeds_are_apart_from_every_test_seed():
