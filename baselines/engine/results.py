@@ -22,49 +22,43 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import functools
-import hashlib
-import json
 import os
 import sqlite3
-import time
 from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from baselines.engine import leases
-from baselines.scoring.outcomes import OUTCOME_COLUMNS, outcome_column_type
-
-
-class GridWarning(UserWarning):
-    """Something the engine redoes rather than trusts (a row, a checkpoint)."""
-
-
-class NotAResultsDatabase(ValueError):
-    """A ``--db`` that is not SQLite, or a SQLite file of something else."""
-
-
-class SchemaMismatch(NotAResultsDatabase):
-    """A results database of another schema version, or with other tables.
-
-    The message names the file and, table by table, the columns and keys that
-    differ from what this version writes.
-    """
-
-
-class DatabaseWriteError(RuntimeError):
-    """A write the results database refused: its disk is full, or it is read-only.
-
-    Raised once the transaction is rolled back: nothing of it was kept. The
-    message names the file and the cause.
-    """
-
-
-#: The schema this version writes, stamped in each database's ``user_version``.
-#: A database without a stamp (0) is of version 1 if its tables match.
-SCHEMA_VERSION = 1
-
+from baselines.engine.columns import (
+    EVALUATION_COLUMNS as EVALUATION_COLUMNS,
+)
+from baselines.engine.columns import (
+    MEAN_COLUMNS as MEAN_COLUMNS,
+)
+from baselines.engine.columns import (
+    OUTCOME_COUNT_COLUMNS as OUTCOME_COUNT_COLUMNS,
+)
+from baselines.engine.columns import (
+    TRAINING_COLUMNS as TRAINING_COLUMNS,
+)
+from baselines.engine.columns import (
+    env_version as env_version,
+)
+from baselines.engine.columns import (
+    evaluation_cells as evaluation_cells,
+)
+from baselines.engine.errors import DatabaseWriteError as DatabaseWriteError
+from baselines.engine.errors import GridWarning as GridWarning
+from baselines.engine.errors import NotAResultsDatabase as NotAResultsDatabase
+from baselines.engine.errors import SchemaMismatch as SchemaMismatch
+from baselines.engine.schema import (
+    SCHEMA_VERSION,
+    check_schema,
+    schema_changes,
+    table_changes,
+    table_differences,
+)
 
 # -- the results table ---------------------------------------------------------
 
@@ -118,14 +112,14 @@ class Table:
             f"CREATE TABLE IF NOT EXISTS {self.name} "
             f"({cols}, UNIQUE ({', '.join(self.key)}))"
         )
-        return _changes(con, self.name, self.columns, create)
+        return table_changes(con, self.name, self.columns, create)
 
     def differences(self, con: sqlite3.Connection) -> list[str]:
         """How the table in ``con`` differs from this one (nothing: it does not).
 
         Columns it lacks are no difference (:meth:`changes` adds them).
         """
-        return _differences(con, self.name, self.columns, self.key)
+        return table_differences(con, self.name, self.columns, self.key)
 
     def key_of(self, row: Mapping[str, Any]) -> tuple[Any, ...]:
         """The row's key values."""
@@ -344,102 +338,6 @@ def _not_ours(db: str | Path, err: BaseException | str) -> NotAResultsDatabase:
     return NotAResultsDatabase(f"{db} is not a segswarm results database ({err})")
 
 
-# -- the schema ------------------------------------------------------------------
-
-
-def _declared(kind: str) -> tuple[str, bool]:
-    """``(SQL type, NOT NULL)`` of a column declaration (``TEXT NOT NULL``)."""
-    return kind.split()[0].upper(), "NOT NULL" in " ".join(kind.upper().split())
-
-
-def _changes(
-    con: sqlite3.Connection,
-    name: str,
-    columns: Sequence[tuple[str, str]],
-    create: str,
-) -> list[str]:
-    """``[create]`` if table ``name`` is not there, else its missing columns' ALTERs."""
-    have = {r[1] for r in con.execute(f"PRAGMA table_info({name})")}
-    if not have:
-        return [create]
-    return [
-        f"ALTER TABLE {name} ADD COLUMN {n} {kind}"
-        for n, kind in columns
-        if n not in have
-    ]
-
-
-def _differences(
-    con: sqlite3.Connection,
-    name: str,
-    columns: Sequence[tuple[str, str]],
-    key: Sequence[str],
-) -> list[str]:
-    """How table ``name`` in ``con`` differs from ``columns`` keyed by ``key``.
-
-    Compared: each column's SQL type and ``NOT NULL``, columns of its own, and
-    its unique keys. Defaults are not: every insert sets every column. A
-    missing column is a difference only where it cannot be added to the rows
-    there (``NOT NULL``); nothing differs in a table that is not there.
-    """
-    info = list(con.execute(f"PRAGMA table_info({name})"))
-    if not info:
-        return []
-    have = {r[1]: (r[2].upper(), bool(r[3])) for r in info}
-    want = {n: _declared(kind) for n, kind in columns}
-    out = []
-    for col, (kind, not_null) in have.items():
-        shown = f"{kind} NOT NULL" if not_null else kind
-        if col not in want:
-            out.append(f"column {col} {shown} is not this version's")
-        elif (kind, not_null) != want[col]:
-            wanted = f"{want[col][0]} NOT NULL" if want[col][1] else want[col][0]
-            out.append(f"{col} is {shown} (this version: {wanted})")
-    out += [
-        f"column {col} is missing and, NOT NULL, cannot be added"
-        for col, (_, not_null) in want.items()
-        if col not in have and not_null and col not in key
-    ]
-    keys = []
-    for index in con.execute(f"PRAGMA index_list({name})"):
-        if index[2]:  # unique
-            cols = con.execute(f'PRAGMA index_info("{index[1]}")')
-            keys.append(tuple(r[2] for r in cols))
-    if sorted(map(sorted, keys)) != [sorted(key)]:
-        shown = " and ".join(f"({', '.join(k)})" for k in keys) or "none"
-        out.append(f"its key is {shown} (this version: ({', '.join(key)}))")
-    return out
-
-
-def _check_schema(
-    db: str | Path, con: sqlite3.Connection, tables: Sequence[Table]
-) -> int:
-    """``con``'s schema version, checked with its ``tables`` and the leases.
-
-    Raises:
-        SchemaMismatch: Another version, or a table that differs.
-    """
-    version = con.execute("PRAGMA user_version").fetchone()[0]
-    if version not in (0, SCHEMA_VERSION):
-        newer = " (a newer segswarm wrote it?)" if version > SCHEMA_VERSION else ""
-        raise SchemaMismatch(
-            f"{db} is a results database of schema version {version}{newer}; this "
-            f"segswarm reads and writes version {SCHEMA_VERSION}: use another --db"
-        )
-    found = [(t.name, t.differences(con)) for t in tables]
-    found.append(
-        (leases.TABLE, _differences(con, leases.TABLE, leases.COLUMNS, leases.KEY))
-    )
-    bad = [f"table {name}: {'; '.join(diffs)}" for name, diffs in found if diffs]
-    if bad:
-        raise SchemaMismatch(
-            f"{db} is not a results database of this version (schema version "
-            f"{SCHEMA_VERSION}): {' / '.join(bad)}; this version neither writes "
-            "nor reads it: use another --db"
-        )
-    return int(version)
-
-
 def connect(db: str | Path, tables: Sequence[Table]) -> sqlite3.Connection:
     """Open (creating if needed) a results database with ``tables`` in it.
 
@@ -489,26 +387,20 @@ def connect(db: str | Path, tables: Sequence[Table]) -> sqlite3.Connection:
             db, f"its tables {sorted(have)} are none of {sorted(ours - {leases.TABLE})}"
         )
     try:
-        version = _check_schema(db, con, tables)
-        if version != SCHEMA_VERSION or _schema_changes(con, tables):
+        version = check_schema(db, con, tables)
+        if version != SCHEMA_VERSION or schema_changes(con, tables):
             try:
                 with transaction(con):  # changes seen again under the write lock
-                    for sql in _schema_changes(con, tables):
+                    for sql in schema_changes(con, tables):
                         con.execute(sql)
                     con.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
             except DatabaseWriteError:
-                if _schema_changes(con, tables):
+                if schema_changes(con, tables):
                     raise
     except BaseException:
         con.close()
         raise
     return con
-
-
-def _schema_changes(con: sqlite3.Connection, tables: Sequence[Table]) -> list[str]:
-    """What a database of this version lacks: tables, columns, the leases table."""
-    out = [sql for table in tables for sql in table.changes(con)]
-    return out + _changes(con, leases.TABLE, leases.COLUMNS, leases.SCHEMA)
 
 
 def read_rows(
@@ -531,7 +423,7 @@ def read_rows(
     con = sqlite3.connect(Path(db).resolve().as_uri() + "?mode=ro", uri=True)
     con.row_factory = sqlite3.Row
     try:
-        _check_schema(db, con, [table])
+        check_schema(db, con, [table])
         sql = f"SELECT * FROM {table.name}" + (" WHERE preset = ?" if preset else "")
         cur = con.execute(sql, (preset,) if preset else ())
         return [table.fill(dict(r)) for r in cur]
@@ -543,65 +435,3 @@ def read_rows(
         raise _not_ours(db, err) from None
     finally:
         con.close()
-
-
-# -- columns the studies' tables share -------------------------------------------
-
-#: One count per way an episode ends (an outcome added later defaults to 0).
-OUTCOME_COUNT_COLUMNS = tuple(
-    (name, outcome_column_type(name)) for name in OUTCOME_COLUMNS
-)
-#: The means over the row's episodes.
-MEAN_COLUMNS = (
-    ("mean_steps", "REAL"),
-    ("mean_return", "REAL"),
-    ("mean_segregated", "REAL"),
-)
-#: What training the row's learner took (NULL for a policy that does not learn).
-TRAINING_COLUMNS = (
-    ("train_frames", "INTEGER"),
-    ("train_seconds", "REAL"),
-    ("train_fps", "REAL"),
-)
-#: How the row was evaluated and recorded (:func:`evaluation_cells`).
-EVALUATION_COLUMNS = (
-    ("eval_seconds", "REAL"),
-    ("eval_seed", "INTEGER"),
-    ("outcomes", "TEXT"),  # JSON: the outcome codes (each study says of what)
-    ("created", "REAL"),
-    ("env_version", "TEXT"),  # segswarm version + hash of its sources
-)
-
-
-def evaluation_cells(
-    t0: float, seed: int, outcomes: Any, version: str
-) -> dict[str, Any]:
-    """A row's :data:`EVALUATION_COLUMNS`: the test started at ``t0`` (perf counter).
-
-    ``outcomes`` is stored as JSON; ``version`` is :func:`env_version`.
-    """
-    return {
-        "eval_seconds": time.perf_counter() - t0,
-        "eval_seed": seed,
-        "outcomes": json.dumps(outcomes),
-        "created": time.time(),
-        "env_version": version,
-    }
-
-
-@functools.cache
-def env_version() -> str:
-    """The segswarm version and a hash of its sources, once per process.
-
-    The env and its scripted swarm may change between runs of a long grid; the
-    hash in every row shows which rows were computed with the same code (a
-    process keeps the modules it imported first, so it hashes once).
-    """
-    import segswarm
-
-    root = Path(segswarm.__file__).parent
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode())
-        digest.update(path.read_bytes())
-    return f"{segswarm.__version__}+{digest.hexdigest()[:12]}"
