@@ -10,7 +10,7 @@ teammates (``scripted_policy``, ``teammates``); a :class:`Task` fixes them,
 with the setups it is scored on, a training budget, and its *floor* (the best
 of a fixed family of heuristics) and *ceiling* (the scripted policy driving the
 learner's seat) at each setup, read from the stored results file
-``task_scores.json`` (``python -m baselines.suite``).
+``task_scores.json`` (``python -m baselines store``).
 
 >>> import segswarm
 >>> env = segswarm.make_task("reciprocal")
