@@ -19,10 +19,10 @@ from all of them.
 
 **Objective** (maximised): the success rate plus :data:`PROGRESS_WEIGHT` times
 the mean progress (the fraction of its initial distance to the goal the learner
-had covered when its episode ended, clipped to [0, 1]). The progress term only
-breaks ties between rules that succeed equally often (it is worth less than one
-success in 50 episodes), which gives the search a slope to climb where no
-candidate succeeds yet.
+had covered when its episode ended, clipped to [0, 1]). The progress term
+mostly breaks ties between rules that succeed equally often (all of it is
+worth one success in 50 episodes), which gives the search a slope to climb
+where no candidate succeeds yet.
 
 **Budget** ``GxPxE``: G generations of P candidates, each on E episodes per
 task, plus the finalists' re-scoring (the best candidate of each of the top
