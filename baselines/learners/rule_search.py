@@ -46,18 +46,10 @@ from baselines.common import (
     world_config,
     world_fields,
 )
+from baselines.scoring.batched import RowPolicy, evaluate, objective, summarise
 from baselines.scoring.heuristics import HEURISTICS, applicable, make_heuristic
 from baselines.scoring.rules import DEFAULTS, PARAM_NAMES, RulePolicy
-from baselines.scoring.search import (
-    HELD_OUT_SEEDS,
-    TRAIN_SEEDS,
-    Budget,
-    RowPolicy,
-    evaluate,
-    objective,
-    search,
-    summarise,
-)
+from baselines.scoring.search import HELD_OUT_SEEDS, TRAIN_SEEDS, Budget, search
 
 if TYPE_CHECKING:
     from baselines.learners import Learner
