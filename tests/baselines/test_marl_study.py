@@ -196,3 +196,18 @@ def test_a_presets_task_must_fit_its_teammate_conditions():
     # once (not after the training): the unassisted task takes goal-orca fine.
     p = dataclasses.replace(TINY, name="x", task="unassisted")
     assert p.task == "unassisted"
+
+
+def test_the_suite_task_presets_deploy_the_searched_floor_to_every_seat(tmp_path):
+    preset = MARL_PRESETS["marl-unassisted"]
+    tasks = plan(preset, set(), tmp_path)
+    floor = [t for t in tasks if t.policy == "rule-search"]
+    # One search per repetition on the teams' setup, in the task's world.
+    assert {t.train for t in floor} == {"10x3/k1/random"}
+    assert len(floor) == preset.repetitions
+    assert all(t.overrides["task"] == "unassisted" for t in floor)
+    assert floor[0].overrides["total_frames"] == 200_000
+    # Every test of the preset sees it: both teams, among every teammate kind.
+    assert set(floor[0].tests) == set(preset.all_tests())
+    trained = {t.policy for t in tasks if t.train != "-"}
+    assert trained == {*ALGOS, "ddqn", "ppo", "rule-search"}

@@ -31,8 +31,14 @@ TEAMMATES: dict[str, dict[str, Any]] = {
     "fl-orca": {},
     "fl-orca-paper": {"policy_params": {"variant": "paper"}},
     "goal-orca": {"scripted_policy": "goal-orca"},
+    # Goal-seeking ORCA with its own rules in any task's world (a task's
+    # FL-ORCA rule fields, such as the paper's variant, are not goal-orca's).
+    "goal-orca-own": {"scripted_policy": "goal-orca", "policy_params": {}},
+    "fl-orca-segswarm": {"policy_params": {"variant": "segswarm"}},
 }
 TRAIN_TEAMMATES = "fl-orca"
+#: The teammate conditions a preset tests among unless it says otherwise.
+DEFAULT_TEAMMATES = ("fl-orca", "fl-orca-paper", "goal-orca")
 
 
 @dataclass(frozen=True)
@@ -67,7 +73,7 @@ class MARLPreset:
     algos: tuple[str, ...]
     repetitions: int
     episodes: int
-    teammates: tuple[str, ...] = tuple(TEAMMATES)
+    teammates: tuple[str, ...] = DEFAULT_TEAMMATES
     extra_tests: tuple[str, ...] = ()
     comparisons: tuple[str, ...] = COMPARISONS
     settings: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -199,3 +205,37 @@ MARL_PRESETS: dict[str, MARLPreset] = {
         },
     ),
 }
+
+# The multi-agent study on the suite's tasks with headroom (in the default world
+# of `marl` the swarm carries every learner): two learners in different groups,
+# and a whole group learning, at 10r×3g, tested among the training teammates
+# and the held-out ones. In every learner seat, too: the single-learner
+# baselines (Double DQN and PPO, trained alone among scripted robots), the
+# searched floor (`rule-search`, the best memoryless rule found with a learner's
+# budget) and the scripted swarm itself (the reference).
+for _task in ("unassisted", "paper"):
+    MARL_PRESETS[f"marl-{_task}"] = MARLPreset(
+        name=f"marl-{_task}",
+        task=_task,
+        teams=("10x3/k2/one-per-group", "10x3/k10/one-group"),
+        algos=ALGOS,
+        repetitions=10,
+        episodes=100,
+        # Held out: FL-ORCA's other rule set, and goal-seeking ORCA.
+        teammates=(
+            "fl-orca",
+            "fl-orca-segswarm" if _task == "paper" else "fl-orca-paper",
+            "goal-orca-own",
+        ),
+        comparisons=("ddqn", "ppo", "rule-search", "follow", "scripted"),
+        settings={
+            "value": {"total_frames": 200_000, "eval_episodes": 0},
+            "ppo": {"total_frames": 200_000, "eval_episodes": 0},
+            "ddqn": {
+                "total_frames": 200_000,
+                "eval_every": 200_000,
+                "eval_episodes": 0,
+            },
+            "rule-search": {"total_frames": 200_000},
+        },
+    )
