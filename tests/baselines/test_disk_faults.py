@@ -151,7 +151,14 @@ def test_a_full_disk_while_a_learner_is_saved_names_it_and_leaves_nothing(
     preset = disk_study.Preset(tasks=6, learner_kb=400)
     learners = disk / "checkpoints"
     msg = rf"cannot save the learner {re.escape(str(learners))}/t\d\.pt: disk full"
-    with pytest.raises(CheckpointNotSaved, match=msg):
+    raised: tuple[type[Exception], ...] = (CheckpointNotSaved,)
+    if workers:
+        # Workers save learners while the driver commits rows: whichever write
+        # meets the full disk first says so, naming its file.
+        raised += (results.DatabaseWriteError,)
+        what = "(save the learner|write the results database)"
+        msg = rf"cannot {what} {re.escape(str(disk))}/.*: disk full"
+    with pytest.raises(raised, match=msg):
         grid.run(
             disk_study.STUDY, preset, disk, db=db, workers=workers, log=io.StringIO()
         )
