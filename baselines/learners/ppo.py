@@ -67,6 +67,8 @@ from baselines.learners.training import (
     team_checkpoint,
     team_env,
     team_main,
+    team_run_fields,
+    trained_team_policy,
     whole_batches,
 )
 from baselines.progress import TrainingProgress
@@ -412,21 +414,12 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
 def make_config(
     learner: Learner, seed: int, where: str, overrides: dict[str, Any]
 ) -> MARLPPOConfig:
-    """The config of one run: team ``where``, or setup ``where`` for one seat.
-
-    A one-seat learner (``learner.seats == "one"``) is the team algorithm with one
-    learner, placed as the single-learner env places it (``SETUP/k1/random``).
-    """
-    team = where if learner.seats == "team" else f"{where}/k1/random"
-    settings = {"algo": learner.algo, "team": team, "seed": seed, "progress": True}
-    return MARLPPOConfig(**{**overrides, **settings})
+    """The config of one run: team ``where``, or setup ``where`` for one seat."""
+    return MARLPPOConfig(**{**overrides, **team_run_fields(learner, seed, where)})
 
 
-def trained_policy(
-    learner: Learner, ckpt: dict[str, Any], seed: int
-) -> TeamGreedyPolicy:
-    """The tested team policy: the actor's actions, sampled (generator: ``seed``)."""
-    return team_policy_from_checkpoint(ckpt, seed=seed)
+#: The tested team policy: the actor's actions, sampled (:func:`trained_team_policy`).
+trained_policy = trained_team_policy
 
 
 CONFIG = MARLPPOConfig

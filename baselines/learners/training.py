@@ -17,7 +17,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, ClassVar, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 
 import torch
 from torchrl.modules import EGreedyModule
@@ -33,6 +33,7 @@ from baselines.common import (
 )
 from baselines.learners.nets import (
     MARL_FORMAT,
+    TeamGreedyPolicy,
     parse_hidden,
     save_checkpoint,
     team_policy_from_checkpoint,
@@ -40,6 +41,9 @@ from baselines.learners.nets import (
 from baselines.learners.torchrl_env import TeamTorchEnv
 from baselines.scoring.team_evaluate import evaluate_team, summarise_team
 from baselines.teams import Team
+
+if TYPE_CHECKING:
+    from baselines.learners import Learner
 
 # -- configs --------------------------------------------------------------------
 
@@ -367,3 +371,24 @@ def team_main(
         f"({ckpt['fps']:.0f} frames/s), final eval {ckpt.get('final_eval', {})}"
     )
     return 0
+
+
+# -- the registry's interface, shared by the team trainers ----------------------
+
+
+def team_run_fields(learner: Learner, seed: int, where: str) -> dict[str, Any]:
+    """The fields a registry entry fixes in a team trainer's config for one run.
+
+    ``where`` is the team, or for a one-seat learner (``learner.seats ==
+    "one"``) the setup, whose team is then the algorithm with one learner placed
+    as the single-learner env places it (``SETUP/k1/random``).
+    """
+    team = where if learner.seats == "team" else f"{where}/k1/random"
+    return {"algo": learner.algo, "team": team, "seed": seed, "progress": True}
+
+
+def trained_team_policy(
+    learner: Learner, ckpt: dict[str, Any], seed: int
+) -> TeamGreedyPolicy:
+    """A team checkpoint's tested policy, acting in its ``eval_mode`` (``seed``)."""
+    return team_policy_from_checkpoint(ckpt, seed=seed)

@@ -60,11 +60,9 @@ from baselines.common import (
 )
 from baselines.learners.nets import (
     SymLog,
-    TeamGreedyPolicy,
     build_qnet,
     detached,
     parse_hidden,
-    team_policy_from_checkpoint,
 )
 from baselines.learners.training import (
     ENV_FIELD_HELP,
@@ -76,6 +74,8 @@ from baselines.learners.training import (
     team_checkpoint,
     team_env,
     team_main,
+    team_run_fields,
+    trained_team_policy,
     whole_batches,
 )
 from baselines.progress import TrainingProgress
@@ -425,21 +425,12 @@ def train(cfg: MARLValueConfig) -> dict[str, Any]:
 def make_config(
     learner: Learner, seed: int, where: str, overrides: dict[str, Any]
 ) -> MARLValueConfig:
-    """The config of one run: team ``where``, or setup ``where`` for one seat.
-
-    A one-seat learner (``learner.seats == "one"``) is the team algorithm with one
-    learner, placed as the single-learner env places it (``SETUP/k1/random``).
-    """
-    team = where if learner.seats == "team" else f"{where}/k1/random"
-    settings = {"algo": learner.algo, "team": team, "seed": seed, "progress": True}
-    return MARLValueConfig(**{**overrides, **settings})
+    """The config of one run: team ``where``, or setup ``where`` for one seat."""
+    return MARLValueConfig(**{**overrides, **team_run_fields(learner, seed, where)})
 
 
-def trained_policy(
-    learner: Learner, ckpt: dict[str, Any], seed: int
-) -> TeamGreedyPolicy:
-    """The tested team policy: greedy in the Q-values."""
-    return team_policy_from_checkpoint(ckpt, seed=seed)
+#: The tested team policy: greedy in the Q-values (:func:`trained_team_policy`).
+trained_policy = trained_team_policy
 
 
 CONFIG = MARLValueConfig
