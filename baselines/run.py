@@ -125,6 +125,15 @@ def build_parser(
         "--max-tasks", type=int, default=None, help="stop after N tasks (partial run)"
     )
     parser.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        metavar="PATTERN",
+        help="run only the tasks whose training cell (the suite's TASK:SETUP, "
+        "the paper's training setup, a MARL team) or policy matches this shell "
+        "pattern, e.g. 'unassisted:*' (repeatable; the rest stays to do)",
+    )
+    parser.add_argument(
         "--on-mismatch",
         choices=grid.ON_MISMATCH,
         default="retrain",
@@ -261,6 +270,7 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
             max_tasks=args.max_tasks,
             on_mismatch=args.on_mismatch,
             lease_seconds=args.lease_seconds,
+            only=args.only,
         )
         print(
             f"[{args.preset}] {stats} in {time.perf_counter() - t0:.0f} s",

@@ -43,6 +43,7 @@ What the engine guarantees, whatever the study:
 from __future__ import annotations
 
 import dataclasses
+import fnmatch
 import sqlite3
 import sys
 import time
@@ -106,6 +107,7 @@ class _Claims:
     ttl: float
     invalid: dict[int, tuple[Any, ...]]  # rowid -> key of the invalid rows seen
     on_mismatch: str
+    only: tuple[str, ...] = ()
     started: set[tuple[str, str, int]] = field(default_factory=set)
     taken_over: int = 0
 
@@ -132,7 +134,7 @@ class _Claims:
             if not table.problems(row):
                 done.add(table.key_of(row))
                 del self.invalid[rowid]
-        return self.study.plan(self.preset, done, self.folder)
+        return selected(self.study.plan(self.preset, done, self.folder), self.only)
 
     def claim(self) -> tuple[Task | None, int]:
         """Lease the first planned task nobody runs; ``(task, tasks others hold)``.
@@ -188,6 +190,19 @@ class _Claims:
                 inserted += table.insert_over(self.con, row, replace)
             leases.release(self.con, self.lease_key(task), self.owner)
         return inserted, len(rows) - inserted
+
+
+def selected(tasks: Sequence[Task], only: Sequence[str]) -> list[Task]:
+    """The tasks whose training (``task:setup`` in the suite, a setup or team
+    elsewhere) or policy matches one of the shell patterns ``only`` (all of
+    them when ``only`` is empty)."""
+    if not only:
+        return list(tasks)
+    return [
+        t
+        for t in tasks
+        if any(fnmatch.fnmatchcase(t.train, p) or fnmatch.fnmatchcase(t.policy, p) for p in only)
+    ]
 
 
 def _warn_invalid(
@@ -247,6 +262,7 @@ def run(
     log: Any = None,
     on_mismatch: str = "retrain",
     lease_seconds: float = leases.SECONDS,
+    only: Sequence[str] = (),
 ) -> dict[str, int]:
     """Run every missing task of ``preset``; write its rows and learners.
 
@@ -265,6 +281,9 @@ def run(
             be read): ``"retrain"`` it, or ``"refuse"`` (raise ``ValueError``).
         lease_seconds: Lifetime of this runner's leases, renewed every quarter
             of it; another host takes a task over that long after a crash.
+        only: Run only the tasks whose training or policy matches one of these
+            shell patterns (``"unassisted:*"``, ``"rule-search"``); the rest of
+            the preset stays to do. Empty: every task.
 
     Returns:
         ``{"tasks": ..., "inserted": ..., "skipped_duplicates": ...,
@@ -296,6 +315,7 @@ def run(
             lease_seconds,
             {rowid: key for rowid, key, _ in bad},
             on_mismatch,
+            tuple(only),
         )
         every = study.plan(preset, set(), db.parent)
         _say_learners_left_behind(
