@@ -364,6 +364,59 @@ _DEFINITIONS: tuple[Task, ...] = (
         setups=("10x3",),
         train_frames=300_000,
     ),
+    Task(
+        name="unassisted-stay",
+        title="UnassistedStay",
+        rung=10,
+        summary="The unassisted swarm; q directions and a stay action, no goal.",
+        tests=(
+            "The unassisted task (scripted robots ignore the learner: only "
+            "physics stops them) with the paper's q sector directions and a "
+            "stay action in place of the goal action, and no goal in the "
+            "observation: the learner reaches its goal only with its group, "
+            "and may stop to let crossing robots pass - the one way to "
+            "slow down in a discrete action set that otherwise moves at full "
+            "speed."
+        ),
+        cite_for=(
+            "Ad-hoc cohesion from local counts alone among teammates that do "
+            "not react; timing (when to wait) as well as direction."
+        ),
+        fields={
+            "learner_avoidance": "none",
+            "learner_in_group": "none",
+            "learner_in_others": "none",
+            "action_set": "sectors+stay",
+        },
+        setups=("10x3", "10x8"),
+        train_frames=300_000,
+    ),
+    Task(
+        name="unassisted-doorway",
+        title="UnassistedDoorway",
+        rung=11,
+        summary="The doorway map with a swarm that ignores the learner.",
+        tests=(
+            "The doorway map (three groups queue through one 1.2 m gap) with "
+            "the unassisted swarm: scripted robots neither avoid nor wait for "
+            "the learner, which must find its place in its group's queue "
+            "through the gap without touching a wall (outcome obstacle) or a "
+            "robot."
+        ),
+        cite_for=(
+            "Cohesion through a bottleneck when the teammates do not make "
+            "room: queueing without help."
+        ),
+        fields={
+            "learner_avoidance": "none",
+            "learner_in_group": "none",
+            "learner_in_others": "none",
+            "map": "doorway",
+            "observation": "paper+goal+obstacles",
+        },
+        setups=("10x3",),
+        train_frames=300_000,
+    ),
 )
 
 

@@ -193,15 +193,20 @@ class _Claims:
 
 
 def selected(tasks: Sequence[Task], only: Sequence[str]) -> list[Task]:
-    """The tasks whose training (``task:setup`` in the suite, a setup or team
-    elsewhere) or policy matches one of the shell patterns ``only`` (all of
-    them when ``only`` is empty)."""
+    """The tasks whose training or policy matches a shell pattern of ``only``.
+
+    A task's training is ``task:setup`` in the suite, a setup or a team
+    elsewhere; an empty ``only`` keeps every task.
+    """
     if not only:
         return list(tasks)
     return [
         t
         for t in tasks
-        if any(fnmatch.fnmatchcase(t.train, p) or fnmatch.fnmatchcase(t.policy, p) for p in only)
+        if any(
+            fnmatch.fnmatchcase(t.train, p) or fnmatch.fnmatchcase(t.policy, p)
+            for p in only
+        )
     ]
 
 

@@ -26,19 +26,31 @@ def _db(path, rows):
 
 @pytest.fixture
 def dbs(tmp_path):
-    floor = _db(
-        tmp_path / "floor.sqlite",
-        [
-            {
-                **suite_row("rule-search", r, k, N, preset="floor-search"),
-                "train_frames": 5,
-            }
-            for r, k in enumerate(FLOOR_K)
-        ],
-    )
+    floor_rows = [
+        {**suite_row("rule-search", r, k, N, preset="floor-search"), "train_frames": 5}
+        for r, k in enumerate(FLOOR_K)
+    ]
+    # twice the budget on repetitions 0-2: 11, 10, 12 of 20 (the floor: 10 each)
+    floor_rows += [
+        {
+            **suite_row("rule-search", r, k, N, preset="floor-search-x2"),
+            "train_frames": 9,
+        }
+        for r, k in enumerate([11, 10, 12])
+    ]
+    # the imitation reference on repetitions 0-1: 16 and 17 of 20
+    floor_rows += [
+        {
+            **suite_row("imitation", r, k, N, preset="reference-imitation"),
+            "train_frames": 7,
+        }
+        for r, k in enumerate([16, 17])
+    ]
+    floor = _db(tmp_path / "floor.sqlite", floor_rows)
     rows = [suite_row("ppo", r, k, N, preset="suite") for r, k in enumerate(PPO_K)]
     rows += [suite_row("ddqn", r, k, N, preset="suite") for r, k in enumerate(DDQN_K)]
     rows += [suite_row("ceiling", r, 19, N, preset="suite") for r in range(10)]
+    rows += [suite_row("ceiling_discrete", r, 15, N, preset="suite") for r in range(10)]
     return floor, _db(tmp_path / "suite.sqlite", rows)
 
 
@@ -57,13 +69,33 @@ def test_the_family_is_tested_by_repetition_and_holm_adjusted(dbs):
     assert ppo[10] == "**beats the floor**"
     assert table["ddqn"][10] == "below the floor"
     assert table["ddqn"][3] == "10"
-    # The room above the floor: the reference at 95 %, the floor at 50 %.
+    # the imitation reference is shown, never tested against the floor
+    assert "imitation" not in table
+    # The room above the floor (50 %): the scripted policy's own velocities
+    # (95 %) are shown, not counted; best known is the imitation reference
+    # (82.5 %: 16 and 17 of 20), above PPO (77.5 %) and the snapped one (75 %).
     room = markdown_table(page, "| task | setup | floor mean")
     paper = next(r for r in room if r[0] == "paper")
-    assert paper[2] == "50.0 (10)" and paper[4] == "ceiling" and paper[7] == "yes"
-    assert paper[6] == "+45.0"
+    assert paper[2] == "50.0 (10)" and paper[4] == "95.0" and paper[5] == "82.5 (2)"
+    assert paper[6:] == ["imitation", "82.5", "+32.5", "yes"]
     others = [r for r in room if r[0] != "paper"]
     assert all(r[2] == "not run yet (0)" for r in others)
+    # Twice the budget: repetitions 0-2 at 55 % against the floor's 50 %.
+    budget = markdown_table(page, "| task | setup | repetitions | floor mean")
+    paper = next(r for r in budget if r[0] == "paper")
+    assert paper[2:] == ["3", "50.0", "55.0", "+5.0"]
+
+
+def test_the_continuous_reference_alone_makes_no_claim_task(dbs, tmp_path):
+    floor, _ = dbs
+    # PPO at the floor, no snapped reference: only the continuous one is above.
+    rows = [suite_row("ppo", r, 10, N, preset="suite") for r in range(10)]
+    rows += [suite_row("ceiling", r, 19, N, preset="suite") for r in range(10)]
+    db = _db(tmp_path / "flat.sqlite", rows)
+    page = confirm_page(floor, db, reference_presets=())
+    room = markdown_table(page, "| task | setup | floor mean")
+    paper = next(r for r in room if r[0] == "paper")
+    assert paper[4] == "95.0" and paper[-1] == "no" and paper[-2] == "+0.0"
 
 
 def test_pairs_need_the_same_episodes(dbs, tmp_path):

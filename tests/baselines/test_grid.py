@@ -486,7 +486,9 @@ def test_run_refuses_bad_options_before_touching_anything(tmp_path, option, mess
 
 def test_only_runs_the_matching_tasks_and_leaves_the_rest_to_do(tmp_path):
     db = tmp_path / "r.sqlite"
-    stats = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO(), only=["goal"])
+    stats = grid.run(
+        STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO(), only=["goal"]
+    )
     want = {k for k in expected_keys(TOY) if k[5] == "goal"}
     assert set(keys_in(db)) == want
     assert stats["tasks"] == TOY.repetitions  # one task per (policy, repetition)
@@ -496,5 +498,7 @@ def test_only_runs_the_matching_tasks_and_leaves_the_rest_to_do(tmp_path):
     assert stats["tasks"] == TOY.repetitions
     # a pattern that matches nothing runs nothing
     other = tmp_path / "o.sqlite"
-    stats = grid.run(STUDY, TOY, tmp_path, db=other, workers=0, log=io.StringIO(), only=["nope*"])
+    stats = grid.run(
+        STUDY, TOY, tmp_path, db=other, workers=0, log=io.StringIO(), only=["nope*"]
+    )
     assert stats["tasks"] == 0 and keys_in(other) == []

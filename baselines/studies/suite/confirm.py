@@ -15,9 +15,13 @@ paired repetitions, Holm-adjusted over the family; a learner *beats the floor*
 on a task where the adjusted p is at most 0.01 and its probability of
 improvement over the floor is at least 0.75. Every other number on the page is
 descriptive. **Claim tasks** are those where the best policy measured on the
-cell (learners, floor, hand-written heuristics, the scripted reference in the
-learner's seat) is at least 25 points above the floor's mean: elsewhere the
-search leaves too little room for a learner to show anything.
+cell that acts in the learner's action set (learners, floor, hand-written
+heuristics, the scripted policy snapped to the learner's actions, the scripted
+policy imitated from the learner's observation) is at least 25 points above
+the floor's mean: elsewhere the search leaves too little room for a learner to
+show anything. The scripted policy with its own velocities is a reference
+shown beside them, not counted: no action of the learner slows down, so room
+only it reaches is room no policy of the task can take.
 
 Command::
 
@@ -54,6 +58,13 @@ from baselines.studies.suite.presets import STANDARD, SUITE_PRESETS
 from baselines.studies.suite.study import SUITE_RUNS
 
 FLOOR = "rule-search"
+#: Policies measured as references, never in the confirmatory family: the
+#: scripted policy imitated from the learner's observation (DAgger).
+REFERENCES = ("imitation",)
+#: The scripted policy with its own continuous velocities in the learner's seat:
+#: it acts outside the learner's action set (every action of which moves at
+#: full speed, or stays), so it is shown beside "best known", not in it.
+CONTINUOUS = "ceiling"
 ALPHA = 0.01
 #: P(learner > floor) a confirmed win needs besides the adjusted p.
 MIN_IMPROVEMENT = 0.75
@@ -120,7 +131,12 @@ def pairings(
         dict
     )
     for r in rows:
-        if r["split"] == "test" and is_learner(r["policy"]) and r["policy"] != FLOOR:
+        if (
+            r["split"] == "test"
+            and is_learner(r["policy"])
+            and r["policy"] != FLOOR
+            and r["policy"] not in REFERENCES
+        ):
             by_learner[(r["task"], r["setup"], r["policy"])][r["repetition"]] = r
     out = []
     for task, setup in cells:
@@ -176,13 +192,35 @@ def _ci(rates: Sequence[float]) -> str:
     return f" [{100 * lo:.1f}, {100 * hi:.1f}]"
 
 
+def _test_rows(
+    rows: Sequence[Mapping[str, Any]], task: str, setup: str, policy: str | None = None
+) -> list[Mapping[str, Any]]:
+    return [
+        r
+        for r in rows
+        if (r["task"], r["setup"], r["split"]) == (task, setup, "test")
+        and (policy is None or r["policy"] == policy)
+    ]
+
+
+def _mean(rows: Sequence[Mapping[str, Any]]) -> float:
+    return float(np.mean([_rate(r) for r in rows])) if rows else math.nan
+
+
 def confirm_page(
     floor_db: str | Path,
     db: str | Path,
     floor_preset: str = "floor-search",
     presets: Sequence[str] = STANDARD,
+    reference_presets: Sequence[str] = ("reference-imitation",),
+    budget_preset: str = "floor-search-x2",
 ) -> str:
-    """The page: floor per cell, claim tasks, the confirmatory family's verdicts."""
+    """The page: floor per cell, claim tasks, the confirmatory family's verdicts.
+
+    ``reference_presets`` and ``budget_preset`` are read from ``floor_db``
+    where it has them (the imitation reference; the search with twice the
+    budget); absent, their columns say so.
+    """
     floor_rows, floor_note = report_rows(floor_db, SUITE_RUNS, floor_preset)
     cells = list(SUITE_PRESETS[floor_preset].cells)
     rows: list[dict[str, Any]] = []
@@ -192,6 +230,11 @@ def confirm_page(
         rows += [r for r in got if (r["task"], r["setup"]) in cells]
         if note:
             notes.append(note)
+    references: list[dict[str, Any]] = []
+    for name in reference_presets:
+        got, _ = report_rows(floor_db, SUITE_RUNS, name)
+        references += [r for r in got if (r["task"], r["setup"]) in cells]
+    budget, _ = report_rows(floor_db, SUITE_RUNS, budget_preset)
     pairs = pairings(floor_rows, rows, cells)
     adjusted = holm([pr.p for pr in pairs])
     n_max = max((len(pr.repetitions) for pr in pairs), default=0)
@@ -206,22 +249,28 @@ def confirm_page(
         "",
         "## The floor and the room above it",
         "",
+        "**Best known** is the best mean of every policy measured on the cell "
+        "that acts in the learner's action set: the learners, the floor, the "
+        "hand-written heuristics, the scripted policy snapped to the nearest "
+        "action (`ceiling_discrete`) and the scripted policy imitated from the "
+        f"learner's observation (`{REFERENCES[0]}`). The scripted policy with its "
+        f"own velocities (`{CONTINUOUS}`) slows down and turns freely, which no "
+        "action of the learner does: it is shown as a reference, not counted. "
+        f"A **claim task** has best known at least {CLAIM_GAP:.0f} points above "
+        "the floor.",
+        "",
         "| task | setup | floor mean % (repetitions) | floor kept a heuristic "
-        "| best policy measured | best % | gap (points) | claim task |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| scripted, own velocities % | imitation % (repetitions) "
+        "| best known | best % | gap (points) | claim task |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     claim: dict[tuple[str, str], bool] = {}
     for task, setup in cells:
-        mine = [
-            r
-            for r in floor_rows
-            if (r["task"], r["setup"], r["split"]) == (task, setup, "test")
-            and r["policy"] == FLOOR
-        ]
-        floor_mean = float(np.mean([_rate(r) for r in mine])) if mine else math.nan
+        mine = _test_rows(floor_rows, task, setup, FLOOR)
+        floor_mean = _mean(mine)
         means: dict[str, list[float]] = defaultdict(list)
-        for r in rows:
-            if (r["task"], r["setup"], r["split"]) == (task, setup, "test"):
+        for r in [*_test_rows(rows, task, setup), *_test_rows(references, task, setup)]:
+            if r["policy"] != CONTINUOUS:
                 means[r["policy"]].append(_rate(r))
         if mine:
             means[FLOOR] = [_rate(r) for r in mine]
@@ -230,17 +279,49 @@ def confirm_page(
         gap = 100 * (best_mean - floor_mean)
         claim[(task, setup)] = bool(mine) and gap >= CLAIM_GAP
         label = Setup.parse(setup).label
+        own = _pct(_mean(_test_rows(rows, task, setup, CONTINUOUS)))
+        imit = _test_rows(references, task, setup, REFERENCES[0])
+        imitation = f"{_pct(_mean(imit))} ({len(imit)})" if imit else "not run yet"
         if not mine:
             lines.append(
-                f"| {task} | {label} | not run yet (0) | — | {best or '—'} "
-                f"| {_pct(best_mean)} | — | — |"
+                f"| {task} | {label} | not run yet (0) | — | {own} | {imitation} "
+                f"| {best or '—'} | {_pct(best_mean)} | — | — |"
             )
             continue
         kept = _kept_heuristics(Path(floor_db).parent, mine)
         lines.append(
             f"| {task} | {label} | {_pct(floor_mean)} ({len(mine)}) | {kept} "
-            f"| {best} | {_pct(best_mean)} | {gap:+.1f} "
+            f"| {own} | {imitation} | {best} | {_pct(best_mean)} | {gap:+.1f} "
             f"| {'yes' if claim[(task, setup)] else 'no'} |"
+        )
+    lines += [
+        "",
+        "## Is the search done? Twice the budget",
+        "",
+        f"Preset `{budget_preset}`: the same search with twice the learner "
+        "steps, on the repetitions it has run; a floor that moves by 3 points "
+        "or more with twice the budget was not searched enough.",
+        "",
+        "| task | setup | repetitions | floor mean % | twice the budget % "
+        "| difference (points) |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for task, setup in cells:
+        more = {r["repetition"]: r for r in _test_rows(budget, task, setup, FLOOR)}
+        base = {
+            r["repetition"]: r
+            for r in _test_rows(floor_rows, task, setup, FLOOR)
+            if r["repetition"] in more
+        }
+        label = Setup.parse(setup).label
+        if not base:
+            lines.append(f"| {task} | {label} | 0 | — | — | not run yet |")
+            continue
+        a = _mean(list(base.values()))
+        b = _mean([more[k] for k in base])
+        lines.append(
+            f"| {task} | {label} | {len(base)} | {_pct(a)} | {_pct(b)} "
+            f"| {100 * (b - a):+.1f} |"
         )
     lines += [
         "",
@@ -294,9 +375,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--floor-db", required=True, help="the floor search's rows")
     parser.add_argument("--db", required=True, help="the learners' rows")
     parser.add_argument("--floor-preset", default="floor-search")
+    parser.add_argument(
+        "--budget-preset",
+        default="floor-search-x2",
+        help="the same search with more budget, in --floor-db (its repetitions so far)",
+    )
     parser.add_argument("--out", default="", help="write the page here (Markdown)")
     args = parser.parse_args(argv)
-    text = confirm_page(args.floor_db, args.db, args.floor_preset)
+    text = confirm_page(
+        args.floor_db, args.db, args.floor_preset, budget_preset=args.budget_preset
+    )
     if args.out:
 
         def write(tmp: str) -> None:

@@ -367,3 +367,28 @@ SUITE_PRESETS["reference-imitation"] = dataclasses.replace(
 #: The presets that together cover every task of the ladder once (one setup
 #: each): the standard suite, whose results pages a paper cites.
 STANDARD = ("suite", "suite-adhoc", "suite-maps", "suite-rest")
+
+# A first look at candidate claim tasks (denser crowds, a stay action, a
+# bottleneck, a swarm that does not react): one repetition, the searched floor
+# at a third of a learner's budget, the imitation reference, every applicable
+# heuristic and both scripted references, on 100 test episodes. Screening
+# only: a task that shows room here is then measured as the floor-search
+# preset measures the others (10 repetitions, a learner's full budget).
+SUITE_PRESETS["claim-screen"] = SuitePreset(
+    name="claim-screen",
+    cells=(
+        ("unassisted-stay", "10x3"),
+        ("unassisted-doorway", "10x3"),
+        ("unassisted", "10x8"),
+        ("unassisted-stay", "10x8"),
+        ("unassisted", "5x2"),
+    ),
+    repetitions=1,
+    episodes=100,
+    ceilings=CEILINGS,
+    learners=("rule-search", "imitation"),
+    settings={
+        "rule-search": {"total_frames": 100_000},
+        "imitation": {"total_frames": 100_000},
+    },
+)
