@@ -83,7 +83,15 @@ def overview_page(pages: dict[str, dict[str, list[Cell]]]) -> str:
     ]
     where = {t: name for name in STANDARD for t in SUITE_PRESETS[name].tasks}
     for task, info in sorted(TASKS.items(), key=lambda kv: kv[1].rung):
-        name = where[task]
+        name = where.get(task)
+        if name is None:  # a candidate task, measured apart (claim-screen)
+            setups = ", ".join(Setup.parse(s).label for s in info.setups)
+            lines.append(
+                f"| {info.rung} | {task} | {setups} | — | not in the standard "
+                "presets | — | — | candidate claim task: see its screen | — | — "
+                "| — | — | — |"
+            )
+            continue
         preset = SUITE_PRESETS[name]
         cells = pages.get(name, {}).get(task, [])
         learners = [r for c in cells for r in learner_lines(c)]
