@@ -376,6 +376,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--db", required=True, help="the learners' rows")
     parser.add_argument("--floor-preset", default="floor-search")
     parser.add_argument(
+        "--presets",
+        nargs="+",
+        default=list(STANDARD),
+        help="the presets of --db whose learners and comparison policies are read",
+    )
+    parser.add_argument(
+        "--reference-presets",
+        nargs="*",
+        default=["reference-imitation"],
+        help="presets of --floor-db holding the imitation reference",
+    )
+    parser.add_argument(
         "--budget-preset",
         default="floor-search-x2",
         help="the same search with more budget, in --floor-db (its repetitions so far)",
@@ -383,7 +395,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", default="", help="write the page here (Markdown)")
     args = parser.parse_args(argv)
     text = confirm_page(
-        args.floor_db, args.db, args.floor_preset, budget_preset=args.budget_preset
+        args.floor_db,
+        args.db,
+        args.floor_preset,
+        presets=args.presets,
+        reference_presets=args.reference_presets,
+        budget_preset=args.budget_preset,
     )
     if args.out:
 
