@@ -13,7 +13,7 @@ from segswarm.aec import env
 from segswarm.config import SegregationConfig
 from segswarm.env import OUTCOMES, SegregationEnv, make_task, parallel_env
 from segswarm.gym_env import SegregationGymEnv
-from segswarm.registration import ENV_ID, register_envs
+from segswarm.registration import ENV_ID, ENV_ID_V2, register_envs
 from segswarm.sim.outcomes import Outcome
 from segswarm.tasks import TASKS, Task, get_task
 
@@ -23,6 +23,7 @@ register_envs()
 
 __all__ = [
     "ENV_ID",
+    "ENV_ID_V2",
     "OUTCOMES",
     "TASKS",
     "Outcome",

@@ -115,3 +115,22 @@ def test_a_task_env_is_seeded_like_any_env():
         a.step({"learner_0": 8})
         b.step({"learner_0": 8})
     assert np.array_equal(a.state(), b.state())
+
+
+def test_v2_is_the_unassisted_task_at_10x3_in_both_registries():
+    from segswarm.registration import V2_SETUP, V2_TASK
+
+    want = get_task(V2_TASK).config("train", "10x3")
+    assert (V2_TASK, V2_SETUP) == ("unassisted", (10, 3))
+    assert (want.learner_avoidance, want.learner_in_group) == ("none", "none")
+    envs = [
+        gymnasium.make(segswarm.ENV_ID_V2).unwrapped,
+        pz_registration.make("parallel", segswarm.ENV_ID_V2),
+    ]
+    for env in envs:
+        assert env.config == want
+    assert (want.robots_per_group, want.n_groups) == (10, 3)
+    # keywords still override it; -v1 is untouched
+    small = gymnasium.make(segswarm.ENV_ID_V2, robots_per_group=5).unwrapped
+    assert small.config == get_task(V2_TASK).config("train", "5x3")
+    assert gymnasium.make(segswarm.ENV_ID).unwrapped.config == SegregationConfig()
