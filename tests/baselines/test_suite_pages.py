@@ -178,6 +178,8 @@ def test_the_readme_cites_the_stored_suite_numbers():
     assert [c for c in cited if c not in stored] == []
     done: dict[str, int] = {}
     for row in rows:  # a preset is as far as its least-done learner
+        if not row["preset"].startswith("`"):
+            continue  # a candidate task outside the standard presets
         name, k = row["preset"].strip("`"), int(row["repetitions"].split(" of ")[0])
         done[name] = min(done.get(name, k), k)
     claims = re.findall(r"\(`([\w-]+)`,\s+(\d+)\s+repetitions", paragraph)

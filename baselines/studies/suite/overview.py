@@ -22,7 +22,13 @@ from baselines.engine.results import report_rows
 from baselines.studies.suite.ablation import report_ablation
 from baselines.studies.suite.curves import report_curves
 from baselines.studies.suite.presets import LEARNERS, STANDARD, SUITE_PRESETS
-from baselines.studies.suite.report import Cell, cells_of, learner_lines, write_pages
+from baselines.studies.suite.report import (
+    SUPERSEDED,
+    Cell,
+    cells_of,
+    learner_lines,
+    write_pages,
+)
 from baselines.studies.suite.study import SUITE_RUNS
 from segswarm.tasks import TASKS
 
@@ -75,6 +81,8 @@ def overview_page(pages: dict[str, dict[str, list[Cell]]]) -> str:
         "the floor and Holm p vs the floor (one-sided signed-rank over "
         "repetitions, Holm over the task page's comparisons; * = Holm p <= "
         "0.01). Follow a task's link for all its policies and comparisons.",
+        "",
+        SUPERSEDED.replace("../../", "../"),
         "",
         "| rung | task | setup | split | preset | floor | ceiling | learner "
         "| repetitions | IQM [95% CI] | normalised | P(> floor) | Holm p vs floor |",

@@ -342,6 +342,18 @@ def comparison_table(cell: Cell) -> list[str]:
     return lines
 
 
+#: Said on every page whose verdicts are against the hand-written floor.
+SUPERSEDED = (
+    "```{note}\n"
+    "The floor on this page is the best of the hand-written heuristics, and "
+    "its verdicts (Holm p vs floor, P(> floor)) are superseded: a searched, "
+    "memoryless rule (`rule-search`) beats these floors and the learners. "
+    "The confirmatory comparison against the searched floor is "
+    "[floor-search](../../floor-search/index.md).\n"
+    "```"
+)
+
+
 def task_page(task: str, cells: Sequence[Cell], preset: str | None) -> str:
     """The Markdown results page of one task."""
     info = TASKS.get(task)
@@ -354,6 +366,7 @@ def task_page(task: str, cells: Sequence[Cell], preset: str | None) -> str:
     ]
     if info:
         lines += [info.summary, ""]
+    lines += [SUPERSEDED, ""]
     n_min = min(reps) if reps else 0
     lines += [
         f"Repetitions (trainings, the unit of every statistic): "
