@@ -207,6 +207,47 @@ def _mean(rows: Sequence[Mapping[str, Any]]) -> float:
     return float(np.mean([_rate(r) for r in rows])) if rows else math.nan
 
 
+def _budget_lines(
+    cells: Sequence[tuple[str, str]],
+    floor_rows: Sequence[Mapping[str, Any]],
+    budget: Sequence[Mapping[str, Any]],
+    budget_preset: str,
+) -> list[str]:
+    """The twice-the-budget table (none without a budget preset)."""
+    if not budget_preset:
+        return []
+    lines = [
+        "",
+        "## Is the search done? Twice the budget",
+        "",
+        f"Preset `{budget_preset}`: the same search with twice the learner "
+        "steps, on the repetitions it has run; a floor that moves by 3 points "
+        "or more with twice the budget was not searched enough.",
+        "",
+        "| task | setup | repetitions | floor mean % | twice the budget % "
+        "| difference (points) |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for task, setup in cells:
+        more = {r["repetition"]: r for r in _test_rows(budget, task, setup, FLOOR)}
+        base = {
+            r["repetition"]: r
+            for r in _test_rows(floor_rows, task, setup, FLOOR)
+            if r["repetition"] in more
+        }
+        label = Setup.parse(setup).label
+        if not base:
+            lines.append(f"| {task} | {label} | 0 | — | — | not run yet |")
+            continue
+        x = _mean(list(base.values()))
+        y = _mean([more[k] for k in base])
+        lines.append(
+            f"| {task} | {label} | {len(base)} | {_pct(x)} | {_pct(y)} "
+            f"| {100 * (y - x):+.1f} |"
+        )
+    return lines
+
+
 def confirm_page(
     floor_db: str | Path,
     db: str | Path,
@@ -214,6 +255,7 @@ def confirm_page(
     presets: Sequence[str] = STANDARD,
     reference_presets: Sequence[str] = ("reference-imitation",),
     budget_preset: str = "floor-search-x2",
+    title: str = "Learners against the searched floor",
 ) -> str:
     """The page: floor per cell, claim tasks, the confirmatory family's verdicts.
 
@@ -234,12 +276,14 @@ def confirm_page(
     for name in reference_presets:
         got, _ = report_rows(floor_db, SUITE_RUNS, name)
         references += [r for r in got if (r["task"], r["setup"]) in cells]
-    budget, _ = report_rows(floor_db, SUITE_RUNS, budget_preset)
+    budget = (
+        report_rows(floor_db, SUITE_RUNS, budget_preset)[0] if budget_preset else []
+    )
     pairs = pairings(floor_rows, rows, cells)
     adjusted = holm([pr.p for pr in pairs])
     n_max = max((len(pr.repetitions) for pr in pairs), default=0)
     lines = [
-        "# Learners against the searched floor",
+        f"# {title}",
         "",
         f"The floor is `{FLOOR}` (preset `{floor_preset}`): CMA-ES over a "
         "memoryless, observation-only rule family with a learner's interaction "
@@ -294,35 +338,7 @@ def confirm_page(
             f"| {own} | {imitation} | {best} | {_pct(best_mean)} | {gap:+.1f} "
             f"| {'yes' if claim[(task, setup)] else 'no'} |"
         )
-    lines += [
-        "",
-        "## Is the search done? Twice the budget",
-        "",
-        f"Preset `{budget_preset}`: the same search with twice the learner "
-        "steps, on the repetitions it has run; a floor that moves by 3 points "
-        "or more with twice the budget was not searched enough.",
-        "",
-        "| task | setup | repetitions | floor mean % | twice the budget % "
-        "| difference (points) |",
-        "| --- | --- | --- | --- | --- | --- |",
-    ]
-    for task, setup in cells:
-        more = {r["repetition"]: r for r in _test_rows(budget, task, setup, FLOOR)}
-        base = {
-            r["repetition"]: r
-            for r in _test_rows(floor_rows, task, setup, FLOOR)
-            if r["repetition"] in more
-        }
-        label = Setup.parse(setup).label
-        if not base:
-            lines.append(f"| {task} | {label} | 0 | — | — | not run yet |")
-            continue
-        a = _mean(list(base.values()))
-        b = _mean([more[k] for k in base])
-        lines.append(
-            f"| {task} | {label} | {len(base)} | {_pct(a)} | {_pct(b)} "
-            f"| {100 * (b - a):+.1f} |"
-        )
+    lines += _budget_lines(cells, floor_rows, budget, budget_preset)
     lines += [
         "",
         "## The confirmatory family: each learner against the floor",
@@ -390,8 +406,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--budget-preset",
         default="floor-search-x2",
-        help="the same search with more budget, in --floor-db (its repetitions so far)",
+        help="the same search with more budget, in --floor-db (its repetitions "
+        "so far; '' for none)",
     )
+    parser.add_argument("--title", default="Learners against the searched floor")
     parser.add_argument("--out", default="", help="write the page here (Markdown)")
     args = parser.parse_args(argv)
     text = confirm_page(
@@ -401,6 +419,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         presets=args.presets,
         reference_presets=args.reference_presets,
         budget_preset=args.budget_preset,
+        title=args.title,
     )
     if args.out:
 
