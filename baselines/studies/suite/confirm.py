@@ -253,7 +253,7 @@ def confirm_page(
     db: str | Path,
     floor_preset: str = "floor-search",
     presets: Sequence[str] = STANDARD,
-    reference_presets: Sequence[str] = ("reference-imitation",),
+    reference_presets: Sequence[str] = ("reference-imitation", "reference-snapped"),
     budget_preset: str = "floor-search-x2",
     title: str = "Learners against the searched floor",
 ) -> str:
@@ -400,8 +400,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--reference-presets",
         nargs="*",
-        default=["reference-imitation"],
-        help="presets of --floor-db holding the imitation reference",
+        default=["reference-imitation", "reference-snapped"],
+        help="presets of --floor-db holding the references (imitated, snapped)",
     )
     parser.add_argument(
         "--budget-preset",

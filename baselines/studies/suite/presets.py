@@ -332,6 +332,9 @@ SUITE_PRESETS["floor-search"] = SuitePreset(
         ("no-goal", "10x3"),
         ("doorway", "10x3"),
         ("pillars", "10x3"),
+        # candidate claim tasks the claim screen showed room on
+        ("unassisted-stay", "10x3"),
+        ("unassisted-stay", "10x8"),
     ),
     repetitions=10,
     episodes=200,
@@ -362,6 +365,18 @@ SUITE_PRESETS["reference-imitation"] = dataclasses.replace(
     frames={},
     learners=("imitation",),
     settings={"imitation": {"total_frames": 100_000}},
+)
+
+# The scripted policy snapped to the learner's actions, on the same cells and
+# test episodes (repetitions 0-2): the reference in the learner's action set
+# that says how much room a cell leaves above the floor.
+SUITE_PRESETS["reference-snapped"] = dataclasses.replace(
+    SUITE_PRESETS["floor-search"],
+    name="reference-snapped",
+    repetitions=3,
+    frames={},
+    learners=(),
+    ceilings=("ceiling_discrete",),
 )
 
 #: The presets that together cover every task of the ladder once (one setup
