@@ -181,6 +181,29 @@ def _kept_heuristics(folder: Path, rows: Sequence[Mapping[str, Any]]) -> str:
     return f"{len(kept)} of {len(rows)}" + (f" ({names})" if names else "")
 
 
+def _fit_accuracy(folder: Path, rows: Sequence[Mapping[str, Any]]) -> str:
+    """The imitation runs' last-round training accuracy, mean over the runs.
+
+    The share of the expert's actions its classifier matches from the
+    learner's observation, on the pairs it was fitted to.
+    """
+    from baselines.learners.nets import load_checkpoint
+
+    got = []
+    for r in rows:
+        path = folder / str(r.get("checkpoint") or "")
+        if not r.get("checkpoint") or not path.is_file():
+            return ""
+        history = load_checkpoint(path).get("history") or []
+        if history:
+            got.append(float(history[-1]["accuracy"]))
+    return (
+        f"; fits {100 * float(np.mean(got)):.0f} % of the expert's actions"
+        if got
+        else ""
+    )
+
+
 def _pct(x: float) -> str:
     return "—" if math.isnan(x) else f"{100 * x:.1f}"
 
@@ -325,7 +348,8 @@ def confirm_page(
         label = Setup.parse(setup).label
         own = _pct(_mean(_test_rows(rows, task, setup, CONTINUOUS)))
         imit = _test_rows(references, task, setup, REFERENCES[0])
-        imitation = f"{_pct(_mean(imit))} ({len(imit)})" if imit else "not run yet"
+        fit = _fit_accuracy(Path(floor_db).parent, imit) if imit else ""
+        imitation = f"{_pct(_mean(imit))} ({len(imit)}{fit})" if imit else "not run yet"
         if not mine:
             lines.append(
                 f"| {task} | {label} | not run yet (0) | — | {own} | {imitation} "
@@ -339,6 +363,16 @@ def confirm_page(
             f"| {'yes' if claim[(task, setup)] else 'no'} |"
         )
     lines += _budget_lines(cells, floor_rows, budget, budget_preset)
+    if not pairs:
+        lines += [
+            "",
+            "## The confirmatory family: each learner against the floor",
+            "",
+            "No learner of the presets read has rows on these cells yet.",
+            "",
+            *notes,
+        ]
+        return "\n".join(lines).rstrip() + "\n"
     lines += [
         "",
         "## The confirmatory family: each learner against the floor",
