@@ -49,7 +49,9 @@ from baselines.common import (
     check_interval,
     field_,
     seed_everything,
+    world_config,
 )
+from baselines.learners.kickstart import RULES, fit_actor, rule_pairs, task_rule
 from baselines.learners.nets import (
     SymLog,
     TeamGreedyPolicy,
@@ -126,6 +128,15 @@ class MARLPPOConfig(WorldConfig):
     value_coef: float = field_(0.5, "value loss weight")
     hidden: str = field_("64,64", "hidden layer sizes of actor and critic, commas")
     obs_transform: str = common_field("obs_transform")
+    kickstart: str = field_(
+        "",
+        "fit the actor to a rule before learning: '' (no) or prior (the task's "
+        "stored searched rule; one learner per world)",
+    )
+    kickstart_frames: int = field_(
+        20_000, "learner steps of the rule the actor is fitted to (in the frames)"
+    )
+    kickstart_epochs: int = field_(20, "passes over the rule's steps")
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
     torch_threads: int = common_field("torch_threads")
     out: str = common_field("out")
@@ -139,11 +150,26 @@ class MARLPPOConfig(WorldConfig):
             raise ValueError(f"algo must be one of {ALGOS}: {self.algo!r}")
         Team.parse(self.team)
         check_choices(
-            self, {"sensing": ("local", "global"), "obs_transform": ("symlog", "none")}
+            self,
+            {
+                "sensing": ("local", "global"),
+                "obs_transform": ("symlog", "none"),
+                "kickstart": RULES,
+            },
         )
+        if self.kickstart and not self.task:
+            raise ValueError("kickstart: the stored rule is a task's: set task")
         check_at_least_one(
             self,
-            ("total_frames", "worlds", "frames_per_batch", "epochs", "minibatch_size"),
+            (
+                "total_frames",
+                "worlds",
+                "frames_per_batch",
+                "epochs",
+                "minibatch_size",
+                "kickstart_frames",
+                "kickstart_epochs",
+            ),
         )
         check_interval(self, "gamma", 0, 1)
         check_interval(self, "gae_lambda", 0, 1)
@@ -280,6 +306,22 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
     with torch.no_grad():  # a near-uniform initial policy
         head.weight.mul_(0.01)
         head.bias.zero_()
+    kicked: dict[str, Any] = {}
+    if cfg.kickstart:  # the rule's steps, then the actor fitted to them
+        world = world_config({**team.env_fields(), **env_fields})
+        obs, act = rule_pairs(
+            task_rule(cfg.task, world), world, cfg.kickstart_frames, cfg.seed
+        )
+        agreement = fit_actor(
+            actor,
+            obs,
+            act,
+            epochs=cfg.kickstart_epochs,
+            batch_size=cfg.minibatch_size,
+            lr=cfg.lr,
+            generator=gen,
+        )
+        kicked = {"kickstart_frames": len(act), "kickstart_agreement": agreement}
     critic = Critic(obs_size, state_dim, hidden, central=cfg.algo == "mappo")
     params = list(actor.parameters()) + list(critic.parameters())
     optim = torch.optim.Adam(params, lr=cfg.lr, fused=cfg.fused_adam)
@@ -399,12 +441,13 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         obs_size=obs_size,
         n_actions=n_actions,
         nets={"state_dict": detached(actor), "critic_state_dict": detached(critic)},
-        frames=frames,
+        frames=frames + kicked.get("kickstart_frames", 0),
         updates=iterations,
         episodes=episodes,
         train_seconds=train_seconds,
         stages=stages,
     )
+    ckpt.update(kicked)
     return finish_team_run(ckpt, cfg, team, env_fields, logger)
 
 

@@ -29,11 +29,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -48,7 +46,7 @@ from baselines.common import (
 )
 from baselines.scoring.batched import RowPolicy, evaluate, objective, summarise
 from baselines.scoring.heuristics import HEURISTICS, applicable, make_heuristic
-from baselines.scoring.rules import DEFAULTS, PARAM_NAMES, RulePolicy
+from baselines.scoring.rules import PARAM_NAMES, RulePolicy, start_vector
 from baselines.scoring.search import HELD_OUT_SEEDS, TRAIN_SEEDS, Budget, search
 
 if TYPE_CHECKING:
@@ -57,18 +55,6 @@ if TYPE_CHECKING:
 
 FORMAT = "segswarm-rules-v1"
 START_CHOICES = ("prior", "defaults")
-#: Earlier searches' rules per task, found on training episodes only (the
-#: file says which): where a search starts with ``start="prior"``.
-STARTS_FILE = Path(__file__).parents[1] / "scoring" / "rule_starts.json"
-
-
-def start_vector(task: str, start: str) -> np.ndarray:
-    """Where a search on ``task`` starts: a prior rule, else the family's defaults."""
-    if start == "prior":
-        prior = json.loads(STARTS_FILE.read_text())["tasks"].get(task)
-        if prior is not None:
-            return np.asarray(prior["vector"], dtype=np.float64)
-    return np.asarray(DEFAULTS, dtype=np.float64)
 
 
 @dataclass(frozen=True)

@@ -62,8 +62,10 @@ With ``"sectors"`` there is no action q.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -289,12 +291,28 @@ def _cosines(weights: np.ndarray, units: np.ndarray) -> np.ndarray:
     return cos
 
 
+#: Earlier searches' rules per task, found on training episodes only (the
+#: file says which): where a search starts with ``start="prior"``.
+STARTS_FILE = Path(__file__).parent / "rule_starts.json"
+
+
+def start_vector(task: str, start: str) -> np.ndarray:
+    """Where a search on ``task`` starts: a prior rule, else the family's defaults."""
+    if start == "prior":
+        prior = json.loads(STARTS_FILE.read_text())["tasks"].get(task)
+        if prior is not None:
+            return np.asarray(prior["vector"], dtype=np.float64)
+    return np.asarray(DEFAULTS, dtype=np.float64)
+
+
 __all__ = [
     "DEFAULTS",
     "PARAMS",
     "PARAM_NAMES",
+    "STARTS_FILE",
     "Param",
     "RulePolicy",
     "as_mapping",
     "as_vector",
+    "start_vector",
 ]

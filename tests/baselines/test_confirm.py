@@ -109,3 +109,17 @@ def test_pairs_need_the_same_episodes(dbs, tmp_path):
     late = suite_row("ppo", 5, 12, N, preset="suite")
     (pr,) = pairings(floor_rows, [late], [("paper", "10x3")])
     assert pr.repetitions == ()
+
+
+def test_an_ablation_preset_is_its_own_entry_of_the_family(dbs, tmp_path):
+    floor, _ = dbs
+    rows = [suite_row("ppo", r, 12, N, preset="suite") for r in range(10)]
+    rows += [suite_row("ppo", r, 19, N, preset="kickstart-ppo") for r in range(10)]
+    db = _db(tmp_path / "both.sqlite", rows)
+    page = confirm_page(floor, db)
+    table = {r[2]: r for r in markdown_table(page, "| task | setup | learner |")}
+    assert set(table) == {"ppo", "ppo (kickstart-ppo)"}
+    assert table["ppo"][5] == "60.0" and table["ppo (kickstart-ppo)"][5] == "95.0"
+    room = markdown_table(page, "| task | setup | floor mean")
+    paper = next(r for r in room if r[0] == "paper")
+    assert paper[6:8] == ["ppo (kickstart-ppo)", "95.0"]

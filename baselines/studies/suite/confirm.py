@@ -108,6 +108,14 @@ class Pairing:
         )
 
 
+def _label(row: Mapping[str, Any], plain: Iterable[str] = STANDARD) -> str:
+    """A row's policy; a learner's with its preset where that is not ``plain``."""
+    preset = row.get("preset", "")
+    if preset and preset not in plain and is_learner(row["policy"]):
+        return f"{row['policy']} ({preset})"
+    return str(row["policy"])
+
+
 def _rate(row: Mapping[str, Any]) -> float:
     return float(row["success"]) / float(row["episodes"])
 
@@ -130,6 +138,8 @@ def pairings(
     by_learner: dict[tuple[str, str, str], dict[int, Mapping[str, Any]]] = defaultdict(
         dict
     )
+    # A learner of a preset outside the standard suite (an ablation) is its own
+    # entry of the family: "ppo (kickstart-ppo)".
     for r in rows:
         if (
             r["split"] == "test"
@@ -137,7 +147,7 @@ def pairings(
             and r["policy"] != FLOOR
             and r["policy"] not in REFERENCES
         ):
-            by_learner[(r["task"], r["setup"], r["policy"])][r["repetition"]] = r
+            by_learner[(r["task"], r["setup"], _label(r))][r["repetition"]] = r
     out = []
     for task, setup in cells:
         learners = sorted(ln for t, s, ln in by_learner if (t, s) == (task, setup))
@@ -275,7 +285,7 @@ def confirm_page(
     floor_db: str | Path,
     db: str | Path,
     floor_preset: str = "floor-search",
-    presets: Sequence[str] = STANDARD,
+    presets: Sequence[str] = (*STANDARD, "kickstart-ppo"),
     reference_presets: Sequence[str] = ("reference-imitation", "reference-snapped"),
     budget_preset: str = "floor-search-x2",
     title: str = "Learners against the searched floor",
@@ -336,7 +346,10 @@ def confirm_page(
         mine = _test_rows(floor_rows, task, setup, FLOOR)
         floor_mean = _mean(mine)
         means: dict[str, list[float]] = defaultdict(list)
-        for r in [*_test_rows(rows, task, setup), *_test_rows(references, task, setup)]:
+        for r in _test_rows(rows, task, setup):
+            if r["policy"] != CONTINUOUS:
+                means[_label(r, (*STANDARD, floor_preset))].append(_rate(r))
+        for r in _test_rows(references, task, setup):
             if r["policy"] != CONTINUOUS:
                 means[r["policy"]].append(_rate(r))
         if mine:
@@ -428,7 +441,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--presets",
         nargs="+",
-        default=list(STANDARD),
+        default=[*STANDARD, "kickstart-ppo"],
         help="the presets of --db whose learners and comparison policies are read",
     )
     parser.add_argument(

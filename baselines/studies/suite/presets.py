@@ -318,6 +318,21 @@ SUITE_PRESETS["ablation-ddqn-best"] = _learner_ablation(
 )
 
 
+# PPO kickstarted from the task's stored searched rule (its actor fitted to
+# 20,000 of the rule's steps, then 280,000 frames of PPO: the suite's 300,000
+# in all): can reinforcement learning improve on the best simple rule when it
+# starts there? Repetition r pairs with the suite's PPO and the floor's.
+SUITE_PRESETS["kickstart-ppo"] = _learner_ablation(
+    SUITE_PRESETS["suite"],
+    "kickstart-ppo",
+    "ppo",
+    (("unassisted", "10x3"),),
+    kickstart="prior",
+    kickstart_frames=20_000,
+    total_frames=280_000,
+)
+
+
 # The searched floor (the `rule-search` learner: CMA-ES over a memoryless rule
 # family with the learners' interaction budget, the best of it and the
 # hand-written heuristics kept on training episodes) on the tasks where a
