@@ -95,6 +95,10 @@ class Task:
         scores: Floor and ceiling per setup, from the stored results file
             (empty until measured).
         measured: Where those numbers come from (episodes, seeds, version).
+        candidate: A candidate claim task, designed after the searched floor
+            left too little room on the others: measured by the
+            ``claim-screen`` and ``floor-search`` presets, not yet part of the
+            standard suite (no stored scores).
     """
 
     name: str
@@ -109,6 +113,7 @@ class Task:
     test_fields: Mapping[str, Any] = field(default_factory=dict)
     scores: Mapping[str, Score] = field(default_factory=dict)
     measured: str = ""
+    candidate: bool = False
 
     @property
     def id(self) -> str:
@@ -390,6 +395,7 @@ _DEFINITIONS: tuple[Task, ...] = (
         },
         setups=("10x3", "10x8"),
         train_frames=300_000,
+        candidate=True,
     ),
     Task(
         name="unassisted-doorway",
@@ -416,6 +422,7 @@ _DEFINITIONS: tuple[Task, ...] = (
         },
         setups=("10x3",),
         train_frames=300_000,
+        candidate=True,
     ),
 )
 

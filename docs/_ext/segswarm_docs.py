@@ -179,7 +179,13 @@ def tasks_markdown() -> str:
             f"(task-{t.name})=",
             f"### `{t.name}`: {t.summary}",
             "",
-            f"`segswarm.make_task({t.name!r})`, id `{t.id}`, rung {t.rung}.",
+            f"`segswarm.make_task({t.name!r})`, id `{t.id}`, rung {t.rung}"
+            + (
+                " (a candidate claim task: measured by the claim screen, not yet "
+                "by the standard presets)."
+                if t.candidate
+                else "."
+            ),
             "",
             f"- **Tests:** {t.tests}",
             f"- **Cite it for:** {t.cite_for}",

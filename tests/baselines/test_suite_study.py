@@ -42,7 +42,13 @@ def test_the_standard_presets_cover_every_task_once_under_the_protocol():
     from segswarm.tasks import TASKS
 
     cells = [c for name in STANDARD for c in SUITE_PRESETS[name].cells]
-    assert sorted(t for t, _ in cells) == sorted(TASKS)  # each task exactly once
+    # each task exactly once, but for the candidates measured apart
+    ladder = sorted(t for t in TASKS if not TASKS[t].candidate)
+    assert sorted(t for t, _ in cells) == ladder
+    assert {t for t in TASKS if TASKS[t].candidate} == {
+        "unassisted-stay",
+        "unassisted-doorway",
+    }
     for task, setup in cells:
         assert setup in TASKS[task].setups, (task, setup)
     for name in STANDARD:
