@@ -96,6 +96,9 @@ def test_the_continuous_reference_alone_makes_no_claim_task(dbs, tmp_path):
     room = markdown_table(page, "| task | setup | floor mean")
     paper = next(r for r in room if r[0] == "paper")
     assert paper[4] == "95.0" and paper[-1] == "no" and paper[-2] == "+0.0"
+    # no claim task: the comparison is exploratory, not adjusted, decides nothing
+    (ppo,) = markdown_table(page, "| task | setup | learner |")
+    assert ppo[9] == "—" and ppo[10].endswith("(not a claim task: exploratory)")
 
 
 def test_pairs_need_the_same_episodes(dbs, tmp_path):

@@ -8,10 +8,11 @@ seeds depend on the base seed, the repetition, the cell and the split only;
 checked row by row here), so each learner's repetition is paired with the
 floor's.
 
-**The confirmatory family** is every (learner, task) of the floor preset's
-cells, on the scoring split (``test``): for each, the one-sided exact
+**The confirmatory family** is every (learner, claim task) of the floor
+preset's cells, on the scoring split (``test``): for each, the one-sided exact
 signed-rank test of "the learner succeeds more often than the floor" over the
-paired repetitions, Holm-adjusted over the family; a learner *beats the floor*
+paired repetitions, Holm-adjusted over the family (the other cells'
+comparisons are shown, unadjusted, as exploratory); a learner *beats the floor*
 on a task where the adjusted p is at most 0.01 and its probability of
 improvement over the floor is at least 0.75. Every other number on the page is
 descriptive. **Claim tasks** are those where the best policy measured on the
@@ -313,7 +314,6 @@ def confirm_page(
         report_rows(floor_db, SUITE_RUNS, budget_preset)[0] if budget_preset else []
     )
     pairs = pairings(floor_rows, rows, cells)
-    adjusted = holm([pr.p for pr in pairs])
     n_max = max((len(pr.repetitions) for pr in pairs), default=0)
     lines = [
         f"# {title}",
@@ -386,12 +386,19 @@ def confirm_page(
             *notes,
         ]
         return "\n".join(lines).rstrip() + "\n"
+    # The family: every learner on every claim task; the rest is exploratory.
+    family = [i for i, pr in enumerate(pairs) if claim.get((pr.task, pr.setup))]
+    adjusted = [math.nan] * len(pairs)
+    for i, adj in zip(family, holm([pairs[i].p for i in family]), strict=True):
+        adjusted[i] = adj
     lines += [
         "",
         "## The confirmatory family: each learner against the floor",
         "",
         f"One-sided exact signed-rank test of learner > floor over the paired "
-        f"repetitions, Holm-adjusted over the {len(pairs)} comparisons below; "
+        f"repetitions, Holm-adjusted over the family: the {len(family)} "
+        "comparisons on claim tasks (the other rows are exploratory: their p "
+        "is not adjusted and decides nothing); "
         f"**beats the floor** where the adjusted p <= {ALPHA} and "
         f"P(learner > floor) >= {MIN_IMPROVEMENT}. With {n_max} paired "
         f"repetitions the smallest attainable p is "
@@ -410,19 +417,20 @@ def confirm_page(
             continue
         lr, fr = list(pr.learner_rates), list(pr.floor_rates)
         improvement = pr.improvement
-        if adj <= ALPHA and improvement >= MIN_IMPROVEMENT:
+        if not math.isnan(adj) and adj <= ALPHA and improvement >= MIN_IMPROVEMENT:
             verdict = "**beats the floor**"
         elif np.mean(lr) < np.mean(fr):
             verdict = "below the floor"
         else:
             verdict = "not shown"
         if not claim.get((pr.task, pr.setup), False):
-            verdict += " (not a claim task)"
+            verdict += " (not a claim task: exploratory)"
         lines.append(
             f"| {pr.task} | {Setup.parse(pr.setup).label} | {pr.learner} "
             f"| {len(pr.repetitions)} | {100 * iqm(lr):.1f}{_ci(lr)} "
             f"| {_pct(float(np.mean(lr)))} | {_pct(float(np.mean(fr)))} "
-            f"| {improvement:.2f} | {pr.p:.3g} | {adj:.3g} | {verdict} |"
+            f"| {improvement:.2f} | {pr.p:.3g} "
+            f"| {'—' if math.isnan(adj) else f'{adj:.3g}'} | {verdict} |"
         )
     lines.append("")
     lines += notes
