@@ -63,11 +63,14 @@ def test_the_family_is_tested_by_repetition_and_holm_adjusted(dbs):
     }
     # PPO wins in all 10 pairs: p = 1/2^10; Holm over the family of two.
     ppo = table["ppo"]
-    assert float(ppo[8]) == pytest.approx(1 / 1024, rel=3e-3)  # 3 digits shown
-    assert float(ppo[9]) == pytest.approx(2 / 1024, rel=3e-3)
-    assert float(ppo[7]) == 1.0  # P(ppo > floor)
-    assert ppo[10] == "**beats the floor**"
-    assert table["ddqn"][10] == "below the floor"
+    assert float(ppo[9]) == pytest.approx(1 / 1024, rel=3e-3)  # 3 digits shown
+    assert float(ppo[10]) == pytest.approx(2 / 1024, rel=3e-3)
+    assert float(ppo[8]) == 1.0  # P(ppo > floor)
+    assert ppo[11] == "**beats the floor**"
+    assert table["ddqn"][11] == "below the floor"
+    # normalised to the best mean measured, the continuous reference's 95 %:
+    # (77.5 - 50) / (95 - 50)
+    assert ppo[7] == "+0.61"
     assert table["ddqn"][3] == "10"
     # the imitation reference is shown, never tested against the floor
     assert "imitation" not in table
@@ -98,7 +101,7 @@ def test_the_continuous_reference_alone_makes_no_claim_task(dbs, tmp_path):
     assert paper[4] == "95.0" and paper[-1] == "no" and paper[-2] == "+0.0"
     # no claim task: the comparison is exploratory, not adjusted, decides nothing
     (ppo,) = markdown_table(page, "| task | setup | learner |")
-    assert ppo[9] == "—" and ppo[10].endswith("(not a claim task: exploratory)")
+    assert ppo[10] == "—" and ppo[11].endswith("(not a claim task: exploratory)")
 
 
 def test_pairs_need_the_same_episodes(dbs, tmp_path):

@@ -215,6 +215,13 @@ def _fit_accuracy(folder: Path, rows: Sequence[Mapping[str, Any]]) -> str:
     )
 
 
+def _normalised(mean: float, floor: float, top: float) -> str:
+    """(mean - floor) / (top - floor): 0 at the floor, 1 at the best measured."""
+    if math.isnan(floor) or not top > floor:
+        return "—"
+    return f"{(mean - floor) / (top - floor):+.2f}"
+
+
 def _pct(x: float) -> str:
     return "—" if math.isnan(x) else f"{100 * x:.1f}"
 
@@ -342,6 +349,8 @@ def confirm_page(
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     claim: dict[tuple[str, str], bool] = {}
+    # (floor mean, the highest mean of any policy measured, continuous included)
+    bounds: dict[tuple[str, str], tuple[float, float]] = {}
     for task, setup in cells:
         mine = _test_rows(floor_rows, task, setup, FLOOR)
         floor_mean = _mean(mine)
@@ -359,7 +368,10 @@ def confirm_page(
         gap = 100 * (best_mean - floor_mean)
         claim[(task, setup)] = bool(mine) and gap >= CLAIM_GAP
         label = Setup.parse(setup).label
-        own = _pct(_mean(_test_rows(rows, task, setup, CONTINUOUS)))
+        own_mean = _mean(_test_rows(rows, task, setup, CONTINUOUS))
+        top = max(best_mean, own_mean) if not math.isnan(own_mean) else best_mean
+        bounds[(task, setup)] = (floor_mean, top)
+        own = _pct(own_mean)
         imit = _test_rows(references, task, setup, REFERENCES[0])
         fit = _fit_accuracy(Path(floor_db).parent, imit) if imit else ""
         imitation = f"{_pct(_mean(imit))} ({len(imit)}{fit})" if imit else "not run yet"
@@ -402,17 +414,20 @@ def confirm_page(
         f"**beats the floor** where the adjusted p <= {ALPHA} and "
         f"P(learner > floor) >= {MIN_IMPROVEMENT}. With {n_max} paired "
         f"repetitions the smallest attainable p is "
-        f"{min_signed_rank_p(n_max):.2g}.",
+        f"{min_signed_rank_p(n_max):.2g}. Normalised: (learner mean − floor "
+        "mean) / (best mean − floor mean), the best being the highest mean of "
+        "any policy measured on the cell, the scripted policy's own velocities "
+        "included: a bound nothing measured exceeds (0 at the floor).",
         "",
         "| task | setup | learner | pairs | learner IQM % [95% CI] | learner mean % "
-        "| floor mean % | P(learner > floor) | p | Holm p | verdict |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| floor mean % | normalised | P(learner > floor) | p | Holm p | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for pr, adj in zip(pairs, adjusted, strict=True):
         if not pr.repetitions:
             lines.append(
                 f"| {pr.task} | {Setup.parse(pr.setup).label} | {pr.learner} | 0 "
-                "| — | — | — | — | — | — | no paired repetition yet |"
+                "| — | — | — | — | — | — | — | no paired repetition yet |"
             )
             continue
         lr, fr = list(pr.learner_rates), list(pr.floor_rates)
@@ -429,6 +444,7 @@ def confirm_page(
             f"| {pr.task} | {Setup.parse(pr.setup).label} | {pr.learner} "
             f"| {len(pr.repetitions)} | {100 * iqm(lr):.1f}{_ci(lr)} "
             f"| {_pct(float(np.mean(lr)))} | {_pct(float(np.mean(fr)))} "
+            f"| {_normalised(float(np.mean(lr)), *bounds[(pr.task, pr.setup)])} "
             f"| {improvement:.2f} | {pr.p:.3g} "
             f"| {'—' if math.isnan(adj) else f'{adj:.3g}'} | {verdict} |"
         )
