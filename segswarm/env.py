@@ -4,7 +4,7 @@
 | | |
 | --- | --- |
 | Import | `import segswarm; env = segswarm.parallel_env()` |
-| Registered id | `segswarm/Segregation-v1` (PettingZoo parallel registry and Gymnasium); one per task: `segswarm/Segregation-<Task>-v1` |
+| Registered id | `segswarm/Segregation-v1` (PettingZoo parallel registry and Gymnasium; the default config), `segswarm/Segregation-v2` (the `unassisted` task at 10r×3g: a claim task); one per task: `segswarm/Segregation-<Task>-v1` |
 | Actions | Discrete |
 | Parallel API | Yes (native ParallelEnv; AEC via `segswarm.env()` = `parallel_to_aec`) |
 | Agents | `agents = ['learner_0', ..., 'learner_{k-1}']`, k = `n_learners` (default 1) |
