@@ -13,6 +13,7 @@ import functools
 import json
 import random
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -92,7 +93,13 @@ class Setup:
 def make_gym_env(setup: Setup, **fields: Any) -> gymnasium.Env:
     """The Gymnasium single-learner view of ``setup`` (``fields`` override more)."""
     kwargs: dict[str, Any] = {**setup.env_fields(), **fields}
-    return gymnasium.make(ENV_ID, **kwargs)
+    with warnings.catch_warnings():
+        # -v1 on purpose (the default config, the fields on top): not the
+        # "out of date" notice Gymnasium gives since -v2 exists
+        warnings.filterwarnings(
+            "ignore", message=".*is out of date", category=DeprecationWarning
+        )
+        return gymnasium.make(ENV_ID, **kwargs)
 
 
 # -- training configs -----------------------------------------------------------

@@ -111,6 +111,13 @@ its valid range, before anything changes (the env goes on as if not called).
 
 ### Version History
 
+* v2 (segswarm 0.2.0): the same dynamics, observation and reward as v1; the
+  id's default world is the `unassisted` task at 10r×3g instead of the default
+  config, because that default is solved by simple rules and the benchmark's
+  default world should be a claim task. v1 stays registered and unchanged;
+  Gymnasium, by its versioning convention, warns (a `DeprecationWarning`)
+  that v1 "is out of date" when it is made by name, and the unversioned
+  `segswarm/Segregation` resolves to v2.
 * v1 (segswarm 0.2.0): contacts win over commands. A robot's velocity is set
   once per control step and a speculative contact pass before each substep
   removes the closing speed that would make two robots overlap, so robots no

@@ -97,8 +97,9 @@ class Task:
         measured: Where those numbers come from (episodes, seeds, version).
         candidate: A candidate claim task, designed after the searched floor
             left too little room on the others: measured by the
-            ``claim-screen`` and ``floor-search`` presets, not yet part of the
-            standard suite (no stored scores).
+            ``claim-screen`` preset (and, where the screen showed room, by
+            ``floor-search``), not yet part of the standard suite (no stored
+            scores).
     """
 
     name: str

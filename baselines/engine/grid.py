@@ -306,6 +306,7 @@ def run(
     for folder in dict.fromkeys((out, out / "checkpoints", learners)):
         for path in clean_stale_temps(folder):
             print(f"[{preset.name}] removed {path} (a write killed midway)", file=log)
+    patterns = (only,) if isinstance(only, str) else tuple(only)
     con = connect(db, study.tables)
     owner = leases.Owner.me()
     try:
@@ -320,9 +321,17 @@ def run(
             lease_seconds,
             {rowid: key for rowid, key, _ in bad},
             on_mismatch,
-            tuple(only),
+            patterns,
         )
         every = study.plan(preset, set(), db.parent)
+        for pattern in patterns:
+            if not selected(every, (pattern,)):
+                names = sorted({t.train for t in every} | {t.policy for t in every})
+                print(
+                    f"[{preset.name}] --only {pattern!r} matches no task of the "
+                    f"preset (its trainings and policies: {', '.join(names)})",
+                    file=log,
+                )
         _say_learners_left_behind(
             out / "checkpoints", learners, preset.name, every, log
         )

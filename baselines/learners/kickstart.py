@@ -10,9 +10,10 @@ actor to the rule's actions on states the rule visits, then learns as usual.
 the learner's seat of batched worlds (one learner each) and returns the
 (observation, action) pairs; :func:`fit_actor` fits an actor's logits to them
 by cross-entropy. The rule's steps are interaction like any other: a learner
-that uses them counts them in its frames. Episodes are seeded from the run's
-seed in the training range (:data:`baselines.scoring.search.TRAIN_SEEDS` and
-above), apart from every test episode.
+that uses them counts them in its frames. Each world's first episode is
+seeded from the run's seed in the training range
+(:data:`baselines.scoring.search.TRAIN_SEEDS` and above, apart from every test
+episode); later ones follow from it, as the vector env resets a world.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from baselines.scoring.rules import RulePolicy, start_vector
+from baselines.scoring.rules import STARTS_FILE, RulePolicy, stored_rule
 from baselines.scoring.search import HELD_OUT_SEEDS, TRAIN_SEEDS
 from segswarm.config import SegregationConfig
 from segswarm.vector import SegregationVectorEnv
@@ -32,8 +33,17 @@ RULES = ("", "prior")
 
 
 def task_rule(task: str, config: SegregationConfig) -> RulePolicy:
-    """The task's stored rule, acting in ``config``'s world."""
-    return RulePolicy.for_config(start_vector(task, "prior"), config)
+    """The task's stored rule, acting in ``config``'s world.
+
+    A ``ValueError`` names the task and the file where none is stored (the
+    family's default weights are not a searched rule).
+    """
+    vector = stored_rule(task)
+    if vector is None:
+        raise ValueError(
+            f"kickstart: no searched rule is stored for task {task!r} in {STARTS_FILE}"
+        )
+    return RulePolicy.for_config(vector, config)
 
 
 def rule_pairs(

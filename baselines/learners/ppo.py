@@ -157,8 +157,15 @@ class MARLPPOConfig(WorldConfig):
                 "kickstart": RULES,
             },
         )
-        if self.kickstart and not self.task:
-            raise ValueError("kickstart: the stored rule is a task's: set task")
+        if self.kickstart:
+            if not self.task:
+                raise ValueError("kickstart: the stored rule is a task's: set task")
+            if Team.parse(self.team).learners != 1:
+                raise ValueError(
+                    f"kickstart: a rule drives one learner per world: team "
+                    f"{self.team!r} has more"
+                )
+            task_rule(self.task, world_config({"task": self.task}))
         check_at_least_one(
             self,
             (
@@ -321,7 +328,11 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
             lr=cfg.lr,
             generator=gen,
         )
-        kicked = {"kickstart_frames": len(act), "kickstart_agreement": agreement}
+        kicked = {
+            "kickstart_frames": len(act),
+            "kickstart_agreement": agreement,
+            "kickstart_rule": [float(x) for x in task_rule(cfg.task, world).params],
+        }
     critic = Critic(obs_size, state_dim, hidden, central=cfg.algo == "mappo")
     params = list(actor.parameters()) + list(critic.parameters())
     optim = torch.optim.Adam(params, lr=cfg.lr, fused=cfg.fused_adam)

@@ -296,13 +296,16 @@ def _cosines(weights: np.ndarray, units: np.ndarray) -> np.ndarray:
 STARTS_FILE = Path(__file__).parent / "rule_starts.json"
 
 
+def stored_rule(task: str) -> np.ndarray | None:
+    """The task's stored searched rule (:data:`STARTS_FILE`), or None."""
+    prior = json.loads(STARTS_FILE.read_text())["tasks"].get(task)
+    return None if prior is None else np.asarray(prior["vector"], dtype=np.float64)
+
+
 def start_vector(task: str, start: str) -> np.ndarray:
     """Where a search on ``task`` starts: a prior rule, else the family's defaults."""
-    if start == "prior":
-        prior = json.loads(STARTS_FILE.read_text())["tasks"].get(task)
-        if prior is not None:
-            return np.asarray(prior["vector"], dtype=np.float64)
-    return np.asarray(DEFAULTS, dtype=np.float64)
+    prior = stored_rule(task) if start == "prior" else None
+    return np.asarray(DEFAULTS if prior is None else prior, dtype=np.float64)
 
 
 __all__ = [
@@ -315,4 +318,5 @@ __all__ = [
     "as_mapping",
     "as_vector",
     "start_vector",
+    "stored_rule",
 ]

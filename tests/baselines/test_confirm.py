@@ -75,12 +75,13 @@ def test_the_family_is_tested_by_repetition_and_holm_adjusted(dbs):
     # the imitation reference is shown, never tested against the floor
     assert "imitation" not in table
     # The room above the floor (50 %): the scripted policy's own velocities
-    # (95 %) are shown, not counted; best known is the imitation reference
-    # (82.5 %: 16 and 17 of 20), above PPO (77.5 %) and the snapped one (75 %).
+    # (95 %) are shown, not counted; the best reference is the imitation
+    # (82.5 %: 16 and 17 of 20), above the snapped one (75 %); best known
+    # counts PPO too (77.5 %), below it.
     room = markdown_table(page, "| task | setup | floor mean")
     paper = next(r for r in room if r[0] == "paper")
     assert paper[2] == "50.0 (10)" and paper[4] == "95.0" and paper[5] == "82.5 (2)"
-    assert paper[6:] == ["imitation", "82.5", "+32.5", "yes"]
+    assert paper[6:] == ["imitation", "82.5", "+32.5", "imitation", "82.5", "yes"]
     others = [r for r in room if r[0] != "paper"]
     assert all(r[2] == "not run yet (0)" for r in others)
     # Twice the budget: repetitions 0-2 at 55 % against the floor's 50 %.
@@ -98,7 +99,7 @@ def test_the_continuous_reference_alone_makes_no_claim_task(dbs, tmp_path):
     page = confirm_page(floor, db, reference_presets=())
     room = markdown_table(page, "| task | setup | floor mean")
     paper = next(r for r in room if r[0] == "paper")
-    assert paper[4] == "95.0" and paper[-1] == "no" and paper[-2] == "+0.0"
+    assert paper[4] == "95.0" and paper[-1] == "no" and paper[8] == "+0.0"
     # no claim task: the comparison is exploratory, not adjusted, decides nothing
     (ppo,) = markdown_table(page, "| task | setup | learner |")
     assert ppo[10] == "—" and ppo[11].endswith("(not a claim task: exploratory)")
@@ -128,4 +129,41 @@ def test_an_ablation_preset_is_its_own_entry_of_the_family(dbs, tmp_path):
     assert table["ppo"][5] == "60.0" and table["ppo (kickstart-ppo)"][5] == "95.0"
     room = markdown_table(page, "| task | setup | floor mean")
     paper = next(r for r in room if r[0] == "paper")
-    assert paper[6:8] == ["ppo (kickstart-ppo)", "95.0"]
+    assert paper[9:11] == ["ppo (kickstart-ppo)", "95.0"]
+
+
+def test_a_learner_far_above_the_floor_does_not_make_its_own_claim_task(dbs, tmp_path):
+    floor, _ = dbs
+    # PPO at 95 % against the floor's 50 %, but no reference above the floor:
+    # the room is the references' alone, 0 points; PPO's row is exploratory.
+    rows = [suite_row("ppo", r, 19, N, preset="suite") for r in range(10)]
+    db = _db(tmp_path / "ppo.sqlite", rows)
+    page = confirm_page(floor, db, reference_presets=())
+    room = markdown_table(page, "| task | setup | floor mean")
+    paper = next(r for r in room if r[0] == "paper")
+    assert paper[6:9] == ["rule-search", "50.0", "+0.0"]
+    assert paper[9:] == ["ppo", "95.0", "no"]
+    (ppo,) = markdown_table(page, "| task | setup | learner |")
+    assert ppo[10] == "—" and "exploratory" in ppo[11]
+
+
+def test_the_normalised_score_is_over_the_paired_repetitions(dbs, tmp_path):
+    floor, _ = dbs
+    # the floor: 50 % in every repetition; a kickstart-ppo learner at 50 % on
+    # its 3 repetitions is at the floor: 0, whatever the other repetitions hold
+    rows = [suite_row("ppo", r, 10, N, preset="kickstart-ppo") for r in range(3)]
+    rows += [suite_row("ceiling", r, 20, N, preset="suite") for r in range(10)]
+    db = _db(tmp_path / "k.sqlite", rows)
+    (row,) = markdown_table(confirm_page(floor, db), "| task | setup | learner |")
+    assert row[2] == "ppo (kickstart-ppo)" and row[7] == "+0.00"
+
+
+def test_a_gap_of_exactly_the_threshold_is_a_claim_task(tmp_path):
+    # 29 and 4 of 100: 25 points, which the float difference puts below 25
+    search = suite_row("rule-search", 0, 4, 100, preset="floor-search")
+    snapped = suite_row("ceiling_discrete", 0, 29, 100, preset="reference-snapped")
+    floor = _db(tmp_path / "f.sqlite", [{**search, "train_frames": 5}, snapped])
+    db = _db(tmp_path / "s.sqlite", [])
+    room = markdown_table(confirm_page(floor, db), "| task | setup | floor mean")
+    paper = next(r for r in room if r[0] == "paper")
+    assert paper[8] == "+25.0" and paper[-1] == "yes"

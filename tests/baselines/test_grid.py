@@ -496,8 +496,12 @@ def test_only_runs_the_matching_tasks_and_leaves_the_rest_to_do(tmp_path):
     stats = grid.run(STUDY, TOY, tmp_path, db=db, workers=0, log=io.StringIO())
     assert set(keys_in(db)) == expected_keys(TOY)
     assert stats["tasks"] == TOY.repetitions
-    # a pattern that matches nothing runs nothing
+    # a pattern that matches nothing runs nothing, and says so
     other = tmp_path / "o.sqlite"
+    log = io.StringIO()
+    grid.run(STUDY, TOY, tmp_path, db=other, workers=0, log=log, only="nope*")
+    assert "--only 'nope*' matches no task of the preset" in log.getvalue()
+    assert "goal" in log.getvalue().split("matches no task")[1]  # names what there is
     stats = grid.run(
         STUDY, TOY, tmp_path, db=other, workers=0, log=io.StringIO(), only=["nope*"]
     )

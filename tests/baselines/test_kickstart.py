@@ -70,6 +70,13 @@ def test_a_kickstarted_ppo_counts_the_rules_steps_and_checks_its_options():
         MARLPPOConfig(kickstart="mine", task="unassisted")
     with pytest.raises(ValueError, match="set task"):
         MARLPPOConfig(kickstart="prior")
+    # a task with no stored rule: not the family's defaults in disguise
+    with pytest.raises(
+        ValueError, match="no searched rule is stored for task 'ad-hoc'"
+    ):
+        MARLPPOConfig(kickstart="prior", task="ad-hoc", team="5x2/k1/random")
+    with pytest.raises(ValueError, match="one learner per world"):
+        MARLPPOConfig(kickstart="prior", task="unassisted", team="5x2/k2/random")
     cfg = MARLPPOConfig(
         algo="ippo",
         team="5x2/k1/random",
@@ -88,6 +95,7 @@ def test_a_kickstarted_ppo_counts_the_rules_steps_and_checks_its_options():
     assert ckpt["kickstart_frames"] == 600
     assert ckpt["frames"] == 600 + 200
     assert 0.0 <= ckpt["kickstart_agreement"] <= 1.0
+    assert ckpt["kickstart_rule"] == start_vector("unassisted", "prior").tolist()
     # and it is deterministic
     again = train(cfg)
     for k, v in ckpt["state_dict"].items():

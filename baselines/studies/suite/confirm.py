@@ -125,6 +125,7 @@ def pairings(
     floor_rows: Sequence[Mapping[str, Any]],
     rows: Sequence[Mapping[str, Any]],
     cells: Iterable[tuple[str, str]],
+    plain: Iterable[str] = STANDARD,
 ) -> list[Pairing]:
     """Every learner of ``rows`` paired with the floor of ``floor_rows``, per cell.
 
@@ -148,7 +149,7 @@ def pairings(
             and r["policy"] != FLOOR
             and r["policy"] not in REFERENCES
         ):
-            by_learner[(r["task"], r["setup"], _label(r))][r["repetition"]] = r
+            by_learner[(r["task"], r["setup"], _label(r, plain))][r["repetition"]] = r
     out = []
     for task, setup in cells:
         learners = sorted(ln for t, s, ln in by_learner if (t, s) == (task, setup))
@@ -213,6 +214,14 @@ def _fit_accuracy(folder: Path, rows: Sequence[Mapping[str, Any]]) -> str:
         if got
         else ""
     )
+
+
+def _best(means: Mapping[str, Sequence[float]]) -> tuple[str, float]:
+    """The policy with the highest mean, and that mean ('', NaN if none)."""
+    if not means:
+        return "", math.nan
+    best = max(means, key=lambda p: float(np.mean(means[p])))
+    return best, float(np.mean(means[best]))
 
 
 def _normalised(mean: float, floor: float, top: float) -> str:
@@ -320,7 +329,8 @@ def confirm_page(
     budget = (
         report_rows(floor_db, SUITE_RUNS, budget_preset)[0] if budget_preset else []
     )
-    pairs = pairings(floor_rows, rows, cells)
+    plain = (*STANDARD, floor_preset)
+    pairs = pairings(floor_rows, rows, cells, plain)
     n_max = max((len(pr.repetitions) for pr in pairs), default=0)
     lines = [
         f"# {title}",
@@ -340,13 +350,19 @@ def confirm_page(
         f"learner's observation (`{REFERENCES[0]}`). The scripted policy with its "
         f"own velocities (`{CONTINUOUS}`) slows down and turns freely, which no "
         "action of the learner does: it is shown as a reference, not counted. "
-        f"A **claim task** has best known at least {CLAIM_GAP:.0f} points above "
-        "the floor.",
+        f"A **claim task** has at least {CLAIM_GAP:.0f} points of **room**: "
+        "its best *reference* (the best of the policies above that are not "
+        "learners: the floor, the heuristics, the snapped and the imitated "
+        "scripted policy) that far above the floor. The learners are left out "
+        "of that choice, so the confirmatory family below does not depend on "
+        "the results it tests; best known, learners included, is shown beside "
+        "it.",
         "",
         "| task | setup | floor mean % (repetitions) | floor kept a heuristic "
         "| scripted, own velocities % | imitation % (repetitions) "
-        "| best known | best % | gap (points) | claim task |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| best reference | reference % | room (points) | best known "
+        "| best known % | claim task |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     claim: dict[tuple[str, str], bool] = {}
     # (floor mean, the highest mean of any policy measured, continuous included)
@@ -354,38 +370,46 @@ def confirm_page(
     for task, setup in cells:
         mine = _test_rows(floor_rows, task, setup, FLOOR)
         floor_mean = _mean(mine)
+        # every policy in the learner's action set, and those of them that are
+        # not learners: the claim is decided on the latter alone, so that the
+        # family does not depend on the results it tests
         means: dict[str, list[float]] = defaultdict(list)
+        fixed: dict[str, list[float]] = defaultdict(list)
         for r in _test_rows(rows, task, setup):
             if r["policy"] != CONTINUOUS:
-                means[_label(r, (*STANDARD, floor_preset))].append(_rate(r))
+                means[_label(r, plain)].append(_rate(r))
+                if not is_learner(r["policy"]):
+                    fixed[r["policy"]].append(_rate(r))
         for r in _test_rows(references, task, setup):
             if r["policy"] != CONTINUOUS:
                 means[r["policy"]].append(_rate(r))
+                fixed[r["policy"]].append(_rate(r))
         if mine:
-            means[FLOOR] = [_rate(r) for r in mine]
-        best = max(means, key=lambda p: float(np.mean(means[p])), default="")
-        best_mean = float(np.mean(means[best])) if best else math.nan
-        gap = 100 * (best_mean - floor_mean)
-        claim[(task, setup)] = bool(mine) and gap >= CLAIM_GAP
+            means[FLOOR] = fixed[FLOOR] = [_rate(r) for r in mine]
+        best, best_mean = _best(means)
+        ref, ref_mean = _best(fixed)
+        room = round(100 * (ref_mean - floor_mean), 6)
+        claim[(task, setup)] = bool(mine) and room >= CLAIM_GAP
         label = Setup.parse(setup).label
-        own_mean = _mean(_test_rows(rows, task, setup, CONTINUOUS))
+        own_mean = _mean(_test_rows([*rows, *references], task, setup, CONTINUOUS))
         top = max(best_mean, own_mean) if not math.isnan(own_mean) else best_mean
         bounds[(task, setup)] = (floor_mean, top)
         own = _pct(own_mean)
         imit = _test_rows(references, task, setup, REFERENCES[0])
         fit = _fit_accuracy(Path(floor_db).parent, imit) if imit else ""
         imitation = f"{_pct(_mean(imit))} ({len(imit)}{fit})" if imit else "not run yet"
+        known = f"{best or '—'} | {_pct(best_mean)}"
         if not mine:
             lines.append(
                 f"| {task} | {label} | not run yet (0) | — | {own} | {imitation} "
-                f"| {best or '—'} | {_pct(best_mean)} | — | — |"
+                f"| {ref or '—'} | {_pct(ref_mean)} | — | {known} | — |"
             )
             continue
         kept = _kept_heuristics(Path(floor_db).parent, mine)
         lines.append(
             f"| {task} | {label} | {_pct(floor_mean)} ({len(mine)}) | {kept} "
-            f"| {own} | {imitation} | {best} | {_pct(best_mean)} | {gap:+.1f} "
-            f"| {'yes' if claim[(task, setup)] else 'no'} |"
+            f"| {own} | {imitation} | {ref} | {_pct(ref_mean)} | {room:+.1f} "
+            f"| {known} | {'yes' if claim[(task, setup)] else 'no'} |"
         )
     lines += _budget_lines(cells, floor_rows, budget, budget_preset)
     if not pairs:
@@ -399,7 +423,11 @@ def confirm_page(
         ]
         return "\n".join(lines).rstrip() + "\n"
     # The family: every learner on every claim task; the rest is exploratory.
-    family = [i for i, pr in enumerate(pairs) if claim.get((pr.task, pr.setup))]
+    family = [
+        i
+        for i, pr in enumerate(pairs)
+        if claim.get((pr.task, pr.setup)) and pr.repetitions
+    ]
     adjusted = [math.nan] * len(pairs)
     for i, adj in zip(family, holm([pairs[i].p for i in family]), strict=True):
         adjusted[i] = adj
@@ -415,9 +443,10 @@ def confirm_page(
         f"P(learner > floor) >= {MIN_IMPROVEMENT}. With {n_max} paired "
         f"repetitions the smallest attainable p is "
         f"{min_signed_rank_p(n_max):.2g}. Normalised: (learner mean − floor "
-        "mean) / (best mean − floor mean), the best being the highest mean of "
-        "any policy measured on the cell, the scripted policy's own velocities "
-        "included: a bound nothing measured exceeds (0 at the floor).",
+        "mean) / (best mean − floor mean) over the paired repetitions, the best "
+        "being the highest mean of any policy measured on the cell, the "
+        "scripted policy's own velocities included: a bound nothing measured "
+        "exceeds (0 at the floor).",
         "",
         "| task | setup | learner | pairs | learner IQM % [95% CI] | learner mean % "
         "| floor mean % | normalised | P(learner > floor) | p | Holm p | verdict |",
@@ -431,6 +460,10 @@ def confirm_page(
             )
             continue
         lr, fr = list(pr.learner_rates), list(pr.floor_rates)
+        # over the paired repetitions, the bound at least their own means
+        top = max(
+            bounds[(pr.task, pr.setup)][1], float(np.mean(lr)), float(np.mean(fr))
+        )
         improvement = pr.improvement
         if not math.isnan(adj) and adj <= ALPHA and improvement >= MIN_IMPROVEMENT:
             verdict = "**beats the floor**"
@@ -444,7 +477,7 @@ def confirm_page(
             f"| {pr.task} | {Setup.parse(pr.setup).label} | {pr.learner} "
             f"| {len(pr.repetitions)} | {100 * iqm(lr):.1f}{_ci(lr)} "
             f"| {_pct(float(np.mean(lr)))} | {_pct(float(np.mean(fr)))} "
-            f"| {_normalised(float(np.mean(lr)), *bounds[(pr.task, pr.setup)])} "
+            f"| {_normalised(float(np.mean(lr)), float(np.mean(fr)), top)} "
             f"| {improvement:.2f} | {pr.p:.3g} "
             f"| {'—' if math.isnan(adj) else f'{adj:.3g}'} | {verdict} |"
         )
