@@ -15,6 +15,9 @@ RESULTS = ROOT / "docs" / "results"
 FLOOR_DB = RESULTS / "floor-search" / "floor-search.sqlite"
 SCREEN_DB = RESULTS / "claim-screen" / "claim-screen.sqlite"
 
+#: the screen page's second paragraph, kept beside it
+SCREEN_INTRO = (RESULTS / "claim-screen" / "INTRO.txt").read_text().strip()
+
 #: page -> how it is written (the commands in each folder's RESUME.txt)
 PAGES = {
     RESULTS / "floor-search" / "index.md": lambda: confirm_page(
@@ -28,6 +31,7 @@ PAGES = {
         reference_presets=("claim-screen",),
         budget_preset="",
         title="Candidate claim tasks: a first look",
+        intro=SCREEN_INTRO,
     ),
 }
 

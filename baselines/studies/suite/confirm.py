@@ -306,6 +306,7 @@ def confirm_page(
     reference_presets: Sequence[str] = ("reference-imitation", "reference-snapped"),
     budget_preset: str = "floor-search-x2",
     title: str = "Learners against the searched floor",
+    intro: str = "",
 ) -> str:
     """The page: floor per cell, claim tasks, the confirmatory family's verdicts.
 
@@ -341,6 +342,7 @@ def confirm_page(
         "episodes, then tested on the suite's test episodes. Each learner's "
         "repetition is paired with the floor's repetition on the same episodes.",
         "",
+        *([intro, ""] if intro else []),
         "## The floor and the room above it",
         "",
         "**Best known** is the best mean of every policy measured on the cell "
@@ -514,6 +516,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "so far; '' for none)",
     )
     parser.add_argument("--title", default="Learners against the searched floor")
+    parser.add_argument("--intro", default="", help="a paragraph after the first")
     parser.add_argument("--out", default="", help="write the page here (Markdown)")
     args = parser.parse_args(argv)
     text = confirm_page(
@@ -524,6 +527,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         reference_presets=args.reference_presets,
         budget_preset=args.budget_preset,
         title=args.title,
+        intro=args.intro,
     )
     if args.out:
 
