@@ -302,7 +302,7 @@ def confirm_page(
     floor_db: str | Path,
     db: str | Path,
     floor_preset: str = "floor-search",
-    presets: Sequence[str] = (*STANDARD, "kickstart-ppo"),
+    presets: Sequence[str] = (*STANDARD, "kickstart-ppo", "kickstart-ppo@greedy"),
     reference_presets: Sequence[str] = ("reference-imitation", "reference-snapped"),
     budget_preset: str = "floor-search-x2",
     title: str = "Learners against the searched floor",
@@ -444,7 +444,9 @@ def confirm_page(
         f"**beats the floor** where the adjusted p <= {ALPHA} and "
         f"P(learner > floor) >= {MIN_IMPROVEMENT}. With {n_max} paired "
         f"repetitions the smallest attainable p is "
-        f"{min_signed_rank_p(n_max):.2g}. Normalised: (learner mean − floor "
+        f"{min_signed_rank_p(n_max):.2g}, "
+        f"{min(1.0, len(family) * min_signed_rank_p(n_max)):.2g} after Holm over "
+        f"the family. Normalised: (learner mean − floor "
         "mean) / (best mean − floor mean) over the paired repetitions, the best "
         "being the highest mean of any policy measured on the cell, the "
         "scripted policy's own velocities included: a bound nothing measured "
@@ -500,7 +502,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--presets",
         nargs="+",
-        default=[*STANDARD, "kickstart-ppo"],
+        default=[*STANDARD, "kickstart-ppo", "kickstart-ppo@greedy"],
         help="the presets of --db whose learners and comparison policies are read",
     )
     parser.add_argument(
