@@ -61,7 +61,12 @@ def provenance(task: Task, config: Mapping[str, Any]) -> dict[str, Any]:
 #: at that value. Add a field here when you add it to an algorithm's config;
 #: a test checks each value against the dataclass's default.
 ADDED_FIELDS: dict[str, dict[str, Any]] = {
-    "MARLPPOConfig": {"entropy_coef_end": None},
+    "MARLPPOConfig": {
+        "entropy_coef_end": None,
+        "kickstart": "",
+        "kickstart_frames": 20_000,
+        "kickstart_epochs": 20,
+    },
     "DDQNConfig": {"keep": "final"},
 }
 
