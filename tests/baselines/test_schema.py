@@ -70,15 +70,28 @@ def test_a_new_database_is_stamped_with_the_schema_version(tmp_path):
 def test_a_stored_database_is_version_1_read_unstamped_and_stamped_on_write(
     tmp_path,
 ):
-    digest = hashlib.sha256(STORED.read_bytes()).hexdigest()
-    rows = results.read_rows(STORED, SUITE_RUNS)
-    assert rows and user_version(STORED) == 0
-    assert hashlib.sha256(STORED.read_bytes()).hexdigest() == digest  # untouched
+    # The stored database was written unstamped (before schema versions) and
+    # is stamped by the first run that writes to it; an unstamped copy of it
+    # stands for every database of that age.
+    assert user_version(STORED) in (0, 1)
+    old = tmp_path / "old.sqlite"
+    shutil.copy(STORED, old)
+    with sqlite3.connect(old) as con:
+        con.execute("PRAGMA user_version = 0")
+    con.close()
+    digest = hashlib.sha256(old.read_bytes()).hexdigest()
+    rows = results.read_rows(old, SUITE_RUNS)
+    assert rows and user_version(old) == 0
+    assert hashlib.sha256(old.read_bytes()).hexdigest() == digest  # untouched
     copy = tmp_path / "suite.sqlite"
-    shutil.copy(STORED, copy)
+    shutil.copy(old, copy)
     results.connect(copy, [SUITE_RUNS]).close()
     assert user_version(copy) == 1
-    assert results.read_rows(copy, SUITE_RUNS) == rows
+    assert (
+        results.read_rows(copy, SUITE_RUNS)
+        == rows
+        == results.read_rows(STORED, SUITE_RUNS)
+    )
 
 
 def test_a_newer_schema_version_is_refused_by_runs_and_reports(tmp_path):
