@@ -37,8 +37,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections import defaultdict
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -51,17 +50,18 @@ from baselines.scoring.stats import (
     holm,
     iqm,
     min_signed_rank_p,
-    probability_of_improvement,
-    signed_rank_p,
     stratified_bootstrap_ci,
 )
+from baselines.studies.suite.pairing import (
+    FLOOR,
+    REFERENCES,
+    pairings,
+    rate,
+)
+from baselines.studies.suite.pairing import label as row_label
 from baselines.studies.suite.presets import STANDARD, SUITE_PRESETS
 from baselines.studies.suite.study import SUITE_RUNS
 
-FLOOR = "rule-search"
-#: Policies measured as references, never in the confirmatory family: the
-#: scripted policy imitated from the learner's observation (DAgger).
-REFERENCES = ("imitation",)
 #: The scripted policy with its own continuous velocities in the learner's seat:
 #: it acts outside the learner's action set (every action of which moves at
 #: full speed, or stays), so it is shown beside "best known", not in it.
@@ -73,122 +73,28 @@ MIN_IMPROVEMENT = 0.75
 CLAIM_GAP = 25.0
 
 
-@dataclass(frozen=True)
-class Pairing:
-    """One learner's repetitions paired with the floor's on one cell.
+def _checkpoints(
+    folder: Path, rows: Sequence[Mapping[str, Any]]
+) -> list[dict[str, Any]] | None:
+    """The rows' kept learners, loaded; None if any is not beside the database."""
+    from baselines.learners.nets import load_checkpoint
 
-    Attributes:
-        task: Task name.
-        setup: Setup key.
-        learner: The learner.
-        repetitions: The repetitions both have, in order.
-        learner_rates: The learner's success rate per repetition.
-        floor_rates: The floor's success rate per repetition (same episodes).
-    """
-
-    task: str
-    setup: str
-    learner: str
-    repetitions: tuple[int, ...]
-    learner_rates: tuple[float, ...]
-    floor_rates: tuple[float, ...]
-
-    @property
-    def p(self) -> float:
-        """One-sided signed-rank p of "learner > floor" (NaN with no pair)."""
-        if not self.repetitions:
-            return math.nan
-        diff = np.subtract(self.learner_rates, self.floor_rates)
-        return signed_rank_p(diff, "greater")
-
-    @property
-    def improvement(self) -> float:
-        """P(learner > floor) over the repetitions (Agarwal et al.)."""
-        return probability_of_improvement(
-            list(self.learner_rates), list(self.floor_rates)
-        )
-
-
-def _label(row: Mapping[str, Any], plain: Iterable[str] = STANDARD) -> str:
-    """A row's policy; a learner's with its preset where that is not ``plain``."""
-    preset = row.get("preset", "")
-    if preset and preset not in plain and is_learner(row["policy"]):
-        return f"{row['policy']} ({preset})"
-    return str(row["policy"])
-
-
-def _rate(row: Mapping[str, Any]) -> float:
-    return float(row["success"]) / float(row["episodes"])
-
-
-def pairings(
-    floor_rows: Sequence[Mapping[str, Any]],
-    rows: Sequence[Mapping[str, Any]],
-    cells: Iterable[tuple[str, str]],
-    plain: Iterable[str] = STANDARD,
-) -> list[Pairing]:
-    """Every learner of ``rows`` paired with the floor of ``floor_rows``, per cell.
-
-    Only the scoring split counts; a repetition pairs only where both ran on
-    the same first episode seed (a ``ValueError`` names the row otherwise).
-    """
-    floor = {
-        (r["task"], r["setup"], r["repetition"]): r
-        for r in floor_rows
-        if r["policy"] == FLOOR and r["split"] == "test"
-    }
-    by_learner: dict[tuple[str, str, str], dict[int, Mapping[str, Any]]] = defaultdict(
-        dict
-    )
-    # A learner of a preset outside the standard suite (an ablation) is its own
-    # entry of the family: "ppo (kickstart-ppo)".
-    for r in rows:
-        if (
-            r["split"] == "test"
-            and is_learner(r["policy"])
-            and r["policy"] != FLOOR
-            and r["policy"] not in REFERENCES
-        ):
-            by_learner[(r["task"], r["setup"], _label(r, plain))][r["repetition"]] = r
     out = []
-    for task, setup in cells:
-        learners = sorted(ln for t, s, ln in by_learner if (t, s) == (task, setup))
-        for learner in learners:
-            mine = by_learner[(task, setup, learner)]
-            reps = tuple(sorted(k for k in mine if (task, setup, k) in floor))
-            for rep in reps:
-                a, b = mine[rep], floor[(task, setup, rep)]
-                if a["eval_seed"] != b["eval_seed"] or a["episodes"] != b["episodes"]:
-                    raise ValueError(
-                        f"{learner} {task} {setup} repetition {rep}: its episodes "
-                        f"(seed {a['eval_seed']}, {a['episodes']}) are not the "
-                        f"floor's (seed {b['eval_seed']}, {b['episodes']})"
-                    )
-            out.append(
-                Pairing(
-                    task,
-                    setup,
-                    learner,
-                    reps,
-                    tuple(_rate(mine[k]) for k in reps),
-                    tuple(_rate(floor[(task, setup, k)]) for k in reps),
-                )
-            )
+    for r in rows:
+        path = folder / str(r.get("checkpoint") or "")
+        if not r.get("checkpoint") or not path.is_file():
+            return None
+        out.append(load_checkpoint(path))
     return out
 
 
 def _kept_heuristics(folder: Path, rows: Sequence[Mapping[str, Any]]) -> str:
     """How many of the floor's searches kept a hand-written heuristic, and which."""
-    from baselines.learners.nets import load_checkpoint
-
-    kept = []
-    for r in rows:
-        path = folder / str(r.get("checkpoint") or "")
-        if not r.get("checkpoint") or not path.is_file():
-            return "?"  # a learner not kept beside the database
-        choice = load_checkpoint(path).get("kept", "rule")
-        if choice != "rule":
-            kept.append(choice)
+    ckpts = _checkpoints(folder, rows)
+    if ckpts is None:
+        return "?"  # a learner not kept beside the database
+    kept = [c.get("kept", "rule") for c in ckpts]
+    kept = [k for k in kept if k != "rule"]
     names = ", ".join(sorted(set(kept)))
     return f"{len(kept)} of {len(rows)}" + (f" ({names})" if names else "")
 
@@ -199,16 +105,11 @@ def _fit_accuracy(folder: Path, rows: Sequence[Mapping[str, Any]]) -> str:
     The share of the expert's actions its classifier matches from the
     learner's observation, on the pairs it was fitted to.
     """
-    from baselines.learners.nets import load_checkpoint
-
-    got = []
-    for r in rows:
-        path = folder / str(r.get("checkpoint") or "")
-        if not r.get("checkpoint") or not path.is_file():
-            return ""
-        history = load_checkpoint(path).get("history") or []
-        if history:
-            got.append(float(history[-1]["accuracy"]))
+    got = [
+        float(c["history"][-1]["accuracy"])
+        for c in _checkpoints(folder, rows) or []
+        if c.get("history")
+    ]
     return (
         f"; fits {100 * float(np.mean(got)):.0f} % of the expert's actions"
         if got
@@ -254,7 +155,7 @@ def _test_rows(
 
 
 def _mean(rows: Sequence[Mapping[str, Any]]) -> float:
-    return float(np.mean([_rate(r) for r in rows])) if rows else math.nan
+    return float(np.mean([rate(r) for r in rows])) if rows else math.nan
 
 
 def _budget_lines(
@@ -379,15 +280,15 @@ def confirm_page(
         fixed: dict[str, list[float]] = defaultdict(list)
         for r in _test_rows(rows, task, setup):
             if r["policy"] != CONTINUOUS:
-                means[_label(r, plain)].append(_rate(r))
+                means[row_label(r, plain)].append(rate(r))
                 if not is_learner(r["policy"]):
-                    fixed[r["policy"]].append(_rate(r))
+                    fixed[r["policy"]].append(rate(r))
         for r in _test_rows(references, task, setup):
             if r["policy"] != CONTINUOUS:
-                means[r["policy"]].append(_rate(r))
-                fixed[r["policy"]].append(_rate(r))
+                means[r["policy"]].append(rate(r))
+                fixed[r["policy"]].append(rate(r))
         if mine:
-            means[FLOOR] = fixed[FLOOR] = [_rate(r) for r in mine]
+            means[FLOOR] = fixed[FLOOR] = [rate(r) for r in mine]
         best, best_mean = _best(means)
         ref, ref_mean = _best(fixed)
         room = round(100 * (ref_mean - floor_mean), 6)
