@@ -394,7 +394,7 @@ _DEFINITIONS: tuple[Task, ...] = (
             "learner_in_others": "none",
             "action_set": "sectors+stay",
         },
-        setups=("10x3", "10x8"),
+        setups=("10x3", "10x8", "20x3"),
         train_frames=300_000,
         candidate=True,
     ),
@@ -420,6 +420,62 @@ _DEFINITIONS: tuple[Task, ...] = (
             "learner_in_others": "none",
             "map": "doorway",
             "observation": "paper+goal+obstacles",
+        },
+        setups=("10x3",),
+        train_frames=300_000,
+        candidate=True,
+    ),
+    Task(
+        name="unassisted-doorway-stay",
+        title="UnassistedDoorwayStay",
+        rung=12,
+        summary="The unassisted doorway with a stay action: queue without help.",
+        tests=(
+            "The unassisted doorway (three groups queue through one 1.2 m gap; "
+            "scripted robots neither avoid nor wait for the learner) with the "
+            "q sector directions and a stay action in place of the goal "
+            "action; the goal stays in the observation. Queueing needs "
+            "waiting: the stay action is the one way to let the robots ahead "
+            "pass the gap first."
+        ),
+        cite_for=(
+            "Queueing through a bottleneck among teammates that do not make "
+            "room: when to wait as well as where to go."
+        ),
+        fields={
+            "learner_avoidance": "none",
+            "learner_in_group": "none",
+            "learner_in_others": "none",
+            "map": "doorway",
+            "observation": "paper+goal+obstacles",
+            "action_set": "sectors+stay",
+        },
+        setups=("10x3",),
+        train_frames=300_000,
+        candidate=True,
+    ),
+    Task(
+        name="unassisted-pillars-stay",
+        title="UnassistedPillarsStay",
+        rung=13,
+        summary="The pillars map, a swarm that ignores the learner, a stay action.",
+        tests=(
+            "The pillars map (24 pillars between starts and goals) with the "
+            "unassisted swarm and the stay action of unassisted-stay; the "
+            "goal and each sector's nearest obstacle in the observation. The "
+            "learner keeps with a group that splits around pillars and does "
+            "not avoid it, without touching a pillar (outcome obstacle)."
+        ),
+        cite_for=(
+            "Cohesion in clutter without help from the teammates."
+        ),
+        fields={
+            "learner_avoidance": "none",
+            "learner_in_group": "none",
+            "learner_in_others": "none",
+            "map": "pillars",
+            "observation": "paper+goal+obstacles",
+            "action_set": "sectors+stay",
         },
         setups=("10x3",),
         train_frames=300_000,

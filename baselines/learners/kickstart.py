@@ -22,13 +22,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from baselines.scoring.rules import STARTS_FILE, RulePolicy, stored_rule
+from baselines.scoring.rules import STARTS_FILE, RulePolicy, kickstart_rule
 from baselines.scoring.search import HELD_OUT_SEEDS, TRAIN_SEEDS
 from segswarm.config import SegregationConfig
 from segswarm.vector import SegregationVectorEnv
 
 #: Where a kickstarted learner's rule comes from: ``"prior"`` is the task's
-#: stored rule (:func:`baselines.scoring.rules.start_vector`).
+#: stored rule (:func:`baselines.scoring.rules.kickstart_rule`).
 RULES = ("", "prior")
 
 
@@ -38,7 +38,7 @@ def task_rule(task: str, config: SegregationConfig) -> RulePolicy:
     A ``ValueError`` names the task and the file where none is stored (the
     family's default weights are not a searched rule).
     """
-    vector = stored_rule(task)
+    vector = kickstart_rule(task)
     if vector is None:
         raise ValueError(
             f"kickstart: no searched rule is stored for task {task!r} in {STARTS_FILE}"

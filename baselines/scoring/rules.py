@@ -296,10 +296,22 @@ def _cosines(weights: np.ndarray, units: np.ndarray) -> np.ndarray:
 STARTS_FILE = Path(__file__).parent / "rule_starts.json"
 
 
-def stored_rule(task: str) -> np.ndarray | None:
-    """The task's stored searched rule (:data:`STARTS_FILE`), or None."""
-    prior = json.loads(STARTS_FILE.read_text())["tasks"].get(task)
+def stored_rule(task: str, section: str = "tasks") -> np.ndarray | None:
+    """The task's stored searched rule (:data:`STARTS_FILE`), or None.
+
+    ``section`` ``"tasks"`` holds where searches start; ``"kickstart"`` adds
+    rules stored for kickstarting only (a task whose floor searches started
+    from the defaults keeps starting there, so its stored rows stay
+    reproducible): :func:`kickstart_rule` reads both.
+    """
+    prior = json.loads(STARTS_FILE.read_text()).get(section, {}).get(task)
     return None if prior is None else np.asarray(prior["vector"], dtype=np.float64)
+
+
+def kickstart_rule(task: str) -> np.ndarray | None:
+    """The rule a kickstarted learner starts from: the search prior, else a kept one."""
+    prior = stored_rule(task)
+    return stored_rule(task, "kickstart") if prior is None else prior
 
 
 def start_vector(task: str, start: str) -> np.ndarray:
@@ -317,6 +329,7 @@ __all__ = [
     "RulePolicy",
     "as_mapping",
     "as_vector",
+    "kickstart_rule",
     "start_vector",
     "stored_rule",
 ]

@@ -101,3 +101,27 @@ def test_a_kickstarted_ppo_counts_the_rules_steps_and_checks_its_options():
     for k, v in ckpt["state_dict"].items():
         assert torch.equal(v, again["state_dict"][k])
     assert TRAIN_SEEDS > 10**9  # its episodes are apart from every test seed
+
+
+def test_a_kickstart_only_rule_leaves_the_search_start_alone():
+    import json
+
+    from baselines.scoring.rules import DEFAULTS, STARTS_FILE, kickstart_rule
+
+    stored = json.loads(STARTS_FILE.read_text())
+    only = set(stored["kickstart"]) - set(stored["tasks"])
+    assert only, "a kickstart-only rule is stored"
+    for task in only:
+        # the floor searches of such a task started from the defaults: still so
+        np.testing.assert_array_equal(start_vector(task, "prior"), DEFAULTS)
+        np.testing.assert_array_equal(
+            kickstart_rule(task), stored["kickstart"][task]["vector"]
+        )
+        rule = task_rule(
+            task, world_config({"task": task, "robots_per_group": 10, "n_groups": 3})
+        )
+        assert rule.params.shape == (len(DEFAULTS),)
+    # where the search has a prior, kickstarting starts from that one
+    for task in stored["tasks"]:
+        np.testing.assert_array_equal(kickstart_rule(task), start_vector(task, "prior"))
+    assert kickstart_rule("assisted") is None

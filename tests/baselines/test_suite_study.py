@@ -48,6 +48,8 @@ def test_the_standard_presets_cover_every_task_once_under_the_protocol():
     assert {t for t in TASKS if TASKS[t].candidate} == {
         "unassisted-stay",
         "unassisted-doorway",
+        "unassisted-doorway-stay",
+        "unassisted-pillars-stay",
     }
     for task, setup in cells:
         assert setup in TASKS[task].setups, (task, setup)

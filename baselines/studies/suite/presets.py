@@ -321,12 +321,14 @@ SUITE_PRESETS["ablation-ddqn-best"] = _learner_ablation(
 # PPO kickstarted from the task's stored searched rule (its actor fitted to
 # 20,000 of the rule's steps, then 280,000 frames of PPO: the suite's 300,000
 # in all): can reinforcement learning improve on the best simple rule when it
-# starts there? Repetition r pairs with the suite's PPO and the floor's.
+# starts there? Repetition r pairs with the suite's PPO and the floor's (test
+# episodes depend on the task, setup and repetition only, so the candidate
+# task unassisted-stay, outside the suite, pairs with its floor-search rows).
 SUITE_PRESETS["kickstart-ppo"] = _learner_ablation(
     SUITE_PRESETS["suite"],
     "kickstart-ppo",
     "ppo",
-    (("unassisted", "10x3"),),
+    (("unassisted", "10x3"), ("unassisted-stay", "10x3")),
     kickstart="prior",
     kickstart_frames=20_000,
     total_frames=280_000,
@@ -412,6 +414,10 @@ SUITE_PRESETS["claim-screen"] = SuitePreset(
         ("unassisted", "10x8"),
         ("unassisted-stay", "10x8"),
         ("unassisted", "5x2"),
+        # a second round: a stay action where queueing or crowds need waiting
+        ("unassisted-doorway-stay", "10x3"),
+        ("unassisted-pillars-stay", "10x3"),
+        ("unassisted-stay", "20x3"),
     ),
     repetitions=1,
     episodes=100,
