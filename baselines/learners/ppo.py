@@ -53,12 +53,18 @@ from baselines.common import (
 )
 from baselines.learners.kickstart import RULES, fit_actor, rule_pairs, task_rule
 from baselines.learners.nets import (
-    SymLog,
     TeamGreedyPolicy,
     build_qnet,
     detached,
     parse_hidden,
     team_policy_from_checkpoint,
+)
+from baselines.learners.ppo_loss import (
+    Critic,
+    Sample,
+    distill_weight,
+    entropy_weight,
+    ppo_loss,
 )
 from baselines.learners.training import (
     ENV_FIELD_HELP,
@@ -137,6 +143,14 @@ class MARLPPOConfig(WorldConfig):
         20_000, "learner steps of the rule the actor is fitted to (in the frames)"
     )
     kickstart_epochs: int = field_(20, "passes over the rule's steps")
+    kickstart_coef: float = field_(
+        0.0,
+        "weight of a cross-entropy to the rule's action on PPO's own states, "
+        "falling linearly to 0 at the last frame (0: none; needs kickstart)",
+    )
+    critic_warmup: int = field_(
+        0, "frames at the start of PPO during which only the critic learns"
+    )
     eval_episodes: int = field_(10, "deterministic episodes at the end (0: none)")
     torch_threads: int = common_field("torch_threads")
     out: str = common_field("out")
@@ -166,6 +180,13 @@ class MARLPPOConfig(WorldConfig):
                     f"{self.team!r} has more"
                 )
             task_rule(self.task, world_config({"task": self.task}))
+        if self.kickstart_coef < 0 or (self.kickstart_coef > 0 and not self.kickstart):
+            raise ValueError(
+                f"kickstart_coef must be >= 0 and needs kickstart: "
+                f"{self.kickstart_coef!r} with kickstart={self.kickstart!r}"
+            )
+        if self.critic_warmup < 0:
+            raise ValueError(f"critic_warmup must be >= 0: {self.critic_warmup!r}")
         check_at_least_one(
             self,
             (
@@ -189,98 +210,6 @@ class MARLPPOConfig(WorldConfig):
                 f"{self.entropy_coef!r}, {self.entropy_coef_end!r}"
             )
         self.check_network_and_world()
-
-
-class Critic(nn.Module):
-    """``V(o_i)`` (IPPO) or ``V(state, o_i)`` (MAPPO), inputs through SymLog."""
-
-    def __init__(
-        self, obs_size: int, state_dim: int, hidden: Sequence[int], central: bool
-    ) -> None:
-        super().__init__()
-        self.central = central
-        width = obs_size + (state_dim if central else 0)
-        layers: list[nn.Module] = [SymLog()]
-        for h in hidden:
-            layers += [nn.Linear(width, h), nn.Tanh()]
-            width = h
-        layers.append(nn.Linear(width, 1))
-        self.net = nn.Sequential(*layers)
-
-    def forward(self, obs: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        """(..., k, d) observations, (..., S) states -> (..., k) values."""
-        x = obs
-        if self.central:
-            s = state.unsqueeze(-2).expand(*obs.shape[:-1], state.shape[-1])
-            x = torch.cat([s, obs], dim=-1)
-        return self.net(x).squeeze(-1)
-
-
-def entropy_weight(cfg: MARLPPOConfig, frames: int, total_frames: int) -> float:
-    """The entropy bonus's weight once ``frames`` of ``total_frames`` are collected.
-
-    ``cfg.entropy_coef`` throughout, or (with ``cfg.entropy_coef_end``) the
-    straight line from it at frame 0 to ``entropy_coef_end`` at the last frame.
-    """
-    if cfg.entropy_coef_end is None:
-        return cfg.entropy_coef
-    done = min(1.0, frames / total_frames)
-    return cfg.entropy_coef + (cfg.entropy_coef_end - cfg.entropy_coef) * done
-
-
-def ppo_loss(
-    actor: nn.Module,
-    critic: Critic,
-    batch: dict[str, torch.Tensor],
-    cfg: MARLPPOConfig,
-    entropy_coef: float | None = None,
-) -> tuple[torch.Tensor, dict[str, float]]:
-    """Clipped PPO objective over a minibatch of (row, learner) entries that acted.
-
-    ``entropy_coef`` weighs the entropy bonus (default: ``cfg.entropy_coef``).
-    """
-    if entropy_coef is None:
-        entropy_coef = cfg.entropy_coef
-    logits = actor(batch["obs"])
-    dist = torch.distributions.Categorical(logits=logits)
-    logp = dist.log_prob(batch["action"])
-    ratio = torch.exp(logp - batch["logp"])
-    adv = batch["adv"]
-    surrogate = torch.min(
-        ratio * adv,
-        torch.clamp(ratio, 1 - cfg.clip_epsilon, 1 + cfg.clip_epsilon) * adv,
-    )
-    value = critic.net(batch["critic_in"]).squeeze(-1)
-    value_loss = nn.functional.mse_loss(value, batch["ret"])
-    entropy = dist.entropy().mean()
-    loss = -surrogate.mean() + cfg.value_coef * value_loss - entropy_coef * entropy
-    with torch.no_grad():
-        stats = {
-            "train/policy_loss": float(-surrogate.mean()),
-            "train/value_loss": float(value_loss),
-            "train/entropy": float(entropy),
-            "train/clip_fraction": float(
-                ((ratio - 1).abs() > cfg.clip_epsilon).float().mean()
-            ),
-        }
-    return loss, stats
-
-
-class _Sample(nn.Module):
-    """Actions sampled from the actor's categorical policy, with ``gen``."""
-
-    def __init__(self, actor: nn.Module, gen: torch.Generator) -> None:
-        super().__init__()
-        self.actor = actor
-        self.gen = gen
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """(..., d) observations -> (...) actions."""
-        probs = torch.softmax(self.actor(obs), -1)
-        pick = torch.multinomial(
-            probs.reshape(-1, probs.shape[-1]), 1, generator=self.gen
-        )
-        return pick.reshape(obs.shape[:-1])
 
 
 def train(cfg: MARLPPOConfig) -> dict[str, Any]:
@@ -314,11 +243,11 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         head.weight.mul_(0.01)
         head.bias.zero_()
     kicked: dict[str, Any] = {}
+    rule = None
     if cfg.kickstart:  # the rule's steps, then the actor fitted to them
         world = world_config({**team.env_fields(), **env_fields})
-        obs, act = rule_pairs(
-            task_rule(cfg.task, world), world, cfg.kickstart_frames, cfg.seed
-        )
+        rule = task_rule(cfg.task, world)
+        obs, act = rule_pairs(rule, world, cfg.kickstart_frames, cfg.seed)
         agreement = fit_actor(
             actor,
             obs,
@@ -331,7 +260,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         kicked = {
             "kickstart_frames": len(act),
             "kickstart_agreement": agreement,
-            "kickstart_rule": [float(x) for x in task_rule(cfg.task, world).params],
+            "kickstart_rule": [float(x) for x in rule.params],
         }
     critic = Critic(obs_size, state_dim, hidden, central=cfg.algo == "mappo")
     params = list(actor.parameters()) + list(critic.parameters())
@@ -340,7 +269,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
 
     # Collector: the shared actor samples every learner's action at once.
     sampler = TensorDictModule(
-        _Sample(actor, gen),
+        Sample(actor, gen),
         in_keys=[("learner", "observation")],
         out_keys=[("learner", "action")],
     )
@@ -409,6 +338,10 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
         a = flat["adv"]
         flat["adv"] = (a - a.mean()) / (a.std() + 1e-8) if a.numel() > 1 else a * 0
         m = flat["obs"].shape[0]
+        distill = distill_weight(cfg, frames, total_frames)  # this rollout included
+        if distill > 0 and rule is not None:  # the rule's action on PPO's states
+            flat["rule"] = torch.from_numpy(rule.act(flat["obs"].numpy()))
+        actor_on = frames > cfg.critic_warmup
         t1 = time.perf_counter()
         clock["advantages"] += t1 - t0
         stats: dict[str, float] = {}
@@ -418,7 +351,13 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
             for start in range(0, m, cfg.minibatch_size):
                 idx = order[start : start + cfg.minibatch_size]
                 loss, stats = ppo_loss(
-                    actor, critic, {k: v[idx] for k, v in flat.items()}, cfg, weight
+                    actor,
+                    critic,
+                    {k: v[idx] for k, v in flat.items()},
+                    cfg,
+                    weight,
+                    distill,
+                    actor_on,
                 )
                 optim.zero_grad()
                 loss.backward()

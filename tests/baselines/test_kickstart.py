@@ -125,3 +125,107 @@ def test_a_kickstart_only_rule_leaves_the_search_start_alone():
     for task in stored["tasks"]:
         np.testing.assert_array_equal(kickstart_rule(task), start_vector(task, "prior"))
     assert kickstart_rule("assisted") is None
+
+
+def _loss_batch(n: int = 32, d: int = 16, a: int = 9, seed: int = 0) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    return {
+        "obs": torch.rand(n, d, generator=g) * 4,
+        "action": torch.randint(0, a, (n,), generator=g),
+        "logp": -torch.rand(n, generator=g) - 1.5,
+        "adv": torch.randn(n, generator=g),
+        "ret": torch.randn(n, generator=g),
+        "critic_in": torch.rand(n, d, generator=g) * 4,
+        "rule": torch.randint(0, a, (n,), generator=g),
+    }
+
+
+def test_the_distillation_term_is_the_cross_entropy_to_the_rule_by_hand():
+    from baselines.learners.ppo_loss import Critic, distill_weight, ppo_loss
+
+    torch.manual_seed(0)
+    actor = build_qnet(16, 9, parse_hidden("8"), "symlog")
+    critic = Critic(16, 0, parse_hidden("8"), central=False)
+    cfg = MARLPPOConfig(team="5x2/k1/random", task="unassisted", kickstart="prior")
+    batch = _loss_batch()
+    plain, _ = ppo_loss(actor, critic, batch, cfg, 0.01)
+    with_d, stats = ppo_loss(actor, critic, batch, cfg, 0.01, distill=0.7)
+    logits = actor(batch["obs"])
+    # -log softmax at the rule's action, averaged: the cross-entropy by hand
+    logp = logits - torch.logsumexp(logits, dim=1, keepdim=True)
+    by_hand = -logp[torch.arange(32), batch["rule"]].mean()
+    assert float((with_d - plain).detach()) == pytest.approx(
+        0.7 * float(by_hand), rel=1e-5
+    )
+    assert stats["train/distill_loss"] == pytest.approx(float(by_hand), rel=1e-5)
+    # the weight falls on a straight line to 0 at the last frame
+    cfg.kickstart_coef = 2.0
+    assert distill_weight(cfg, 0, 100) == 2.0
+    assert distill_weight(cfg, 25, 100) == pytest.approx(1.5)
+    assert distill_weight(cfg, 100, 100) == 0.0
+    cfg.kickstart_coef = 0.0
+    assert distill_weight(cfg, 10, 100) == 0.0
+
+
+def test_while_the_critic_warms_up_the_actor_gets_no_gradient():
+    from baselines.learners.ppo_loss import Critic, ppo_loss
+
+    torch.manual_seed(1)
+    actor = build_qnet(16, 9, parse_hidden("8"), "symlog")
+    critic = Critic(16, 0, parse_hidden("8"), central=False)
+    cfg = MARLPPOConfig(team="5x2/k1/random")
+    loss, _ = ppo_loss(actor, critic, _loss_batch(), cfg, 0.01, 1.0, actor_on=False)
+    loss.backward()
+    assert all(p.grad is None or not p.grad.any() for p in actor.parameters())
+    assert any(p.grad is not None and p.grad.any() for p in critic.parameters())
+    value = critic.net(_loss_batch()["critic_in"]).squeeze(-1)
+    mse = torch.nn.functional.mse_loss(value, _loss_batch()["ret"])
+    assert float(loss) == pytest.approx(cfg.value_coef * float(mse), rel=1e-6)
+
+
+def test_distillation_and_warmup_options_are_checked_and_run():
+    with pytest.raises(ValueError, match="kickstart_coef"):
+        MARLPPOConfig(kickstart_coef=0.5)  # no rule to distil
+    with pytest.raises(ValueError, match="kickstart_coef"):
+        MARLPPOConfig(
+            kickstart="prior",
+            task="unassisted",
+            kickstart_coef=-1.0,
+            team="5x2/k1/random",
+        )
+    with pytest.raises(ValueError, match="critic_warmup"):
+        MARLPPOConfig(critic_warmup=-1)
+    base = dict(
+        algo="ippo",
+        team="5x2/k1/random",
+        task="unassisted",
+        kickstart="prior",
+        kickstart_frames=200,
+        kickstart_epochs=2,
+        total_frames=400,
+        frames_per_batch=200,
+        worlds=4,
+        epochs=1,
+        eval_episodes=0,
+        seed=3,
+    )
+    warm = train(MARLPPOConfig(**base, critic_warmup=10_000))
+    longer = train(MARLPPOConfig(**{**base, "total_frames": 800}, critic_warmup=10_000))
+    plain = train(MARLPPOConfig(**base))
+    # the whole run warms the critic up: the actor stays as the rule fitted it,
+    # however long it runs; without the warm-up PPO moves it
+    for k, v in warm["state_dict"].items():
+        assert torch.equal(v, longer["state_dict"][k]), k
+    assert any(
+        not torch.equal(v, plain["state_dict"][k])
+        for k, v in warm["state_dict"].items()
+    )
+    assert any(
+        not torch.equal(v, longer["critic_state_dict"][k])
+        for k, v in warm["critic_state_dict"].items()
+    )
+    distilled = train(MARLPPOConfig(**base, kickstart_coef=1.0))
+    assert any(
+        not torch.equal(v, plain["state_dict"][k])
+        for k, v in distilled["state_dict"].items()
+    )

@@ -9,7 +9,8 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
 from baselines.learners.nets import load_team_policy  # noqa: E402
-from baselines.learners.ppo import MARLPPOConfig, entropy_weight, train  # noqa: E402
+from baselines.learners.ppo import MARLPPOConfig, train  # noqa: E402
+from baselines.learners.ppo_loss import entropy_weight  # noqa: E402
 from baselines.scoring.team_evaluate import evaluate_team, summarise_team  # noqa: E402
 from baselines.teams import Team  # noqa: E402 - after the importorskip
 from tests.baselines.tiny_ppo import tiny_ppo  # noqa: E402
