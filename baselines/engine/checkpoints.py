@@ -66,6 +66,7 @@ ADDED_FIELDS: dict[str, dict[str, Any]] = {
         "kickstart": "",
         "kickstart_frames": 20_000,
         "kickstart_epochs": 20,
+        "kickstart_lr": None,
         "kickstart_coef": 0.0,
         "critic_warmup": 0,
     },

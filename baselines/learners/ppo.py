@@ -143,6 +143,9 @@ class MARLPPOConfig(WorldConfig):
         20_000, "learner steps of the rule the actor is fitted to (in the frames)"
     )
     kickstart_epochs: int = field_(20, "passes over the rule's steps")
+    kickstart_lr: float | None = field_(
+        None, "Adam learning rate of the actor's fit to the rule (None: lr)"
+    )
     kickstart_coef: float = field_(
         0.0,
         "weight of a cross-entropy to the rule's action on PPO's own states, "
@@ -185,6 +188,8 @@ class MARLPPOConfig(WorldConfig):
                 f"kickstart_coef must be >= 0 and needs kickstart: "
                 f"{self.kickstart_coef!r} with kickstart={self.kickstart!r}"
             )
+        if self.kickstart_lr is not None and not self.kickstart_lr > 0:
+            raise ValueError(f"kickstart_lr must be > 0: {self.kickstart_lr!r}")
         if self.critic_warmup < 0:
             raise ValueError(f"critic_warmup must be >= 0: {self.critic_warmup!r}")
         check_at_least_one(
@@ -254,7 +259,7 @@ def train(cfg: MARLPPOConfig) -> dict[str, Any]:
             act,
             epochs=cfg.kickstart_epochs,
             batch_size=cfg.minibatch_size,
-            lr=cfg.lr,
+            lr=cfg.lr if cfg.kickstart_lr is None else cfg.kickstart_lr,
             generator=gen,
         )
         kicked = {

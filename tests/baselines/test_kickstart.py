@@ -193,6 +193,8 @@ def test_distillation_and_warmup_options_are_checked_and_run():
             kickstart_coef=-1.0,
             team="5x2/k1/random",
         )
+    with pytest.raises(ValueError, match="kickstart_lr"):
+        MARLPPOConfig(kickstart_lr=0.0)
     with pytest.raises(ValueError, match="critic_warmup"):
         MARLPPOConfig(critic_warmup=-1)
     base = dict(
