@@ -335,6 +335,29 @@ SUITE_PRESETS["kickstart-ppo"] = _learner_ablation(
 )
 
 
+# Kickstarted PPO that keeps to the rule until its returns pull it away: the
+# actor fitted to 20,000 of the rule's steps (Adam at 1e-3), a critic warm-up
+# of 20,000 frames with the actor held, then PPO at lr 3e-4 with a small
+# entropy bonus (0.001) and a cross-entropy to the rule's action on PPO's own
+# states, weight 1 falling to 0 at the last frame (Schmitt et al. 2018's
+# kickstarting loss). Settings chosen on one training run's own success curve
+# (unassisted 10r×3g, training episodes only); 300,000 frames in all.
+SUITE_PRESETS["kickstart-distill-ppo"] = _learner_ablation(
+    SUITE_PRESETS["suite"],
+    "kickstart-distill-ppo",
+    "ppo",
+    (("unassisted", "10x3"), ("unassisted-stay", "10x3")),
+    kickstart="prior",
+    kickstart_frames=20_000,
+    kickstart_lr=1e-3,
+    total_frames=280_000,
+    lr=3e-4,
+    entropy_coef=0.001,
+    critic_warmup=20_000,
+    kickstart_coef=1.0,
+)
+
+
 # The searched floor (the `rule-search` learner: CMA-ES over a memoryless rule
 # family with the learners' interaction budget, the best of it and the
 # hand-written heuristics kept on training episodes) on the tasks where a
