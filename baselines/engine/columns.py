@@ -43,15 +43,20 @@ EVALUATION_COLUMNS = (
     ("outcomes", "TEXT"),  # JSON: the outcome codes (each study says of what)
     ("created", "REAL"),
     ("env_version", "TEXT"),  # segswarm version + hash of its sources
+    # How the episodes ran: 1 one after another, a run-wide generator for a
+    # sampled policy's draws; 2 batched, each episode's draws its own
+    # (baselines.learners.seat_batch). NULL: a row stored before the column, 1.
+    ("eval_protocol", "INTEGER"),
 )
 
 
 def evaluation_cells(
-    t0: float, seed: int, outcomes: Any, version: str
+    t0: float, seed: int, outcomes: Any, version: str, protocol: int = 1
 ) -> dict[str, Any]:
     """A row's :data:`EVALUATION_COLUMNS`: the test started at ``t0`` (perf counter).
 
-    ``outcomes`` is stored as JSON; ``version`` is :func:`env_version`.
+    ``outcomes`` is stored as JSON; ``version`` is :func:`env_version`;
+    ``protocol`` the evaluation protocol (the column's comment).
     """
     return {
         "eval_seconds": time.perf_counter() - t0,
@@ -59,6 +64,7 @@ def evaluation_cells(
         "outcomes": json.dumps(outcomes),
         "created": time.time(),
         "env_version": version,
+        "eval_protocol": protocol,
     }
 
 

@@ -37,7 +37,13 @@ OUTCOME_NAMES = tuple(o.label for o in Outcome)
 
 
 class BatchPolicy(Protocol):
-    """What :func:`evaluate` runs: (n, d) observations -> (n,) actions."""
+    """What :func:`evaluate` runs: (n, d) observations -> (n,) actions.
+
+    A policy may also define ``begin(world, reset_seed)``, called whenever
+    world ``world`` starts the episode reset with ``reset_seed`` (where a
+    policy restarts the episode's own random draws:
+    :mod:`baselines.learners.seat_batch`).
+    """
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """One action per observation row."""
@@ -69,12 +75,16 @@ class EpisodeResult:
         steps: Control steps until the learner finished.
         progress: Fraction of the learner's initial distance to its goal
             covered at the end, clipped to [0, 1].
+        ret: Undiscounted return.
+        segregated: Fraction of steps the swarm was segregated (all pairs).
     """
 
     seed: int
     outcome: int
     steps: int
     progress: float
+    ret: float = 0.0
+    segregated: float = 0.0
 
 
 def evaluate(
@@ -99,19 +109,31 @@ def evaluate(
     if not seeds:
         return []
     b_ = min(worlds, len(seeds))
+    begin = getattr(policy, "begin", None)
     venv = SegregationVectorEnv(b_, config)
     try:
         obs, info = venv.reset(seed=seeds[:b_])
+        if begin is not None:
+            for b in range(b_):
+                begin(b, seeds[b])
         # Which queue entry each world is running (-1: done, idle).
         slot = list(range(b_))
         start = np.asarray(info["distance_to_goal"], dtype=np.float64).copy()
         steps = np.zeros(b_, dtype=np.int64)
+        ret = np.zeros(b_, dtype=np.float64)
+        seg = np.zeros(b_, dtype=np.int64)
         out: list[EpisodeResult | None] = [None] * len(seeds)
         nxt = b_
         while any(i >= 0 for i in slot):
-            obs, _, term, trunc, info = venv.step(policy.act(obs))
+            obs, rew, term, trunc, info = venv.step(policy.act(obs))
             steps += 1
-            for b in np.flatnonzero(term | trunc):
+            ret += rew
+            ended = term | trunc
+            # an ended world's info is its reset's: its last step's is final_info
+            seg += np.where(
+                ended, 0, np.asarray(info["swarm_segregated"], dtype=np.int64)
+            )
+            for b in np.flatnonzero(ended):
                 i = slot[b]
                 if i < 0:
                     continue  # an idle world's auto-reset episode: not ours
@@ -119,9 +141,17 @@ def evaluate(
                 dist = float(final["distance_to_goal"][b])
                 d0 = start[b]
                 progress = float(np.clip((d0 - dist) / d0, 0.0, 1.0)) if d0 > 0 else 0.0
+                seg[b] += int(final["swarm_segregated"][b])
                 out[i] = EpisodeResult(
-                    seeds[i], int(final["outcome"][b]), int(steps[b]), progress
+                    seeds[i],
+                    int(final["outcome"][b]),
+                    int(steps[b]),
+                    progress,
+                    float(ret[b]),
+                    float(seg[b]) / max(int(steps[b]), 1),
                 )
+                ret[b] = 0.0
+                seg[b] = 0
                 if nxt < len(seeds):
                     # The world has just auto-reset (its scripted rows fresh,
                     # no step since): resetting it with a seed now starts that
@@ -131,6 +161,8 @@ def evaluate(
                     start[b] = float(i2["learner_0"]["distance_to_goal"])
                     steps[b] = 0
                     slot[b] = nxt
+                    if begin is not None:
+                        begin(b, seeds[nxt])
                     nxt += 1
                 else:
                     slot[b] = -1

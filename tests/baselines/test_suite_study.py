@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 
+import numpy as np
 import pytest
 
 from baselines import run as experiment
@@ -219,9 +220,10 @@ def tiny_copy(tiny, tmp_path):
 
 
 def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny_copy):
-    from baselines.learners.nets import EpsilonGreedyPolicy, load_checkpoint
+    from baselines.common import make_gym_env
+    from baselines.learners.nets import load_checkpoint
     from baselines.learners.nets import policy_from_checkpoint as greedy_of
-    from baselines.scoring.evaluate import evaluate
+    from baselines.learners.seat_batch import episode_seed
     from baselines.studies.suite.retest import retest
     from segswarm.tasks import get_task
 
@@ -243,24 +245,33 @@ def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny_copy):
     assert len(learners) == 2 * 2  # two cells, two repetitions
 
     def direct(rows, eps):
-        # one policy, its generator seeded by the training seed, split by split
+        # by hand (protocol 2): each episode's coin and random action from a
+        # generator seeded by the training seed and the episode's reset seed
         rows = sorted(rows, key=lambda r: splits(r["task"]).index(r["split"]))
         ckpt = load_checkpoint(out / rows[0]["checkpoint"])
-        policy = EpsilonGreedyPolicy(
-            greedy_of(ckpt), ckpt["n_actions"], eps, ckpt["config"]["seed"]
-        )
+        greedy = greedy_of(ckpt)
         outcomes = []
         for r in rows:
-            records = evaluate(
-                policy,
+            env = make_gym_env(
                 Setup.parse(r["setup"]),
-                r["episodes"],
-                seed=r["eval_seed"],
                 **get_task(r["task"]).env_fields(r["split"], r["setup"]),
                 sensing=ckpt["config"]["sensing"],
                 observation=ckpt["config"]["observation"],
             )
-            outcomes.append([x.outcome for x in records])
+            codes = []
+            for s in range(r["eval_seed"], r["eval_seed"] + r["episodes"]):
+                rng = np.random.default_rng(episode_seed(ckpt["config"]["seed"], s))
+                obs, _ = env.reset(seed=s)
+                done = False
+                while not done:
+                    act = greedy(obs)
+                    if rng.random() < eps:
+                        act = int(rng.integers(ckpt["n_actions"]))
+                    obs, _, term, trunc, info = env.step(act)
+                    done = term or trunc
+                codes.append(int(info["outcome"]))
+            env.close()
+            outcomes.append(codes)
         return rows, outcomes, ckpt["config"]["eps_end"]
 
     moved = []
@@ -280,7 +291,10 @@ def test_double_dqn_retested_epsilon_greedy_on_its_own_episodes(tiny_copy):
 
 
 def test_kept_learners_retest_on_their_own_episodes(tiny_copy):
+    from baselines.common import world_config
     from baselines.learners.nets import load_checkpoint, team_policy_from_checkpoint
+    from baselines.learners.seat_batch import seat_batch
+    from baselines.scoring.batched import evaluate as batched_evaluate
     from baselines.scoring.evaluate import evaluate
     from baselines.studies.suite.retest import retest
     from segswarm.tasks import get_task
@@ -302,24 +316,38 @@ def test_kept_learners_retest_on_their_own_episodes(tiny_copy):
             r = {k: v for k, v in r.items() if k not in timing}
             want = {k: v for k, v in want.items() if k not in timing}
         assert r == want, key(r)
-    # That needs the study's order: the ad-hoc train split's episodes follow
-    # the test split's on one generator. A fresh one samples other actions.
+    # Protocol 2: each episode's draws are its own, so the ad-hoc train split
+    # tested alone, one world, reproduces its row; another run seed does not.
+    assert {r["eval_protocol"] for r in stored} == {2}
     train = next(r for r in stored if r["policy"] == "ppo" and r["split"] == "train")
     ckpt = load_checkpoint(out / train["checkpoint"])
-    fresh = evaluate(
-        team_policy_from_checkpoint(ckpt, mode="sample", seed=ckpt["config"]["seed"]),
-        Setup.parse(train["setup"]),
-        train["episodes"],
-        seed=train["eval_seed"],
-        **get_task("ad-hoc").env_fields("train", train["setup"]),
-        sensing=ckpt["config"]["sensing"],
-        observation=ckpt["config"]["observation"],
+    world = world_config(
+        {
+            **Setup.parse(train["setup"]).env_fields(),
+            **get_task("ad-hoc").env_fields("train", train["setup"]),
+            "sensing": ckpt["config"]["sensing"],
+            "observation": ckpt["config"]["observation"],
+        }
     )
-    got = (
-        sum(x.steps for x in fresh) / len(fresh),
-        sum(x.ret for x in fresh) / len(fresh),
-    )
-    assert got != pytest.approx((train["mean_steps"], train["mean_return"]))
+    seeds = range(train["eval_seed"], train["eval_seed"] + train["episodes"])
+    for run_seed, same in ((ckpt["config"]["seed"], True), (1, False)):
+        alone = batched_evaluate(
+            seat_batch(team_policy_from_checkpoint(ckpt, mode="sample"), 1, run_seed),
+            world,
+            seeds,
+            worlds=1,
+        )
+        got = (
+            [x.outcome for x in alone],
+            sum(x.steps for x in alone) / len(alone),
+            sum(x.ret for x in alone) / len(alone),
+        )
+        want = (
+            json.loads(train["outcomes"]),
+            train["mean_steps"],
+            train["mean_return"],
+        )
+        assert (got == want) == same, (run_seed, got, want)
     # Greedy: what a direct test of the argmax policy on those episodes gives.
     assert retest(db, "suite-tiny", "greedy", tasks=("ad-hoc",), progress=False) > 0
     greedy = read_rows(db, SUITE_RUNS, "suite-tiny@greedy")

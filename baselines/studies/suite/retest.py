@@ -6,15 +6,19 @@ checkpoint). :func:`retest` loads the learners of a preset's rows that
 episodes - the same first seed, episode count, task, setup and split -
 choosing its actions by ``mode``:
 
-- ``"sample"`` (PPO): as the study tests PPO, sampling its categorical policy
-  with a generator seeded by its training seed, running on from one split to
-  the next as in the study (this reproduces the stored rows exactly; tested);
+- ``"sample"`` (PPO): as the study tests PPO, sampling its categorical policy,
+  each episode's draws from a generator seeded by its training seed and the
+  episode (evaluation protocol 2, :mod:`baselines.learners.seat_batch`: this
+  reproduces the rows the study writes exactly; tested);
 - ``"greedy"`` (PPO): the policy's most probable action;
 - ``"epsilon"`` (Double DQN, which the study tests greedily): a uniformly
   random action with probability ``eps_end``, the exploration rate its
   training ended at (0.05 in every suite preset, as DQN's Atari evaluation),
-  else the greedy one; the generator is seeded by its training seed and runs
-  on from one split to the next.
+  else the greedy one; the draws are each episode's, as for ``"sample"``.
+
+Re-tests are written under protocol 2: a ``"sample"`` re-test of a row stored
+under protocol 1 (one generator running on from episode to episode) draws
+other actions from the same policy.
 
 Only valid rows are re-tested or copied. The new rows go into the same table
 under the preset ``<preset>@<mode>``, with the original row's training
@@ -78,6 +82,7 @@ def retest_rows(
             row["eval_seed"],
             sensing=ckpt["config"]["sensing"],
             observation=ckpt["config"]["observation"],
+            run_seed=int(ckpt["config"]["seed"]),
         )
         out.append({**row, "preset": retested_preset(row["preset"], mode), **cells})
     return out

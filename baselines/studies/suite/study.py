@@ -33,12 +33,13 @@ the database's folder) so that anyone can re-evaluate them. Run a preset::
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from baselines.common import Setup, derive_seed, training_config
+from baselines.common import Setup, derive_seed, training_config, world_config
 from baselines.engine.checkpoints import learner_checkpoint, training_cells
 from baselines.engine.grid import Result, Study, Task
 from baselines.engine.results import (
@@ -51,10 +52,12 @@ from baselines.engine.results import (
     evaluation_cells,
 )
 from baselines.learners import get_learner, is_learner
+from baselines.learners.seat_batch import PROTOCOL, PerEpisode, seat_batch
+from baselines.scoring.batched import WORLDS
+from baselines.scoring.batched import evaluate as batched_evaluate
 from baselines.scoring.ceiling import evaluate_ceiling
 from baselines.scoring.evaluate import (
     SUMMARY_COLUMNS,
-    evaluate,
     summarise,
     summary_cells,
 )
@@ -249,14 +252,16 @@ def run_task(task: Task) -> Result:
             policy = learner
         elif task.policy in CEILINGS:
             policy = task.policy
-        else:  # a fresh heuristic per split, its generator seeded by the run
+        else:  # a heuristic made afresh for each episode, seeded by it
             cfg_env = suite_task.config(split, setup)
-            policy = make_heuristic(
-                task.policy,
-                cfg_env.n_sectors,
-                task.seed,
-                action_set=cfg_env.action_set,
-                observation=cfg_env.observation,
+            policy = PerEpisode(
+                functools.partial(
+                    _heuristic,
+                    task.policy,
+                    cfg_env.n_sectors,
+                    cfg_env.action_set,
+                    cfg_env.observation,
+                )
             )
             sensing, observation = cfg_env.sensing, cfg_env.observation
         rows.append(
@@ -276,11 +281,17 @@ def run_task(task: Task) -> Result:
                     seed,
                     sensing=sensing,
                     observation=observation,
+                    run_seed=task.seed,
                 ),
                 **extra,
             }
         )
     return Result(task=task, rows=rows, checkpoint=ckpt)
+
+
+def _heuristic(name: str, q: int, action_set: str, observation: str, seed: int) -> Any:
+    """Heuristic ``name`` with its generator seeded by ``seed`` (one episode's)."""
+    return make_heuristic(name, q, seed, action_set=action_set, observation=observation)
 
 
 def measure(
@@ -292,13 +303,22 @@ def measure(
     seed: int,
     sensing: str | None = None,
     observation: str | None = None,
+    run_seed: int = 0,
+    worlds: int = WORLDS,
 ) -> dict[str, Any]:
     """Test ``policy`` for ``episodes`` episodes of ``task``'s ``split`` at ``setup``.
 
+    Evaluation protocol 2 (:mod:`baselines.learners.seat_batch`): episode i is
+    reset with ``seed + i``, the episodes run ``worlds`` at a time, a policy's
+    random draws are each episode's own (seeded from ``run_seed`` and the
+    episode's seed). The ceilings, deterministic, run one episode after
+    another (the same outcomes either way).
+
     Args:
-        policy: An observation-to-action policy (a learner, a heuristic), or
-            the name of a ceiling (:data:`~baselines.studies.suite.presets.CEILINGS`:
-            the scripted policy in the learner's seat).
+        policy: A seat policy (a learner's), a factory ``seed -> policy`` (a
+            heuristic made per episode), or the name of a ceiling
+            (:data:`~baselines.studies.suite.presets.CEILINGS`: the scripted
+            policy in the learner's seat).
         task: The task's name.
         split: The task's split (``"test"``, or the ad-hoc task's ``"train"``).
         setup: The setup, e.g. ``"10x3"``.
@@ -307,6 +327,8 @@ def measure(
         sensing: The sensing the policy reads (a learner: what it was
             trained on); None for a ceiling.
         observation: The observation layout, likewise.
+        run_seed: The row's run seed (its policy's draws start from it).
+        worlds: Batched worlds at most.
 
     Returns:
         A suite row's summary and evaluation cells.
@@ -323,16 +345,17 @@ def measure(
             size, episodes, seed=seed, discrete=policy == "ceiling_discrete", **env
         )
     else:
-        records = evaluate(
-            policy,
-            size,
-            episodes,
-            seed=seed,
-            **{**env, "sensing": sensing, "observation": observation},
+        config = world_config(
+            {**size.env_fields(), **env, "sensing": sensing, "observation": observation}
         )
+        batch = seat_batch(policy, min(worlds, episodes), run_seed)
+        records = batched_evaluate(
+            batch, config, range(seed, seed + episodes), worlds=worlds
+        )
+    outcomes = [r.outcome for r in records]
     return {
         **summary_cells(summarise(records)),
-        **evaluation_cells(t0, seed, [r.outcome for r in records], env_version()),
+        **evaluation_cells(t0, seed, outcomes, env_version(), PROTOCOL),
     }
 
 
