@@ -59,7 +59,11 @@ from baselines.studies.suite.pairing import (
     rate,
 )
 from baselines.studies.suite.pairing import label as row_label
-from baselines.studies.suite.presets import STANDARD, SUITE_PRESETS
+from baselines.studies.suite.presets import (
+    LEARNER_PRESETS,
+    STANDARD_LEARNERS,
+    SUITE_PRESETS,
+)
 from baselines.studies.suite.study import SUITE_RUNS
 
 #: The scripted policy with its own continuous velocities in the learner's seat:
@@ -201,9 +205,9 @@ def _budget_lines(
 
 def confirm_page(
     floor_db: str | Path,
-    db: str | Path,
+    db: str | Path | Sequence[str | Path],
     floor_preset: str = "floor-search",
-    presets: Sequence[str] = (*STANDARD, "kickstart-ppo", "kickstart-ppo@greedy"),
+    presets: Sequence[str] = LEARNER_PRESETS,
     reference_presets: Sequence[str] = ("reference-imitation", "reference-snapped"),
     budget_preset: str = "floor-search-x2",
     title: str = "Learners against the searched floor",
@@ -211,19 +215,22 @@ def confirm_page(
 ) -> str:
     """The page: floor per cell, claim tasks, the confirmatory family's verdicts.
 
-    ``reference_presets`` and ``budget_preset`` are read from ``floor_db``
-    where it has them (the imitation reference; the search with twice the
-    budget); absent, their columns say so.
+    ``presets`` are read from ``db`` (one database or several: each preset
+    from every one that holds it); ``reference_presets`` and ``budget_preset``
+    from ``floor_db`` where it has them (the imitation reference; the search
+    with twice the budget); absent, their columns say so.
     """
+    dbs = [db] if isinstance(db, (str, Path)) else list(db)
     floor_rows, floor_note = report_rows(floor_db, SUITE_RUNS, floor_preset)
     cells = list(SUITE_PRESETS[floor_preset].cells)
     rows: list[dict[str, Any]] = []
     notes = [floor_note] if floor_note else []
     for name in presets:
-        got, note = report_rows(db, SUITE_RUNS, name)
-        rows += [r for r in got if (r["task"], r["setup"]) in cells]
-        if note:
-            notes.append(note)
+        for one in dbs:
+            got, note = report_rows(one, SUITE_RUNS, name)
+            rows += [r for r in got if (r["task"], r["setup"]) in cells]
+            if note:
+                notes.append(note)
     references: list[dict[str, Any]] = []
     for name in reference_presets:
         got, _ = report_rows(floor_db, SUITE_RUNS, name)
@@ -231,7 +238,7 @@ def confirm_page(
     budget = (
         report_rows(floor_db, SUITE_RUNS, budget_preset)[0] if budget_preset else []
     )
-    plain = (*STANDARD, floor_preset)
+    plain = (*STANDARD_LEARNERS, floor_preset)
     pairs = pairings(floor_rows, rows, cells, plain)
     n_max = max((len(pr.repetitions) for pr in pairs), default=0)
     lines = [
@@ -398,12 +405,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Learners against the searched floor, repetition by repetition.",
     )
     parser.add_argument("--floor-db", required=True, help="the floor search's rows")
-    parser.add_argument("--db", required=True, help="the learners' rows")
+    parser.add_argument(
+        "--db", required=True, nargs="+", help="the learners' rows (one or more)"
+    )
     parser.add_argument("--floor-preset", default="floor-search")
     parser.add_argument(
         "--presets",
         nargs="+",
-        default=[*STANDARD, "kickstart-ppo", "kickstart-ppo@greedy"],
+        default=list(LEARNER_PRESETS),
         help="the presets of --db whose learners and comparison policies are read",
     )
     parser.add_argument(

@@ -375,6 +375,7 @@ SUITE_PRESETS["floor-search"] = SuitePreset(
         # candidate claim tasks the claim screen showed room on
         ("unassisted-stay", "10x3"),
         ("unassisted-stay", "10x8"),
+        ("unassisted-pillars-stay", "10x3"),
     ),
     repetitions=10,
     episodes=200,
@@ -422,6 +423,33 @@ SUITE_PRESETS["reference-snapped"] = dataclasses.replace(
 #: The presets that together cover every task of the ladder once (one setup
 #: each): the standard suite, whose results pages a paper cites.
 STANDARD = ("suite", "suite-adhoc", "suite-maps", "suite-rest")
+
+# The standard learners (Double DQN and PPO with the suite's settings, seeds
+# and test episodes: neither depends on the preset's name) and the floor
+# family on the candidate claim tasks, outside the standard suite: what the
+# confirmatory page tests against the searched floor there.
+SUITE_PRESETS["suite-candidates"] = SuitePreset(
+    name="suite-candidates",
+    cells=(("unassisted-stay", "10x3"), ("unassisted-pillars-stay", "10x3")),
+    repetitions=10,
+    episodes=200,
+    settings=_STANDARD,
+    learners=LEARNERS,
+)
+
+#: Presets whose learners are the standard ones (their rows are labelled
+#: plainly, ``ppo``, on the confirmatory page).
+STANDARD_LEARNERS = (*STANDARD, "suite-candidates")
+
+#: The presets the confirmatory page reads learners from by default.
+LEARNER_PRESETS = (
+    *STANDARD_LEARNERS,
+    "suite-candidates@greedy",
+    "kickstart-ppo",
+    "kickstart-ppo@greedy",
+    "kickstart-distill-ppo",
+    "kickstart-distill-ppo@greedy",
+)
 
 # A first look at candidate claim tasks (denser crowds, a stay action, a
 # bottleneck, a swarm that does not react): one repetition, the searched floor
