@@ -132,7 +132,7 @@ _TIMING = {"created", "env_version", "train_seconds", "train_fps", "eval_seconds
 # row held before them: a column holding only that value is left out, so rows
 # that are the same apart from it hash the same (an episode ending so changes
 # the hash).
-_LATER_COLUMNS = {"obstacle": 0}
+_LATER_COLUMNS = {"obstacle": 0, "eval_protocol": 1}
 
 
 def rows_hash(db: Path) -> dict[str, str]:

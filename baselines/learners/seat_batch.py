@@ -26,11 +26,17 @@ same distribution, not the same draws.
 * a rule of the searched family (:class:`~baselines.scoring.rules.RulePolicy`),
   batched already;
 * a heuristic, made afresh for each episode by a factory ``seed -> policy``
-  (:class:`PerEpisode`).
+  (:class:`PerEpisode`);
+* any other ``obs -> action`` callable (a hand-written heuristic object, a
+  registered learner's policy): one copy per world, whose generator is
+  restarted per episode where it shows one (a ``reseed(seed)`` method, or a
+  numpy ``rng`` attribute: the heuristics' ``random``); a callable with a
+  hidden generator is on its own.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -167,6 +173,28 @@ class _MadeBatch(SeatBatch):
         return out
 
 
+class _CallBatch(SeatBatch):
+    """Any per-observation callable: a copy per world, reseeded per episode."""
+
+    def __init__(self, policy: Callable[[np.ndarray], Any], worlds: int, run_seed: int):
+        super().__init__(worlds, run_seed)
+        self.policies = [copy.deepcopy(policy) for _ in range(worlds)]
+
+    def begin(self, world: int, reset_seed: int) -> None:
+        policy = self.policies[world]
+        seed = episode_seed(self.run_seed, reset_seed)
+        if callable(getattr(policy, "reseed", None)):
+            policy.reseed(seed)
+        elif isinstance(getattr(policy, "rng", None), np.random.Generator):
+            policy.rng = np.random.default_rng(seed)  # type: ignore[attr-defined]
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(
+            [int(p(row)) for p, row in zip(self.policies, obs, strict=False)],
+            dtype=np.int64,
+        )
+
+
 class PerEpisode:
     """A factory ``seed -> policy``: a per-observation policy made per episode."""
 
@@ -180,8 +208,7 @@ def seat_batch(policy: Any, worlds: int, run_seed: int) -> SeatBatch:
     ``policy`` is a seat policy object, or a :class:`PerEpisode` factory.
 
     Raises:
-        TypeError: A policy of a kind not listed: its draws could not be made
-            the episode's own.
+        TypeError: ``policy`` is not callable.
     """
     if isinstance(policy, TeamGreedyPolicy):
         return _NetBatch(policy, worlds, run_seed)
@@ -193,10 +220,9 @@ def seat_batch(policy: Any, worlds: int, run_seed: int) -> SeatBatch:
         return _RuleBatch(policy, worlds, run_seed)
     if isinstance(policy, PerEpisode):
         return _MadeBatch(policy.make, worlds, run_seed)
-    raise TypeError(
-        f"no batched form of a {type(policy).__name__} seat policy: wrap a "
-        "factory seed -> policy in PerEpisode to make it afresh for each episode"
-    )
+    if callable(policy):
+        return _CallBatch(policy, worlds, run_seed)
+    raise TypeError(f"a seat policy maps an observation to an action: got {policy!r}")
 
 
 __all__ = ["PROTOCOL", "PerEpisode", "SeatBatch", "episode_seed", "seat_batch"]

@@ -87,8 +87,14 @@ def test_a_stored_database_is_version_1_read_unstamped_and_stamped_on_write(
     shutil.copy(old, copy)
     results.connect(copy, [SUITE_RUNS]).close()
     assert user_version(copy) == 1
+    # the write added the later, nullable columns (eval_protocol): NULL in
+    # every stored row, the rest as it was
+    migrated = results.read_rows(copy, SUITE_RUNS)
+    later = {"eval_protocol"}
+    assert {r["eval_protocol"] for r in migrated} == {None}
+    assert all(later.isdisjoint(r) for r in rows)
     assert (
-        results.read_rows(copy, SUITE_RUNS)
+        [{k: v for k, v in r.items() if k not in later} for r in migrated]
         == rows
         == results.read_rows(STORED, SUITE_RUNS)
     )

@@ -146,6 +146,20 @@ def test_the_sampled_draws_are_a_lone_rollout_restarted_per_episode():
     assert [(r.seed, r.outcome, r.steps) for r in got] == want
 
 
-def test_a_policy_of_unknown_kind_is_refused_by_name():
-    with pytest.raises(TypeError, match="no batched form of a function"):
-        seat_batch(lambda obs: 0, 2, 0)
+def test_any_callable_runs_a_copy_per_world_reseeded_per_episode():
+    cfg = _config()
+    # the random heuristic as an object (its rng attribute restarted per
+    # episode): the same rows as made per episode, for any batching
+    made = _rows(batched(seat_batch(_sampled("random"), 3, 11), cfg, SEEDS, worlds=3))
+    obj = make_heuristic("random", cfg.n_sectors, 0, action_set=cfg.action_set)
+    for w in (1, 4):
+        assert _rows(batched(seat_batch(obj, w, 11), cfg, SEEDS, worlds=w)) == made
+    # a plain function acts as it is
+    constant = _rows(batched(seat_batch(lambda o: 3, 2, 0), cfg, SEEDS[:2], worlds=2))
+    lone_constant = [
+        (r.seed, r.outcome, r.steps, r.ret, r.segregated)
+        for r in lone(lambda o: 3, SETUP, 2, seed=SEEDS[0], **FIELDS)
+    ]
+    assert constant == lone_constant
+    with pytest.raises(TypeError, match="maps an observation to an action"):
+        seat_batch(42, 2, 0)
