@@ -167,3 +167,23 @@ def test_a_gap_of_exactly_the_threshold_is_a_claim_task(tmp_path):
     room = markdown_table(confirm_page(floor, db), "| task | setup | floor mean")
     paper = next(r for r in room if r[0] == "paper")
     assert paper[8] == "+25.0" and paper[-1] == "yes"
+
+
+def test_a_retest_is_exploratory_and_learners_come_from_several_databases(
+    dbs, tmp_path
+):
+    floor, suite = dbs
+    retest = [
+        suite_row("ppo", r, 19, N, preset="kickstart-ppo@greedy") for r in range(10)
+    ]
+    other = _db(tmp_path / "other.sqlite", retest)
+    one = confirm_page(floor, suite)
+    both = confirm_page(floor, [suite, other])
+    table = {r[2]: r for r in markdown_table(both, "| task | setup | learner |")}
+    # read from the second database; never in the family however well it does
+    greedy = table["ppo (kickstart-ppo@greedy)"]
+    assert greedy[10] == "—" and greedy[11] == "not shown (a re-test: exploratory)"
+    # the family is as it was: PPO's Holm p over the same two comparisons
+    base = {r[2]: r for r in markdown_table(one, "| task | setup | learner |")}
+    assert table["ppo"][10] == base["ppo"][10]
+    assert "the 2 comparisons on claim tasks" in both

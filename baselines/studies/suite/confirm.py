@@ -9,7 +9,9 @@ checked row by row here), so each learner's repetition is paired with the
 floor's.
 
 **The confirmatory family** is every (learner, claim task) of the floor
-preset's cells, on the scoring split (``test``): for each, the one-sided exact
+preset's cells, on the scoring split (``test``), each learner acting as its
+study tests it (a re-test acting another way, ``<preset>@<mode>``, is
+exploratory: one learner, one confirmatory row): for each, the one-sided exact
 signed-rank test of "the learner succeeds more often than the floor" over the
 paired repetitions, Holm-adjusted over the family (the other cells'
 comparisons are shown, unadjusted, as exploratory); a learner *beats the floor*
@@ -64,6 +66,7 @@ from baselines.studies.suite.presets import (
     STANDARD_LEARNERS,
     SUITE_PRESETS,
 )
+from baselines.studies.suite.retest import RETEST_MARK
 from baselines.studies.suite.study import SUITE_RUNS
 
 #: The scripted policy with its own continuous velocities in the learner's seat:
@@ -332,11 +335,14 @@ def confirm_page(
             *notes,
         ]
         return "\n".join(lines).rstrip() + "\n"
-    # The family: every learner on every claim task; the rest is exploratory.
+    # The family: every learner on every claim task, as its study tests it;
+    # the rest (other cells, re-tests acting another way) is exploratory.
     family = [
         i
         for i, pr in enumerate(pairs)
-        if claim.get((pr.task, pr.setup)) and pr.repetitions
+        if claim.get((pr.task, pr.setup))
+        and pr.repetitions
+        and RETEST_MARK not in pr.learner
     ]
     adjusted = [math.nan] * len(pairs)
     for i, adj in zip(family, holm([pairs[i].p for i in family]), strict=True):
@@ -347,8 +353,9 @@ def confirm_page(
         "",
         f"One-sided exact signed-rank test of learner > floor over the paired "
         f"repetitions, Holm-adjusted over the family: the {len(family)} "
-        "comparisons on claim tasks (the other rows are exploratory: their p "
-        "is not adjusted and decides nothing); "
+        "comparisons on claim tasks, each learner acting as its study tests it "
+        "(the other rows - other cells, re-tests acting another way, marked "
+        "`@` - are exploratory: their p is not adjusted and decides nothing); "
         f"**beats the floor** where the adjusted p <= {ALPHA} and "
         f"P(learner > floor) >= {MIN_IMPROVEMENT}. With {n_max} paired "
         f"repetitions the smallest attainable p is "
@@ -385,6 +392,8 @@ def confirm_page(
             verdict = "not shown"
         if not claim.get((pr.task, pr.setup), False):
             verdict += " (not a claim task: exploratory)"
+        elif RETEST_MARK in pr.learner:
+            verdict += " (a re-test: exploratory)"
         lines.append(
             f"| {pr.task} | {Setup.parse(pr.setup).label} | {pr.learner} "
             f"| {len(pr.repetitions)} | {100 * iqm(lr):.1f}{_ci(lr)} "
