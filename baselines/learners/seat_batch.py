@@ -43,8 +43,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from baselines.common import derive_seed
+from baselines.common import derive_seed, world_config
 from baselines.learners.nets import EpsilonGreedyPolicy, GreedyPolicy, TeamGreedyPolicy
+from baselines.scoring.batched import WORLDS, EpisodeResult, evaluate
 from baselines.scoring.rules import RulePolicy
 
 #: The evaluation protocol of rows written with these adapters (module doc).
@@ -225,4 +226,30 @@ def seat_batch(policy: Any, worlds: int, run_seed: int) -> SeatBatch:
     raise TypeError(f"a seat policy maps an observation to an action: got {policy!r}")
 
 
-__all__ = ["PROTOCOL", "PerEpisode", "SeatBatch", "episode_seed", "seat_batch"]
+def run_episodes(
+    policy: Any,
+    fields: dict[str, Any],
+    episodes: int,
+    seed: int,
+    run_seed: int,
+    worlds: int = WORLDS,
+) -> list[EpisodeResult]:
+    """A row's test under protocol 2: episode i reset with ``seed + i``.
+
+    ``fields`` are the world's env fields (setup, task, split, sensing,
+    observation...); ``policy`` any kind :func:`seat_batch` takes; its draws
+    start from ``run_seed`` and each episode's seed.
+    """
+    config = world_config(fields)
+    batch = seat_batch(policy, max(1, min(worlds, episodes)), run_seed)
+    return evaluate(batch, config, range(seed, seed + episodes), worlds=worlds)
+
+
+__all__ = [
+    "PROTOCOL",
+    "PerEpisode",
+    "SeatBatch",
+    "episode_seed",
+    "run_episodes",
+    "seat_batch",
+]

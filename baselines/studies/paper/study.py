@@ -40,8 +40,8 @@ from baselines.engine.results import (
     evaluation_cells,
 )
 from baselines.learners import get_learner, is_learner
+from baselines.learners.seat_batch import PROTOCOL, run_episodes
 from baselines.scoring.evaluate import (
-    evaluate,
     summarise,
     summary_cells,
 )
@@ -284,13 +284,10 @@ def run_task(task: Task) -> Result:
     version = env_version()
     for (test, sensing), seed in zip(task.tests, task.seeds, strict=True):
         t0 = time.perf_counter()
-        records = evaluate(
-            policy,
-            Setup.parse(test),
-            task.episodes,
-            seed=seed,
-            **{**world, "sensing": sensing, "observation": observation},
-        )
+        fields = {**Setup.parse(test).env_fields(), **world}
+        fields.update(sensing=sensing, observation=observation)
+        # protocol 2: batched worlds, each episode's random draws its own
+        records = run_episodes(policy, fields, task.episodes, seed, task.seed)
         s = summarise(records)
         rows.append(
             {
@@ -301,7 +298,9 @@ def run_task(task: Task) -> Result:
                 "sensing": sensing,
                 "policy": task.policy,
                 **summary_cells(s),
-                **evaluation_cells(t0, seed, [r.outcome for r in records], version),
+                **evaluation_cells(
+                    t0, seed, [r.outcome for r in records], version, PROTOCOL
+                ),
                 **extra,
             }
         )

@@ -39,7 +39,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from baselines.common import Setup, derive_seed, training_config, world_config
+from baselines.common import Setup, derive_seed, training_config
 from baselines.engine.checkpoints import learner_checkpoint, training_cells
 from baselines.engine.grid import Result, Study, Task
 from baselines.engine.results import (
@@ -52,9 +52,8 @@ from baselines.engine.results import (
     evaluation_cells,
 )
 from baselines.learners import get_learner, is_learner
-from baselines.learners.seat_batch import PROTOCOL, PerEpisode, seat_batch
+from baselines.learners.seat_batch import PROTOCOL, PerEpisode, run_episodes
 from baselines.scoring.batched import WORLDS
-from baselines.scoring.batched import evaluate as batched_evaluate
 from baselines.scoring.ceiling import evaluate_ceiling
 from baselines.scoring.evaluate import (
     SUMMARY_COLUMNS,
@@ -345,13 +344,9 @@ def measure(
             size, episodes, seed=seed, discrete=policy == "ceiling_discrete", **env
         )
     else:
-        config = world_config(
-            {**size.env_fields(), **env, "sensing": sensing, "observation": observation}
-        )
-        batch = seat_batch(policy, min(worlds, episodes), run_seed)
-        records = batched_evaluate(
-            batch, config, range(seed, seed + episodes), worlds=worlds
-        )
+        fields = {**size.env_fields(), **env}
+        fields.update(sensing=sensing, observation=observation)
+        records = run_episodes(policy, fields, episodes, seed, run_seed, worlds)
     outcomes = [r.outcome for r in records]
     return {
         **summary_cells(summarise(records)),
