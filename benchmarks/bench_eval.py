@@ -129,7 +129,9 @@ def _obs_sized(config: Any) -> Any:
     from segswarm.vector import SegregationVectorEnv
 
     venv = SegregationVectorEnv(1, config)
-    size = venv.single_observation_space.shape[0]
+    shape = venv.single_observation_space.shape
+    assert shape is not None
+    size = shape[0]
     venv.close()
     object.__setattr__(config, "observation_size", size)
     return config

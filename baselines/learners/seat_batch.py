@@ -184,8 +184,9 @@ class _CallBatch(SeatBatch):
     def begin(self, world: int, reset_seed: int) -> None:
         policy = self.policies[world]
         seed = episode_seed(self.run_seed, reset_seed)
-        if callable(getattr(policy, "reseed", None)):
-            policy.reseed(seed)
+        reseed = getattr(policy, "reseed", None)
+        if callable(reseed):
+            reseed(seed)
         elif isinstance(getattr(policy, "rng", None), np.random.Generator):
             policy.rng = np.random.default_rng(seed)  # type: ignore[attr-defined]
 

@@ -114,8 +114,8 @@ def evaluate(
     try:
         obs, info = venv.reset(seed=seeds[:b_])
         if begin is not None:
-            for b in range(b_):
-                begin(b, seeds[b])
+            for world in range(b_):
+                begin(world, seeds[world])
         # Which queue entry each world is running (-1: done, idle).
         slot = list(range(b_))
         start = np.asarray(info["distance_to_goal"], dtype=np.float64).copy()

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -102,7 +102,31 @@ def evaluate(
     return records
 
 
-def summarise(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
+class Recorded(Protocol):
+    """What :func:`summarise` reads of an episode.
+
+    An :class:`EpisodeRecord`, or a batched evaluation's
+    :class:`~baselines.scoring.batched.EpisodeResult`.
+    """
+
+    @property
+    def outcome(self) -> int:
+        """The outcome code."""
+
+    @property
+    def steps(self) -> int:
+        """Control steps."""
+
+    @property
+    def ret(self) -> float:
+        """Undiscounted return."""
+
+    @property
+    def segregated(self) -> float:
+        """Fraction of steps segregated."""
+
+
+def summarise(records: Sequence[Recorded]) -> dict[str, Any]:
     """Counts per outcome and means of steps, return and segregated fraction."""
     n = len(records)
     out: dict[str, Any] = {"episodes": n}

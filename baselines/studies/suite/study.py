@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import functools
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +57,7 @@ from baselines.scoring.batched import WORLDS
 from baselines.scoring.ceiling import evaluate_ceiling
 from baselines.scoring.evaluate import (
     SUMMARY_COLUMNS,
+    Recorded,
     summarise,
     summary_cells,
 )
@@ -335,6 +336,7 @@ def measure(
     env = get_task(task).env_fields(split, setup)
     size = Setup.parse(setup)
     t0 = time.perf_counter()
+    records: Sequence[Recorded]
     if isinstance(policy, str):
         if policy not in CEILINGS:
             raise ValueError(
