@@ -466,9 +466,7 @@ _DEFINITIONS: tuple[Task, ...] = (
             "learner keeps with a group that splits around pillars and does "
             "not avoid it, without touching a pillar (outcome obstacle)."
         ),
-        cite_for=(
-            "Cohesion in clutter without help from the teammates."
-        ),
+        cite_for=("Cohesion in clutter without help from the teammates."),
         fields={
             "learner_avoidance": "none",
             "learner_in_group": "none",

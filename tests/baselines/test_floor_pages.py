@@ -21,7 +21,11 @@ SCREEN_INTRO = (RESULTS / "claim-screen" / "INTRO.txt").read_text().strip()
 #: page -> how it is written (the commands in each folder's RESUME.txt)
 PAGES = {
     RESULTS / "floor-search" / "index.md": lambda: confirm_page(
-        FLOOR_DB, RESULTS / "suite-v1" / "suite.sqlite"
+        FLOOR_DB,
+        [
+            RESULTS / "suite-v1" / "suite.sqlite",
+            RESULTS / "candidates" / "candidates.sqlite",
+        ],
     ),
     RESULTS / "claim-screen" / "index.md": lambda: confirm_page(
         SCREEN_DB,
