@@ -71,33 +71,43 @@ def test_a_stored_database_is_version_1_read_unstamped_and_stamped_on_write(
     tmp_path,
 ):
     # The stored database was written unstamped (before schema versions) and
-    # is stamped by the first run that writes to it; an unstamped copy of it
-    # stands for every database of that age.
+    # is stamped by the first run that writes to it; an unstamped copy of it,
+    # as it was before the later columns (its rows from before eval_protocol,
+    # that column dropped), stands for every database of that age.
+    later = {"eval_protocol"}
     assert user_version(STORED) in (0, 1)
     old = tmp_path / "old.sqlite"
     shutil.copy(STORED, old)
     with sqlite3.connect(old) as con:
+        have = {r[1] for r in con.execute("PRAGMA table_info(suite_runs)")}
+        if "eval_protocol" in have:
+            con.execute("DELETE FROM suite_runs WHERE eval_protocol IS NOT NULL")
+            con.execute("ALTER TABLE suite_runs DROP COLUMN eval_protocol")
         con.execute("PRAGMA user_version = 0")
+    con.close()
+    with sqlite3.connect(old) as con:
+        con.execute("VACUUM")
     con.close()
     digest = hashlib.sha256(old.read_bytes()).hexdigest()
     rows = results.read_rows(old, SUITE_RUNS)
     assert rows and user_version(old) == 0
+    assert all(later.isdisjoint(r) for r in rows)
     assert hashlib.sha256(old.read_bytes()).hexdigest() == digest  # untouched
     copy = tmp_path / "suite.sqlite"
     shutil.copy(old, copy)
     results.connect(copy, [SUITE_RUNS]).close()
     assert user_version(copy) == 1
-    # the write added the later, nullable columns (eval_protocol): NULL in
-    # every stored row, the rest as it was
+    # the write added the later, nullable column: NULL in every stored row,
+    # the rest as it was, and as the stored database holds those rows
     migrated = results.read_rows(copy, SUITE_RUNS)
-    later = {"eval_protocol"}
     assert {r["eval_protocol"] for r in migrated} == {None}
-    assert all(later.isdisjoint(r) for r in rows)
-    assert (
-        [{k: v for k, v in r.items() if k not in later} for r in migrated]
-        == rows
-        == results.read_rows(STORED, SUITE_RUNS)
-    )
+    assert [{k: v for k, v in r.items() if k not in later} for r in migrated] == rows
+    stored_old = [
+        {k: v for k, v in r.items() if k not in later}
+        for r in results.read_rows(STORED, SUITE_RUNS)
+        if r.get("eval_protocol") is None
+    ]
+    assert stored_old == rows
 
 
 def test_a_newer_schema_version_is_refused_by_runs_and_reports(tmp_path):
