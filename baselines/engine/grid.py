@@ -67,7 +67,7 @@ from baselines.engine.tasks import Study as Study
 from baselines.engine.tasks import Task as Task
 from baselines.engine.tasks import eval_seed as eval_seed
 from baselines.progress import Progress
-from segswarm.files import clean_stale_temps
+from segswarm.files import TEMP_PATTERN, clean_stale_temps
 from segswarm.setups import format_setup
 
 DB_NAME = "segswarm.sqlite"  # the default database, in the output folder
@@ -353,10 +353,31 @@ def run(
             stats = _loop(study, preset, claims, executor, max_tasks, total, log)
         return {**stats, "taken_over": claims.taken_over}
     finally:
-        _release_leases(
-            con, owner, db, preset.name, (out / "checkpoints", learners), log
-        )
+        temps = (out / "checkpoints", learners)
+        _release_leases(con, owner, db, preset.name, temps, log)
         con.close()
+        if sys.exc_info()[0] is not None:
+            # Stopped by an error: pool workers torn down mid-write leave
+            # their temporaries; remove them once those workers have exited.
+            _clean_stopped_writers(temps)
+
+
+def _clean_stopped_writers(temps: Sequence[Path]) -> None:
+    """Remove temporaries in ``temps`` as their writers exit (a few seconds at most)."""
+    deadline = time.monotonic() + RELEASE_SECONDS
+    while True:
+        for folder in temps:
+            clean_stale_temps(folder)
+        left = [
+            p
+            for folder in dict.fromkeys(temps)
+            if folder.is_dir()
+            for p in folder.iterdir()
+            if TEMP_PATTERN.match(p.name)
+        ]
+        if not left or time.monotonic() >= deadline:
+            return
+        time.sleep(0.1)
 
 
 def _release_leases(
