@@ -31,7 +31,7 @@ from baselines.learners.nets import (
     parse_hidden,
     team_policy_from_checkpoint,
 )
-from baselines.learners.seat_batch import PerEpisode, seat_batch
+from baselines.learners.seat_batch import seat_batch
 from baselines.scoring.batched import evaluate as batched
 from baselines.scoring.evaluate import evaluate as lone
 from baselines.scoring.heuristics import make_heuristic
@@ -44,14 +44,10 @@ def _policy(name: str, task: str, config: Any, net: str) -> tuple[Any, Any]:
     """(the lone callable, the batched form's argument) of policy ``name``."""
     q, acts = config.n_sectors, config.action_set
     if name in ("keeper", "follow", "goal", "random"):
-        return (
-            make_heuristic(name, q, 0, action_set=acts, observation=config.observation),
-            PerEpisode(
-                lambda s: make_heuristic(
-                    name, q, s, action_set=acts, observation=config.observation
-                )
-            ),
+        made = make_heuristic(
+            name, q, 0, action_set=acts, observation=config.observation
         )
+        return made, made
     if name == "rule":
         rule = RulePolicy.for_config(start_vector(task, "prior"), config)
         return rule, rule

@@ -167,6 +167,12 @@ def normalised_score(success: float, floor: float, ceiling: float) -> float:
 
 
 _PAPER = {"policy_params": {"variant": "paper"}}
+# The swarm ignores the learner: no ORCA towards it, no flocking term with it.
+_UNASSISTED = {
+    "learner_avoidance": "none",
+    "learner_in_group": "none",
+    "learner_in_others": "none",
+}
 
 _DEFINITIONS: tuple[Task, ...] = (
     Task(
@@ -289,11 +295,7 @@ _DEFINITIONS: tuple[Task, ...] = (
             "Ad-hoc teamwork with non-reacting teammates: the learner alone is "
             "responsible for cohesion and safety."
         ),
-        fields={
-            "learner_avoidance": "none",
-            "learner_in_group": "none",
-            "learner_in_others": "none",
-        },
+        fields=_UNASSISTED,
         setups=("5x2", "10x3", "10x8"),
         train_frames=300_000,
     ),
@@ -389,9 +391,7 @@ _DEFINITIONS: tuple[Task, ...] = (
             "not react; timing (when to wait) as well as direction."
         ),
         fields={
-            "learner_avoidance": "none",
-            "learner_in_group": "none",
-            "learner_in_others": "none",
+            **_UNASSISTED,
             "action_set": "sectors+stay",
         },
         setups=("10x3", "10x8", "20x3"),
@@ -415,9 +415,7 @@ _DEFINITIONS: tuple[Task, ...] = (
             "room: queueing without help."
         ),
         fields={
-            "learner_avoidance": "none",
-            "learner_in_group": "none",
-            "learner_in_others": "none",
+            **_UNASSISTED,
             "map": "doorway",
             "observation": "paper+goal+obstacles",
         },
@@ -443,9 +441,7 @@ _DEFINITIONS: tuple[Task, ...] = (
             "room: when to wait as well as where to go."
         ),
         fields={
-            "learner_avoidance": "none",
-            "learner_in_group": "none",
-            "learner_in_others": "none",
+            **_UNASSISTED,
             "map": "doorway",
             "observation": "paper+goal+obstacles",
             "action_set": "sectors+stay",
@@ -468,9 +464,7 @@ _DEFINITIONS: tuple[Task, ...] = (
         ),
         cite_for=("Cohesion in clutter without help from the teammates."),
         fields={
-            "learner_avoidance": "none",
-            "learner_in_group": "none",
-            "learner_in_others": "none",
+            **_UNASSISTED,
             "map": "pillars",
             "observation": "paper+goal+obstacles",
             "action_set": "sectors+stay",

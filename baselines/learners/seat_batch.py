@@ -25,9 +25,7 @@ same distribution, not the same draws.
   the imitation reference) and its epsilon-greedy form;
 * a rule of the searched family (:class:`~baselines.scoring.rules.RulePolicy`),
   batched already;
-* a heuristic, made afresh for each episode by a factory ``seed -> policy``
-  (:class:`PerEpisode`);
-* any other ``obs -> action`` callable (a hand-written heuristic object, a
+* any other ``obs -> action`` callable (a hand-written heuristic, a
   registered learner's policy): one copy per world, whose generator is
   restarted per episode where it shows one (a ``reseed(seed)`` method, or a
   numpy ``rng`` attribute: the heuristics' ``random``); a callable with a
@@ -66,7 +64,6 @@ class SeatBatch:
 
     def __init__(self, worlds: int, run_seed: int) -> None:
         self.run_seed = int(run_seed)
-        self.worlds = int(worlds)
 
     def begin(self, world: int, reset_seed: int) -> None:
         """World ``world`` starts the episode of ``reset_seed``."""
@@ -148,32 +145,6 @@ class _RuleBatch(SeatBatch):
         return self.rule.act(obs)
 
 
-class _MadeBatch(SeatBatch):
-    """A per-observation policy made afresh for each episode by ``make(seed)``."""
-
-    def __init__(
-        self,
-        make: Callable[[int], Callable[[np.ndarray], Any]],
-        worlds: int,
-        run_seed: int,
-    ) -> None:
-        super().__init__(worlds, run_seed)
-        self.make = make
-        self.policies: list[Callable[[np.ndarray], Any] | None] = [None] * worlds
-
-    def begin(self, world: int, reset_seed: int) -> None:
-        self.policies[world] = self.make(episode_seed(self.run_seed, reset_seed))
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        out = np.empty(len(obs), dtype=np.int64)
-        for b, row in enumerate(obs):
-            policy = self.policies[b]
-            if policy is None:
-                raise RuntimeError(f"world {b} acts before its episode began")
-            out[b] = int(policy(row))
-        return out
-
-
 class _CallBatch(SeatBatch):
     """Any per-observation callable: a copy per world, reseeded per episode."""
 
@@ -197,17 +168,10 @@ class _CallBatch(SeatBatch):
         )
 
 
-class PerEpisode:
-    """A factory ``seed -> policy``: a per-observation policy made per episode."""
-
-    def __init__(self, make: Callable[[int], Callable[[np.ndarray], Any]]) -> None:
-        self.make = make
-
-
 def seat_batch(policy: Any, worlds: int, run_seed: int) -> SeatBatch:
     """``policy`` acting for ``worlds`` worlds (module doc for the kinds).
 
-    ``policy`` is a seat policy object, or a :class:`PerEpisode` factory.
+    ``policy`` is any seat policy (``obs -> action``).
 
     Raises:
         TypeError: ``policy`` is not callable.
@@ -220,8 +184,6 @@ def seat_batch(policy: Any, worlds: int, run_seed: int) -> SeatBatch:
         return _QBatch(policy, worlds, run_seed)
     if isinstance(policy, RulePolicy):
         return _RuleBatch(policy, worlds, run_seed)
-    if isinstance(policy, PerEpisode):
-        return _MadeBatch(policy.make, worlds, run_seed)
     if callable(policy):
         return _CallBatch(policy, worlds, run_seed)
     raise TypeError(f"a seat policy maps an observation to an action: got {policy!r}")
@@ -248,7 +210,6 @@ def run_episodes(
 
 __all__ = [
     "PROTOCOL",
-    "PerEpisode",
     "SeatBatch",
     "episode_seed",
     "run_episodes",

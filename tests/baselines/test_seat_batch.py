@@ -22,11 +22,7 @@ from baselines.learners.nets import (  # noqa: E402
     build_qnet,
     parse_hidden,
 )
-from baselines.learners.seat_batch import (  # noqa: E402
-    PerEpisode,
-    episode_seed,
-    seat_batch,
-)
+from baselines.learners.seat_batch import episode_seed, seat_batch  # noqa: E402
 from baselines.scoring.batched import evaluate as batched  # noqa: E402
 from baselines.scoring.evaluate import evaluate as lone  # noqa: E402
 from baselines.scoring.heuristics import make_heuristic  # noqa: E402
@@ -81,12 +77,6 @@ def test_a_deterministic_policy_batched_is_the_lone_env_episode_by_episode(kind)
         )
     ]
     assert len({w[2] for w in want}) > 1  # episodes of different lengths
-    if kind in ("keeper", "goal"):  # made per episode, as the suite makes them
-        policy = PerEpisode(
-            lambda seed: make_heuristic(
-                kind, cfg.n_sectors, seed, action_set=cfg.action_set
-            )
-        )
     got = _rows(batched(seat_batch(policy, 4, run_seed=5), cfg, SEEDS, worlds=4))
     assert got == want
 
@@ -97,11 +87,7 @@ def _sampled(kind: str):
         return TeamGreedyPolicy(_net(3), mode="sample", seed=0)
     if kind == "epsilon":
         return EpsilonGreedyPolicy(GreedyPolicy(_net(4)), cfg.n_actions, 0.3, seed=0)
-    return PerEpisode(
-        lambda seed: make_heuristic(
-            "random", cfg.n_sectors, seed, action_set=cfg.action_set
-        )
-    )
+    return make_heuristic("random", cfg.n_sectors, 0, action_set=cfg.action_set)
 
 
 @pytest.mark.parametrize("kind", ["net", "epsilon", "random"])
@@ -148,9 +134,26 @@ def test_the_sampled_draws_are_a_lone_rollout_restarted_per_episode():
 
 def test_any_callable_runs_a_copy_per_world_reseeded_per_episode():
     cfg = _config()
-    # the random heuristic as an object (its rng attribute restarted per
-    # episode): the same rows as made per episode, for any batching
-    made = _rows(batched(seat_batch(_sampled("random"), 3, 11), cfg, SEEDS, worlds=3))
+    # the random heuristic (its rng attribute restarted per episode): each
+    # episode that of a lone env with the heuristic made from the episode's
+    # seed, for any batching
+    made = [
+        _rows(
+            lone(
+                make_heuristic(
+                    "random",
+                    cfg.n_sectors,
+                    episode_seed(11, s),
+                    action_set=cfg.action_set,
+                ),
+                SETUP,
+                1,
+                seed=s,
+                **FIELDS,
+            )
+        )[0]
+        for s in SEEDS
+    ]
     obj = make_heuristic("random", cfg.n_sectors, 0, action_set=cfg.action_set)
     for w in (1, 4):
         assert _rows(batched(seat_batch(obj, w, 11), cfg, SEEDS, worlds=w)) == made

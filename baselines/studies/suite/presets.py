@@ -324,14 +324,10 @@ SUITE_PRESETS["ablation-ddqn-best"] = _learner_ablation(
 # starts there? Repetition r pairs with the suite's PPO and the floor's (test
 # episodes depend on the task, setup and repetition only, so the candidate
 # task unassisted-stay, outside the suite, pairs with its floor-search rows).
+_KICKSTART_CELLS = (("unassisted", "10x3"), ("unassisted-stay", "10x3"))
+_KICKSTART = {"kickstart": "prior", "kickstart_frames": 20_000, "total_frames": 280_000}
 SUITE_PRESETS["kickstart-ppo"] = _learner_ablation(
-    SUITE_PRESETS["suite"],
-    "kickstart-ppo",
-    "ppo",
-    (("unassisted", "10x3"), ("unassisted-stay", "10x3")),
-    kickstart="prior",
-    kickstart_frames=20_000,
-    total_frames=280_000,
+    SUITE_PRESETS["suite"], "kickstart-ppo", "ppo", _KICKSTART_CELLS, **_KICKSTART
 )
 
 
@@ -346,11 +342,9 @@ SUITE_PRESETS["kickstart-distill-ppo"] = _learner_ablation(
     SUITE_PRESETS["suite"],
     "kickstart-distill-ppo",
     "ppo",
-    (("unassisted", "10x3"), ("unassisted-stay", "10x3")),
-    kickstart="prior",
-    kickstart_frames=20_000,
+    _KICKSTART_CELLS,
+    **_KICKSTART,
     kickstart_lr=1e-3,
-    total_frames=280_000,
     lr=3e-4,
     entropy_coef=0.001,
     critic_warmup=20_000,

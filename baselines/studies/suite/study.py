@@ -33,7 +33,6 @@ the database's folder) so that anyone can re-evaluate them. Run a preset::
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -52,7 +51,7 @@ from baselines.engine.results import (
     evaluation_cells,
 )
 from baselines.learners import get_learner, is_learner
-from baselines.learners.seat_batch import PROTOCOL, PerEpisode, run_episodes
+from baselines.learners.seat_batch import PROTOCOL, run_episodes
 from baselines.scoring.batched import WORLDS
 from baselines.scoring.ceiling import evaluate_ceiling
 from baselines.scoring.evaluate import (
@@ -252,16 +251,14 @@ def run_task(task: Task) -> Result:
             policy = learner
         elif task.policy in CEILINGS:
             policy = task.policy
-        else:  # a heuristic made afresh for each episode, seeded by it
+        else:  # a heuristic (its draws restarted per episode: seat_batch)
             cfg_env = suite_task.config(split, setup)
-            policy = PerEpisode(
-                functools.partial(
-                    _heuristic,
-                    task.policy,
-                    cfg_env.n_sectors,
-                    cfg_env.action_set,
-                    cfg_env.observation,
-                )
+            policy = make_heuristic(
+                task.policy,
+                cfg_env.n_sectors,
+                task.seed,
+                action_set=cfg_env.action_set,
+                observation=cfg_env.observation,
             )
             sensing, observation = cfg_env.sensing, cfg_env.observation
         rows.append(
@@ -289,11 +286,6 @@ def run_task(task: Task) -> Result:
     return Result(task=task, rows=rows, checkpoint=ckpt)
 
 
-def _heuristic(name: str, q: int, action_set: str, observation: str, seed: int) -> Any:
-    """Heuristic ``name`` with its generator seeded by ``seed`` (one episode's)."""
-    return make_heuristic(name, q, seed, action_set=action_set, observation=observation)
-
-
 def measure(
     policy: Any,
     task: str,
@@ -315,8 +307,7 @@ def measure(
     another (the same outcomes either way).
 
     Args:
-        policy: A seat policy (a learner's), a factory ``seed -> policy`` (a
-            heuristic made per episode), or the name of a ceiling
+        policy: A seat policy (a learner's, a heuristic), or the name of a ceiling
             (:data:`~baselines.studies.suite.presets.CEILINGS`: the scripted
             policy in the learner's seat).
         task: The task's name.
